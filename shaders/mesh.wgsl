@@ -1,0 +1,198 @@
+// Forward shading of scene meshes into the HDR attachment (subpass 0).
+//
+// Metallic-roughness PBR as glTF defines it: Lambert diffuse plus a GGX
+// specular lobe with height-correlated Smith visibility and Schlick Fresnel,
+// punctual lights with the KHR_lights_punctual range window, and a flat
+// ambient term. Alpha modes are compile-time variants: only the MASK variant
+// contains `discard` (which would defeat early-Z on a tiler for every opaque
+// draw), and only the BLEND variant writes a meaningful alpha.
+//
+// @variants opaque: ALPHA_MODE=0; mask: ALPHA_MODE=1; blend: ALPHA_MODE=2
+
+override ALPHA_MODE: u32 = 0u;
+
+const PI: f32 = 3.14159265358979;
+const MAX_LIGHTS: u32 = 4u;
+
+struct Light {
+    // xyz: position (point) or the direction the light travels (directional).
+    position: vec4<f32>, // w: 1 = point, 0 = directional
+    color: vec4<f32>,    // rgb: colour × intensity; w: range, 0 = unbounded
+}
+
+struct Frame {
+    view_proj: mat4x4<f32>,
+    camera_pos: vec4<f32>,
+    ambient: vec4<f32>,        // rgb: ambient radiance
+    light_count: vec4<u32>,    // x: number of lights in use
+    lights: array<Light, MAX_LIGHTS>,
+}
+
+struct Material {
+    base_color: vec4<f32>,
+    emissive: vec4<f32>,  // rgb: emissive factor; w: normal scale
+    params: vec4<f32>,    // metallic, roughness, alpha cutoff, occlusion strength
+}
+
+struct Immediates {
+    model: mat4x4<f32>,
+    // Inverse-transpose of the model's upper 3×3, in a mat4 for layout.
+    normal_matrix: mat4x4<f32>,
+}
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(1) @binding(0) var<uniform> material: Material;
+@group(1) @binding(1) var base_color_tex: texture_2d<f32>;
+@group(1) @binding(2) var base_color_smp: sampler;
+@group(1) @binding(3) var metal_rough_tex: texture_2d<f32>;
+@group(1) @binding(4) var metal_rough_smp: sampler;
+@group(1) @binding(5) var normal_tex: texture_2d<f32>;
+@group(1) @binding(6) var normal_smp: sampler;
+@group(1) @binding(7) var occlusion_tex: texture_2d<f32>;
+@group(1) @binding(8) var occlusion_smp: sampler;
+@group(1) @binding(9) var emissive_tex: texture_2d<f32>;
+@group(1) @binding(10) var emissive_smp: sampler;
+var<immediate> pc: Immediates;
+
+struct VsIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) uv: vec2<f32>,
+    @location(3) tangent: vec4<f32>,
+    @location(4) color: vec4<f32>,
+}
+
+struct VsOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world_pos: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) uv: vec2<f32>,
+    @location(3) tangent: vec4<f32>,
+    @location(4) color: vec4<f32>,
+}
+
+@vertex
+fn vs_main(v: VsIn) -> VsOut {
+    var o: VsOut;
+    let world = pc.model * vec4<f32>(v.position, 1.0);
+    o.world_pos = world.xyz;
+    o.clip = frame.view_proj * world;
+    let nm = mat3x3<f32>(pc.normal_matrix[0].xyz, pc.normal_matrix[1].xyz, pc.normal_matrix[2].xyz);
+    o.normal = nm * v.normal;
+    let m3 = mat3x3<f32>(pc.model[0].xyz, pc.model[1].xyz, pc.model[2].xyz);
+    o.tangent = vec4<f32>(m3 * v.tangent.xyz, v.tangent.w);
+    o.uv = v.uv;
+    o.color = v.color;
+    return o;
+}
+
+fn d_ggx(n_h: f32, a: f32) -> f32 {
+    let a2 = a * a;
+    let d = n_h * n_h * (a2 - 1.0) + 1.0;
+    return a2 / (PI * d * d);
+}
+
+// Height-correlated Smith visibility (includes the 1 / (4 n·l n·v) term).
+fn v_smith(n_v: f32, n_l: f32, a: f32) -> f32 {
+    let a2 = a * a;
+    let gv = n_l * sqrt(n_v * n_v * (1.0 - a2) + a2);
+    let gl = n_v * sqrt(n_l * n_l * (1.0 - a2) + a2);
+    return 0.5 / max(gv + gl, 1e-5);
+}
+
+fn fresnel_schlick(f0: vec3<f32>, v_h: f32) -> vec3<f32> {
+    return f0 + (vec3<f32>(1.0) - f0) * pow(1.0 - v_h, 5.0);
+}
+
+// Shading normal: the vertex tangent frame when the mesh has tangents
+// (tangent.w = ±1), otherwise one derived from screen-space derivatives of
+// position and UV, so normal maps work on meshes exported without tangents.
+fn shading_normal(in: VsOut, front: bool) -> vec3<f32> {
+    var n = normalize(in.normal);
+    if !front {
+        n = -n;
+    }
+    let sample = textureSample(normal_tex, normal_smp, in.uv).xyz * 2.0 - 1.0;
+    let scaled = normalize(vec3<f32>(sample.xy * material.emissive.w, sample.z));
+    let dp1 = dpdx(in.world_pos);
+    let dp2 = dpdy(in.world_pos);
+    let duv1 = dpdx(in.uv);
+    let duv2 = dpdy(in.uv);
+    var t: vec3<f32>;
+    var b: vec3<f32>;
+    if in.tangent.w != 0.0 {
+        t = normalize(in.tangent.xyz - n * dot(n, in.tangent.xyz));
+        b = cross(n, t) * in.tangent.w;
+    } else {
+        let dp2perp = cross(dp2, n);
+        let dp1perp = cross(n, dp1);
+        let tt = dp2perp * duv1.x + dp1perp * duv2.x;
+        let bb = dp2perp * duv1.y + dp1perp * duv2.y;
+        let inv = inverseSqrt(max(max(dot(tt, tt), dot(bb, bb)), 1e-20));
+        t = tt * inv;
+        // glTF's V runs down the image while normal maps put +Y (green) up
+        // the image, so the bitangent is -dP/dv.
+        b = -bb * inv;
+    }
+    let mapped = t * scaled.x + b * scaled.y + n * scaled.z;
+    // A degenerate frame (zero-area UVs) falls back to the geometric normal.
+    if dot(mapped, mapped) < 1e-12 {
+        return n;
+    }
+    return normalize(mapped);
+}
+
+@fragment
+fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    let base = textureSample(base_color_tex, base_color_smp, in.uv) * material.base_color * in.color;
+    if ALPHA_MODE == 1u && base.a < material.params.z {
+        discard;
+    }
+    let mr = textureSample(metal_rough_tex, metal_rough_smp, in.uv);
+    let metallic = clamp(material.params.x * mr.b, 0.0, 1.0);
+    let roughness = clamp(material.params.y * mr.g, 0.03, 1.0);
+    let ao = 1.0 + material.params.w * (textureSample(occlusion_tex, occlusion_smp, in.uv).r - 1.0);
+    let emissive = textureSample(emissive_tex, emissive_smp, in.uv).rgb * material.emissive.rgb;
+
+    let n = shading_normal(in, front);
+    let v = normalize(frame.camera_pos.xyz - in.world_pos);
+    let n_v = max(abs(dot(n, v)), 1e-4);
+    let a = roughness * roughness;
+    let f0 = mix(vec3<f32>(0.04), base.rgb, metallic);
+    let diffuse_color = base.rgb * (1.0 - metallic);
+
+    var color = frame.ambient.rgb * diffuse_color * ao + emissive;
+    for (var i = 0u; i < min(frame.light_count.x, MAX_LIGHTS); i += 1u) {
+        let light = frame.lights[i];
+        var l: vec3<f32>;
+        var radiance = light.color.rgb;
+        if light.position.w > 0.5 {
+            let to_light = light.position.xyz - in.world_pos;
+            let d2 = max(dot(to_light, to_light), 1e-8);
+            l = to_light * inverseSqrt(d2);
+            var window = 1.0;
+            if light.color.w > 0.0 {
+                let r = d2 / (light.color.w * light.color.w);
+                window = clamp(1.0 - r * r, 0.0, 1.0);
+            }
+            radiance = radiance * window / d2;
+        } else {
+            l = -normalize(light.position.xyz);
+        }
+        let n_l = dot(n, l);
+        if n_l <= 0.0 {
+            continue;
+        }
+        let h = normalize(l + v);
+        let n_h = max(dot(n, h), 0.0);
+        let f = fresnel_schlick(f0, max(dot(v, h), 0.0));
+        let spec = f * d_ggx(n_h, a) * v_smith(n_v, n_l, a);
+        let diff = (vec3<f32>(1.0) - f) * diffuse_color / PI;
+        color += (diff + spec) * radiance * n_l;
+    }
+    var alpha = 1.0;
+    if ALPHA_MODE == 2u {
+        alpha = base.a;
+    }
+    return vec4<f32>(color, alpha);
+}

@@ -1,0 +1,55 @@
+//! Decoding of packed HDR texels read back from the GPU.
+
+/// One channel of an unsigned small float: `bits` holds a 5-bit exponent
+/// above `mantissa_bits` of mantissa (no sign), bias 15, like half floats.
+fn unsigned_small_float(bits: u32, mantissa_bits: u32) -> f32 {
+    let mantissa = bits & ((1 << mantissa_bits) - 1);
+    let exponent = (bits >> mantissa_bits) & 0x1f;
+    let m = mantissa as f32 / (1u32 << mantissa_bits) as f32;
+    match exponent {
+        0 => m * 2f32.powi(-14),
+        31 if mantissa == 0 => f32::INFINITY,
+        31 => f32::NAN,
+        e => (1.0 + m) * 2f32.powi(e as i32 - 15),
+    }
+}
+
+/// VK_FORMAT_B10G11R11_UFLOAT_PACK32: R in bits 0..11, G in 11..22, B in 22..32.
+pub fn unpack_b10g11r11(v: u32) -> [f32; 3] {
+    [unsigned_small_float(v & 0x7ff, 6), unsigned_small_float((v >> 11) & 0x7ff, 6), unsigned_small_float(v >> 22, 5)]
+}
+
+/// IEEE half float to f32.
+pub fn half_to_f32(h: u16) -> f32 {
+    let sign = if h & 0x8000 != 0 { -1.0 } else { 1.0 };
+    sign * unsigned_small_float(u32::from(h & 0x7fff), 10)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn b10g11r11_known_values() {
+        // 1.0 in an 11-bit float: exponent 15, mantissa 0 → 15 << 6.
+        let one11 = 15u32 << 6;
+        let one10 = 15u32 << 5;
+        assert_eq!(unpack_b10g11r11(one11 | (one11 << 11) | (one10 << 22)), [1.0, 1.0, 1.0]);
+        // Largest finite 11-bit value: 65024.
+        let max11 = (30u32 << 6) | 0x3f;
+        assert_eq!(unpack_b10g11r11(max11)[0], 65024.0);
+        assert!(unpack_b10g11r11(31 << 6)[0].is_infinite());
+        assert!(unpack_b10g11r11((31 << 6) | 1)[0].is_nan());
+        assert!(unpack_b10g11r11((31 << 5 | 1) << 22)[2].is_nan());
+        assert_eq!(unpack_b10g11r11(0), [0.0; 3]);
+    }
+
+    #[test]
+    fn half_known_values() {
+        assert_eq!(half_to_f32(0x3c00), 1.0);
+        assert_eq!(half_to_f32(0xc000), -2.0);
+        assert_eq!(half_to_f32(0x7bff), 65504.0);
+        assert!(half_to_f32(0x7c00).is_infinite());
+        assert!(half_to_f32(0x7e00).is_nan());
+    }
+}

@@ -1,0 +1,31 @@
+//! refllab: a raw Vulkan renderer for tile-based (Mali-class) mobile GPUs,
+//! built to make cheap, correct reflections from local cubemaps and to
+//! measure what they cost.
+//!
+//! Data flows one way: scene file → [`scene`] (plain CPU data) → [`vk`] (GPU
+//! resources, the only module that touches Vulkan) → render passes described
+//! as data in [`passes`] → pixels and numbers ([`render`], [`output`]).
+
+pub mod error;
+pub mod hdr;
+pub mod output;
+pub mod passes;
+pub mod render;
+pub mod scene;
+pub mod shaders;
+pub mod vk;
+
+pub use error::Error;
+
+use std::path::Path;
+
+/// The built-in room, or the glTF file at `path`, ready to render (small
+/// static pieces batched, see [`scene::batch`]).
+pub fn load_scene(path: Option<&Path>) -> Result<scene::Scene, scene::SceneError> {
+    let mut s = match path {
+        None => scene::builtin::room(),
+        Some(p) => scene::gltf_load::load(p)?,
+    };
+    scene::batch::batch_static(&mut s);
+    Ok(s)
+}

@@ -1,0 +1,186 @@
+//! The `refllab` command line. Only this file uses `anyhow`-style reporting;
+//! the library's errors are typed and mapped to exit codes here:
+//! 0 ok, 1 runtime or Vulkan failure, 2 usage, 3 bad scene input,
+//! 4 validation failure.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use refllab::Error;
+use refllab::render::{RenderSettings, ValidationReport, median};
+use refllab::vk::{Context, ContextOptions};
+
+#[derive(Parser)]
+#[command(name = "refllab", version, about = "Local-cubemap reflections on a tile-friendly Vulkan renderer")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(clap::Args, Clone)]
+struct GpuArgs {
+    /// Use this device: an index from `refllab devices`, or part of its name.
+    #[arg(long)]
+    device: Option<String>,
+    /// Enable the Khronos validation layer with synchronisation validation and
+    /// best practices (with Arm's checks); exit 4 on any error, any warning not
+    /// on the allow-list, or a NaN/Inf in the HDR frame.
+    #[arg(long)]
+    validate: bool,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene headless and write the last frame.
+    Render {
+        /// A .gltf or .glb file; the built-in room when absent.
+        scene: Option<PathBuf>,
+        /// Output size, WxH.
+        #[arg(long, default_value = "1280x720", value_parser = parse_size)]
+        size: (u32, u32),
+        /// Frames to render (the last one is written).
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+        frames: u32,
+        /// Tone-mapped output image.
+        #[arg(long, default_value = "out/frame.png")]
+        out: PathBuf,
+        /// Also write the linear HDR frame as OpenEXR.
+        #[arg(long)]
+        hdr_out: Option<PathBuf>,
+        /// MSAA sample count, resolved inside the render pass.
+        #[arg(long, default_value_t = 1, value_parser = parse_msaa)]
+        msaa: u32,
+        /// Exposure multiplier applied before tone mapping.
+        #[arg(long, default_value_t = 1.0)]
+        exposure: f32,
+        #[command(flatten)]
+        gpu: GpuArgs,
+    },
+    /// List Vulkan devices with their type, versions, memory types and timestampPeriod.
+    Devices,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("expected WxH, got {s:?}"))?;
+    let w: u32 = w.trim().parse().map_err(|_| format!("bad width in {s:?}"))?;
+    let h: u32 = h.trim().parse().map_err(|_| format!("bad height in {s:?}"))?;
+    if w == 0 || h == 0 || w > 16384 || h > 16384 {
+        return Err(format!("size {w}x{h} out of range (1..=16384 per side)"));
+    }
+    Ok((w, h))
+}
+
+fn parse_msaa(s: &str) -> Result<u32, String> {
+    match s {
+        "1" => Ok(1),
+        "4" => Ok(4),
+        _ => Err(format!("--msaa must be 1 or 4, got {s:?}")),
+    }
+}
+
+fn exit_code(e: &Error) -> u8 {
+    match e {
+        Error::Usage(_) => 2,
+        Error::Scene(_) => 3,
+        _ => 1,
+    }
+}
+
+const VALIDATION_ENABLES: &str = "VK_VALIDATION_FEATURE_ENABLE_BEST_PRACTICES_EXT:VALIDATION_CHECK_ENABLE_VENDOR_SPECIFIC_ARM:VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT";
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let validate = matches!(&cli.command, Command::Render { gpu, .. } if gpu.validate);
+    if validate && std::env::var_os("VK_LAYER_ENABLES").is_none() {
+        // Arm's vendor checks can only be enabled through the environment in
+        // layer 1.3.239 (no VK_EXT_layer_settings). The separator must be ':'.
+        // SAFETY: no other thread exists yet (nothing has been spawned and the
+        // Vulkan loader is not loaded), so nothing reads the environment concurrently.
+        unsafe { std::env::set_var("VK_LAYER_ENABLES", VALIDATION_ENABLES) };
+    }
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("info")).format_target(false).init();
+    match run(cli) {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("error: {e}");
+            let mut src = std::error::Error::source(&e);
+            while let Some(s) = src {
+                eprintln!("  caused by: {s}");
+                src = s.source();
+            }
+            ExitCode::from(exit_code(&e))
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<u8, Error> {
+    match cli.command {
+        Command::Devices => {
+            let devices = Context::list_devices()?;
+            if devices.is_empty() {
+                return Err(refllab::vk::GpuError::NoDevice.into());
+            }
+            for d in devices {
+                println!("[{}] {} ({}), Vulkan {}, driver {} {}", d.index, d.name, d.kind, d.api_version, d.driver_name, d.driver_version);
+                println!(
+                    "    timestampPeriod {} ns, lazily allocated memory: {}",
+                    d.timestamp_period_ns,
+                    if d.has_lazily_allocated { "yes" } else { "no" }
+                );
+                for (i, t) in d.memory_types.iter().enumerate() {
+                    println!("    memory type {i}: {t}");
+                }
+            }
+            Ok(0)
+        }
+        Command::Render { scene, size, frames, out, hdr_out, msaa, exposure, gpu } => {
+            let loaded = refllab::load_scene(scene.as_deref())?;
+            for w in &loaded.warnings {
+                log::warn!("{}: {w}", loaded.source);
+            }
+            let ctx = Context::new(&ContextOptions { validation: gpu.validate, device: gpu.device.clone() })?;
+            let settings =
+                RenderSettings { width: size.0, height: size.1, frames, msaa, hdr_readback: hdr_out.is_some() || gpu.validate, exposure };
+            let result = refllab::render::render(&ctx, &loaded, &settings)?;
+            refllab::output::write_png(&out, result.width, result.height, &result.ldr_rgba8)?;
+            if let (Some(path), Some(hdr)) = (&hdr_out, &result.hdr_rgb) {
+                refllab::output::write_exr(path, result.width, result.height, hdr)?;
+            }
+            let frame_ms: Vec<f64> = result.frames.iter().skip(1).map(|f| f.frame_ms).collect();
+            let gpu_ms: Vec<f64> = result.frames.iter().skip(1).filter_map(|f| f.gpu_ms).collect();
+            let fmt = |m: Option<f64>| m.map(|v| format!("{v:.2} ms")).unwrap_or_else(|| "n/a".into());
+            println!(
+                "{}: {} frame(s) at {}x{} on {} -> {} (median frame {}, median GPU {})",
+                loaded.source,
+                frames,
+                size.0,
+                size.1,
+                ctx.info.name,
+                out.display(),
+                fmt(median(&frame_ms)),
+                fmt(median(&gpu_ms))
+            );
+            if gpu.validate {
+                let report = ValidationReport::from_run(&ctx, &result);
+                for m in report.errors.iter().chain(&report.disallowed_warnings) {
+                    eprintln!("validation: {}: {}", m.id, m.text);
+                }
+                if report.non_finite_hdr > 0 {
+                    eprintln!("validation: the HDR frame holds {} NaN/Inf values", report.non_finite_hdr);
+                }
+                println!(
+                    "validation: {} error(s), {} disallowed warning(s), {} non-finite HDR value(s)",
+                    report.errors.len(),
+                    report.disallowed_warnings.len(),
+                    report.non_finite_hdr
+                );
+                if !report.is_clean() {
+                    return Ok(4);
+                }
+            }
+            Ok(0)
+        }
+    }
+}

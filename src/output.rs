@@ -1,0 +1,90 @@
+//! Writing images: PNG for the tone-mapped output, OpenEXR for HDR.
+//!
+//! Files are written atomically (a temporary file in the same directory,
+//! then a rename), so an interrupted run never leaves a half-written image
+//! that a later comparison would mistake for a result.
+
+use std::path::{Path, PathBuf};
+
+use crate::Error;
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
+    move |source| Error::Io { path: path.display().to_string(), source }
+}
+
+fn temp_path(path: &Path) -> PathBuf {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
+}
+
+fn ensure_parent(path: &Path) -> Result<(), Error> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+    }
+    Ok(())
+}
+
+/// Write RGBA8 pixels as a PNG.
+pub fn write_png(path: &Path, width: u32, height: u32, rgba8: &[u8]) -> Result<(), Error> {
+    ensure_parent(path)?;
+    let img = image::RgbaImage::from_raw(width, height, rgba8.to_vec())
+        .ok_or_else(|| Error::Image(format!("{}: pixel buffer does not match {width}×{height}", path.display())))?;
+    let tmp = temp_path(path);
+    img.save_with_format(&tmp, image::ImageFormat::Png).map_err(|e| Error::Image(format!("{}: {e}", path.display())))?;
+    std::fs::rename(&tmp, path).map_err(io(path))
+}
+
+/// Write linear RGB floats as an OpenEXR file (32-bit float channels).
+pub fn write_exr(path: &Path, width: u32, height: u32, rgb: &[[f32; 3]]) -> Result<(), Error> {
+    ensure_parent(path)?;
+    if rgb.len() != (width * height) as usize {
+        return Err(Error::Image(format!("{}: HDR buffer does not match {width}×{height}", path.display())));
+    }
+    let tmp = temp_path(path);
+    let w = width as usize;
+    exr::prelude::write_rgb_file(&tmp, w, height as usize, |x, y| {
+        let p = rgb[y * w + x];
+        (p[0], p[1], p[2])
+    })
+    .map_err(|e| Error::Image(format!("{}: {e}", path.display())))?;
+    std::fs::rename(&tmp, path).map_err(io(path))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn png_round_trips_and_leaves_no_temp_file() {
+        let dir = std::env::temp_dir().join(format!("refllab-png-{}", std::process::id()));
+        let path = dir.join("sub/x.png");
+        let px: Vec<u8> = (0..4 * 3 * 2).map(|i| i as u8 * 10).collect();
+        write_png(&path, 3, 2, &px).expect("write");
+        let back = image::open(&path).expect("read").to_rgba8();
+        assert_eq!(back.dimensions(), (3, 2));
+        assert_eq!(back.into_raw(), px);
+        let leftovers: Vec<_> = std::fs::read_dir(path.parent().expect("dir"))
+            .expect("ls")
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+            .collect();
+        assert!(leftovers.is_empty());
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn exr_round_trips() {
+        let dir = std::env::temp_dir().join(format!("refllab-exr-{}", std::process::id()));
+        let path = dir.join("x.exr");
+        let px = vec![[0.5, 2.0, 100.0], [0.0, 0.25, 1e-3]];
+        write_exr(&path, 2, 1, &px).expect("write");
+        let img = exr::prelude::read_first_rgba_layer_from_file(
+            &path,
+            |res, _| vec![[0f32; 3]; res.width() * res.height()],
+            |buf: &mut Vec<[f32; 3]>, pos, (r, g, b, _a): (f32, f32, f32, f32)| buf[pos.y() * 2 + pos.x()] = [r, g, b],
+        )
+        .expect("read");
+        assert_eq!(img.layer_data.channel_data.pixels, px);
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}

@@ -1,0 +1,254 @@
+//! The forward pass: subpass 0 shades into HDR with depth, subpass 1
+//! tone-maps that HDR colour, read as an input attachment, into the LDR
+//! output.
+//!
+//! Tile budget (Arm merges subpasses up to 128 bits of colour per pixel):
+//! B10G11R11 HDR (32 bits) + RGBA8 output (32 bits) = 64 bits, so both
+//! subpasses fit on tile and the HDR image never reaches memory. RGBA16F is
+//! the fallback where B10G11R11 cannot be rendered to (96 bits, still fits).
+//! With 4× MSAA, the samples live in a transient attachment that resolves
+//! inside the pass (pResolveAttachments) into a transient single-sample HDR
+//! attachment, which subpass 1 reads.
+//!
+//! The HDR attachment is stored only when the caller asks for it
+//! (`--hdr-out`, or `--validate`'s NaN/Inf check): reading it back is the
+//! one deliberate exception to "transient", and the audit accepts it only
+//! because its consumer is declared.
+
+use glam::Mat4;
+
+use super::desc::{AttachmentDesc, Consumer, Format, LoadOp, RenderPassDesc, StoreOp, SubpassDesc};
+use crate::scene::{AlphaMode, Scene};
+
+/// What the forward pass is built for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ForwardConfig {
+    pub msaa: u32,
+    pub hdr_format: Format,
+    pub depth_format: Format,
+    pub output_format: Format,
+    pub output_consumer: Consumer,
+    /// Store the (resolved) HDR colour for readback.
+    pub hdr_readback: bool,
+}
+
+/// Attachment indices of the forward pass, which depend on MSAA.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ForwardAttachments {
+    /// Where subpass 0 renders colour (multisampled with MSAA).
+    pub hdr_render: usize,
+    /// The single-sample HDR image subpass 1 reads (== hdr_render without MSAA).
+    pub hdr_resolved: usize,
+    pub depth: usize,
+    pub output: usize,
+}
+
+pub fn forward_pass(cfg: &ForwardConfig) -> (RenderPassDesc, ForwardAttachments) {
+    let (hdr_store, hdr_transient, hdr_consumer) =
+        if cfg.hdr_readback { (StoreOp::Store, false, Consumer::Readback) } else { (StoreOp::DontCare, true, Consumer::None) };
+    let transient = |name, format, samples, load| AttachmentDesc {
+        name,
+        format,
+        samples,
+        load,
+        store: StoreOp::DontCare,
+        transient: true,
+        consumer: Consumer::None,
+    };
+    let output = AttachmentDesc {
+        name: "ldr output",
+        format: cfg.output_format,
+        samples: 1,
+        // The tone-map triangle writes every pixel: nothing to clear or load.
+        load: LoadOp::DontCare,
+        store: StoreOp::Store,
+        transient: false,
+        consumer: cfg.output_consumer,
+    };
+    let (attachments, idx) = if cfg.msaa > 1 {
+        (
+            vec![
+                transient("hdr msaa", cfg.hdr_format, cfg.msaa, LoadOp::Clear),
+                transient("depth", cfg.depth_format, cfg.msaa, LoadOp::Clear),
+                AttachmentDesc {
+                    name: "hdr resolved",
+                    format: cfg.hdr_format,
+                    samples: 1,
+                    // Fully overwritten by the resolve.
+                    load: LoadOp::DontCare,
+                    store: hdr_store,
+                    transient: hdr_transient,
+                    consumer: hdr_consumer,
+                },
+                output,
+            ],
+            ForwardAttachments { hdr_render: 0, hdr_resolved: 2, depth: 1, output: 3 },
+        )
+    } else {
+        (
+            vec![
+                AttachmentDesc {
+                    name: "hdr",
+                    format: cfg.hdr_format,
+                    samples: 1,
+                    load: LoadOp::Clear,
+                    store: hdr_store,
+                    transient: hdr_transient,
+                    consumer: hdr_consumer,
+                },
+                transient("depth", cfg.depth_format, 1, LoadOp::Clear),
+                output,
+            ],
+            ForwardAttachments { hdr_render: 0, hdr_resolved: 0, depth: 1, output: 2 },
+        )
+    };
+    let resolve = if cfg.msaa > 1 { Some(idx.hdr_resolved) } else { None };
+    let desc = RenderPassDesc {
+        name: if cfg.hdr_readback { "forward (hdr readback)" } else { "forward" },
+        attachments,
+        subpasses: vec![
+            SubpassDesc {
+                name: "shade hdr",
+                colors: vec![idx.hdr_render],
+                resolves: vec![resolve],
+                inputs: vec![],
+                depth: Some(idx.depth),
+            },
+            SubpassDesc { name: "tonemap", colors: vec![idx.output], resolves: vec![None], inputs: vec![idx.hdr_resolved], depth: None },
+        ],
+    };
+    (desc, idx)
+}
+
+/// Fixed-function state that selects a pipeline variant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct PipelineKey {
+    pub alpha: AlphaKey,
+    pub double_sided: bool,
+    /// The instance's transform mirrors, so its front face is clockwise.
+    pub mirrored: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum AlphaKey {
+    Opaque,
+    Mask,
+    Blend,
+}
+
+impl From<AlphaMode> for AlphaKey {
+    fn from(a: AlphaMode) -> Self {
+        match a {
+            AlphaMode::Opaque => AlphaKey::Opaque,
+            AlphaMode::Mask => AlphaKey::Mask,
+            AlphaMode::Blend => AlphaKey::Blend,
+        }
+    }
+}
+
+/// One draw of the forward pass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Draw {
+    pub instance: usize,
+    pub mesh: usize,
+    pub material: usize,
+    pub key: PipelineKey,
+    pub model: Mat4,
+}
+
+/// The draws of one frame at time `t`, in submission order: opaque and
+/// masked draws grouped by pipeline then material (fewer state changes),
+/// then blended draws back to front, as alpha blending needs.
+pub fn draw_list(scene: &Scene, t: f32) -> Vec<Draw> {
+    let view = scene.camera.view;
+    let mut draws: Vec<(Draw, f32)> = scene
+        .instances
+        .iter()
+        .enumerate()
+        .map(|(i, inst)| {
+            let mesh = &scene.meshes[inst.mesh];
+            let mat = &scene.materials[mesh.material];
+            let model = inst.world_at(t);
+            let centre = model.transform_point3(mesh.bounds.center());
+            let depth = -(view.transform_point3(centre)).z;
+            let key = PipelineKey { alpha: mat.alpha_mode.into(), double_sided: mat.double_sided, mirrored: model.determinant() < 0.0 };
+            (Draw { instance: i, mesh: inst.mesh, material: mesh.material, key, model }, depth)
+        })
+        .filter(|(d, _)| !scene.meshes[d.mesh].indices.is_empty())
+        .collect();
+    draws.sort_by(|(a, da), (b, db)| {
+        let blend_a = a.key.alpha == AlphaKey::Blend;
+        let blend_b = b.key.alpha == AlphaKey::Blend;
+        blend_a.cmp(&blend_b).then_with(|| {
+            if blend_a { db.total_cmp(da) } else { a.key.cmp(&b.key).then(a.material.cmp(&b.material)).then(da.total_cmp(db)) }
+        })
+    });
+    draws.into_iter().map(|(d, _)| d).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg(msaa: u32, hdr_readback: bool) -> ForwardConfig {
+        ForwardConfig {
+            msaa,
+            hdr_format: Format::B10G11R11Float,
+            depth_format: Format::Depth32Float,
+            output_format: Format::Rgba8Srgb,
+            output_consumer: Consumer::Readback,
+            hdr_readback,
+        }
+    }
+
+    #[test]
+    fn every_forward_variant_passes_the_tile_audit() {
+        for msaa in [1, 4] {
+            for hdr in [false, true] {
+                let (desc, _) = forward_pass(&cfg(msaa, hdr));
+                assert_eq!(desc.audit(), vec![], "msaa {msaa} hdr {hdr}");
+            }
+        }
+    }
+
+    #[test]
+    fn only_the_output_is_stored_by_default() {
+        for msaa in [1, 4] {
+            let (desc, idx) = forward_pass(&cfg(msaa, false));
+            for (i, a) in desc.attachments.iter().enumerate() {
+                assert_eq!(a.store == StoreOp::Store, i == idx.output, "{}", a.name);
+                assert_ne!(a.load, LoadOp::Load);
+                assert_eq!(a.transient, i != idx.output, "{}", a.name);
+            }
+        }
+    }
+
+    #[test]
+    fn msaa_resolves_inside_the_pass_into_the_tonemap_input() {
+        let (desc, idx) = forward_pass(&cfg(4, false));
+        assert_eq!(desc.attachments[idx.hdr_render].samples, 4);
+        assert_eq!(desc.attachments[idx.depth].samples, 4);
+        assert_eq!(desc.subpasses[0].resolves, vec![Some(idx.hdr_resolved)]);
+        assert_eq!(desc.subpasses[1].inputs, vec![idx.hdr_resolved]);
+        assert_eq!(desc.attachments[idx.hdr_resolved].samples, 1);
+    }
+
+    #[test]
+    fn tonemap_subpass_fits_the_tile_budget() {
+        let (desc, _) = forward_pass(&cfg(1, false));
+        assert!(desc.color_bits_per_pixel(0) + desc.color_bits_per_pixel(1) <= 128);
+    }
+
+    #[test]
+    fn audit_catches_a_stored_transient_and_a_load() {
+        let (mut desc, idx) = forward_pass(&cfg(1, false));
+        desc.attachments[idx.depth].store = StoreOp::Store;
+        desc.attachments[idx.hdr_render].load = LoadOp::Load;
+        let v = desc.audit();
+        assert!(v.iter().any(|v| v.attachment == "depth" && v.rule.contains("nothing consumes")), "{v:?}");
+        assert!(v.iter().any(|v| v.attachment == "hdr" && v.rule.contains("LOAD_OP_LOAD")), "{v:?}");
+        let (mut desc, idx) = forward_pass(&cfg(1, false));
+        desc.attachments[idx.output].store = StoreOp::DontCare;
+        assert!(desc.audit().iter().any(|v| v.rule.contains("not stored")));
+    }
+}

@@ -1,0 +1,5 @@
+//! Passes as data: what each pass reads, writes, loads and stores, decided
+//! before any Vulkan object exists (see `desc`).
+
+pub mod desc;
+pub mod forward;

@@ -1,0 +1,120 @@
+//! The headless render job: settings in, pixels and per-frame numbers out.
+
+use crate::Error;
+use crate::scene::Scene;
+use crate::vk::{Context, DebugMessage, ForwardRenderer};
+
+/// What to render. Plain data, so the CLI, tests and Android share it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSettings {
+    pub width: u32,
+    pub height: u32,
+    pub frames: u32,
+    /// 1 or 4.
+    pub msaa: u32,
+    /// Store and read back the HDR attachment (`--hdr-out`, `--validate`).
+    pub hdr_readback: bool,
+    pub exposure: f32,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        Self { width: 1280, height: 720, frames: 1, msaa: 1, hdr_readback: false, exposure: 1.0 }
+    }
+}
+
+/// Timings of one frame, in milliseconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrameStats {
+    /// CPU time spent recording the command buffer.
+    pub cpu_record_ms: f64,
+    /// CPU time waiting on the slot's fence (the GPU two frames back).
+    pub cpu_wait_ms: f64,
+    /// Submit-to-submit wall time: in steady state, the frame's cost.
+    pub frame_ms: f64,
+    /// GPU time between the render-pass boundary timestamps, if available.
+    pub gpu_ms: Option<f64>,
+}
+
+#[derive(Clone, Debug)]
+pub struct RenderOutput {
+    pub width: u32,
+    pub height: u32,
+    /// Tone-mapped sRGB output, rows top to bottom.
+    pub ldr_rgba8: Vec<u8>,
+    /// Linear HDR colour, when read back.
+    pub hdr_rgb: Option<Vec<[f32; 3]>>,
+    pub frames: Vec<FrameStats>,
+}
+
+impl RenderOutput {
+    /// Number of HDR values that are NaN or infinite (None without HDR readback).
+    pub fn non_finite_count(&self) -> Option<usize> {
+        self.hdr_rgb.as_ref().map(|h| h.iter().flatten().filter(|v| !v.is_finite()).count())
+    }
+}
+
+/// Median of `values` (None if empty).
+pub fn median(values: &[f64]) -> Option<f64> {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Some(if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) * 0.5 })
+}
+
+/// What `--validate` judges.
+#[derive(Clone, Debug, Default)]
+pub struct ValidationReport {
+    pub errors: Vec<DebugMessage>,
+    pub disallowed_warnings: Vec<DebugMessage>,
+    pub non_finite_hdr: usize,
+}
+
+impl ValidationReport {
+    pub fn from_run(ctx: &Context, out: &RenderOutput) -> Self {
+        let log = ctx.debug_log();
+        Self {
+            errors: log.messages().into_iter().filter(|m| m.severity == crate::vk::Severity::Error).collect(),
+            disallowed_warnings: log.disallowed_warnings(),
+            non_finite_hdr: out.non_finite_count().unwrap_or(0),
+        }
+    }
+
+    pub fn is_clean(&self) -> bool {
+        self.errors.is_empty() && self.disallowed_warnings.is_empty() && self.non_finite_hdr == 0
+    }
+}
+
+/// Render `scene` with `settings` on `ctx`.
+pub fn render(ctx: &Context, scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput, Error> {
+    let mut r = ForwardRenderer::new(ctx, scene, settings)?;
+    Ok(r.render(scene)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_of_odd_even_and_empty() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), Some(2.0));
+        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), Some(2.5));
+        assert_eq!(median(&[]), None);
+        assert_eq!(median(&[f64::NAN, 1.0]), Some(1.0));
+    }
+
+    #[test]
+    fn non_finite_counts_nan_and_inf() {
+        let out = RenderOutput {
+            width: 2,
+            height: 1,
+            ldr_rgba8: vec![0; 8],
+            hdr_rgb: Some(vec![[0.0, f32::NAN, 1.0], [f32::INFINITY, 0.0, 0.0]]),
+            frames: vec![],
+        };
+        assert_eq!(out.non_finite_count(), Some(2));
+    }
+}

@@ -1,0 +1,229 @@
+//! The node hierarchy: world matrices, instances, the camera and lights.
+//!
+//! Why the graph is checked before it is walked: glTF requires the nodes to
+//! form a forest, but a file can say otherwise (a cycle, a node with two
+//! parents, a scene listing a child node as a root). Walking such a graph
+//! naively recurses forever or draws things twice. [`validate::node_parents`]
+//! proves it is a forest first, and the walk itself is an explicit stack
+//! with a visited set, so it is bounded by the node count whatever the file
+//! says. Meshes are converted when a node first uses them, so a broken mesh
+//! that no node draws does not stop the scene (it is reported as unused).
+
+use std::collections::HashMap;
+use std::collections::hash_map::Entry;
+
+use glam::{Mat4, Quat, Vec3};
+use gltf::json;
+use json::validation::Checked;
+
+use super::material::Materials;
+use super::mesh;
+use super::source::Source;
+use crate::scene::{Camera, Instance, Light, LightKind, Mesh, Projection, SceneError, SceneWarning, validate};
+
+#[derive(Default)]
+pub struct Walk {
+    pub meshes: Vec<Mesh>,
+    pub instances: Vec<Instance>,
+    pub camera: Option<Camera>,
+    pub lights: Vec<Light>,
+}
+
+/// The nodes to draw: the default scene, else scene 0, else every root node.
+fn roots(src: &Source, parents: &[Option<usize>]) -> Result<Vec<usize>, SceneError> {
+    let root = &src.root;
+    let scene = match root.scene {
+        Some(s) => {
+            Some((s.value(), root.scenes.get(s.value()).ok_or_else(|| src.err("/scene", format!("scene {} does not exist", s.value())))?))
+        }
+        None => root.scenes.first().map(|s| (0, s)),
+    };
+    let Some((si, scene)) = scene else {
+        return Ok(parents.iter().enumerate().filter(|(_, p)| p.is_none()).map(|(n, _)| n).collect());
+    };
+    let mut out = Vec::with_capacity(scene.nodes.len());
+    for (k, n) in scene.nodes.iter().enumerate() {
+        let ptr = format!("/scenes/{si}/nodes/{k}");
+        match parents.get(n.value()) {
+            None => return Err(src.err(ptr, format!("node {} does not exist", n.value()))),
+            Some(Some(p)) => return Err(src.err(ptr, format!("node {} is not a root node (its parent is node {p})", n.value()))),
+            Some(None) => out.push(n.value()),
+        }
+    }
+    Ok(out)
+}
+
+/// A node's local transform (glTF §3.5.2: matrix, else T * R * S).
+fn local(src: &Source, n: usize, node: &json::Node) -> Result<Mat4, SceneError> {
+    let ptr = format!("/nodes/{n}");
+    if let Some(m) = node.matrix {
+        if m.iter().any(|c| !c.is_finite()) {
+            return Err(src.err(format!("{ptr}/matrix"), "matrix is not finite"));
+        }
+        return Ok(Mat4::from_cols_array(&m));
+    }
+    let t = node.translation.unwrap_or([0.0; 3]);
+    let s = node.scale.unwrap_or([1.0; 3]);
+    if t.iter().any(|c| !c.is_finite()) {
+        return Err(src.err(format!("{ptr}/translation"), "translation is not finite"));
+    }
+    if s.iter().any(|c| !c.is_finite()) {
+        return Err(src.err(format!("{ptr}/scale"), "scale is not finite"));
+    }
+    let r = validate::unit_quaternion(node.rotation.as_ref().map_or([0.0, 0.0, 0.0, 1.0], |q| q.0))
+        .map_err(|p| src.err(format!("{ptr}/rotation"), p))?;
+    Ok(Mat4::from_scale_rotation_translation(Vec3::from(s), Quat::from_array(r), Vec3::from(t)))
+}
+
+pub fn walk(src: &mut Source, mats: &mut Materials, warnings: &mut Vec<SceneWarning>) -> Result<Walk, SceneError> {
+    let children: Vec<Vec<usize>> = src.root.nodes.iter().map(|n| n.children.iter().flatten().map(|c| c.value()).collect()).collect();
+    let parents = validate::node_parents(&children).map_err(|e| src.err(format!("/nodes/{}", e.node), e.problem))?;
+    let mut stack: Vec<(usize, Mat4)> = roots(src, &parents)?.into_iter().rev().map(|n| (n, Mat4::IDENTITY)).collect();
+    let mut visited = vec![false; parents.len()];
+    let mut converted: HashMap<usize, Vec<usize>> = HashMap::new();
+    let mut out = Walk::default();
+    let mut warned_skin = false;
+    while let Some((n, parent_world)) = stack.pop() {
+        let ptr = format!("/nodes/{n}");
+        match visited.get_mut(n) {
+            Some(v) if !*v => *v = true,
+            Some(_) => return Err(src.err(ptr, "node is reached twice (listed more than once in the scene)")),
+            None => return Err(src.err(ptr, "node does not exist")),
+        }
+        let Some(node) = src.root.nodes.get(n).cloned() else {
+            return Err(src.err(ptr, "node does not exist"));
+        };
+        let world = parent_world * local(src, n, &node)?;
+        if !world.is_finite() {
+            return Err(src.err(ptr, "world transform is not finite"));
+        }
+        if let Some(m) = node.mesh.map(|m| m.value()) {
+            if node.skin.is_some() && !warned_skin {
+                warned_skin = true;
+                super::warn(
+                    warnings,
+                    &src.file,
+                    &format!("{ptr}/skin"),
+                    "skinning is not supported; skinned meshes are drawn in their bind pose",
+                );
+            }
+            if let Entry::Vacant(slot) = converted.entry(m) {
+                slot.insert(convert_mesh(src, mats, m, &mut out.meshes, warnings)?);
+            }
+            for &mesh in converted.get(&m).into_iter().flatten() {
+                out.instances.push(Instance { mesh, world, mirrored: world.determinant() < 0.0, motion: None, node: ptr.clone() });
+            }
+        }
+        if let (None, Some(c)) = (&out.camera, node.camera) {
+            out.camera = Some(camera(src, c.value(), n, world)?);
+        }
+        if let Some(l) = node.extensions.as_ref().and_then(|e| e.khr_lights_punctual.as_ref()) {
+            if let Some(light) = light(src, l.light.value(), n, world, warnings)? {
+                out.lights.push(light);
+            }
+        }
+        for &c in children.get(n).into_iter().flatten().rev() {
+            stack.push((c, world));
+        }
+    }
+    for m in 0..src.root.meshes.len() {
+        if !converted.contains_key(&m) {
+            super::warn(warnings, &src.file, &format!("/meshes/{m}"), "mesh is not used by the scene");
+        }
+    }
+    Ok(out)
+}
+
+/// Every drawable primitive of glTF mesh `m`, as indices into `meshes`.
+fn convert_mesh(
+    src: &mut Source,
+    mats: &mut Materials,
+    m: usize,
+    meshes: &mut Vec<Mesh>,
+    warnings: &mut Vec<SceneWarning>,
+) -> Result<Vec<usize>, SceneError> {
+    let Some(json_mesh) = src.root.meshes.get(m) else {
+        return Err(src.err(format!("/meshes/{m}"), "mesh does not exist"));
+    };
+    let materials: Vec<Option<usize>> = json_mesh.primitives.iter().map(|p| p.material.map(|i| i.value())).collect();
+    if json_mesh.primitives.iter().any(|p| p.targets.as_ref().is_some_and(|t| !t.is_empty())) {
+        super::warn(warnings, &src.file, &format!("/meshes/{m}"), "morph targets are not supported; the base shape is drawn");
+    }
+    let mut list = Vec::new();
+    for (p, material) in materials.into_iter().enumerate() {
+        if let Some(mut mesh) = mesh::convert(src, m, p, 0, warnings)? {
+            mesh.material = mats.index(src, material, warnings)?;
+            meshes.push(mesh);
+            list.push(meshes.len() - 1);
+        }
+    }
+    Ok(list)
+}
+
+/// The camera of node `n`: view is the inverse of its world matrix with the
+/// rotation orthonormalised (cameras under scaled parents are common, and a
+/// scaled or mirrored view matrix would distort the projection).
+fn camera(src: &Source, c: usize, n: usize, world: Mat4) -> Result<Camera, SceneError> {
+    let ptr = format!("/cameras/{c}");
+    let Some(cam) = src.root.cameras.get(c) else {
+        return Err(src.err(format!("/nodes/{n}/camera"), format!("camera {c} does not exist")));
+    };
+    use json::camera::Type;
+    let projection = match cam.type_ {
+        Checked::Valid(Type::Perspective) => {
+            let p = cam.perspective.as_ref().ok_or_else(|| src.err(&ptr, "type is perspective but perspective is missing"))?;
+            validate::perspective(p.yfov, p.aspect_ratio, p.znear, p.zfar).map_err(|e| src.err(&ptr, e))?;
+            Projection::Perspective { yfov: p.yfov, aspect: p.aspect_ratio, znear: p.znear, zfar: p.zfar }
+        }
+        Checked::Valid(Type::Orthographic) => {
+            let o = cam.orthographic.as_ref().ok_or_else(|| src.err(&ptr, "type is orthographic but orthographic is missing"))?;
+            validate::orthographic(o.xmag, o.ymag, o.znear, o.zfar).map_err(|e| src.err(&ptr, e))?;
+            Projection::Orthographic { xmag: o.xmag, ymag: o.ymag, znear: o.znear, zfar: o.zfar }
+        }
+        Checked::Invalid => return Err(src.err(format!("{ptr}/type"), "unknown camera type")),
+    };
+    let z = world.z_axis.truncate().normalize_or_zero();
+    let x = world.y_axis.truncate().cross(z).normalize_or_zero();
+    if z == Vec3::ZERO || x == Vec3::ZERO {
+        return Err(src.err(format!("/nodes/{n}"), "camera node's transform is degenerate (zero scale)"));
+    }
+    let y = z.cross(x);
+    let rigid = Mat4::from_cols(x.extend(0.0), y.extend(0.0), z.extend(0.0), world.w_axis.truncate().extend(1.0));
+    Ok(Camera { name: cam.name.clone().unwrap_or_else(|| ptr.clone()), view: rigid.inverse(), projection })
+}
+
+/// KHR_lights_punctual light `l` placed by node `n`. Invalid lights are
+/// skipped with a warning (the renderer adds a default light if none is left).
+fn light(src: &Source, l: usize, n: usize, world: Mat4, warnings: &mut Vec<SceneWarning>) -> Result<Option<Light>, SceneError> {
+    use json::extensions::scene::khr_lights_punctual::Type;
+    let ptr = format!("/extensions/KHR_lights_punctual/lights/{l}");
+    let lights = src.root.extensions.as_ref().and_then(|e| e.khr_lights_punctual.as_ref()).map_or(&[][..], |k| &k.lights[..]);
+    let Some(json) = lights.get(l) else {
+        return Err(src.err(format!("/nodes/{n}/extensions/KHR_lights_punctual/light"), format!("light {l} does not exist")));
+    };
+    let range = json.range.filter(|r| r.is_finite() && *r > 0.0);
+    let point = LightKind::Point { position: world.w_axis.truncate(), range };
+    let direction = world.transform_vector3(Vec3::NEG_Z).normalize_or_zero();
+    let kind = if json.color.iter().any(|c| !c.is_finite() || *c < 0.0) || !json.intensity.is_finite() || json.intensity < 0.0 {
+        Err(format!("colour {:?} or intensity {} is negative or not finite", json.color, json.intensity))
+    } else {
+        match json.type_ {
+            Checked::Valid(Type::Directional) if direction == Vec3::ZERO => Err("directional light's node has zero scale".to_string()),
+            Checked::Valid(Type::Directional) => Ok(LightKind::Directional { direction }),
+            Checked::Valid(Type::Point) => Ok(point),
+            Checked::Valid(Type::Spot) => {
+                super::warn(warnings, &src.file, &ptr, "spot lights are drawn as point lights");
+                Ok(point)
+            }
+            Checked::Invalid => Err("unknown light type".to_string()),
+        }
+    };
+    let kind = match kind {
+        Ok(k) => k,
+        Err(why) => {
+            super::warn(warnings, &src.file, &ptr, format!("{why}; light ignored"));
+            return Ok(None);
+        }
+    };
+    Ok(Some(Light { kind, color: Vec3::from(json.color), intensity: json.intensity }))
+}

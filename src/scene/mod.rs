@@ -1,0 +1,347 @@
+//! Plain CPU scene data: what the renderer draws, with no Vulkan in sight.
+//!
+//! Why this seam exists: loading, validation, transform flattening, camera
+//! framing and animation sampling are all testable without a device, and the
+//! GPU side (`crate::gpu`, `crate::passes`) consumes only these types. This
+//! module must never import `ash`.
+//!
+//! Conventions (shared with the shaders):
+//! - World space is glTF's: right-handed, +Y up, metres.
+//! - Every mesh is triangle-list with `u32` indices after loading; the loader
+//!   widens u8/u16 and synthesises indices for non-indexed primitives.
+//! - Transforms are flattened to world matrices at load. A negative
+//!   determinant is recorded in [`Instance::mirrored`] so the pipeline can flip
+//!   its front face instead of rewriting shared index buffers.
+
+pub mod batch;
+pub mod builtin;
+pub mod camera;
+pub mod error;
+pub mod gltf_load;
+pub mod shapes;
+pub mod textures;
+pub mod validate;
+
+pub use camera::{Camera, Projection};
+pub use error::{SceneError, SceneWarning};
+
+use glam::{Mat4, Vec3};
+
+/// One interleaved vertex, exactly as uploaded (64 bytes, std430-compatible).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Vertex {
+    pub position: [f32; 3],
+    pub normal: [f32; 3],
+    pub uv: [f32; 2],
+    /// xyz tangent, w = bitangent sign (glTF convention). Zero when the mesh
+    /// has no tangents and no normal map needs them.
+    pub tangent: [f32; 4],
+    /// Linear vertex colour (COLOR_0), white when absent.
+    pub color: [f32; 4],
+}
+
+impl Vertex {
+    pub const SIZE: usize = std::mem::size_of::<Vertex>();
+
+    /// The raw bytes of a vertex slice, for upload.
+    pub fn as_bytes(vertices: &[Vertex]) -> &[u8] {
+        // SAFETY: Vertex is repr(C), made only of f32 fields with no padding
+        // (16 × 4 bytes), so every byte is initialised and any alignment of u8
+        // is satisfied; the length is exactly the slice's size in bytes.
+        unsafe { std::slice::from_raw_parts(vertices.as_ptr().cast::<u8>(), std::mem::size_of_val(vertices)) }
+    }
+}
+
+/// A triangle list with one material: a glTF primitive.
+#[derive(Clone, Debug, Default)]
+pub struct Mesh {
+    pub name: String,
+    pub vertices: Vec<Vertex>,
+    /// Triangle list, always u32, every index < vertices.len() (checked at load).
+    pub indices: Vec<u32>,
+    /// Index into [`Scene::materials`].
+    pub material: usize,
+    /// Object-space bounds of the vertices.
+    pub bounds: Aabb,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum AlphaMode {
+    #[default]
+    Opaque,
+    Mask,
+    Blend,
+}
+
+/// A reference from a material slot to a texture, with the UV set it reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TextureRef {
+    /// Index into [`Scene::textures`].
+    pub texture: usize,
+    /// TEXCOORD_n; only 0 is rendered, others are reported as a warning.
+    pub tex_coord: u32,
+}
+
+/// glTF metallic-roughness material, factors in linear space.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    pub name: String,
+    pub base_color_factor: [f32; 4],
+    pub base_color_texture: Option<TextureRef>,
+    pub metallic_factor: f32,
+    pub roughness_factor: f32,
+    /// B = metallic, G = roughness (glTF).
+    pub metallic_roughness_texture: Option<TextureRef>,
+    pub normal_texture: Option<TextureRef>,
+    pub normal_scale: f32,
+    pub occlusion_texture: Option<TextureRef>,
+    pub occlusion_strength: f32,
+    pub emissive_factor: [f32; 3],
+    pub emissive_texture: Option<TextureRef>,
+    pub alpha_mode: AlphaMode,
+    pub alpha_cutoff: f32,
+    pub double_sided: bool,
+    /// `extras.refllab.reflection` (0..1): scales reflectivity, like ReflLab's
+    /// `_ReflAmount`. `None` when absent.
+    pub reflection: Option<f32>,
+}
+
+impl Default for Material {
+    /// The glTF default material (spec §3.9.6).
+    fn default() -> Self {
+        Self {
+            name: "default".into(),
+            base_color_factor: [1.0; 4],
+            base_color_texture: None,
+            metallic_factor: 1.0,
+            roughness_factor: 1.0,
+            metallic_roughness_texture: None,
+            normal_texture: None,
+            normal_scale: 1.0,
+            occlusion_texture: None,
+            occlusion_strength: 1.0,
+            emissive_factor: [0.0; 3],
+            emissive_texture: None,
+            alpha_mode: AlphaMode::Opaque,
+            alpha_cutoff: 0.5,
+            double_sided: false,
+            reflection: None,
+        }
+    }
+}
+
+/// How texels are interpreted: base colour and emissive are sRGB-encoded,
+/// everything else (normals, metallic-roughness, occlusion) is linear data.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ColorSpace {
+    Srgb,
+    Linear,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum Filter {
+    Nearest,
+    #[default]
+    Linear,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum Wrap {
+    #[default]
+    Repeat,
+    MirroredRepeat,
+    ClampToEdge,
+}
+
+/// Sampler state in renderer terms (glTF sampler, defaults filled in).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct SamplerDesc {
+    pub mag: Filter,
+    pub min: Filter,
+    /// Filter between mips; `None` means no mipmapping (glTF NEAREST/LINEAR min filter).
+    pub mipmap: Option<Filter>,
+    pub wrap_u: Wrap,
+    pub wrap_v: Wrap,
+}
+
+impl Default for SamplerDesc {
+    fn default() -> Self {
+        Self { mag: Filter::Linear, min: Filter::Linear, mipmap: Some(Filter::Linear), wrap_u: Wrap::Repeat, wrap_v: Wrap::Repeat }
+    }
+}
+
+/// A decoded image, always RGBA8 after loading.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    pub name: String,
+    pub width: u32,
+    pub height: u32,
+    /// width × height × 4 bytes, rows top to bottom.
+    pub rgba8: Vec<u8>,
+}
+
+/// An image as one material slot uses it: colour space and sampler fixed.
+/// One glTF image used as both sRGB and linear data becomes two textures
+/// sharing [`Texture::image`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Texture {
+    /// Index into [`Scene::images`].
+    pub image: usize,
+    pub color_space: ColorSpace,
+    pub sampler: SamplerDesc,
+}
+
+/// Procedural motion for dynamic objects, evaluated at a time in seconds.
+/// Deterministic, so golden images of frame N are reproducible.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Motion {
+    /// Spin about +Y at `speed` rad/s while bobbing `amplitude` metres at `bob_hz`,
+    /// applied before the instance's rest transform.
+    SpinBob { speed: f32, amplitude: f32, bob_hz: f32 },
+}
+
+impl Motion {
+    /// The local animation matrix at time `t` seconds.
+    pub fn at(&self, t: f32) -> Mat4 {
+        match *self {
+            Motion::SpinBob { speed, amplitude, bob_hz } => {
+                let y = amplitude * (t * bob_hz * std::f32::consts::TAU).sin();
+                Mat4::from_translation(Vec3::new(0.0, y, 0.0)) * Mat4::from_rotation_y(speed * t)
+            }
+        }
+    }
+}
+
+/// One drawn mesh: a glTF node × primitive, transform flattened.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Instance {
+    /// Index into [`Scene::meshes`].
+    pub mesh: usize,
+    /// Object-to-world at rest.
+    pub world: Mat4,
+    /// det(world) < 0: the winding is flipped, so the pipeline's front face is too.
+    pub mirrored: bool,
+    /// Dynamic objects move at run time and are left out of any static bake.
+    pub motion: Option<Motion>,
+    /// The glTF node it came from (for messages), e.g. `/nodes/3`.
+    pub node: String,
+}
+
+impl Instance {
+    /// Object-to-world at time `t`.
+    pub fn world_at(&self, t: f32) -> Mat4 {
+        match &self.motion {
+            Some(m) => self.world * m.at(t),
+            None => self.world,
+        }
+    }
+
+    pub fn is_dynamic(&self) -> bool {
+        self.motion.is_some()
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightKind {
+    /// Light travels along `direction`.
+    Directional {
+        direction: Vec3,
+    },
+    Point {
+        position: Vec3,
+        range: Option<f32>,
+    },
+}
+
+/// A punctual light (KHR_lights_punctual semantics: intensity in lux for
+/// directional, candela for point).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Light {
+    pub kind: LightKind,
+    pub color: Vec3,
+    pub intensity: f32,
+}
+
+/// Axis-aligned bounding box. `Aabb::EMPTY` has min > max and grows by union.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aabb {
+    pub min: Vec3,
+    pub max: Vec3,
+}
+
+impl Default for Aabb {
+    fn default() -> Self {
+        Self::EMPTY
+    }
+}
+
+impl Aabb {
+    pub const EMPTY: Aabb = Aabb { min: Vec3::splat(f32::INFINITY), max: Vec3::splat(f32::NEG_INFINITY) };
+
+    pub fn from_points(points: impl IntoIterator<Item = Vec3>) -> Self {
+        points.into_iter().fold(Self::EMPTY, |b, p| b.grow(p))
+    }
+    pub fn grow(self, p: Vec3) -> Self {
+        Self { min: self.min.min(p), max: self.max.max(p) }
+    }
+    pub fn union(self, o: Aabb) -> Self {
+        Self { min: self.min.min(o.min), max: self.max.max(o.max) }
+    }
+    pub fn is_empty(&self) -> bool {
+        self.min.x > self.max.x || self.min.y > self.max.y || self.min.z > self.max.z
+    }
+    pub fn center(&self) -> Vec3 {
+        (self.min + self.max) * 0.5
+    }
+    pub fn extent(&self) -> Vec3 {
+        self.max - self.min
+    }
+    /// The bounds of this box after an affine transform (all 8 corners).
+    pub fn transformed(&self, m: Mat4) -> Aabb {
+        if self.is_empty() {
+            return *self;
+        }
+        let (a, b) = (self.min, self.max);
+        Aabb::from_points((0..8).map(|i| {
+            let c = Vec3::new(if i & 1 == 0 { a.x } else { b.x }, if i & 2 == 0 { a.y } else { b.y }, if i & 4 == 0 { a.z } else { b.z });
+            m.transform_point3(c)
+        }))
+    }
+}
+
+/// A whole scene, ready for upload.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Where it came from: a path, or `builtin:room`.
+    pub source: String,
+    pub meshes: Vec<Mesh>,
+    pub materials: Vec<Material>,
+    pub images: Vec<Image>,
+    pub textures: Vec<Texture>,
+    pub instances: Vec<Instance>,
+    pub lights: Vec<Light>,
+    pub camera: Camera,
+    /// Non-fatal problems found while loading (unknown extensions, unused objects...).
+    pub warnings: Vec<SceneWarning>,
+}
+
+impl Scene {
+    /// World-space bounds of every instance at rest.
+    pub fn bounds(&self) -> Aabb {
+        self.bounds_where(|_| true)
+    }
+
+    /// World-space bounds of static (non-moving) instances: what a probe bake sees.
+    pub fn static_bounds(&self) -> Aabb {
+        self.bounds_where(|i| !i.is_dynamic())
+    }
+
+    fn bounds_where(&self, keep: impl Fn(&Instance) -> bool) -> Aabb {
+        self.instances.iter().filter(|i| keep(i)).fold(Aabb::EMPTY, |b, i| b.union(self.meshes[i.mesh].bounds.transformed(i.world)))
+    }
+
+    pub fn has_dynamic(&self) -> bool {
+        self.instances.iter().any(Instance::is_dynamic)
+    }
+}

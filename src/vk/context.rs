@@ -1,0 +1,419 @@
+//! Instance, physical-device choice, logical device and queue.
+//!
+//! Decisions recorded here:
+//! - **Vulkan 1.1 is the baseline** (Mali-G52/G76-class Android devices).
+//!   Nothing newer is required; the main path uses VkRenderPass objects.
+//! - **Device ranking** is discrete > integrated > virtual > CPU > other, so a
+//!   machine with a GPU never silently benchmarks lavapipe. `--device` takes
+//!   an index into `refllab devices` or a case-insensitive name substring.
+//! - **One graphics queue.** Uploads at load use it too; the frame loop never
+//!   waits for the queue or device to go idle (fences only).
+//! - **Validation** is opt-in (`--validate`): VkValidationFeaturesEXT turns on
+//!   best practices and synchronisation validation. Arm's vendor checks have
+//!   no VkValidationFeatureEnableEXT value, so the CLI also sets
+//!   `VK_LAYER_ENABLES` before any thread exists (see `main.rs`).
+
+use std::ffi::{CStr, CString, c_char};
+use std::sync::Arc;
+
+use ash::vk;
+
+use super::debug::{self, DebugLog};
+use super::error::{Check, GpuError};
+
+const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
+
+/// How to create the context.
+#[derive(Clone, Debug, Default)]
+pub struct ContextOptions {
+    pub validation: bool,
+    /// `--device NAME|INDEX`.
+    pub device: Option<String>,
+}
+
+/// A physical device as `refllab devices` shows it.
+#[derive(Clone, Debug)]
+pub struct DeviceInfo {
+    pub index: usize,
+    pub name: String,
+    pub kind: &'static str,
+    pub api_version: String,
+    pub driver_version: String,
+    pub driver_name: String,
+    pub timestamp_period_ns: f32,
+    pub memory_types: Vec<String>,
+    pub has_lazily_allocated: bool,
+    pub has_graphics: bool,
+}
+
+pub struct Context {
+    // Field order is not drop order: Drop below destroys explicitly.
+    pub(crate) entry: ash::Entry,
+    pub(crate) instance: ash::Instance,
+    debug_utils: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    pub(crate) debug_device: Option<ash::ext::debug_utils::Device>,
+    pub(crate) physical: vk::PhysicalDevice,
+    pub(crate) device: ash::Device,
+    pub(crate) queue: vk::Queue,
+    pub(crate) queue_family: u32,
+    pub(crate) props: vk::PhysicalDeviceProperties,
+    pub(crate) memory_props: vk::PhysicalDeviceMemoryProperties,
+    pub(crate) timestamps: bool,
+    pub info: DeviceInfo,
+    log: Arc<DebugLog>,
+}
+
+fn load_entry() -> Result<ash::Entry, GpuError> {
+    // SAFETY: loading the system Vulkan loader runs its initialisers; we load
+    // it once per context and keep the Entry alive as long as anything made
+    // from it (the Context owns both).
+    unsafe { ash::Entry::load() }.map_err(|e| GpuError::NoLoader {
+        looked_for: if cfg!(target_os = "android") { "libvulkan.so" } else { "libvulkan.so.1" },
+        reason: e.to_string(),
+    })
+}
+
+fn version_string(v: u32) -> String {
+    format!("{}.{}.{}", vk::api_version_major(v), vk::api_version_minor(v), vk::api_version_patch(v))
+}
+
+fn kind_rank(t: vk::PhysicalDeviceType) -> (u32, &'static str) {
+    match t {
+        vk::PhysicalDeviceType::DISCRETE_GPU => (0, "discrete"),
+        vk::PhysicalDeviceType::INTEGRATED_GPU => (1, "integrated"),
+        vk::PhysicalDeviceType::VIRTUAL_GPU => (2, "virtual"),
+        vk::PhysicalDeviceType::CPU => (3, "cpu"),
+        _ => (4, "other"),
+    }
+}
+
+fn describe(instance: &ash::Instance, index: usize, pd: vk::PhysicalDevice) -> DeviceInfo {
+    // SAFETY: pd was returned by enumerate_physical_devices on this instance.
+    let (props, mem, families) = unsafe {
+        (
+            instance.get_physical_device_properties(pd),
+            instance.get_physical_device_memory_properties(pd),
+            instance.get_physical_device_queue_family_properties(pd),
+        )
+    };
+    let mut driver = vk::PhysicalDeviceDriverProperties::default();
+    if props.api_version >= vk::API_VERSION_1_2 {
+        let mut p2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
+        // SAFETY: 1.2 devices support VkPhysicalDeviceDriverProperties in the chain.
+        unsafe { instance.get_physical_device_properties2(pd, &mut p2) };
+    }
+    let driver_name = driver.driver_name_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let driver_info = driver.driver_info_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let memory_types: Vec<String> = mem.memory_types[..mem.memory_type_count as usize]
+        .iter()
+        .map(|t| format!("heap {} {:?}", t.heap_index, t.property_flags))
+        .collect();
+    let has_lazy = mem.memory_types[..mem.memory_type_count as usize]
+        .iter()
+        .any(|t| t.property_flags.contains(vk::MemoryPropertyFlags::LAZILY_ALLOCATED));
+    DeviceInfo {
+        index,
+        name: props.device_name_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+        kind: kind_rank(props.device_type).1,
+        api_version: version_string(props.api_version),
+        driver_version: if driver_info.is_empty() {
+            format!("{:#x}", props.driver_version)
+        } else {
+            format!("{:#x} ({driver_info})", props.driver_version)
+        },
+        driver_name,
+        timestamp_period_ns: props.limits.timestamp_period,
+        memory_types,
+        has_lazily_allocated: has_lazy,
+        has_graphics: families.iter().any(|f| f.queue_flags.contains(vk::QueueFlags::GRAPHICS)),
+    }
+}
+
+/// Choose among `infos` (parallel to the physical devices): `--device` first,
+/// else the best-ranked device with a graphics queue.
+pub fn choose_device(infos: &[DeviceInfo], ranks: &[u32], wanted: Option<&str>) -> Result<usize, GpuError> {
+    let usable: Vec<usize> = (0..infos.len()).filter(|&i| infos[i].has_graphics).collect();
+    if usable.is_empty() {
+        return Err(GpuError::NoDevice);
+    }
+    if let Some(w) = wanted {
+        let found = match w.parse::<usize>() {
+            Ok(i) => usable.iter().copied().find(|&u| infos[u].index == i),
+            Err(_) => usable.iter().copied().find(|&u| infos[u].name.to_lowercase().contains(&w.to_lowercase())),
+        };
+        return found.ok_or_else(|| GpuError::DeviceNotFound {
+            wanted: w.into(),
+            available: infos.iter().map(|d| format!("[{}] {}", d.index, d.name)).collect::<Vec<_>>().join(", "),
+        });
+    }
+    usable.iter().copied().min_by_key(|&i| (ranks[i], i)).ok_or(GpuError::NoDevice)
+}
+
+fn create_instance(entry: &ash::Entry, validation: bool) -> Result<(ash::Instance, bool), GpuError> {
+    // SAFETY: plain enumeration calls on a loaded entry.
+    let (layers, exts) = unsafe {
+        (
+            entry.enumerate_instance_layer_properties().check("vkEnumerateInstanceLayerProperties", || "instance layers".into())?,
+            entry
+                .enumerate_instance_extension_properties(None)
+                .check("vkEnumerateInstanceExtensionProperties", || "instance extensions".into())?,
+        )
+    };
+    let has_ext = |n: &CStr| exts.iter().any(|e| e.extension_name_as_c_str() == Ok(n));
+    let has_debug = has_ext(ash::ext::debug_utils::NAME);
+    let mut ext_names: Vec<*const c_char> = Vec::new();
+    if has_debug {
+        ext_names.push(ash::ext::debug_utils::NAME.as_ptr());
+    }
+    let mut layer_names: Vec<*const c_char> = Vec::new();
+    if validation {
+        if !layers.iter().any(|l| l.layer_name_as_c_str() == Ok(VALIDATION_LAYER)) {
+            return Err(GpuError::NoValidationLayer);
+        }
+        layer_names.push(VALIDATION_LAYER.as_ptr());
+    }
+    let app = vk::ApplicationInfo::default().application_name(c"refllab").engine_name(c"refllab").api_version(vk::API_VERSION_1_1);
+    let enables = [vk::ValidationFeatureEnableEXT::BEST_PRACTICES, vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
+    let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
+    let mut info =
+        vk::InstanceCreateInfo::default().application_info(&app).enabled_extension_names(&ext_names).enabled_layer_names(&layer_names);
+    if validation {
+        info = info.push_next(&mut features);
+    }
+    // SAFETY: every pointer in `info` refers to locals that outlive the call.
+    let instance = unsafe { entry.create_instance(&info, None) }.check("vkCreateInstance", || "the instance".into())?;
+    Ok((instance, has_debug))
+}
+
+impl Context {
+    /// Every physical device, for `refllab devices`.
+    pub fn list_devices() -> Result<Vec<DeviceInfo>, GpuError> {
+        let entry = load_entry()?;
+        let (instance, _) = create_instance(&entry, false)?;
+        // SAFETY: the instance is valid; it is destroyed below after use.
+        let pds = unsafe { instance.enumerate_physical_devices() }.check("vkEnumeratePhysicalDevices", || "devices".into());
+        let infos = pds.map(|pds| pds.iter().enumerate().map(|(i, &pd)| describe(&instance, i, pd)).collect());
+        // SAFETY: nothing made from the instance is alive.
+        unsafe { instance.destroy_instance(None) };
+        infos
+    }
+
+    pub fn new(opts: &ContextOptions) -> Result<Context, GpuError> {
+        let entry = load_entry()?;
+        let (instance, has_debug) = create_instance(&entry, opts.validation)?;
+        // From here on, failures must destroy the instance: do the rest in a
+        // closure and clean up on error.
+        let log = Arc::new(DebugLog::default());
+        let mut debug_utils = None;
+        if has_debug {
+            let loader = ash::ext::debug_utils::Instance::new(&entry, &instance);
+            let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
+                .message_severity(
+                    vk::DebugUtilsMessageSeverityFlagsEXT::ERROR
+                        | vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
+                        | vk::DebugUtilsMessageSeverityFlagsEXT::INFO,
+                )
+                .message_type(
+                    vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
+                        | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
+                        | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
+                )
+                .pfn_user_callback(Some(debug::callback))
+                .user_data(Arc::as_ptr(&log) as *mut _);
+            // SAFETY: the callback's user data is the Arc'd DebugLog, which the
+            // Context keeps until after destroying the messenger.
+            match unsafe { loader.create_debug_utils_messenger(&info, None) } {
+                Ok(m) => debug_utils = Some((loader, m)),
+                Err(e) => log::warn!("debug messenger unavailable: {e}"),
+            }
+        }
+        let result = Self::with_instance(&instance, opts);
+        match result {
+            Ok((physical, device, queue_family, info, props, memory_props, timestamps)) => {
+                let debug_device = debug_utils.as_ref().map(|_| ash::ext::debug_utils::Device::new(&instance, &device));
+                // SAFETY: queue family and index 0 were requested at device creation.
+                let queue = unsafe { device.get_device_queue(queue_family, 0) };
+                let ctx = Context {
+                    entry,
+                    instance,
+                    debug_utils,
+                    debug_device,
+                    physical,
+                    device,
+                    queue,
+                    queue_family,
+                    props,
+                    memory_props,
+                    timestamps,
+                    info,
+                    log,
+                };
+                ctx.set_name(ctx.queue, "graphics queue");
+                Ok(ctx)
+            }
+            Err(e) => {
+                // SAFETY: creation failed; only the messenger and instance exist.
+                unsafe {
+                    if let Some((loader, m)) = debug_utils {
+                        loader.destroy_debug_utils_messenger(m, None);
+                    }
+                    instance.destroy_instance(None);
+                }
+                Err(e)
+            }
+        }
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn with_instance(
+        instance: &ash::Instance,
+        opts: &ContextOptions,
+    ) -> Result<
+        (vk::PhysicalDevice, ash::Device, u32, DeviceInfo, vk::PhysicalDeviceProperties, vk::PhysicalDeviceMemoryProperties, bool),
+        GpuError,
+    > {
+        // SAFETY: valid instance.
+        let pds = unsafe { instance.enumerate_physical_devices() }.check("vkEnumeratePhysicalDevices", || "devices".into())?;
+        let infos: Vec<DeviceInfo> = pds.iter().enumerate().map(|(i, &pd)| describe(instance, i, pd)).collect();
+        let ranks: Vec<u32> = pds
+            .iter()
+            // SAFETY: pd comes from this instance.
+            .map(|&pd| kind_rank(unsafe { instance.get_physical_device_properties(pd) }.device_type).0)
+            .collect();
+        let chosen = choose_device(&infos, &ranks, opts.device.as_deref())?;
+        let physical = pds[chosen];
+        let info = infos[chosen].clone();
+        // SAFETY: physical is a device of this instance.
+        let (props, memory_props, families) = unsafe {
+            (
+                instance.get_physical_device_properties(physical),
+                instance.get_physical_device_memory_properties(physical),
+                instance.get_physical_device_queue_family_properties(physical),
+            )
+        };
+        let queue_family = families.iter().position(|f| f.queue_flags.contains(vk::QueueFlags::GRAPHICS)).ok_or(GpuError::NoDevice)? as u32;
+        let timestamps = families[queue_family as usize].timestamp_valid_bits > 0 && props.limits.timestamp_period > 0.0;
+        let priorities = [1.0f32];
+        let queues = [vk::DeviceQueueCreateInfo::default().queue_family_index(queue_family).queue_priorities(&priorities)];
+        // No optional features: robustBufferAccess stays off (Arm flags it as a
+        // cost; the loader validates every index before upload instead). The
+        // query is still made, as best practices expect, and logged.
+        // SAFETY: physical is a device of this instance.
+        let available = unsafe { instance.get_physical_device_features(physical) };
+        log::debug!(
+            "device features: robustBufferAccess {}, samplerAnisotropy {}",
+            available.robust_buffer_access,
+            available.sampler_anisotropy
+        );
+        let features = vk::PhysicalDeviceFeatures::default();
+        let info_ci = vk::DeviceCreateInfo::default().queue_create_infos(&queues).enabled_features(&features);
+        // SAFETY: the create info points at locals alive for the call.
+        let device = unsafe { instance.create_device(physical, &info_ci, None) }.check("vkCreateDevice", || info.name.clone())?;
+        log::info!("device: {} ({}, Vulkan {}, driver {})", info.name, info.kind, info.api_version, info.driver_version);
+        Ok((physical, device, queue_family, info, props, memory_props, timestamps))
+    }
+
+    /// The messages the validation layer and driver reported.
+    pub fn debug_log(&self) -> &DebugLog {
+        &self.log
+    }
+
+    pub fn limits(&self) -> &vk::PhysicalDeviceLimits {
+        &self.props.limits
+    }
+
+    /// Give an object a debug name (shows in RenderDoc and validation messages).
+    pub(crate) fn set_name<H: vk::Handle>(&self, handle: H, name: &str) {
+        let Some(du) = &self.debug_device else { return };
+        let Ok(name) = CString::new(name) else { return };
+        let info = vk::DebugUtilsObjectNameInfoEXT::default().object_handle(handle).object_name(&name);
+        // SAFETY: the handle belongs to this device and the name outlives the call.
+        let _ = unsafe { du.set_debug_utils_object_name(&info) };
+    }
+
+    /// Open a labelled region in a command buffer (a pass, in a capture).
+    pub(crate) fn begin_label(&self, cmd: vk::CommandBuffer, name: &str) {
+        let Some(du) = &self.debug_device else { return };
+        let Ok(name) = CString::new(name) else { return };
+        let label = vk::DebugUtilsLabelEXT::default().label_name(&name);
+        // SAFETY: cmd is in the recording state (callers only label while recording).
+        unsafe { du.cmd_begin_debug_utils_label(cmd, &label) };
+    }
+
+    pub(crate) fn end_label(&self, cmd: vk::CommandBuffer) {
+        let Some(du) = &self.debug_device else { return };
+        // SAFETY: paired with begin_label on the same recording command buffer.
+        unsafe { du.cmd_end_debug_utils_label(cmd) };
+    }
+
+    /// A memory type index with `flags`, among `type_bits`.
+    pub(crate) fn memory_type(&self, type_bits: u32, flags: vk::MemoryPropertyFlags) -> Option<u32> {
+        (0..self.memory_props.memory_type_count)
+            .find(|&i| type_bits & (1 << i) != 0 && self.memory_props.memory_types[i as usize].property_flags.contains(flags))
+    }
+
+    pub(crate) fn format_supports(&self, format: vk::Format, features: vk::FormatFeatureFlags) -> bool {
+        // SAFETY: physical device of this instance.
+        let p = unsafe { self.instance.get_physical_device_format_properties(self.physical, format) };
+        p.optimal_tiling_features.contains(features)
+    }
+}
+
+impl Drop for Context {
+    fn drop(&mut self) {
+        // SAFETY: owners of device objects (renderers) are dropped before the
+        // Context (they borrow it); wait so no queue work is in flight, then
+        // destroy in reverse creation order. Not in the frame loop.
+        unsafe {
+            let _ = self.device.device_wait_idle();
+            self.device.destroy_device(None);
+            if let Some((loader, m)) = self.debug_utils.take() {
+                loader.destroy_debug_utils_messenger(m, None);
+            }
+            self.instance.destroy_instance(None);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn info(index: usize, name: &str, kind: &'static str) -> DeviceInfo {
+        DeviceInfo {
+            index,
+            name: name.into(),
+            kind,
+            api_version: "1.3.0".into(),
+            driver_version: String::new(),
+            driver_name: String::new(),
+            timestamp_period_ns: 1.0,
+            memory_types: vec![],
+            has_lazily_allocated: false,
+            has_graphics: true,
+        }
+    }
+
+    #[test]
+    fn ranking_prefers_discrete_then_integrated_then_cpu() {
+        let infos = [info(0, "llvmpipe", "cpu"), info(1, "Mali-G76", "integrated"), info(2, "H100", "discrete")];
+        assert_eq!(choose_device(&infos, &[3, 1, 0], None).ok(), Some(2));
+        assert_eq!(choose_device(&infos[..2], &[3, 1], None).ok(), Some(1));
+    }
+
+    #[test]
+    fn device_override_by_index_or_name() {
+        let infos = [info(0, "llvmpipe (LLVM 15)", "cpu"), info(1, "NVIDIA H100", "discrete")];
+        assert_eq!(choose_device(&infos, &[3, 0], Some("0")).ok(), Some(0));
+        assert_eq!(choose_device(&infos, &[3, 0], Some("LLVMpipe")).ok(), Some(0));
+        let err = choose_device(&infos, &[3, 0], Some("mali")).unwrap_err();
+        assert!(err.to_string().contains("[1] NVIDIA H100"), "{err}");
+    }
+
+    #[test]
+    fn no_graphics_queue_is_no_device() {
+        let mut d = info(0, "compute-only", "discrete");
+        d.has_graphics = false;
+        assert!(matches!(choose_device(&[d], &[0], None), Err(GpuError::NoDevice)));
+    }
+}

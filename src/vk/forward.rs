@@ -1,0 +1,658 @@
+//! The forward renderer: owns the GPU side of one scene at one size and
+//! records the forward pass every frame.
+//!
+//! Per frame: wait for the slot's fence (the frame two back), free what the
+//! deletion queue says is safe, read that slot's timestamps, write the slot's
+//! uniform buffer, record, submit. Timestamps sit only at the render-pass
+//! boundary (a timestamp inside a pass splits a tiler's binning, and forces
+//! a flush on lavapipe). The readback copy is recorded only into the last
+//! frame.
+
+use std::collections::HashMap;
+use std::ffi::CStr;
+use std::time::Instant;
+
+use ash::vk;
+use glam::{Mat4, Vec3};
+use gpu_allocator::MemoryLocation;
+use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+
+use super::context::Context;
+use super::error::{Check, GpuError};
+use super::frame::{self, DeletionQueue, FRAMES_IN_FLIGHT, FrameSlot};
+use super::pipeline::{self, PipelineDesc};
+use super::renderpass::create_render_pass;
+use super::resources::{self, Buffer};
+use super::scene_gpu::GpuScene;
+use super::targets::{self, Targets, pick_format};
+use crate::passes::desc::{Consumer, Format, RenderPassDesc};
+use crate::passes::forward::{AlphaKey, Draw, ForwardAttachments, ForwardConfig, PipelineKey, draw_list, forward_pass};
+use crate::render::{FrameStats, RenderOutput, RenderSettings};
+use crate::scene::{LightKind, Scene};
+use crate::shaders;
+
+/// std140 `Frame` of mesh.wgsl.
+const FRAME_UBO_SIZE: u64 = 64 + 16 + 16 + 16 + 4 * 32;
+const MAX_LIGHTS: usize = 4;
+
+enum Garbage {
+    Buffer(Buffer),
+}
+
+pub struct ForwardRenderer<'c> {
+    ctx: &'c Context,
+    alloc: Option<Allocator>,
+    scene: Option<GpuScene>,
+    /// The pass every frame uses.
+    pub desc: RenderPassDesc,
+    /// The same pass with the HDR colour stored, used only for the frame that
+    /// is read back (`--hdr-out`, `--validate`), so earlier frames never pay
+    /// for a store that nothing reads. Render passes that differ only in store
+    /// ops are compatible, so pipelines and the framebuffer are shared.
+    pub readback_desc: Option<RenderPassDesc>,
+    idx: ForwardAttachments,
+    config: ForwardConfig,
+    render_pass: vk::RenderPass,
+    readback_pass: Option<vk::RenderPass>,
+    targets: Option<Targets>,
+    modules: Vec<vk::ShaderModule>,
+    frame_layout: vk::DescriptorSetLayout,
+    tonemap_layout: vk::DescriptorSetLayout,
+    mesh_pl: vk::PipelineLayout,
+    tonemap_pl: vk::PipelineLayout,
+    pipelines: HashMap<PipelineKey, vk::Pipeline>,
+    tonemap_pipeline: vk::Pipeline,
+    pool: vk::DescriptorPool,
+    frame_sets: Vec<vk::DescriptorSet>,
+    tonemap_set: vk::DescriptorSet,
+    frame_ubos: Vec<Buffer>,
+    slots: Vec<FrameSlot>,
+    queries: Vec<vk::QueryPool>,
+    garbage: DeletionQueue<Garbage>,
+    frame: u64,
+    settings: RenderSettings,
+}
+
+fn main_name(name: &str) -> Result<&'static CStr, GpuError> {
+    Ok(match name {
+        "vs_main" => c"vs_main",
+        "fs_main" => c"fs_main",
+        "vs_fullscreen" => c"vs_fullscreen",
+        "fs_tonemap" => c"fs_tonemap",
+        other => return Err(GpuError::Unsupported(format!("unknown entry point {other}"))),
+    })
+}
+
+impl<'c> ForwardRenderer<'c> {
+    pub fn new(ctx: &'c Context, scene: &Scene, settings: &RenderSettings) -> Result<Self, GpuError> {
+        let mut alloc = Allocator::new(&AllocatorCreateDesc {
+            instance: ctx.instance.clone(),
+            device: ctx.device.clone(),
+            physical_device: ctx.physical,
+            debug_settings: Default::default(),
+            buffer_device_address: false,
+            allocation_sizes: Default::default(),
+        })?;
+        let hdr_features = vk::FormatFeatureFlags::COLOR_ATTACHMENT | vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND;
+        let hdr_format = pick_format(ctx, &[Format::B10G11R11Float, Format::Rgba16Float], hdr_features)
+            .ok_or_else(|| GpuError::Unsupported("no renderable HDR format (B10G11R11 or RGBA16F)".into()))?;
+        let depth_format =
+            pick_format(ctx, &[Format::Depth32Float, Format::Depth24S8, Format::Depth16], vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT)
+                .ok_or_else(|| GpuError::Unsupported("no depth format".into()))?;
+        let config = ForwardConfig {
+            msaa: settings.msaa,
+            hdr_format,
+            depth_format,
+            output_format: Format::Rgba8Srgb,
+            output_consumer: Consumer::Readback,
+            hdr_readback: settings.hdr_readback,
+        };
+        let (desc, idx) = forward_pass(&ForwardConfig { hdr_readback: false, ..config });
+        let readback_desc = config.hdr_readback.then(|| forward_pass(&config).0);
+        let gpu_scene = GpuScene::upload(ctx, &mut alloc, scene)?;
+        let extent = vk::Extent2D { width: settings.width, height: settings.height };
+        let render_pass = create_render_pass(ctx, &desc)?;
+        let readback_pass = readback_desc.as_ref().map(|d| create_render_pass(ctx, d)).transpose()?;
+        // Images are made for the readback variant when there is one: its HDR
+        // attachment needs TRANSFER_SRC, which excludes TRANSIENT usage.
+        let target_desc = readback_desc.as_ref().unwrap_or(&desc);
+        let targets = targets::create_targets(ctx, &mut alloc, target_desc, readback_pass.unwrap_or(render_pass), extent)?;
+
+        let vf = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
+        let frame_layout = pipeline::set_layout(ctx, "frame set layout", &[pipeline::binding(0, vk::DescriptorType::UNIFORM_BUFFER, vf)])?;
+        let tonemap_layout = pipeline::set_layout(
+            ctx,
+            "tonemap set layout",
+            &[pipeline::binding(0, vk::DescriptorType::INPUT_ATTACHMENT, vk::ShaderStageFlags::FRAGMENT)],
+        )?;
+        let mesh_pl = pipeline::pipeline_layout(
+            ctx,
+            "mesh pipeline layout",
+            &[frame_layout, gpu_scene.material_layout],
+            128,
+            vk::ShaderStageFlags::VERTEX,
+        )?;
+        let tonemap_pl = pipeline::pipeline_layout(ctx, "tonemap pipeline layout", &[tonemap_layout], 4, vk::ShaderStageFlags::FRAGMENT)?;
+
+        // Only the variants this scene's draws need.
+        let mut keys: Vec<PipelineKey> = draw_list(scene, 0.0).iter().map(|d| d.key).collect();
+        keys.sort();
+        keys.dedup();
+        let mut modules = Vec::new();
+        let mut variant_module: HashMap<AlphaKey, vk::ShaderModule> = HashMap::new();
+        let mut pipelines = HashMap::new();
+        for key in &keys {
+            let module = match variant_module.get(&key.alpha) {
+                Some(m) => *m,
+                None => {
+                    let spv = match key.alpha {
+                        AlphaKey::Opaque => shaders::MESH_OPAQUE,
+                        AlphaKey::Mask => shaders::MESH_MASK,
+                        AlphaKey::Blend => shaders::MESH_BLEND,
+                    };
+                    let m = pipeline::shader_module(ctx, &spv)?;
+                    modules.push(m);
+                    variant_module.insert(key.alpha, m);
+                    m
+                }
+            };
+            let name = format!(
+                "mesh {:?}{}{}",
+                key.alpha,
+                if key.double_sided { " double-sided" } else { "" },
+                if key.mirrored { " mirrored" } else { "" }
+            );
+            let p = pipeline::graphics_pipeline(
+                ctx,
+                &PipelineDesc {
+                    name: &name,
+                    layout: mesh_pl,
+                    render_pass,
+                    subpass: 0,
+                    vertex: (module, main_name("vs_main")?),
+                    fragment: (module, main_name("fs_main")?),
+                    samples: settings.msaa,
+                    mesh: Some(*key),
+                },
+            )?;
+            pipelines.insert(*key, p);
+        }
+        let tm = pipeline::shader_module(ctx, &shaders::TONEMAP)?;
+        modules.push(tm);
+        let tonemap_pipeline = pipeline::graphics_pipeline(
+            ctx,
+            &PipelineDesc {
+                name: "tonemap",
+                layout: tonemap_pl,
+                render_pass,
+                subpass: 1,
+                vertex: (tm, main_name("vs_fullscreen")?),
+                fragment: (tm, main_name("fs_tonemap")?),
+                samples: 1,
+                mesh: None,
+            },
+        )?;
+
+        // Descriptors: one frame set per slot, one tonemap set.
+        let sizes = [
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: FRAMES_IN_FLIGHT as u32 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::INPUT_ATTACHMENT, descriptor_count: 1 },
+        ];
+        let pi = vk::DescriptorPoolCreateInfo::default().max_sets(FRAMES_IN_FLIGHT as u32 + 1).pool_sizes(&sizes);
+        // SAFETY: valid device.
+        let pool = unsafe { ctx.device.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "frame".into())?;
+        let mut layouts = vec![frame_layout; FRAMES_IN_FLIGHT];
+        layouts.push(tonemap_layout);
+        let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
+        // SAFETY: the pool has room for exactly these sets.
+        let mut sets = unsafe { ctx.device.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "frame".into())?;
+        let tonemap_set = sets.pop().ok_or_else(|| GpuError::Unsupported("descriptor allocation returned too few sets".into()))?;
+        let frame_sets = sets;
+        let mut frame_ubos = Vec::new();
+        for (i, set) in frame_sets.iter().enumerate() {
+            let b = resources::create_buffer(
+                ctx,
+                &mut alloc,
+                &format!("frame {i} uniforms"),
+                FRAME_UBO_SIZE,
+                vk::BufferUsageFlags::UNIFORM_BUFFER,
+                MemoryLocation::CpuToGpu,
+            )?;
+            let info = [vk::DescriptorBufferInfo { buffer: b.raw, offset: 0, range: FRAME_UBO_SIZE }];
+            let w = vk::WriteDescriptorSet::default()
+                .dst_set(*set)
+                .dst_binding(0)
+                .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                .buffer_info(&info);
+            // SAFETY: the set is not yet used by any command buffer.
+            unsafe { ctx.device.update_descriptor_sets(&[w], &[]) };
+            ctx.set_name(*set, &format!("frame {i} set"));
+            frame_ubos.push(b);
+        }
+        let input = [vk::DescriptorImageInfo {
+            sampler: vk::Sampler::null(),
+            image_view: targets.images[idx.hdr_resolved].view,
+            image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+        }];
+        let w = vk::WriteDescriptorSet::default()
+            .dst_set(tonemap_set)
+            .dst_binding(0)
+            .descriptor_type(vk::DescriptorType::INPUT_ATTACHMENT)
+            .image_info(&input);
+        // SAFETY: as above.
+        unsafe { ctx.device.update_descriptor_sets(&[w], &[]) };
+        ctx.set_name(tonemap_set, "tonemap input set");
+
+        let slots = frame::create_slots(ctx)?;
+        let mut queries = Vec::new();
+        if ctx.timestamps {
+            for i in 0..FRAMES_IN_FLIGHT {
+                let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2);
+                // SAFETY: valid device.
+                let q =
+                    unsafe { ctx.device.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || format!("frame {i} timestamps"))?;
+                ctx.set_name(q, &format!("frame {i} timestamps"));
+                queries.push(q);
+            }
+        } else {
+            log::warn!("the graphics queue has no timestamps: reporting CPU times only");
+        }
+        log::info!(
+            "forward pass: {}×{} msaa {} hdr {:?} depth {:?}, {} pipeline variant(s)",
+            extent.width,
+            extent.height,
+            settings.msaa,
+            hdr_format,
+            depth_format,
+            pipelines.len()
+        );
+        Ok(Self {
+            ctx,
+            alloc: Some(alloc),
+            scene: Some(gpu_scene),
+            desc,
+            readback_desc,
+            idx,
+            config,
+            render_pass,
+            readback_pass,
+            targets: Some(targets),
+            modules,
+            frame_layout,
+            tonemap_layout,
+            mesh_pl,
+            tonemap_pl,
+            pipelines,
+            tonemap_pipeline,
+            pool,
+            frame_sets,
+            tonemap_set,
+            frame_ubos,
+            slots,
+            queries,
+            garbage: DeletionQueue::default(),
+            frame: 0,
+            settings: settings.clone(),
+        })
+    }
+
+    pub fn config(&self) -> &ForwardConfig {
+        &self.config
+    }
+
+    fn write_frame_uniforms(&mut self, slot: usize, scene: &Scene, t: f32) -> Result<(), GpuError> {
+        let aspect = self.settings.width as f32 / self.settings.height as f32;
+        let vp: Mat4 = scene.camera.view_proj(aspect);
+        let mut floats: Vec<f32> = vp.to_cols_array().to_vec();
+        let eye = scene.camera.position();
+        floats.extend_from_slice(&[eye.x, eye.y, eye.z, 1.0]);
+        let (lights, ambient) = if scene.lights.is_empty() {
+            // A scene without lights gets a key light from above and a fill.
+            (vec![(Vec3::new(-0.4, -1.0, -0.6).normalize().extend(0.0), Vec3::splat(3.0).extend(0.0))], [0.3f32, 0.3, 0.32])
+        } else {
+            let l = scene
+                .lights
+                .iter()
+                .take(MAX_LIGHTS)
+                .map(|l| {
+                    let c = l.color * l.intensity;
+                    match l.kind {
+                        LightKind::Directional { direction } => (direction.extend(0.0), c.extend(0.0)),
+                        LightKind::Point { position, range } => (position.extend(1.0), c.extend(range.unwrap_or(0.0))),
+                    }
+                })
+                .collect();
+            (l, [0.03, 0.03, 0.035])
+        };
+        floats.extend_from_slice(&[ambient[0], ambient[1], ambient[2], 0.0]);
+        let count_bits = f32::from_bits(lights.len() as u32);
+        floats.extend_from_slice(&[count_bits, 0.0, 0.0, 0.0]);
+        for i in 0..MAX_LIGHTS {
+            let (p, c) = lights.get(i).copied().unwrap_or_default();
+            floats.extend_from_slice(&p.to_array());
+            floats.extend_from_slice(&c.to_array());
+        }
+        let _ = t;
+        let dst = self.frame_ubos[slot].mapped_mut().ok_or_else(|| GpuError::Unsupported("frame uniforms not host-visible".into()))?;
+        for (i, f) in floats.iter().enumerate() {
+            dst[i * 4..i * 4 + 4].copy_from_slice(&f.to_le_bytes());
+        }
+        Ok(())
+    }
+
+    /// Render `settings.frames` frames of `scene`; read back the last.
+    pub fn render(&mut self, scene: &Scene) -> Result<RenderOutput, GpuError> {
+        let frames = self.settings.frames.max(1);
+        let (w, h) = (self.settings.width, self.settings.height);
+        let mut alloc = self.alloc.take().ok_or_else(|| GpuError::Unsupported("allocator missing".into()))?;
+        let result = self.render_inner(scene, frames, &mut alloc);
+        self.alloc = Some(alloc);
+        let (ldr_buf, hdr_buf, stats) = result?;
+        let ldr = ldr_buf.mapped().map(|m| m[..(w * h * 4) as usize].to_vec()).unwrap_or_default();
+        let hdr = hdr_buf.as_ref().and_then(|b| b.mapped()).map(|m| decode_hdr(m, self.config.hdr_format, (w * h) as usize));
+        let alloc = self.alloc.as_mut().ok_or_else(|| GpuError::Unsupported("allocator missing".into()))?;
+        resources::destroy_buffer(self.ctx, alloc, ldr_buf);
+        if let Some(b) = hdr_buf {
+            resources::destroy_buffer(self.ctx, alloc, b);
+        }
+        Ok(RenderOutput { width: w, height: h, ldr_rgba8: ldr, hdr_rgb: hdr, frames: stats })
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn render_inner(
+        &mut self,
+        scene: &Scene,
+        frames: u32,
+        alloc: &mut Allocator,
+    ) -> Result<(Buffer, Option<Buffer>, Vec<FrameStats>), GpuError> {
+        let ctx = self.ctx;
+        let (w, h) = (self.settings.width, self.settings.height);
+        let ldr_buf = resources::create_buffer(
+            ctx,
+            alloc,
+            "ldr readback",
+            u64::from(w * h * 4),
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        let hdr_buf = if self.config.hdr_readback {
+            let bpp = u64::from(self.config.hdr_format.bytes_per_pixel());
+            Some(resources::create_buffer(
+                ctx,
+                alloc,
+                "hdr readback",
+                u64::from(w * h) * bpp,
+                vk::BufferUsageFlags::TRANSFER_DST,
+                MemoryLocation::GpuToCpu,
+            )?)
+        } else {
+            None
+        };
+        let mut stats = Vec::with_capacity(frames as usize);
+        let mut last_end = Instant::now();
+        for f in 0..frames {
+            let s = (self.frame % FRAMES_IN_FLIGHT as u64) as usize;
+            let t_wait = Instant::now();
+            frame::begin_slot(ctx, &mut self.slots[s])?;
+            let waited = t_wait.elapsed();
+            // The slot's previous frame (two back) and the one before it are done.
+            if let Some(done) = self.slots[s].submitted {
+                for g in self.garbage.collect(done) {
+                    match g {
+                        Garbage::Buffer(b) => resources::destroy_buffer(ctx, alloc, b),
+                    }
+                }
+                if let Some(&q) = self.queries.get(s) {
+                    if let Some(gpu_ms) = self.read_timestamps(q)? {
+                        if let Some(st) = stats.get_mut(done as usize) {
+                            let st: &mut FrameStats = st;
+                            st.gpu_ms = Some(gpu_ms);
+                        }
+                    }
+                }
+            }
+            let t = f as f32 / 60.0;
+            let t_rec = Instant::now();
+            self.write_frame_uniforms(s, scene, t)?;
+            let draws = draw_list(scene, t);
+            let last = f + 1 == frames;
+            self.record(s, &draws, if last { Some((&ldr_buf, hdr_buf.as_ref())) } else { None })?;
+            let recorded = t_rec.elapsed();
+            let slot = &mut self.slots[s];
+            let cmds = [slot.cmd];
+            let submit = vk::SubmitInfo::default().command_buffers(&cmds);
+            // SAFETY: the command buffer was ended by record(); the fence was reset in begin_slot.
+            unsafe { ctx.device.queue_submit(ctx.queue, &[submit], slot.fence) }.check("vkQueueSubmit", || "forward pass".into())?;
+            slot.submitted = Some(self.frame);
+            let now = Instant::now();
+            stats.push(FrameStats {
+                cpu_record_ms: recorded.as_secs_f64() * 1e3,
+                cpu_wait_ms: waited.as_secs_f64() * 1e3,
+                frame_ms: (now - last_end).as_secs_f64() * 1e3,
+                gpu_ms: None,
+            });
+            last_end = now;
+            self.frame += 1;
+        }
+        // Wait for the final frames (not in the loop: the run is over).
+        for i in 0..FRAMES_IN_FLIGHT {
+            let s = &self.slots[i];
+            // SAFETY: waiting on this device's fences.
+            unsafe { ctx.device.wait_for_fences(&[s.fence], true, u64::MAX) }.check("vkWaitForFences", || "forward pass".into())?;
+            if let (Some(done), Some(&q)) = (s.submitted, self.queries.get(i)) {
+                if let Some(gpu_ms) = self.read_timestamps(q)? {
+                    let base = self.frame - u64::from(frames);
+                    if let Some(st) = done.checked_sub(base).and_then(|d| stats.get_mut(d as usize)) {
+                        st.gpu_ms = Some(gpu_ms);
+                    }
+                }
+            }
+        }
+        Ok((ldr_buf, hdr_buf, stats))
+    }
+
+    fn read_timestamps(&self, q: vk::QueryPool) -> Result<Option<f64>, GpuError> {
+        let mut ts = [0u64; 2];
+        // SAFETY: the slot's fence has signalled, so both queries are written.
+        unsafe { self.ctx.device.get_query_pool_results(q, 0, &mut ts, vk::QueryResultFlags::TYPE_64) }
+            .check("vkGetQueryPoolResults", || "frame timestamps".into())?;
+        let period = f64::from(self.ctx.limits().timestamp_period);
+        Ok(Some(ts[1].wrapping_sub(ts[0]) as f64 * period / 1e6))
+    }
+
+    /// Record frame slot `s`. With `readback`, also copy the output (and HDR) to the host buffers.
+    fn record(&self, s: usize, draws: &[Draw], readback: Option<(&Buffer, Option<&Buffer>)>) -> Result<(), GpuError> {
+        let ctx = self.ctx;
+        let d = &ctx.device;
+        let cmd = self.slots[s].cmd;
+        let targets = self.targets.as_ref().ok_or_else(|| GpuError::Unsupported("no render targets".into()))?;
+        let scene = self.scene.as_ref().ok_or_else(|| GpuError::Unsupported("no scene".into()))?;
+        let extent = targets.extent;
+        let clears: Vec<vk::ClearValue> = self
+            .desc
+            .attachments
+            .iter()
+            .map(|a| {
+                if a.format.is_depth() {
+                    // Reverse-Z: the far plane is 0.
+                    vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 0.0, stencil: 0 } }
+                } else {
+                    vk::ClearValue { color: vk::ClearColorValue { float32: [0.0, 0.0, 0.0, 1.0] } }
+                }
+            })
+            .collect();
+        let area = vk::Rect2D { offset: vk::Offset2D::default(), extent };
+        let viewport =
+            vk::Viewport { x: 0.0, y: 0.0, width: extent.width as f32, height: extent.height as f32, min_depth: 0.0, max_depth: 1.0 };
+        // SAFETY: cmd is in the recording state (begin_slot); every handle used
+        // below is owned by this renderer and outlives the submission (it is
+        // destroyed only after all fences are waited, or via the deletion queue).
+        unsafe {
+            if let Some(&q) = self.queries.get(s) {
+                d.cmd_reset_query_pool(cmd, q, 0, 2);
+                d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, q, 0);
+            }
+            ctx.begin_label(cmd, "forward");
+            let pass = match (readback, self.readback_pass) {
+                (Some(_), Some(rp)) => rp,
+                _ => self.render_pass,
+            };
+            let rp = vk::RenderPassBeginInfo::default()
+                .render_pass(pass)
+                .framebuffer(targets.framebuffer)
+                .render_area(area)
+                .clear_values(&clears);
+            d.cmd_begin_render_pass(cmd, &rp, vk::SubpassContents::INLINE);
+            ctx.begin_label(cmd, "shade hdr");
+            d.cmd_set_viewport(cmd, 0, &[viewport]);
+            d.cmd_set_scissor(cmd, 0, &[area]);
+            d.cmd_bind_vertex_buffers(cmd, 0, &[scene.vertices.raw], &[0]);
+            d.cmd_bind_index_buffer(cmd, scene.indices.raw, 0, vk::IndexType::UINT32);
+            let mut bound_pipeline = None;
+            let mut bound_material = None;
+            for draw in draws {
+                let Some(&p) = self.pipelines.get(&draw.key) else { continue };
+                if bound_pipeline != Some(p) {
+                    d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p);
+                    if bound_pipeline.is_none() {
+                        d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, self.mesh_pl, 0, &[self.frame_sets[s]], &[]);
+                    }
+                    bound_pipeline = Some(p);
+                }
+                if bound_material != Some(draw.material) {
+                    d.cmd_bind_descriptor_sets(
+                        cmd,
+                        vk::PipelineBindPoint::GRAPHICS,
+                        self.mesh_pl,
+                        1,
+                        &[scene.material_sets[draw.material]],
+                        &[],
+                    );
+                    bound_material = Some(draw.material);
+                }
+                let normal = Mat4::from_mat3(glam::Mat3::from_mat4(draw.model).inverse().transpose());
+                let mut pc = [0u8; 128];
+                for (i, f) in draw.model.to_cols_array().iter().chain(normal.to_cols_array().iter()).enumerate() {
+                    pc[i * 4..i * 4 + 4].copy_from_slice(&f.to_le_bytes());
+                }
+                d.cmd_push_constants(cmd, self.mesh_pl, vk::ShaderStageFlags::VERTEX, 0, &pc);
+                let m = scene.meshes[draw.mesh];
+                d.cmd_draw_indexed(cmd, m.index_count, 1, m.first_index, m.vertex_offset, 0);
+            }
+            ctx.end_label(cmd);
+            d.cmd_next_subpass(cmd, vk::SubpassContents::INLINE);
+            ctx.begin_label(cmd, "tonemap");
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.tonemap_pipeline);
+            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, self.tonemap_pl, 0, &[self.tonemap_set], &[]);
+            d.cmd_push_constants(cmd, self.tonemap_pl, vk::ShaderStageFlags::FRAGMENT, 0, &self.settings.exposure.to_le_bytes());
+            d.cmd_draw(cmd, 3, 1, 0, 0);
+            ctx.end_label(cmd);
+            d.cmd_end_render_pass(cmd);
+            ctx.end_label(cmd);
+            if let Some(&q) = self.queries.get(s) {
+                d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, q, 1);
+            }
+            if let Some((ldr, hdr)) = readback {
+                ctx.begin_label(cmd, "readback");
+                let copy = |img: vk::Image, buf: &Buffer| {
+                    let region = vk::BufferImageCopy::default()
+                        .image_subresource(vk::ImageSubresourceLayers {
+                            aspect_mask: vk::ImageAspectFlags::COLOR,
+                            mip_level: 0,
+                            base_array_layer: 0,
+                            layer_count: 1,
+                        })
+                        .image_extent(vk::Extent3D { width: extent.width, height: extent.height, depth: 1 });
+                    d.cmd_copy_image_to_buffer(cmd, img, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, buf.raw, &[region]);
+                };
+                copy(targets.images[self.idx.output].raw, ldr);
+                if let Some(hdr) = hdr {
+                    copy(targets.images[self.idx.hdr_resolved].raw, hdr);
+                }
+                let mb = vk::MemoryBarrier::default()
+                    .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+                    .dst_access_mask(vk::AccessFlags::HOST_READ);
+                d.cmd_pipeline_barrier(
+                    cmd,
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::PipelineStageFlags::HOST,
+                    vk::DependencyFlags::empty(),
+                    &[mb],
+                    &[],
+                    &[],
+                );
+                ctx.end_label(cmd);
+            }
+            d.end_command_buffer(cmd).check("vkEndCommandBuffer", || "forward pass".into())?;
+        }
+        Ok(())
+    }
+}
+
+fn decode_hdr(bytes: &[u8], format: Format, pixels: usize) -> Vec<[f32; 3]> {
+    match format {
+        Format::Rgba16Float => bytes
+            .chunks_exact(8)
+            .take(pixels)
+            .map(|c| {
+                let h = |i: usize| crate::hdr::half_to_f32(u16::from_le_bytes([c[i], c[i + 1]]));
+                [h(0), h(2), h(4)]
+            })
+            .collect(),
+        _ => {
+            bytes.chunks_exact(4).take(pixels).map(|c| crate::hdr::unpack_b10g11r11(u32::from_le_bytes([c[0], c[1], c[2], c[3]]))).collect()
+        }
+    }
+}
+
+impl Drop for ForwardRenderer<'_> {
+    fn drop(&mut self) {
+        let ctx = self.ctx;
+        for s in &self.slots {
+            // SAFETY: waiting on our own fences before destroying what they guard.
+            let _ = unsafe { ctx.device.wait_for_fences(&[s.fence], true, u64::MAX) };
+        }
+        let Some(mut alloc) = self.alloc.take() else { return };
+        for g in self.garbage.drain() {
+            match g {
+                Garbage::Buffer(b) => resources::destroy_buffer(ctx, &mut alloc, b),
+            }
+        }
+        frame::destroy_slots(ctx, std::mem::take(&mut self.slots));
+        // SAFETY: every submission has completed (fences above), so nothing below is in use.
+        unsafe {
+            for q in self.queries.drain(..) {
+                ctx.device.destroy_query_pool(q, None);
+            }
+            for p in self.pipelines.values() {
+                ctx.device.destroy_pipeline(*p, None);
+            }
+            ctx.device.destroy_pipeline(self.tonemap_pipeline, None);
+            ctx.device.destroy_pipeline_layout(self.mesh_pl, None);
+            ctx.device.destroy_pipeline_layout(self.tonemap_pl, None);
+            ctx.device.destroy_descriptor_pool(self.pool, None);
+            ctx.device.destroy_descriptor_set_layout(self.frame_layout, None);
+            ctx.device.destroy_descriptor_set_layout(self.tonemap_layout, None);
+            for m in self.modules.drain(..) {
+                ctx.device.destroy_shader_module(m, None);
+            }
+        }
+        for b in self.frame_ubos.drain(..) {
+            resources::destroy_buffer(ctx, &mut alloc, b);
+        }
+        if let Some(t) = self.targets.take() {
+            targets::destroy_targets(ctx, &mut alloc, t);
+        }
+        // SAFETY: no framebuffer uses the render pass any more.
+        unsafe {
+            ctx.device.destroy_render_pass(self.render_pass, None);
+            if let Some(rp) = self.readback_pass {
+                ctx.device.destroy_render_pass(rp, None);
+            }
+        }
+        if let Some(scene) = self.scene.take() {
+            scene.destroy(ctx, &mut alloc);
+        }
+        drop(alloc);
+    }
+}

@@ -1,0 +1,31 @@
+//! The Vulkan backend: the only module that imports `ash`.
+//!
+//! Everything outside `vk/` speaks in the renderer's own types (scene data,
+//! pass descriptions, settings); this module turns them into Vulkan objects
+//! and command buffers. Design decisions are recorded in each file's docs:
+//! - `context`: Vulkan 1.1 baseline, device ranking, validation.
+//! - `renderpass`, `targets`: passes from data, derived layouts and
+//!   dependencies, transient attachments.
+//! - `resources`: lazily allocated memory and its fallback.
+//! - `frame`: two frames in flight, fences only, the deletion queue.
+//! - `forward`: the per-frame recording, timestamps at pass boundaries.
+//! - `conv`: conversions and nothing else.
+
+mod context;
+mod conv;
+mod debug;
+mod error;
+mod forward;
+mod frame;
+mod pipeline;
+mod renderpass;
+mod resources;
+mod scene_gpu;
+mod targets;
+mod upload;
+
+pub use context::{Context, ContextOptions, DeviceInfo};
+pub use debug::{ALLOWED_WARNINGS, DebugLog, DebugMessage, Severity, is_allowed};
+pub use error::GpuError;
+pub use forward::ForwardRenderer;
+pub use frame::{DeletionQueue, FRAMES_IN_FLIGHT};

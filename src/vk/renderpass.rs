@@ -1,0 +1,139 @@
+//! VkRenderPass objects built from [`RenderPassDesc`] data.
+//!
+//! Layouts and dependencies are derived, not written by hand per pass:
+//! - every attachment starts UNDEFINED (nothing is loaded, see the audit) and
+//!   ends in the layout its consumer needs;
+//! - consecutive subpasses that hand an attachment over as an input get a
+//!   BY_REGION dependency, which is what lets a tiler keep the data on chip
+//!   and merge the subpasses;
+//! - an external dependency in orders this frame's attachment writes after
+//!   the previous frame's use of the same (shared, transient) images, and
+//!   one out orders the stores before the readback copy.
+
+use ash::vk;
+
+use super::context::Context;
+use super::conv;
+use super::error::{Check, GpuError};
+use crate::passes::desc::{Consumer, RenderPassDesc};
+
+pub fn create_render_pass(ctx: &Context, desc: &RenderPassDesc) -> Result<vk::RenderPass, GpuError> {
+    let attachments: Vec<vk::AttachmentDescription> = desc
+        .attachments
+        .iter()
+        .map(|a| {
+            let depth = a.format.is_depth();
+            vk::AttachmentDescription::default()
+                .format(conv::format(a.format))
+                .samples(super::resources::samples(a.samples))
+                .load_op(conv::load_op(a.load))
+                .store_op(conv::store_op(a.store))
+                .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
+                .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
+                .initial_layout(vk::ImageLayout::UNDEFINED)
+                .final_layout(conv::final_layout(a.consumer, depth))
+        })
+        .collect();
+
+    let refs = |idx: &[usize], layout| idx.iter().map(|&i| vk::AttachmentReference { attachment: i as u32, layout }).collect::<Vec<_>>();
+    let color_refs: Vec<Vec<vk::AttachmentReference>> =
+        desc.subpasses.iter().map(|s| refs(&s.colors, vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)).collect();
+    let input_refs: Vec<Vec<vk::AttachmentReference>> =
+        desc.subpasses.iter().map(|s| refs(&s.inputs, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)).collect();
+    let resolve_refs: Vec<Vec<vk::AttachmentReference>> = desc
+        .subpasses
+        .iter()
+        .map(|s| {
+            s.resolves
+                .iter()
+                .map(|r| match r {
+                    Some(i) => vk::AttachmentReference { attachment: *i as u32, layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL },
+                    None => vk::AttachmentReference { attachment: vk::ATTACHMENT_UNUSED, layout: vk::ImageLayout::UNDEFINED },
+                })
+                .collect()
+        })
+        .collect();
+    let depth_refs: Vec<Option<vk::AttachmentReference>> = desc
+        .subpasses
+        .iter()
+        .map(|s| {
+            s.depth.map(|d| vk::AttachmentReference { attachment: d as u32, layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL })
+        })
+        .collect();
+
+    let subpasses: Vec<vk::SubpassDescription> = (0..desc.subpasses.len())
+        .map(|i| {
+            let mut s = vk::SubpassDescription::default()
+                .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
+                .color_attachments(&color_refs[i])
+                .input_attachments(&input_refs[i]);
+            if desc.subpasses[i].resolves.iter().any(Option::is_some) {
+                s = s.resolve_attachments(&resolve_refs[i]);
+            }
+            if let Some(d) = &depth_refs[i] {
+                s = s.depth_stencil_attachment(d);
+            }
+            s
+        })
+        .collect();
+
+    let mut deps = Vec::new();
+    let attachment_stages = vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT
+        | vk::PipelineStageFlags::EARLY_FRAGMENT_TESTS
+        | vk::PipelineStageFlags::LATE_FRAGMENT_TESTS;
+    let attachment_writes = vk::AccessFlags::COLOR_ATTACHMENT_WRITE | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE;
+    deps.push(
+        vk::SubpassDependency::default()
+            .src_subpass(vk::SUBPASS_EXTERNAL)
+            .dst_subpass(0)
+            // The previous frame's attachment writes, input reads and readback copy.
+            .src_stage_mask(attachment_stages | vk::PipelineStageFlags::FRAGMENT_SHADER | vk::PipelineStageFlags::TRANSFER)
+            .src_access_mask(attachment_writes)
+            .dst_stage_mask(attachment_stages)
+            .dst_access_mask(attachment_writes | vk::AccessFlags::COLOR_ATTACHMENT_READ | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_READ),
+    );
+    for (i, s) in desc.subpasses.iter().enumerate().skip(1) {
+        if !s.inputs.is_empty() {
+            deps.push(
+                vk::SubpassDependency::default()
+                    .src_subpass((i - 1) as u32)
+                    .dst_subpass(i as u32)
+                    .src_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
+                    .src_access_mask(vk::AccessFlags::COLOR_ATTACHMENT_WRITE)
+                    .dst_stage_mask(vk::PipelineStageFlags::FRAGMENT_SHADER)
+                    .dst_access_mask(vk::AccessFlags::INPUT_ATTACHMENT_READ)
+                    .dependency_flags(vk::DependencyFlags::BY_REGION),
+            );
+        }
+    }
+    let last = (desc.subpasses.len() - 1) as u32;
+    let consumers: Vec<Consumer> = desc.attachments.iter().map(|a| a.consumer).collect();
+    if consumers.contains(&Consumer::Readback) {
+        deps.push(
+            vk::SubpassDependency::default()
+                .src_subpass(last)
+                .dst_subpass(vk::SUBPASS_EXTERNAL)
+                .src_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
+                .src_access_mask(vk::AccessFlags::COLOR_ATTACHMENT_WRITE)
+                .dst_stage_mask(vk::PipelineStageFlags::TRANSFER)
+                .dst_access_mask(vk::AccessFlags::TRANSFER_READ),
+        );
+    }
+    if consumers.contains(&Consumer::Sampled) {
+        deps.push(
+            vk::SubpassDependency::default()
+                .src_subpass(last)
+                .dst_subpass(vk::SUBPASS_EXTERNAL)
+                .src_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
+                .src_access_mask(vk::AccessFlags::COLOR_ATTACHMENT_WRITE)
+                .dst_stage_mask(vk::PipelineStageFlags::FRAGMENT_SHADER)
+                .dst_access_mask(vk::AccessFlags::SHADER_READ),
+        );
+    }
+
+    let info = vk::RenderPassCreateInfo::default().attachments(&attachments).subpasses(&subpasses).dependencies(&deps);
+    // SAFETY: all arrays referenced by `info` are locals alive for the call.
+    let rp = unsafe { ctx.device.create_render_pass(&info, None) }.check("vkCreateRenderPass", || desc.name.into())?;
+    ctx.set_name(rp, desc.name);
+    Ok(rp)
+}

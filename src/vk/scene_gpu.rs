@@ -1,0 +1,254 @@
+//! The scene on the GPU: one vertex and one index buffer for every mesh,
+//! textures with mip chains, samplers, and one descriptor set per material.
+//!
+//! Why one buffer for all meshes: draws then differ only by offsets, so the
+//! forward pass binds geometry once. Why default textures instead of shader
+//! branches for missing maps: a 1×1 white (or flat-normal) texture costs one
+//! cached texel fetch, while a branch per map would multiply variants.
+
+use std::collections::HashMap;
+
+use ash::vk;
+use gpu_allocator::vulkan::Allocator;
+
+use super::context::Context;
+use super::conv;
+use super::error::{Check, GpuError};
+use super::pipeline::{binding, set_layout};
+use super::resources::{self, Buffer, Image};
+use super::upload::UploadBatch;
+use crate::scene::{ColorSpace, SamplerDesc, Scene, Texture, TextureRef, Vertex};
+
+/// Where one mesh lives in the shared buffers.
+#[derive(Clone, Copy, Debug)]
+pub struct MeshRange {
+    pub first_index: u32,
+    pub index_count: u32,
+    pub vertex_offset: i32,
+}
+
+/// std140 layout of `Material` in mesh.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy)]
+struct MaterialUniform {
+    base_color: [f32; 4],
+    emissive: [f32; 4],
+    params: [f32; 4],
+}
+
+pub struct GpuScene {
+    pub vertices: Buffer,
+    pub indices: Buffer,
+    pub meshes: Vec<MeshRange>,
+    images: Vec<Image>,
+    samplers: Vec<vk::Sampler>,
+    material_ubo: Buffer,
+    pub material_layout: vk::DescriptorSetLayout,
+    pool: vk::DescriptorPool,
+    pub material_sets: Vec<vk::DescriptorSet>,
+}
+
+const WHITE: usize = 0;
+const FLAT_NORMAL: usize = 1;
+
+impl GpuScene {
+    pub fn upload(ctx: &Context, alloc: &mut Allocator, scene: &Scene) -> Result<GpuScene, GpuError> {
+        let mut batch = UploadBatch::begin(ctx)?;
+        // Geometry.
+        let mut all_v: Vec<Vertex> = Vec::new();
+        let mut all_i: Vec<u32> = Vec::new();
+        let mut meshes = Vec::with_capacity(scene.meshes.len());
+        for m in &scene.meshes {
+            meshes.push(MeshRange {
+                first_index: all_i.len() as u32,
+                index_count: m.indices.len() as u32,
+                vertex_offset: all_v.len() as i32,
+            });
+            all_v.extend_from_slice(&m.vertices);
+            all_i.extend_from_slice(&m.indices);
+        }
+        if all_v.is_empty() {
+            all_v.push(Vertex::default());
+        }
+        if all_i.is_empty() {
+            all_i.push(0);
+        }
+        let index_bytes: Vec<u8> = all_i.iter().flat_map(|i| i.to_le_bytes()).collect();
+        let vertices = batch.buffer(ctx, alloc, "scene vertices", Vertex::as_bytes(&all_v), vk::BufferUsageFlags::VERTEX_BUFFER)?;
+        let indices = batch.buffer(ctx, alloc, "scene indices", &index_bytes, vk::BufferUsageFlags::INDEX_BUFFER)?;
+
+        // Textures: two defaults, then one image per scene texture.
+        let mut images = vec![
+            batch.texture(ctx, alloc, "default white", vk::Format::R8G8B8A8_UNORM, 1, 1, &[255; 4], false)?,
+            batch.texture(ctx, alloc, "default flat normal", vk::Format::R8G8B8A8_UNORM, 1, 1, &[128, 128, 255, 255], false)?,
+        ];
+        for (i, t) in scene.textures.iter().enumerate() {
+            let img = scene.images.get(t.image).ok_or_else(|| GpuError::Unsupported(format!("texture {i} names a missing image")))?;
+            let format = match t.color_space {
+                ColorSpace::Srgb => vk::Format::R8G8B8A8_SRGB,
+                ColorSpace::Linear => vk::Format::R8G8B8A8_UNORM,
+            };
+            let name = format!("texture {i}: {} ({:?})", img.name, t.color_space);
+            images.push(batch.texture(ctx, alloc, &name, format, img.width, img.height, &img.rgba8, t.sampler.mipmap.is_some())?);
+        }
+
+        // Samplers, deduplicated by state.
+        let mut sampler_index: HashMap<SamplerDesc, usize> = HashMap::new();
+        let mut samplers = Vec::new();
+        let mut sampler_for = |desc: SamplerDesc| -> Result<vk::Sampler, GpuError> {
+            if let Some(&i) = sampler_index.get(&desc) {
+                return Ok(samplers[i]);
+            }
+            let s = create_sampler(ctx, &desc)?;
+            sampler_index.insert(desc, samplers.len());
+            samplers.push(s);
+            Ok(s)
+        };
+
+        // Materials.
+        let align = ctx.limits().min_uniform_buffer_offset_alignment.max(16);
+        let stride = (std::mem::size_of::<MaterialUniform>() as u64).div_ceil(align) * align;
+        let count = scene.materials.len().max(1);
+        let mut ubo_bytes = vec![0u8; stride as usize * count];
+        for (i, m) in scene.materials.iter().enumerate() {
+            let u = MaterialUniform {
+                base_color: m.base_color_factor,
+                emissive: [m.emissive_factor[0], m.emissive_factor[1], m.emissive_factor[2], m.normal_scale],
+                params: [m.metallic_factor, m.roughness_factor, m.alpha_cutoff, m.occlusion_strength],
+            };
+            let fields: Vec<f32> = u.base_color.iter().chain(&u.emissive).chain(&u.params).copied().collect();
+            for (j, f) in fields.iter().enumerate() {
+                let at = i * stride as usize + j * 4;
+                ubo_bytes[at..at + 4].copy_from_slice(&f.to_le_bytes());
+            }
+        }
+        let material_ubo = batch.buffer(ctx, alloc, "material uniforms", &ubo_bytes, vk::BufferUsageFlags::UNIFORM_BUFFER)?;
+        batch.finish(ctx, alloc)?;
+
+        let frag = vk::ShaderStageFlags::FRAGMENT;
+        let mut bindings = vec![binding(0, vk::DescriptorType::UNIFORM_BUFFER, frag)];
+        for slot in 0..5 {
+            bindings.push(binding(1 + slot * 2, vk::DescriptorType::SAMPLED_IMAGE, frag));
+            bindings.push(binding(2 + slot * 2, vk::DescriptorType::SAMPLER, frag));
+        }
+        let material_layout = set_layout(ctx, "material set layout", &bindings)?;
+        let sizes = [
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: count as u32 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLED_IMAGE, descriptor_count: 5 * count as u32 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLER, descriptor_count: 5 * count as u32 },
+        ];
+        let pi = vk::DescriptorPoolCreateInfo::default().max_sets(count as u32).pool_sizes(&sizes);
+        // SAFETY: valid device; arrays outlive the call.
+        let pool = unsafe { ctx.device.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "materials".into())?;
+        ctx.set_name(pool, "material descriptor pool");
+        let layouts = vec![material_layout; count];
+        let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
+        // SAFETY: the pool was sized for exactly these sets.
+        let material_sets = unsafe { ctx.device.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "materials".into())?;
+
+        let default_sampler = sampler_for(SamplerDesc { mipmap: None, ..SamplerDesc::default() })?;
+        let materials = if scene.materials.is_empty() { vec![crate::scene::Material::default()] } else { scene.materials.clone() };
+        for (i, m) in materials.iter().enumerate() {
+            ctx.set_name(material_sets[i], &format!("material {i}: {}", m.name));
+            let slot = |r: Option<TextureRef>, default: usize| -> (usize, Option<&Texture>) {
+                match r.and_then(|r| scene.textures.get(r.texture).map(|t| (r.texture, t))) {
+                    Some((ti, t)) => (2 + ti, Some(t)),
+                    None => (default, None),
+                }
+            };
+            let slots = [
+                slot(m.base_color_texture, WHITE),
+                slot(m.metallic_roughness_texture, WHITE),
+                slot(m.normal_texture, FLAT_NORMAL),
+                slot(m.occlusion_texture, WHITE),
+                slot(m.emissive_texture, WHITE),
+            ];
+            let mut image_infos = Vec::new();
+            let mut sampler_infos = Vec::new();
+            for (img, tex) in slots {
+                image_infos.push([vk::DescriptorImageInfo {
+                    sampler: vk::Sampler::null(),
+                    image_view: images[img].view,
+                    image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                }]);
+                let s = match tex {
+                    Some(t) => sampler_for(t.sampler)?,
+                    None => default_sampler,
+                };
+                sampler_infos.push([vk::DescriptorImageInfo {
+                    sampler: s,
+                    image_view: vk::ImageView::null(),
+                    image_layout: vk::ImageLayout::UNDEFINED,
+                }]);
+            }
+            let buf = [vk::DescriptorBufferInfo {
+                buffer: material_ubo.raw,
+                offset: i as u64 * stride,
+                range: std::mem::size_of::<MaterialUniform>() as u64,
+            }];
+            let mut writes = vec![
+                vk::WriteDescriptorSet::default()
+                    .dst_set(material_sets[i])
+                    .dst_binding(0)
+                    .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                    .buffer_info(&buf),
+            ];
+            for s in 0..5 {
+                writes.push(
+                    vk::WriteDescriptorSet::default()
+                        .dst_set(material_sets[i])
+                        .dst_binding(1 + 2 * s as u32)
+                        .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                        .image_info(&image_infos[s]),
+                );
+                writes.push(
+                    vk::WriteDescriptorSet::default()
+                        .dst_set(material_sets[i])
+                        .dst_binding(2 + 2 * s as u32)
+                        .descriptor_type(vk::DescriptorType::SAMPLER)
+                        .image_info(&sampler_infos[s]),
+                );
+            }
+            // SAFETY: the set is not in use by any command buffer yet.
+            unsafe { ctx.device.update_descriptor_sets(&writes, &[]) };
+        }
+        Ok(GpuScene { vertices, indices, meshes, images, samplers, material_ubo, material_layout, pool, material_sets })
+    }
+
+    /// Free everything; the caller guarantees the GPU no longer uses it.
+    pub fn destroy(self, ctx: &Context, alloc: &mut Allocator) {
+        // SAFETY: teardown after the device finished all work using these.
+        unsafe {
+            ctx.device.destroy_descriptor_pool(self.pool, None);
+            ctx.device.destroy_descriptor_set_layout(self.material_layout, None);
+            for s in &self.samplers {
+                ctx.device.destroy_sampler(*s, None);
+            }
+        }
+        for i in self.images {
+            resources::destroy_image(ctx, alloc, i);
+        }
+        resources::destroy_buffer(ctx, alloc, self.vertices);
+        resources::destroy_buffer(ctx, alloc, self.indices);
+        resources::destroy_buffer(ctx, alloc, self.material_ubo);
+    }
+}
+
+/// A sampler for `desc`. LOD is never clamped (minLod 0, maxLod unbounded):
+/// textures sampled without mipmaps simply have one level, which is what
+/// Arm's best practices ask for instead of LOD clamping. W wraps like U.
+fn create_sampler(ctx: &Context, desc: &SamplerDesc) -> Result<vk::Sampler, GpuError> {
+    let info = vk::SamplerCreateInfo::default()
+        .mag_filter(conv::filter(desc.mag))
+        .min_filter(conv::filter(desc.min))
+        .mipmap_mode(conv::mipmap_mode(desc.mipmap.unwrap_or(crate::scene::Filter::Nearest)))
+        .address_mode_u(conv::wrap(desc.wrap_u))
+        .address_mode_v(conv::wrap(desc.wrap_v))
+        .address_mode_w(conv::wrap(desc.wrap_u))
+        .min_lod(0.0)
+        .max_lod(vk::LOD_CLAMP_NONE);
+    // SAFETY: valid device and create info.
+    let s = unsafe { ctx.device.create_sampler(&info, None) }.check("vkCreateSampler", || format!("{desc:?}"))?;
+    ctx.set_name(s, &format!("sampler {:?}/{:?} {:?}", desc.min, desc.mipmap, desc.wrap_u));
+    Ok(s)
+}

@@ -62,6 +62,17 @@ enum Command {
     Devices,
 }
 
+/// The usage line of the subcommand named on the command line, else the top level's.
+fn usage() -> String {
+    let mut cmd = <Cli as clap::CommandFactory>::command();
+    cmd.build();
+    let name = std::env::args().nth(1).unwrap_or_default();
+    match cmd.find_subcommand_mut(&name) {
+        Some(sub) => sub.render_usage().to_string(),
+        None => cmd.render_usage().to_string(),
+    }
+}
+
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("expected WxH, got {s:?}"))?;
     let w: u32 = w.trim().parse().map_err(|_| format!("bad width in {s:?}"))?;
@@ -91,7 +102,24 @@ fn exit_code(e: &Error) -> u8 {
 const VALIDATION_ENABLES: &str = "VK_VALIDATION_FEATURE_ENABLE_BEST_PRACTICES_EXT:VALIDATION_CHECK_ENABLE_VENDOR_SPECIFIC_ARM:VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT";
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => {
+            // --help and --version.
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            // One line of error, then the usage, exit 2 (clap omits the usage
+            // for value errors such as a bad --size).
+            let msg = e.render().to_string();
+            let first = msg.lines().next().unwrap_or("error: bad arguments");
+            eprintln!("{first}\n");
+            eprintln!("{}", usage());
+            eprintln!("For more information, try '--help'.");
+            return ExitCode::from(2);
+        }
+    };
     let validate = matches!(&cli.command, Command::Render { gpu, .. } if gpu.validate);
     if validate && std::env::var_os("VK_LAYER_ENABLES").is_none() {
         // Arm's vendor checks can only be enabled through the environment in
@@ -105,6 +133,10 @@ fn main() -> ExitCode {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
             eprintln!("error: {e}");
+            if matches!(e, Error::Usage(_)) {
+                eprintln!("\n{}", usage());
+                eprintln!("For more information, try '--help'.");
+            }
             let mut src = std::error::Error::source(&e);
             while let Some(s) = src {
                 eprintln!("  caused by: {s}");
@@ -136,6 +168,9 @@ fn run(cli: Cli) -> Result<u8, Error> {
             Ok(0)
         }
         Command::Render { scene, size, frames, out, hdr_out, msaa, exposure, gpu } => {
+            if let Some(path) = scene.as_deref().filter(|p| !p.exists()) {
+                return Err(Error::Usage(format!("scene file {} does not exist", path.display())));
+            }
             let loaded = refllab::load_scene(scene.as_deref())?;
             for w in &loaded.warnings {
                 log::warn!("{}: {w}", loaded.source);

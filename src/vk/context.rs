@@ -48,7 +48,8 @@ pub struct DeviceInfo {
 
 pub struct Context {
     // Field order is not drop order: Drop below destroys explicitly.
-    pub(crate) entry: ash::Entry,
+    /// Keeps the loader library loaded for as long as anything made from it.
+    _entry: ash::Entry,
     pub(crate) instance: ash::Instance,
     debug_utils: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     pub(crate) debug_device: Option<ash::ext::debug_utils::Device>,
@@ -181,7 +182,11 @@ fn create_instance(entry: &ash::Entry, validation: bool) -> Result<(ash::Instanc
         info = info.push_next(&mut features);
     }
     // SAFETY: every pointer in `info` refers to locals that outlive the call.
-    let instance = unsafe { entry.create_instance(&info, None) }.check("vkCreateInstance", || "the instance".into())?;
+    let instance = unsafe { entry.create_instance(&info, None) }.map_err(|r| match r {
+        // The loader's answer when it finds no ICD at all.
+        vk::Result::ERROR_INCOMPATIBLE_DRIVER => GpuError::NoDevice,
+        r => GpuError::from_vk("vkCreateInstance", "the instance", r),
+    })?;
     Ok((instance, has_debug))
 }
 
@@ -234,7 +239,7 @@ impl Context {
                 // SAFETY: queue family and index 0 were requested at device creation.
                 let queue = unsafe { device.get_device_queue(queue_family, 0) };
                 let ctx = Context {
-                    entry,
+                    _entry: entry,
                     instance,
                     debug_utils,
                     debug_device,
@@ -346,10 +351,23 @@ impl Context {
         unsafe { du.cmd_end_debug_utils_label(cmd) };
     }
 
-    /// A memory type index with `flags`, among `type_bits`.
-    pub(crate) fn memory_type(&self, type_bits: u32, flags: vk::MemoryPropertyFlags) -> Option<u32> {
-        (0..self.memory_props.memory_type_count)
-            .find(|&i| type_bits & (1 << i) != 0 && self.memory_props.memory_types[i as usize].property_flags.contains(flags))
+    /// Create and destroy a sampler with minLod = maxLod = 0, which Arm's
+    /// best-practices check `vkCreateSampler-lod-clamping` flags. Exists only
+    /// as the positive control of the validation tests.
+    #[doc(hidden)]
+    pub fn provoke_lod_clamping_warning(&self) -> Result<(), GpuError> {
+        let info = vk::SamplerCreateInfo::default()
+            .mag_filter(vk::Filter::LINEAR)
+            .min_filter(vk::Filter::LINEAR)
+            .mipmap_mode(vk::SamplerMipmapMode::LINEAR)
+            .min_lod(0.0)
+            .max_lod(0.0);
+        // SAFETY: valid device; the sampler is destroyed at once and never used.
+        unsafe {
+            let s = self.device.create_sampler(&info, None).check("vkCreateSampler", || "positive control".into())?;
+            self.device.destroy_sampler(s, None);
+        }
+        Ok(())
     }
 
     pub(crate) fn format_supports(&self, format: vk::Format, features: vk::FormatFeatureFlags) -> bool {

@@ -35,8 +35,10 @@ use crate::shaders;
 const FRAME_UBO_SIZE: u64 = 64 + 16 + 16 + 16 + 4 * 32;
 const MAX_LIGHTS: usize = 4;
 
+/// What the deletion queue holds until the frames that used it are done.
 enum Garbage {
-    Buffer(Buffer),
+    Targets(Targets),
+    DescriptorSet(vk::DescriptorSet),
 }
 
 pub struct ForwardRenderer<'c> {
@@ -196,9 +198,13 @@ impl<'c> ForwardRenderer<'c> {
         // Descriptors: one frame set per slot, one tonemap set.
         let sizes = [
             vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: FRAMES_IN_FLIGHT as u32 },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::INPUT_ATTACHMENT, descriptor_count: 1 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::INPUT_ATTACHMENT, descriptor_count: 2 },
         ];
-        let pi = vk::DescriptorPoolCreateInfo::default().max_sets(FRAMES_IN_FLIGHT as u32 + 1).pool_sizes(&sizes);
+        // Room for a second tone-map set while a resize retires the first.
+        let pi = vk::DescriptorPoolCreateInfo::default()
+            .flags(vk::DescriptorPoolCreateFlags::FREE_DESCRIPTOR_SET)
+            .max_sets(FRAMES_IN_FLIGHT as u32 + 2)
+            .pool_sizes(&sizes);
         // SAFETY: valid device.
         let pool = unsafe { ctx.device.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "frame".into())?;
         let mut layouts = vec![frame_layout; FRAMES_IN_FLIGHT];
@@ -300,7 +306,47 @@ impl<'c> ForwardRenderer<'c> {
         &self.config
     }
 
-    fn write_frame_uniforms(&mut self, slot: usize, scene: &Scene, t: f32) -> Result<(), GpuError> {
+    /// Objects waiting in the deletion queue.
+    pub fn pending_deletions(&self) -> usize {
+        self.garbage.len()
+    }
+
+    fn free(&self, g: Garbage, alloc: &mut Allocator) {
+        match g {
+            Garbage::Targets(t) => targets::destroy_targets(self.ctx, alloc, t),
+            // SAFETY: the set's last use has completed (deletion-queue contract).
+            Garbage::DescriptorSet(set) => unsafe {
+                let _ = self.ctx.device.free_descriptor_sets(self.pool, &[set]);
+            },
+        }
+    }
+
+    /// Change the render size. The old attachments and tone-map set may still
+    /// be in use by the frames in flight, so they go to the deletion queue
+    /// instead of being destroyed; no wait happens here.
+    pub fn resize(&mut self, width: u32, height: u32) -> Result<(), GpuError> {
+        let ctx = self.ctx;
+        let alloc = self.alloc.as_mut().ok_or_else(|| GpuError::Unsupported("allocator missing".into()))?;
+        let extent = vk::Extent2D { width, height };
+        let target_desc = self.readback_desc.as_ref().unwrap_or(&self.desc);
+        let new = targets::create_targets(ctx, alloc, target_desc, self.readback_pass.unwrap_or(self.render_pass), extent)?;
+        let layouts = [self.tonemap_layout];
+        let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&layouts);
+        // SAFETY: the pool keeps a spare set for exactly this.
+        let set = unsafe { ctx.device.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "tonemap (resize)".into())?[0];
+        write_input_set(ctx, set, new.images[self.idx.hdr_resolved].view);
+        // The last frame recorded used the old objects.
+        let last = self.frame.saturating_sub(1);
+        if let Some(old) = self.targets.replace(new) {
+            self.garbage.defer(last, Garbage::Targets(old));
+        }
+        self.garbage.defer(last, Garbage::DescriptorSet(std::mem::replace(&mut self.tonemap_set, set)));
+        self.settings.width = width;
+        self.settings.height = height;
+        Ok(())
+    }
+
+    fn write_frame_uniforms(&mut self, slot: usize, scene: &Scene) -> Result<(), GpuError> {
         let aspect = self.settings.width as f32 / self.settings.height as f32;
         let vp: Mat4 = scene.camera.view_proj(aspect);
         let mut floats: Vec<f32> = vp.to_cols_array().to_vec();
@@ -322,7 +368,7 @@ impl<'c> ForwardRenderer<'c> {
                     }
                 })
                 .collect();
-            (l, [0.03, 0.03, 0.035])
+            (l, [0.1, 0.1, 0.11])
         };
         floats.extend_from_slice(&[ambient[0], ambient[1], ambient[2], 0.0]);
         let count_bits = f32::from_bits(lights.len() as u32);
@@ -332,7 +378,6 @@ impl<'c> ForwardRenderer<'c> {
             floats.extend_from_slice(&p.to_array());
             floats.extend_from_slice(&c.to_array());
         }
-        let _ = t;
         let dst = self.frame_ubos[slot].mapped_mut().ok_or_else(|| GpuError::Unsupported("frame uniforms not host-visible".into()))?;
         for (i, f) in floats.iter().enumerate() {
             dst[i * 4..i * 4 + 4].copy_from_slice(&f.to_le_bytes());
@@ -398,9 +443,7 @@ impl<'c> ForwardRenderer<'c> {
             // The slot's previous frame (two back) and the one before it are done.
             if let Some(done) = self.slots[s].submitted {
                 for g in self.garbage.collect(done) {
-                    match g {
-                        Garbage::Buffer(b) => resources::destroy_buffer(ctx, alloc, b),
-                    }
+                    self.free(g, alloc);
                 }
                 if let Some(&q) = self.queries.get(s) {
                     if let Some(gpu_ms) = self.read_timestamps(q)? {
@@ -413,7 +456,7 @@ impl<'c> ForwardRenderer<'c> {
             }
             let t = f as f32 / 60.0;
             let t_rec = Instant::now();
-            self.write_frame_uniforms(s, scene, t)?;
+            self.write_frame_uniforms(s, scene)?;
             let draws = draw_list(scene, t);
             let last = f + 1 == frames;
             self.record(s, &draws, if last { Some((&ldr_buf, hdr_buf.as_ref())) } else { None })?;
@@ -589,6 +632,23 @@ impl<'c> ForwardRenderer<'c> {
     }
 }
 
+/// Point the tone-map set at the HDR view it reads as an input attachment.
+fn write_input_set(ctx: &Context, set: vk::DescriptorSet, view: vk::ImageView) {
+    let input = [vk::DescriptorImageInfo {
+        sampler: vk::Sampler::null(),
+        image_view: view,
+        image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+    }];
+    let w = vk::WriteDescriptorSet::default()
+        .dst_set(set)
+        .dst_binding(0)
+        .descriptor_type(vk::DescriptorType::INPUT_ATTACHMENT)
+        .image_info(&input);
+    // SAFETY: callers pass a set no pending command buffer uses (a new one).
+    unsafe { ctx.device.update_descriptor_sets(&[w], &[]) };
+    ctx.set_name(set, "tonemap input set");
+}
+
 fn decode_hdr(bytes: &[u8], format: Format, pixels: usize) -> Vec<[f32; 3]> {
     match format {
         Format::Rgba16Float => bytes
@@ -614,9 +674,7 @@ impl Drop for ForwardRenderer<'_> {
         }
         let Some(mut alloc) = self.alloc.take() else { return };
         for g in self.garbage.drain() {
-            match g {
-                Garbage::Buffer(b) => resources::destroy_buffer(ctx, &mut alloc, b),
-            }
+            self.free(g, &mut alloc);
         }
         frame::destroy_slots(ctx, std::mem::take(&mut self.slots));
         // SAFETY: every submission has completed (fences above), so nothing below is in use.

@@ -20,7 +20,6 @@ use super::error::{Check, GpuError};
 
 pub struct Buffer {
     pub raw: vk::Buffer,
-    pub size: u64,
     pub(crate) allocation: Option<Allocation>,
 }
 
@@ -44,10 +43,6 @@ pub enum ImageMemory {
 pub struct Image {
     pub raw: vk::Image,
     pub view: vk::ImageView,
-    pub format: vk::Format,
-    pub extent: vk::Extent2D,
-    pub mip_levels: u32,
-    pub layers: u32,
     pub(crate) memory: Option<ImageMemory>,
 }
 
@@ -96,7 +91,7 @@ pub fn create_buffer(
     // SAFETY: the allocation satisfies the buffer's requirements and is unbound.
     unsafe { ctx.device.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) }.check("vkBindBufferMemory", || name.into())?;
     ctx.set_name(raw, name);
-    Ok(Buffer { raw, size, allocation: Some(allocation) })
+    Ok(Buffer { raw, allocation: Some(allocation) })
 }
 
 /// Index buffers get memory of their own. The best-practices layer checks
@@ -188,7 +183,7 @@ pub fn create_image(ctx: &Context, alloc: &mut Allocator, desc: &ImageDesc<'_>) 
     // SAFETY: the image is bound to memory; the view matches its format and range.
     let view = unsafe { ctx.device.create_image_view(&view_info, None) }.check("vkCreateImageView", || desc.name.into())?;
     ctx.set_name(view, &format!("{} view", desc.name));
-    Ok(Image { raw, view, format: desc.format, extent: desc.extent, mip_levels: desc.mip_levels, layers: 1, memory: Some(memory) })
+    Ok(Image { raw, view, memory: Some(memory) })
 }
 
 pub fn samples(n: u32) -> vk::SampleCountFlags {

@@ -16,7 +16,7 @@ use super::conv;
 use super::error::{Check, GpuError};
 use super::pipeline::{binding, set_layout};
 use super::resources::{self, Buffer, Image};
-use super::upload::UploadBatch;
+use super::upload::{TextureUpload, UploadBatch};
 use crate::scene::{ColorSpace, SamplerDesc, Scene, Texture, TextureRef, Vertex};
 
 /// Where one mesh lives in the shared buffers.
@@ -79,8 +79,8 @@ impl GpuScene {
 
         // Textures: two defaults, then one image per scene texture.
         let mut images = vec![
-            batch.texture(ctx, alloc, "default white", vk::Format::R8G8B8A8_UNORM, 1, 1, &[255; 4], false)?,
-            batch.texture(ctx, alloc, "default flat normal", vk::Format::R8G8B8A8_UNORM, 1, 1, &[128, 128, 255, 255], false)?,
+            batch.texture(ctx, alloc, &one_texel("default white", &[255; 4]))?,
+            batch.texture(ctx, alloc, &one_texel("default flat normal", &[128, 128, 255, 255]))?,
         ];
         for (i, t) in scene.textures.iter().enumerate() {
             let img = scene.images.get(t.image).ok_or_else(|| GpuError::Unsupported(format!("texture {i} names a missing image")))?;
@@ -89,7 +89,18 @@ impl GpuScene {
                 ColorSpace::Linear => vk::Format::R8G8B8A8_UNORM,
             };
             let name = format!("texture {i}: {} ({:?})", img.name, t.color_space);
-            images.push(batch.texture(ctx, alloc, &name, format, img.width, img.height, &img.rgba8, t.sampler.mipmap.is_some())?);
+            images.push(batch.texture(
+                ctx,
+                alloc,
+                &TextureUpload {
+                    name: &name,
+                    format,
+                    width: img.width,
+                    height: img.height,
+                    rgba8: &img.rgba8,
+                    mipmapped: t.sampler.mipmap.is_some(),
+                },
+            )?);
         }
 
         // Samplers, deduplicated by state.
@@ -232,6 +243,10 @@ impl GpuScene {
         resources::destroy_buffer(ctx, alloc, self.indices);
         resources::destroy_buffer(ctx, alloc, self.material_ubo);
     }
+}
+
+fn one_texel<'a>(name: &'a str, rgba8: &'a [u8; 4]) -> TextureUpload<'a> {
+    TextureUpload { name, format: vk::Format::R8G8B8A8_UNORM, width: 1, height: 1, rgba8, mipmapped: false }
 }
 
 /// A sampler for `desc`. LOD is never clamped (minLod 0, maxLod unbounded):

@@ -16,6 +16,17 @@ use super::context::Context;
 use super::error::{Check, GpuError};
 use super::resources::{self, Buffer, Image, ImageDesc};
 
+/// One texture to upload: RGBA8 texels, top row first.
+#[derive(Clone, Copy)]
+pub struct TextureUpload<'a> {
+    pub name: &'a str,
+    pub format: vk::Format,
+    pub width: u32,
+    pub height: u32,
+    pub rgba8: &'a [u8],
+    pub mipmapped: bool,
+}
+
 /// A recorded batch of uploads.
 pub struct UploadBatch {
     pool: vk::CommandPool,
@@ -89,17 +100,8 @@ impl UploadBatch {
 
     /// A sampled 2D texture from RGBA8 texels, with a full mip chain made on
     /// the GPU when `mipmapped` (and the format supports linear blits).
-    pub fn texture(
-        &mut self,
-        ctx: &Context,
-        alloc: &mut Allocator,
-        name: &str,
-        format: vk::Format,
-        width: u32,
-        height: u32,
-        rgba8: &[u8],
-        mipmapped: bool,
-    ) -> Result<Image, GpuError> {
+    pub fn texture(&mut self, ctx: &Context, alloc: &mut Allocator, t: &TextureUpload<'_>) -> Result<Image, GpuError> {
+        let TextureUpload { name, format, width, height, rgba8, mipmapped } = *t;
         let max = ctx.limits().max_image_dimension2_d;
         if width > max || height > max {
             return Err(GpuError::Unsupported(format!("texture {name} is {width}×{height}; this device allows at most {max}")));

@@ -12,7 +12,8 @@ use std::path::{Path, PathBuf};
 
 use super::{SUPPORTED_EXTENSIONS, load};
 
-const DEFAULT_CORPUS: &str = "/work/shared/conformance/gltf-validator";
+/// The shared copy beside the checkout (CI lays `shared/` next to the clone).
+const DEFAULT_CORPUS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/conformance/gltf-validator");
 
 /// Valid assets (per the validator) that the loader refuses on purpose:
 /// (path suffix, why). Each refusal must also name the pointer given here.

@@ -1,0 +1,97 @@
+//! The command line's contract: exit codes and messages for misuse, missing
+//! files, bad scenes and a machine without a Vulkan driver.
+
+mod common;
+use common::*;
+
+fn code_and_stderr(args: &[&str]) -> (Option<i32>, String) {
+    let o = run(refllab().args(args));
+    (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+#[test]
+fn usage_errors_exit_2_without_a_panic() {
+    for args in [
+        &["render", "--size", "0x0"][..],
+        &["render", "--size", "640"],
+        &["render", "--frames", "0"],
+        &["render", "--msaa", "3"],
+        &["render", "--no-such-flag"],
+        &["no-such-command"],
+    ] {
+        let (code, err) = code_and_stderr(args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(err.to_lowercase().contains("usage"), "{args:?} should print usage: {err}");
+    }
+}
+
+#[test]
+fn a_missing_scene_file_is_a_usage_error() {
+    let (code, err) = code_and_stderr(&["render", "/no/such/scene.gltf", "--size", "32x32"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("/no/such/scene.gltf"), "{err}");
+}
+
+#[test]
+fn a_bad_scene_exits_3_naming_a_json_pointer() {
+    let dir = out_dir();
+    let path = dir.join("bad_index.gltf");
+    // One triangle whose index 7 points past its 3 vertices.
+    let positions: Vec<u8> = [0f32, 0., 0., 1., 0., 0., 0., 1., 0.].iter().flat_map(|f| f.to_le_bytes()).collect();
+    let indices: Vec<u8> = [0u16, 1, 7, 0].iter().flat_map(|i| i.to_le_bytes()).collect();
+    let mut bytes = positions.clone();
+    bytes.extend(&indices);
+    let b64 = base64_encode(&bytes);
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+        "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],
+        "buffers":[{{"byteLength":{},"uri":"data:application/octet-stream;base64,{b64}"}}],
+        "bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":36}},{{"buffer":0,"byteOffset":36,"byteLength":6}}],
+        "accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},
+                     {{"bufferView":1,"componentType":5123,"count":3,"type":"SCALAR"}}]}}"#,
+        bytes.len()
+    );
+    std::fs::write(&path, json).expect("write");
+    let (code, err) = code_and_stderr(&["render", path.to_str().expect("utf-8"), "--size", "32x32"]);
+    assert_eq!(code, Some(3), "{err}");
+    assert!(err.contains("/meshes/0/primitives/0/indices"), "{err}");
+}
+
+#[test]
+fn no_vulkan_driver_exits_1_and_says_how_to_install_lavapipe() {
+    let o = run(refllab()
+        .args(["render", "--size", "32x32", "--out"])
+        .arg(out_dir().join("never.png"))
+        .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+        .env("VK_ICD_FILENAMES", "/nonexistent/icd.json"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(err.contains("apt-get install mesa-vulkan-drivers"), "{err}");
+}
+
+#[test]
+fn devices_lists_lavapipe_with_its_timestamp_period() {
+    let o = run(refllab().arg("devices"));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(out.contains("llvmpipe") && out.contains("(cpu)"), "{out}");
+    assert!(out.contains("timestampPeriod 1 ns"), "{out}");
+    assert!(out.contains("memory type 0"), "{out}");
+}
+
+fn base64_encode(bytes: &[u8]) -> String {
+    const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::new();
+    for c in bytes.chunks(3) {
+        let n = (u32::from(c[0]) << 16) | (u32::from(*c.get(1).unwrap_or(&0)) << 8) | u32::from(*c.get(2).unwrap_or(&0));
+        for i in 0..4 {
+            if i <= c.len() {
+                s.push(T[(n >> (18 - 6 * i)) as usize & 63] as char);
+            } else {
+                s.push('=');
+            }
+        }
+    }
+    s
+}

@@ -95,3 +95,34 @@ fn base64_encode(bytes: &[u8]) -> String {
     }
     s
 }
+
+#[test]
+fn hdr_out_writes_a_finite_exr_of_the_requested_size() {
+    let dir = out_dir();
+    let exr = dir.join("cli-hdr.exr");
+    let png = dir.join("cli-hdr.png");
+    let _ = std::fs::remove_file(&exr);
+    let o = run(refllab().args(["render", "--size", "40x24", "--out"]).arg(&png).arg("--hdr-out").arg(&exr));
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let img = exr::prelude::read_first_rgba_layer_from_file(
+        &exr,
+        |res, _| (res.width(), res.height(), Vec::new()),
+        |(_, _, v): &mut (usize, usize, Vec<f32>), _pos, (r, g, b, _a): (f32, f32, f32, f32)| v.extend([r, g, b]),
+    )
+    .expect("read exr");
+    let (w, h, v) = &img.layer_data.channel_data.pixels;
+    assert_eq!((*w, *h, v.len()), (40, 24, 40 * 24 * 3));
+    assert!(v.iter().all(|x| x.is_finite() && *x >= 0.0));
+    assert!(v.iter().any(|x| *x > 1.0), "an HDR frame of the lit room has values above 1");
+}
+
+#[test]
+fn device_can_be_chosen_by_index_or_name_and_a_wrong_one_lists_the_choices() {
+    for d in ["0", "llvmpipe"] {
+        let o = run(refllab().args(["render", "--size", "16x16", "--device", d, "--out"]).arg(out_dir().join(format!("dev-{d}.png"))));
+        assert_eq!(o.status.code(), Some(0), "--device {d}: {}", text(&o));
+    }
+    let o = run(refllab().args(["render", "--size", "16x16", "--device", "mali-g76", "--out"]).arg(out_dir().join("dev-x.png")));
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("[0] llvmpipe"), "{}", text(&o));
+}

@@ -239,6 +239,50 @@ mod tests {
         assert!(desc.color_bits_per_pixel(0) + desc.color_bits_per_pixel(1) <= 128);
     }
 
+    fn two_box_scene(second: glam::Mat4, alpha: AlphaMode) -> Scene {
+        let mut s = crate::scene::builtin::room();
+        let mesh = s.instances[0].mesh;
+        s.instances.truncate(0);
+        let mut m = crate::scene::Material::default();
+        m.alpha_mode = alpha;
+        s.materials.push(m);
+        s.meshes[mesh].material = s.materials.len() - 1;
+        for (i, world) in [glam::Mat4::from_translation(glam::Vec3::new(0.0, 1.0, -1.0)), second].into_iter().enumerate() {
+            s.instances.push(crate::scene::Instance {
+                mesh,
+                world,
+                mirrored: world.determinant() < 0.0,
+                motion: None,
+                node: format!("n{i}"),
+            });
+        }
+        s
+    }
+
+    #[test]
+    fn a_mirroring_transform_selects_the_clockwise_variant() {
+        let s = two_box_scene(glam::Mat4::from_scale(glam::Vec3::new(-1.0, 1.0, 1.0)), AlphaMode::Opaque);
+        let d = draw_list(&s, 0.0);
+        assert_eq!(d.iter().filter(|d| d.key.mirrored).count(), 1);
+        assert_eq!(d.iter().filter(|d| !d.key.mirrored).count(), 1);
+    }
+
+    #[test]
+    fn blended_draws_come_last_and_back_to_front() {
+        // Camera of the room looks down -Z from z ≈ 4.8: z = -5 is farther than z = -1.
+        let mut s = two_box_scene(glam::Mat4::from_translation(glam::Vec3::new(0.0, 1.0, -5.0)), AlphaMode::Blend);
+        let room = crate::scene::builtin::room();
+        let blend_mesh = s.instances[0].mesh;
+        let extra = room.instances.iter().find(|i| i.mesh != blend_mesh && room.materials[room.meshes[i.mesh].material].alpha_mode == AlphaMode::Opaque);
+        s.instances.push(extra.expect("an opaque room instance").clone());
+        let d = draw_list(&s, 0.0);
+        assert_eq!(d.last().map(|d| d.key.alpha), Some(AlphaKey::Blend));
+        let blended: Vec<_> = d.iter().filter(|d| d.key.alpha == AlphaKey::Blend).collect();
+        assert_eq!(blended.len(), 2);
+        assert_eq!(s.instances[blended[0].instance].node, "n1", "the farther box is drawn first");
+        assert_ne!(d[0].key.alpha, AlphaKey::Blend);
+    }
+
     #[test]
     fn audit_catches_a_stored_transient_and_a_load() {
         let (mut desc, idx) = forward_pass(&cfg(1, false));

@@ -207,6 +207,7 @@ impl<'c> ForwardRenderer<'c> {
             .pool_sizes(&sizes);
         // SAFETY: valid device.
         let pool = unsafe { ctx.device.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "frame".into())?;
+        ctx.set_name(pool, "frame descriptor pool");
         let mut layouts = vec![frame_layout; FRAMES_IN_FLIGHT];
         layouts.push(tonemap_layout);
         let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);

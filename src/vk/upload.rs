@@ -40,6 +40,7 @@ impl UploadBatch {
             vk::CommandPoolCreateInfo::default().queue_family_index(ctx.queue_family).flags(vk::CommandPoolCreateFlags::TRANSIENT);
         // SAFETY: valid device.
         let pool = unsafe { ctx.device.create_command_pool(&pool_info, None) }.check("vkCreateCommandPool", || "upload pool".into())?;
+        ctx.set_name(pool, "upload command pool");
         let ai = vk::CommandBufferAllocateInfo::default().command_pool(pool).level(vk::CommandBufferLevel::PRIMARY).command_buffer_count(1);
         // SAFETY: pool is valid.
         let cmd = match unsafe { ctx.device.allocate_command_buffers(&ai) } {

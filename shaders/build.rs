@@ -8,10 +8,14 @@
 //! - **Includes.** A line `#include "common/x.wgsl"` is replaced by that file,
 //!   so shared math (the box projection) has one WGSL source of truth.
 //! - **Variants.** A line `// @variants name: CONST=v, CONST=v; name2: ...`
-//!   compiles one SPIR-V module per variant with naga's override processing.
-//!   Features a scene lacks are then absent from the code, not branched over
-//!   at run time (Arm: specialisation beats uniform branches), and naga's
-//!   SPIR-V writer cannot emit spec constants anyway.
+//!   compiles one SPIR-V module per variant. Each constant feeds both a
+//!   line preprocessor (`#if CONST`, `#if CONST == v`, `#if CONST != v`,
+//!   `#else`, `#endif`) and, where the source declares `override CONST`,
+//!   naga's override processing. Code under a false `#if` is not in the
+//!   module at all, so a variant without reflections declares no probe
+//!   bindings and needs no descriptor set for them: features a scene lacks
+//!   are absent, not branched over (Arm: specialisation beats uniform
+//!   branches; naga's SPIR-V writer cannot emit spec constants anyway).
 //! - **Input attachments.** WGSL and naga have no subpass inputs, but the
 //!   tone-map subpass must read the HDR attachment on tile. A global
 //!   `input_attachment_N: texture_2d<f32>` read with
@@ -52,6 +56,14 @@ fn main() {
         let variants = parse_variants(&text);
         for (variant, constants) in &variants {
             let name = if variant.is_empty() { stem.clone() } else { format!("{stem}_{variant}") };
+            let text = match preprocess(&text, constants) {
+                Ok(t) => t,
+                Err(e) => {
+                    eprintln!("{}: {e}", path.display());
+                    failed = true;
+                    continue;
+                }
+            };
             match compile(&text, path, constants) {
                 Ok((words, entry_points)) => {
                     let file = out.join(format!("{name}.spv"));
@@ -101,6 +113,47 @@ fn expand_includes(path: &Path, root: &Path, depth: u32) -> Result<String, Strin
     Ok(out)
 }
 
+/// Evaluate `#if`/`#else`/`#endif` lines with `constants` (absent names are
+/// 0). Removed lines become empty, so naga's line numbers stay right.
+fn preprocess(text: &str, constants: &BTreeMap<String, f64>) -> Result<String, String> {
+    let eval = |expr: &str| -> Result<bool, String> {
+        let value = |name: &str| constants.get(name.trim()).copied().unwrap_or(0.0);
+        let number = |v: &str| v.trim().parse::<f64>().map_err(|_| format!("#if: bad number {v:?}"));
+        if let Some((n, v)) = expr.split_once("==") {
+            Ok(value(n) == number(v)?)
+        } else if let Some((n, v)) = expr.split_once("!=") {
+            Ok(value(n) != number(v)?)
+        } else if let Some(n) = expr.trim().strip_prefix('!') {
+            Ok(value(n) == 0.0)
+        } else {
+            Ok(value(expr) != 0.0)
+        }
+    };
+    // Stack of (this branch active, any branch taken).
+    let mut stack: Vec<(bool, bool)> = Vec::new();
+    let mut out = String::with_capacity(text.len());
+    for (n, line) in text.lines().enumerate() {
+        let t = line.trim();
+        let outer = stack.iter().all(|(a, _)| *a);
+        if let Some(expr) = t.strip_prefix("#if ") {
+            let v = eval(expr).map_err(|e| format!("line {}: {e}", n + 1))?;
+            stack.push((v, v));
+        } else if t == "#else" {
+            let top = stack.last_mut().ok_or(format!("line {}: #else without #if", n + 1))?;
+            *top = (!top.1, true);
+        } else if t == "#endif" {
+            stack.pop().ok_or(format!("line {}: #endif without #if", n + 1))?;
+        } else if outer {
+            out.push_str(line);
+        }
+        out.push('\n');
+    }
+    if !stack.is_empty() {
+        return Err("unterminated #if".into());
+    }
+    Ok(out)
+}
+
 /// `// @variants a: X=1, Y=0; b: X=0` → [("a", {X:1, Y:0}), ("b", {X:0})].
 /// No line → one unnamed variant with no constants.
 fn parse_variants(text: &str) -> Vec<(String, BTreeMap<String, f64>)> {
@@ -125,11 +178,14 @@ fn compile(text: &str, path: &Path, constants: &BTreeMap<String, f64>) -> Result
     use naga::valid::{Capabilities, ValidationFlags, Validator};
     let shown = path.display().to_string();
     let module = naga::front::wgsl::parse_str(text).map_err(|e| e.emit_to_string_with_path(text, &shown))?;
-    let mut validator = Validator::new(ValidationFlags::all(), Capabilities::IMMEDIATES | Capabilities::CUBE_ARRAY_TEXTURES);
+    let mut validator =
+        Validator::new(ValidationFlags::all(), Capabilities::IMMEDIATES | Capabilities::CUBE_ARRAY_TEXTURES | Capabilities::MULTIVIEW);
     let info = validator.validate(&module).map_err(|e| e.emit_to_string_with_path(text, &shown))?;
     let mut pc = naga::back::PipelineConstants::default();
     for (k, v) in constants {
-        pc.insert(k.clone(), *v);
+        if module.overrides.iter().any(|(_, o)| o.name.as_deref() == Some(k.as_str())) {
+            pc.insert(k.clone(), *v);
+        }
     }
     let (module, info) = naga::back::pipeline_constants::process_overrides(&module, &info, None, &pc)
         .map_err(|e| format!("{shown}: overrides {constants:?}: {e}"))?;

@@ -7,7 +7,16 @@
 // contains `discard` (which would defeat early-Z on a tiler for every opaque
 // draw), and only the BLEND variant writes a meaningful alpha.
 //
-// @variants opaque: ALPHA_MODE=0; mask: ALPHA_MODE=1; blend: ALPHA_MODE=2
+// Reflections are variants too (REFLECTIONS: 0 off, 1 infinite, 2 local): a
+// variant without them has no probe bindings at all. `infinite` samples the
+// probe with the reflected direction itself (the talk's "wrong reflections"),
+// `local` with the box-projected one. DEBUG_DIRECTION writes the lookup
+// direction instead of a colour, for the GPU-versus-CPU test of the box
+// projection. MULTIVIEW renders the six faces of a probe bake in one pass
+// (Vulkan 1.1 multiview): each view takes its matrix from `views`, so the
+// scene is submitted once instead of six times.
+//
+// @variants opaque: ALPHA_MODE=0; mask: ALPHA_MODE=1; blend: ALPHA_MODE=2; opaque_infinite: ALPHA_MODE=0, REFLECTIONS=1; mask_infinite: ALPHA_MODE=1, REFLECTIONS=1; blend_infinite: ALPHA_MODE=2, REFLECTIONS=1; opaque_local: ALPHA_MODE=0, REFLECTIONS=2; mask_local: ALPHA_MODE=1, REFLECTIONS=2; blend_local: ALPHA_MODE=2, REFLECTIONS=2; opaque_local_directions: ALPHA_MODE=0, REFLECTIONS=2, DEBUG_DIRECTION=1; opaque_multiview: ALPHA_MODE=0, MULTIVIEW=1; mask_multiview: ALPHA_MODE=1, MULTIVIEW=1; blend_multiview: ALPHA_MODE=2, MULTIVIEW=1
 
 override ALPHA_MODE: u32 = 0u;
 
@@ -32,6 +41,7 @@ struct Material {
     base_color: vec4<f32>,
     emissive: vec4<f32>,  // rgb: emissive factor; w: normal scale
     params: vec4<f32>,    // metallic, roughness, alpha cutoff, occlusion strength
+    extra: vec4<f32>,     // x: reflection amount (glTF extras refllab.reflection, default 1)
 }
 
 struct Immediates {
@@ -41,6 +51,12 @@ struct Immediates {
 }
 
 @group(0) @binding(0) var<uniform> frame: Frame;
+#if MULTIVIEW
+struct Views {
+    view_proj: array<mat4x4<f32>, 6>,
+}
+@group(0) @binding(1) var<uniform> views: Views;
+#endif
 @group(1) @binding(0) var<uniform> material: Material;
 @group(1) @binding(1) var base_color_tex: texture_2d<f32>;
 @group(1) @binding(2) var base_color_smp: sampler;
@@ -53,6 +69,33 @@ struct Immediates {
 @group(1) @binding(9) var emissive_tex: texture_2d<f32>;
 @group(1) @binding(10) var emissive_smp: sampler;
 var<immediate> pc: Immediates;
+
+#if REFLECTIONS
+#include "common/box_projection.wgsl"
+
+struct Probe {
+    box_min: vec4<f32>,
+    box_max: vec4<f32>,
+    capture: vec4<f32>,
+    params: vec4<f32>,    // x: mip count
+    sky: vec4<f32>,       // rgb: distant environment where the probe saw no geometry
+}
+
+@group(2) @binding(0) var<uniform> probe: Probe;
+@group(2) @binding(1) var probe_cube: texture_cube<f32>;
+@group(2) @binding(2) var probe_smp: sampler;
+
+// Split-sum environment BRDF, Karis' analytic fit for mobile
+// ("Physically Based Shading on Mobile", 2014).
+fn env_brdf_approx(f0: vec3<f32>, roughness: f32, n_v: f32) -> vec3<f32> {
+    let c0 = vec4<f32>(-1.0, -0.0275, -0.572, 0.022);
+    let c1 = vec4<f32>(1.0, 0.0425, 1.04, -0.04);
+    let r = roughness * c0 + c1;
+    let a004 = min(r.x * r.x, exp2(-9.28 * n_v)) * r.x + r.y;
+    let ab = vec2<f32>(-1.04, 1.04) * a004 + r.zw;
+    return f0 * ab.x + ab.y;
+}
+#endif
 
 struct VsIn {
     @location(0) position: vec3<f32>,
@@ -72,11 +115,20 @@ struct VsOut {
 }
 
 @vertex
-fn vs_main(v: VsIn) -> VsOut {
+fn vs_main(
+    v: VsIn,
+#if MULTIVIEW
+    @builtin(view_index) view: u32,
+#endif
+) -> VsOut {
     var o: VsOut;
     let world = pc.model * vec4<f32>(v.position, 1.0);
     o.world_pos = world.xyz;
+#if MULTIVIEW
+    o.clip = views.view_proj[view] * world;
+#else
     o.clip = frame.view_proj * world;
+#endif
     let nm = mat3x3<f32>(pc.normal_matrix[0].xyz, pc.normal_matrix[1].xyz, pc.normal_matrix[2].xyz);
     o.normal = nm * v.normal;
     let m3 = mat3x3<f32>(pc.model[0].xyz, pc.model[1].xyz, pc.model[2].xyz);
@@ -190,9 +242,27 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
         let diff = (vec3<f32>(1.0) - f) * diffuse_color / PI;
         color += (diff + spec) * radiance * n_l;
     }
+#if REFLECTIONS
+    let r = reflect(-v, n);
+#if REFLECTIONS == 2
+    let dir = box_project(in.world_pos, r, probe.box_min.xyz, probe.box_max.xyz, probe.capture.xyz);
+#else
+    let dir = r;
+#endif
+    let lod = roughness_to_lod(roughness, u32(probe.params.x));
+    let env = textureSampleLevel(probe_cube, probe_smp, dir, lod);
+    // Arm's sky mask: alpha is the probe's geometry coverage, so what it did
+    // not see comes from the distant environment.
+    let radiance = env.rgb + (1.0 - env.a) * probe.sky.rgb;
+    color += radiance * env_brdf_approx(f0, roughness, n_v) * material.extra.x * ao;
+#endif
     var alpha = 1.0;
     if ALPHA_MODE == 2u {
         alpha = base.a;
     }
+#if DEBUG_DIRECTION
+    return vec4<f32>(dir, alpha);
+#else
     return vec4<f32>(color, alpha);
+#endif
 }

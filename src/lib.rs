@@ -10,6 +10,7 @@ pub mod error;
 pub mod hdr;
 pub mod output;
 pub mod passes;
+pub mod reflect;
 pub mod render;
 pub mod scene;
 pub mod shaders;

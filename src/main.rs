@@ -9,6 +9,9 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use refllab::Error;
+use refllab::passes::bake::Prefilter;
+use refllab::passes::desc::Format;
+use refllab::passes::forward::ReflectionMode;
 use refllab::render::{RenderSettings, ValidationReport, median};
 use refllab::vk::{Context, ContextOptions};
 
@@ -29,6 +32,54 @@ struct GpuArgs {
     /// on the allow-list, or a NaN/Inf in the HDR frame.
     #[arg(long)]
     validate: bool,
+}
+
+#[derive(clap::Args, Clone)]
+struct ReflArgs {
+    /// off: no probe, no bake, no reflection code; infinite: the uncorrected
+    /// cubemap lookup (Arm's "wrong reflections"); local: box-projected.
+    #[arg(long, value_enum, default_value_t = Reflections::Local)]
+    reflections: Reflections,
+    /// Probe cube face size, when the probe does not give one.
+    #[arg(long, default_value_t = 256, value_parser = parse_probe_size)]
+    probe_size: u32,
+    /// Mip-chain prefilter: gaussian (AMD CubeMapGen's settings from Arm's talk) or ggx.
+    #[arg(long, value_enum, default_value_t = PrefilterArg::Gaussian)]
+    prefilter: PrefilterArg,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
+enum Reflections {
+    Off,
+    Infinite,
+    Local,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
+enum PrefilterArg {
+    Gaussian,
+    Ggx,
+}
+
+impl ReflArgs {
+    fn apply(&self, s: &mut RenderSettings) {
+        s.reflections = match self.reflections {
+            Reflections::Off => ReflectionMode::Off,
+            Reflections::Infinite => ReflectionMode::Infinite,
+            Reflections::Local => ReflectionMode::Local,
+        };
+        s.probe_size = self.probe_size;
+        s.prefilter = match self.prefilter {
+            PrefilterArg::Gaussian => Prefilter::Gaussian,
+            PrefilterArg::Ggx => Prefilter::Ggx,
+        };
+    }
+}
+
+fn parse_probe_size(s: &str) -> Result<u32, String> {
+    let n: u32 = s.parse().map_err(|_| format!("--probe-size must be a number, got {s:?}"))?;
+    refllab::reflect::probe::check_size(n)?;
+    Ok(n)
 }
 
 #[derive(Subcommand)]
@@ -55,6 +106,11 @@ enum Command {
         /// Exposure multiplier applied before tone mapping.
         #[arg(long, default_value_t = 1.0)]
         exposure: f32,
+        /// HDR attachment format: b10g11r11 (32 bits, the default) or rgba16f.
+        #[arg(long, value_parser = parse_hdr_format)]
+        hdr_format: Option<Format>,
+        #[command(flatten)]
+        refl: ReflArgs,
         #[command(flatten)]
         gpu: GpuArgs,
     },
@@ -81,6 +137,14 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
         return Err(format!("size {w}x{h} out of range (1..=16384 per side)"));
     }
     Ok((w, h))
+}
+
+fn parse_hdr_format(s: &str) -> Result<Format, String> {
+    match s {
+        "b10g11r11" => Ok(Format::B10G11R11Float),
+        "rgba16f" => Ok(Format::Rgba16Float),
+        _ => Err(format!("--hdr-format must be b10g11r11 or rgba16f, got {s:?}")),
+    }
 }
 
 fn parse_msaa(s: &str) -> Result<u32, String> {
@@ -167,7 +231,7 @@ fn run(cli: Cli) -> Result<u8, Error> {
             }
             Ok(0)
         }
-        Command::Render { scene, size, frames, out, hdr_out, msaa, exposure, gpu } => {
+        Command::Render { scene, size, frames, out, hdr_out, msaa, exposure, hdr_format, refl, gpu } => {
             if let Some(path) = scene.as_deref().filter(|p| !p.exists()) {
                 return Err(Error::Usage(format!("scene file {} does not exist", path.display())));
             }
@@ -176,8 +240,17 @@ fn run(cli: Cli) -> Result<u8, Error> {
                 log::warn!("{}: {w}", loaded.source);
             }
             let ctx = Context::new(&ContextOptions { validation: gpu.validate, device: gpu.device.clone() })?;
-            let settings =
-                RenderSettings { width: size.0, height: size.1, frames, msaa, hdr_readback: hdr_out.is_some() || gpu.validate, exposure };
+            let mut settings = RenderSettings {
+                width: size.0,
+                height: size.1,
+                frames,
+                msaa,
+                hdr_readback: hdr_out.is_some() || gpu.validate,
+                exposure,
+                hdr_format,
+                ..RenderSettings::default()
+            };
+            refl.apply(&mut settings);
             let result = refllab::render::render(&ctx, &loaded, &settings)?;
             refllab::output::write_png(&out, result.width, result.height, &result.ldr_rgba8)?;
             if let (Some(path), Some(hdr)) = (&hdr_out, &result.hdr_rgb) {

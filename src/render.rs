@@ -15,11 +15,31 @@ pub struct RenderSettings {
     /// Store and read back the HDR attachment (`--hdr-out`, `--validate`).
     pub hdr_readback: bool,
     pub exposure: f32,
+    /// Force the HDR attachment's format (default: B10G11R11, else RGBA16F).
+    pub hdr_format: Option<crate::passes::desc::Format>,
+    pub reflections: crate::passes::forward::ReflectionMode,
+    /// Probe face size when the probe does not say (`--probe-size`).
+    pub probe_size: u32,
+    pub prefilter: crate::passes::bake::Prefilter,
+    /// Write each pixel's probe lookup direction instead of its colour (RGBA32F HDR), for tests.
+    pub debug_directions: bool,
 }
 
 impl Default for RenderSettings {
     fn default() -> Self {
-        Self { width: 1280, height: 720, frames: 1, msaa: 1, hdr_readback: false, exposure: 1.0 }
+        Self {
+            width: 1280,
+            height: 720,
+            frames: 1,
+            msaa: 1,
+            hdr_readback: false,
+            exposure: 1.0,
+            hdr_format: None,
+            reflections: crate::passes::forward::ReflectionMode::Local,
+            probe_size: crate::reflect::probe::DEFAULT_SIZE,
+            prefilter: crate::passes::bake::Prefilter::Gaussian,
+            debug_directions: false,
+        }
     }
 }
 

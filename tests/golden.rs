@@ -25,6 +25,21 @@ fn builtin_room() {
     golden("room", None, "256x144", &[], 0.02);
 }
 
+#[test]
+fn builtin_room_without_reflections() {
+    golden("room-reflections-off", None, "256x144", &["--reflections", "off"], 0.02);
+}
+
+#[test]
+fn builtin_room_with_infinite_reflections() {
+    golden("room-reflections-infinite", None, "256x144", &["--reflections", "infinite"], 0.02);
+}
+
+#[test]
+fn builtin_room_with_ggx_prefilter() {
+    golden("room-ggx", None, "256x144", &["--prefilter", "ggx"], 0.02);
+}
+
 /// Also the README's picture.
 #[test]
 fn builtin_room_640x360() {

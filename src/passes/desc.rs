@@ -24,6 +24,7 @@ pub enum Format {
     Bgra8Srgb,
     Bgra8Unorm,
     Rgba16Float,
+    Rgba32Float,
     /// Packed unsigned float (B10G11R11): 32 bits of HDR, half of RGBA16F's
     /// tile footprint. No alpha, no negative values.
     B10G11R11Float,
@@ -42,6 +43,7 @@ impl Format {
             | Format::Depth32Float
             | Format::Depth24S8 => 4,
             Format::Rgba16Float => 8,
+            Format::Rgba32Float => 16,
             Format::Depth16 => 2,
         }
     }
@@ -69,7 +71,8 @@ pub enum StoreOp {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Consumer {
     None,
-    /// Copied to the host (headless output, `--hdr-out`, NaN checks).
+    /// Read by a transfer: copied to the host (headless output, `--hdr-out`,
+    /// NaN checks) or blitted (a probe face into its mip chain).
     Readback,
     /// Presented to a swapchain.
     Present,
@@ -105,6 +108,9 @@ pub struct RenderPassDesc {
     pub name: &'static str,
     pub attachments: Vec<AttachmentDesc>,
     pub subpasses: Vec<SubpassDesc>,
+    /// Multiview: every subpass renders this many views (array layers) at
+    /// once; 1 is an ordinary pass. Bandwidth scales with it.
+    pub views: u32,
 }
 
 /// A broken tile rule, as the audit reports it.

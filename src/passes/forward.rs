@@ -20,6 +20,19 @@ use glam::Mat4;
 use super::desc::{AttachmentDesc, Consumer, Format, LoadOp, RenderPassDesc, StoreOp, SubpassDesc};
 use crate::scene::{AlphaMode, Scene};
 
+/// How reflective surfaces use the probe (`--reflections`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum ReflectionMode {
+    /// No probe, no bake, no reflection code in the shaders.
+    Off,
+    /// The uncorrected lookup with the reflected direction: right only at
+    /// the capture position (Arm's "wrong reflections" picture).
+    Infinite,
+    /// Box-projected (parallax-corrected) lookup.
+    #[default]
+    Local,
+}
+
 /// What the forward pass is built for.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ForwardConfig {
@@ -104,6 +117,7 @@ pub fn forward_pass(cfg: &ForwardConfig) -> (RenderPassDesc, ForwardAttachments)
     };
     let resolve = if cfg.msaa > 1 { Some(idx.hdr_resolved) } else { None };
     let desc = RenderPassDesc {
+        views: 1,
         name: if cfg.hdr_readback { "forward (hdr readback)" } else { "forward" },
         attachments,
         subpasses: vec![
@@ -273,7 +287,10 @@ mod tests {
         let mut s = two_box_scene(glam::Mat4::from_translation(glam::Vec3::new(0.0, 1.0, -5.0)), AlphaMode::Blend);
         let room = crate::scene::builtin::room();
         let blend_mesh = s.instances[0].mesh;
-        let extra = room.instances.iter().find(|i| i.mesh != blend_mesh && room.materials[room.meshes[i.mesh].material].alpha_mode == AlphaMode::Opaque);
+        let extra = room
+            .instances
+            .iter()
+            .find(|i| i.mesh != blend_mesh && room.materials[room.meshes[i.mesh].material].alpha_mode == AlphaMode::Opaque);
         s.instances.push(extra.expect("an opaque room instance").clone());
         let d = draw_list(&s, 0.0);
         assert_eq!(d.last().map(|d| d.key.alpha), Some(AlphaKey::Blend));

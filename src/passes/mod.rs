@@ -1,5 +1,6 @@
 //! Passes as data: what each pass reads, writes, loads and stores, decided
 //! before any Vulkan object exists (see `desc`).
 
+pub mod bake;
 pub mod desc;
 pub mod forward;

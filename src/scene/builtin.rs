@@ -176,7 +176,9 @@ pub fn room() -> Scene {
         ("wall_right", Vec3::new(hi.x, c.y, c.z), hz, hy, panel_tile, m_right),
     ];
     for (node, center, hu, hv, tile, m) in shell {
-        b.fixed(shapes::quad(node, center, hu, hv, tile, m), node);
+        // Subdivided: six views of the room in a probe bake would otherwise be
+        // dozens of two-triangle draws.
+        b.fixed(shapes::subdivide(shapes::quad(node, center, hu, hv, tile, m), 2), node);
     }
 
     // Wall features, a few millimetres inside the walls (reverse-Z keeps them apart).
@@ -191,7 +193,7 @@ pub fn room() -> Scene {
         .collect();
     b.fixed(shapes::merge("dado_rail", &rails, m_rail), "dado_rail");
     let door = Vec3::new(2.6, 1.05, lo.z + 0.015);
-    b.fixed(shapes::quad("door", door, Vec3::X * 0.5, Vec3::Y * 1.05, Vec2::new(1.0, 2.1), m_door), "door");
+    b.fixed(shapes::subdivide(shapes::quad("door", door, Vec3::X * 0.5, Vec3::Y * 1.05, Vec2::new(1.0, 2.1), m_door), 1), "door");
     let side_window = b.mesh(shapes::quad("window_side", Vec3::ZERO, -Vec3::Z * 0.7, Vec3::Y * 0.6, Vec2::new(1.4, 1.2), m_window));
     for (i, z) in [-1.5f32, 2.8].into_iter().enumerate() {
         b.place(side_window, at(lo.x + 0.01, 1.8, z), &format!("window_left_{i}"), None);

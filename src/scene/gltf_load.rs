@@ -75,9 +75,28 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
     // Without a camera, frame the scene (the renderer recomputes the aspect).
     scene.camera = match walk.camera {
         Some(c) => c,
-        None => Camera::framing(scene.bounds(), 16.0 / 9.0),
+        None => Camera::framing(framable(scene.bounds()), 16.0 / 9.0),
     };
+    if !scene.camera.view.is_finite() {
+        // Unreachable with the bounds checked and padded; kept so that a
+        // NaN camera can never reach the GPU.
+        return Err(SceneError::invalid(scene.source, "/", "the scene cannot be framed: the camera's view is not finite"));
+    }
     Ok(scene)
+}
+
+/// `bounds` widened, if need be, to at least 1e-5 of their distance from
+/// the origin: a small object far away (a 1 cm box at 1e9 m) would otherwise
+/// put the framing camera's eye within an f32 ulp of its target, and the
+/// look-at matrix would be NaN. (Bounds are already within
+/// ±`validate::MAX_COORDINATE`, so this cannot overflow.)
+fn framable(bounds: super::Aabb) -> super::Aabb {
+    if bounds.is_empty() {
+        return bounds;
+    }
+    let min_half = bounds.center().abs().max_element() * 1e-5;
+    let pad = (glam::Vec3::splat(min_half) - bounds.extent() * 0.5).max(glam::Vec3::ZERO);
+    super::Aabb { min: bounds.min - pad, max: bounds.max + pad }
 }
 
 /// Record a warning and log it.

@@ -211,6 +211,44 @@ pub fn transform(mesh: &mut Mesh, m: Mat4) {
     mesh.bounds = Aabb::from_points(mesh.vertices.iter().map(|v| Vec3::from(v.position)));
 }
 
+/// Splits every triangle into four at its edge midpoints, `levels` times.
+/// Planar pieces keep their exact shape; attributes are interpolated
+/// linearly. Used to give large flat surfaces enough triangles that a view
+/// of them is not a handful of tiny draws (Arm flags many draws of < 10
+/// indices), and per-vertex work has somewhere to live.
+pub fn subdivide(mut m: Mesh, levels: u32) -> Mesh {
+    let lerp = |a: &Vertex, b: &Vertex| -> Vertex {
+        let mix = |x: &[f32], y: &[f32], out: &mut [f32]| {
+            for i in 0..out.len() {
+                out[i] = 0.5 * (x[i] + y[i]);
+            }
+        };
+        let mut v = *a;
+        mix(&a.position, &b.position, &mut v.position);
+        mix(&a.normal, &b.normal, &mut v.normal);
+        mix(&a.uv, &b.uv, &mut v.uv);
+        mix(&a.tangent, &b.tangent, &mut v.tangent);
+        mix(&a.color, &b.color, &mut v.color);
+        let n = Vec3::from(v.normal).normalize_or_zero();
+        v.normal = n.to_array();
+        v.tangent[3] = a.tangent[3];
+        v
+    };
+    for _ in 0..levels {
+        let mut is = Vec::with_capacity(m.indices.len() * 4);
+        for tri in m.indices.chunks_exact(3) {
+            let [a, b, c] = [tri[0], tri[1], tri[2]];
+            let (va, vb, vc) = (m.vertices[a as usize], m.vertices[b as usize], m.vertices[c as usize]);
+            let base = m.vertices.len() as u32;
+            m.vertices.extend([lerp(&va, &vb), lerp(&vb, &vc), lerp(&vc, &va)]);
+            let (ab, bc, ca) = (base, base + 1, base + 2);
+            is.extend([a, ab, ca, ab, b, bc, ca, bc, c, ab, bc, ca]);
+        }
+        m.indices = is;
+    }
+    m
+}
+
 /// Concatenates meshes into one (one draw), with `material`.
 pub fn merge(name: &str, parts: &[Mesh], material: usize) -> Mesh {
     let (mut vs, mut is) = (Vec::new(), Vec::new());
@@ -225,6 +263,19 @@ pub fn merge(name: &str, parts: &[Mesh], material: usize) -> Mesh {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+
+    #[test]
+    fn subdivision_keeps_the_shape_and_multiplies_triangles() {
+        let q = quad("q", Vec3::ZERO, Vec3::X, Vec3::Y, Vec2::ONE, 0);
+        let s = subdivide(q.clone(), 2);
+        assert_eq!(s.indices.len(), q.indices.len() * 16);
+        check_mesh(&s);
+        assert_eq!(s.bounds, q.bounds);
+        let area = |m: &Mesh| -> f32 {
+            m.indices.chunks_exact(3).map(|t| (pos(m, t[1]) - pos(m, t[0])).cross(pos(m, t[2]) - pos(m, t[0])).length() * 0.5).sum()
+        };
+        assert!((area(&s) - area(&q)).abs() < 1e-5);
+    }
 
     fn pos(m: &Mesh, i: u32) -> Vec3 {
         Vec3::from(m.vertices[i as usize].position)

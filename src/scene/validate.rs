@@ -77,6 +77,23 @@ pub fn all_finite<const N: usize>(values: &[[f32; N]], what: &str) -> Result<(),
     }
 }
 
+/// Largest world-space coordinate magnitude a scene may reach. Finite is not
+/// enough: framing, box projection and the view transform sum and square
+/// coordinates, and f32 overflows to infinity (then NaN) past about 1.8e19
+/// when squared. Up to 1e18, even the squared length of a box spanning
+/// ±1e18 on all three axes (1.2e37) stays below f32::MAX (3.4e38).
+pub const MAX_COORDINATE: f32 = 1e18;
+
+/// A world-space bounding box (`min`, `max`) the renderer can work with:
+/// every corner finite and within ±[`MAX_COORDINATE`].
+pub fn world_bounds(min: [f32; 3], max: [f32; 3]) -> Result<(), String> {
+    if min.iter().chain(&max).all(|c| c.is_finite() && c.abs() <= MAX_COORDINATE) {
+        Ok(())
+    } else {
+        Err(format!("world-space bounds {min:?}..{max:?} exceed ±{MAX_COORDINATE:e} (f32 would overflow when framing or projecting)"))
+    }
+}
+
 /// glTF camera.perspective: 0 < yfov < π, aspect > 0, 0 < znear < zfar.
 pub fn perspective(yfov: f32, aspect: Option<f32>, znear: f32, zfar: Option<f32>) -> Result<(), String> {
     if !(yfov.is_finite() && yfov > 0.0 && yfov < std::f32::consts::PI) {
@@ -237,6 +254,15 @@ mod tests {
         assert!(all_finite(&[[0.0f32, 1.0, 2.0]], "position").is_ok());
         assert!(all_finite(&[[0.0f32, f32::NAN, 2.0]], "position").unwrap_err().contains("element 0"));
         assert!(all_finite(&[[0.0f32; 2], [f32::INFINITY, 0.0]], "uv").unwrap_err().contains("element 1"));
+    }
+
+    #[test]
+    fn world_bounds_limit() {
+        assert!(world_bounds([-1.0; 3], [1.0; 3]).is_ok());
+        assert!(world_bounds([-MAX_COORDINATE; 3], [MAX_COORDINATE; 3]).is_ok());
+        assert!(world_bounds([0.0; 3], [1e19, 0.0, 0.0]).unwrap_err().contains("exceed"));
+        assert!(world_bounds([f32::NEG_INFINITY, 0.0, 0.0], [0.0; 3]).is_err());
+        assert!(world_bounds([f32::NAN, 0.0, 0.0], [0.0; 3]).is_err());
     }
 
     #[test]

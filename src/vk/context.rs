@@ -60,6 +60,9 @@ pub struct Context {
     pub(crate) props: vk::PhysicalDeviceProperties,
     pub(crate) memory_props: vk::PhysicalDeviceMemoryProperties,
     pub(crate) timestamps: bool,
+    pub(crate) timestamp_bits: u32,
+    /// The multiview feature is on (required by Vulkan 1.1; used by the probe bake).
+    pub(crate) multiview: bool,
     pub info: DeviceInfo,
     log: Arc<DebugLog>,
 }
@@ -234,7 +237,7 @@ impl Context {
         }
         let result = Self::with_instance(&instance, opts);
         match result {
-            Ok((physical, device, queue_family, info, props, memory_props, timestamps)) => {
+            Ok((physical, device, queue_family, info, props, memory_props, timestamps, timestamp_bits, multiview)) => {
                 let debug_device = debug_utils.as_ref().map(|_| ash::ext::debug_utils::Device::new(&instance, &device));
                 // SAFETY: queue family and index 0 were requested at device creation.
                 let queue = unsafe { device.get_device_queue(queue_family, 0) };
@@ -250,6 +253,8 @@ impl Context {
                     props,
                     memory_props,
                     timestamps,
+                    timestamp_bits,
+                    multiview,
                     info,
                     log,
                 };
@@ -274,7 +279,17 @@ impl Context {
         instance: &ash::Instance,
         opts: &ContextOptions,
     ) -> Result<
-        (vk::PhysicalDevice, ash::Device, u32, DeviceInfo, vk::PhysicalDeviceProperties, vk::PhysicalDeviceMemoryProperties, bool),
+        (
+            vk::PhysicalDevice,
+            ash::Device,
+            u32,
+            DeviceInfo,
+            vk::PhysicalDeviceProperties,
+            vk::PhysicalDeviceMemoryProperties,
+            bool,
+            u32,
+            bool,
+        ),
         GpuError,
     > {
         // SAFETY: valid instance.
@@ -297,7 +312,8 @@ impl Context {
             )
         };
         let queue_family = families.iter().position(|f| f.queue_flags.contains(vk::QueueFlags::GRAPHICS)).ok_or(GpuError::NoDevice)? as u32;
-        let timestamps = families[queue_family as usize].timestamp_valid_bits > 0 && props.limits.timestamp_period > 0.0;
+        let timestamp_bits = families[queue_family as usize].timestamp_valid_bits;
+        let timestamps = timestamp_bits > 0 && props.limits.timestamp_period > 0.0;
         let priorities = [1.0f32];
         let queues = [vk::DeviceQueueCreateInfo::default().queue_family_index(queue_family).queue_priorities(&priorities)];
         // No optional features: robustBufferAccess stays off (Arm flags it as a
@@ -311,11 +327,17 @@ impl Context {
             available.sampler_anisotropy
         );
         let features = vk::PhysicalDeviceFeatures::default();
-        let info_ci = vk::DeviceCreateInfo::default().queue_create_infos(&queues).enabled_features(&features);
+        let mut mv_query = vk::PhysicalDeviceMultiviewFeatures::default();
+        let mut f2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut mv_query);
+        // SAFETY: a 1.1 instance on a 1.1+ device: Features2 is core.
+        unsafe { instance.get_physical_device_features2(physical, &mut f2) };
+        let multiview = mv_query.multiview == vk::TRUE;
+        let mut mv_enable = vk::PhysicalDeviceMultiviewFeatures::default().multiview(multiview);
+        let info_ci = vk::DeviceCreateInfo::default().queue_create_infos(&queues).enabled_features(&features).push_next(&mut mv_enable);
         // SAFETY: the create info points at locals alive for the call.
         let device = unsafe { instance.create_device(physical, &info_ci, None) }.check("vkCreateDevice", || info.name.clone())?;
         log::info!("device: {} ({}, Vulkan {}, driver {})", info.name, info.kind, info.api_version, info.driver_version);
-        Ok((physical, device, queue_family, info, props, memory_props, timestamps))
+        Ok((physical, device, queue_family, info, props, memory_props, timestamps, timestamp_bits, multiview))
     }
 
     /// The messages the validation layer and driver reported.
@@ -368,6 +390,11 @@ impl Context {
             self.device.destroy_sampler(s, None);
         }
         Ok(())
+    }
+
+    /// Mask of the valid bits of a timestamp (timestampValidBits).
+    pub(crate) fn timestamp_mask(&self) -> u64 {
+        if self.timestamp_bits >= 64 { u64::MAX } else { (1u64 << self.timestamp_bits) - 1 }
     }
 
     pub(crate) fn format_supports(&self, format: vk::Format, features: vk::FormatFeatureFlags) -> bool {

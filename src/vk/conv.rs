@@ -11,6 +11,7 @@ pub fn format(f: Format) -> vk::Format {
         Format::Bgra8Srgb => vk::Format::B8G8R8A8_SRGB,
         Format::Bgra8Unorm => vk::Format::B8G8R8A8_UNORM,
         Format::Rgba16Float => vk::Format::R16G16B16A16_SFLOAT,
+        Format::Rgba32Float => vk::Format::R32G32B32A32_SFLOAT,
         Format::B10G11R11Float => vk::Format::B10G11R11_UFLOAT_PACK32,
         Format::Depth32Float => vk::Format::D32_SFLOAT,
         Format::Depth24S8 => vk::Format::D24_UNORM_S8_UINT,

@@ -13,11 +13,12 @@ use std::ffi::CStr;
 use std::time::Instant;
 
 use ash::vk;
-use glam::{Mat4, Vec3};
 use gpu_allocator::MemoryLocation;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 
+use super::bake::{self, BakeSettings, BakedProbe};
 use super::context::Context;
+use super::draw::{self, DrawTarget, FRAME_UBO_SIZE};
 use super::error::{Check, GpuError};
 use super::frame::{self, DeletionQueue, FRAMES_IN_FLIGHT, FrameSlot};
 use super::pipeline::{self, PipelineDesc};
@@ -26,14 +27,11 @@ use super::resources::{self, Buffer};
 use super::scene_gpu::GpuScene;
 use super::targets::{self, Targets, pick_format};
 use crate::passes::desc::{Consumer, Format, RenderPassDesc};
-use crate::passes::forward::{AlphaKey, Draw, ForwardAttachments, ForwardConfig, PipelineKey, draw_list, forward_pass};
+use crate::passes::forward::{AlphaKey, Draw, ForwardAttachments, ForwardConfig, PipelineKey, ReflectionMode, draw_list, forward_pass};
+use crate::reflect::resolve_probes;
 use crate::render::{FrameStats, RenderOutput, RenderSettings};
-use crate::scene::{LightKind, Scene};
+use crate::scene::Scene;
 use crate::shaders;
-
-/// std140 `Frame` of mesh.wgsl.
-const FRAME_UBO_SIZE: u64 = 64 + 16 + 16 + 16 + 4 * 32;
-const MAX_LIGHTS: usize = 4;
 
 /// What the deletion queue holds until the frames that used it are done.
 enum Garbage {
@@ -73,6 +71,148 @@ pub struct ForwardRenderer<'c> {
     garbage: DeletionQueue<Garbage>,
     frame: u64,
     settings: RenderSettings,
+    probe: Option<ProbeResources>,
+}
+
+/// The shader module for an alpha mode and reflection mode.
+fn mesh_variant(alpha: AlphaKey, reflections: ReflectionMode, debug_directions: bool) -> shaders::ShaderSpv {
+    use ReflectionMode::*;
+    match (alpha, reflections) {
+        _ if debug_directions => shaders::MESH_OPAQUE_LOCAL_DIRECTIONS,
+        (AlphaKey::Opaque, Off) => shaders::MESH_OPAQUE,
+        (AlphaKey::Mask, Off) => shaders::MESH_MASK,
+        (AlphaKey::Blend, Off) => shaders::MESH_BLEND,
+        (AlphaKey::Opaque, Infinite) => shaders::MESH_OPAQUE_INFINITE,
+        (AlphaKey::Mask, Infinite) => shaders::MESH_MASK_INFINITE,
+        (AlphaKey::Blend, Infinite) => shaders::MESH_BLEND_INFINITE,
+        (AlphaKey::Opaque, Local) => shaders::MESH_OPAQUE_LOCAL,
+        (AlphaKey::Mask, Local) => shaders::MESH_MASK_LOCAL,
+        (AlphaKey::Blend, Local) => shaders::MESH_BLEND_LOCAL,
+    }
+}
+
+/// std140 `Probe` of mesh.wgsl.
+const PROBE_UBO_SIZE: u64 = 5 * 16;
+
+/// The probe as the forward pass sees it: the baked cube, its uniforms and set 2.
+struct ProbeResources {
+    baked: BakedProbe,
+    layout: vk::DescriptorSetLayout,
+    pool: vk::DescriptorPool,
+    set: vk::DescriptorSet,
+    ubo: Buffer,
+    sampler: vk::Sampler,
+}
+
+impl ProbeResources {
+    fn new(
+        ctx: &Context,
+        alloc: &mut Allocator,
+        gpu: &GpuScene,
+        scene: &Scene,
+        settings: &RenderSettings,
+        mode: ReflectionMode,
+    ) -> Result<Self, GpuError> {
+        let probes = resolve_probes(&[], scene.static_bounds());
+        let probe = &probes[0];
+        let size = probe.size_or(settings.probe_size);
+        let baked = bake::bake_probe(ctx, alloc, gpu, scene, probe, &BakeSettings { size, prefilter: settings.prefilter })?;
+        let frag = vk::ShaderStageFlags::FRAGMENT;
+        let layout = pipeline::set_layout(
+            ctx,
+            "probe set layout",
+            &[
+                pipeline::binding(0, vk::DescriptorType::UNIFORM_BUFFER, frag),
+                pipeline::binding(1, vk::DescriptorType::SAMPLED_IMAGE, frag),
+                pipeline::binding(2, vk::DescriptorType::SAMPLER, frag),
+            ],
+        )?;
+        let sizes = [
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 1 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLED_IMAGE, descriptor_count: 1 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLER, descriptor_count: 1 },
+        ];
+        let pi = vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes);
+        // SAFETY: valid device.
+        let pool = unsafe { ctx.device.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "probe".into())?;
+        ctx.set_name(pool, "probe descriptor pool");
+        let layouts = [layout];
+        let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
+        // SAFETY: the pool holds exactly this set.
+        let set = unsafe { ctx.device.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "probe".into())?[0];
+        ctx.set_name(set, &format!("probe set ({mode:?})"));
+        let mut ubo = resources::create_buffer(
+            ctx,
+            alloc,
+            "probe uniforms",
+            PROBE_UBO_SIZE,
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            MemoryLocation::CpuToGpu,
+        )?;
+        let b = probe.bounds;
+        let sky = [0.1f32, 0.1, 0.11];
+        let floats: [f32; 20] = [
+            b.min.x,
+            b.min.y,
+            b.min.z,
+            0.0,
+            b.max.x,
+            b.max.y,
+            b.max.z,
+            0.0,
+            probe.capture.x,
+            probe.capture.y,
+            probe.capture.z,
+            0.0,
+            baked.mips as f32,
+            0.0,
+            0.0,
+            0.0,
+            sky[0],
+            sky[1],
+            sky[2],
+            0.0,
+        ];
+        let dst = ubo.mapped_mut().ok_or_else(|| GpuError::Unsupported("probe uniforms not host-visible".into()))?;
+        for (i, f) in floats.iter().enumerate() {
+            dst[i * 4..i * 4 + 4].copy_from_slice(&f.to_le_bytes());
+        }
+        let sampler = bake::cube_sampler(ctx, "probe sampler")?;
+        let buf = [vk::DescriptorBufferInfo { buffer: ubo.raw, offset: 0, range: PROBE_UBO_SIZE }];
+        let img = [vk::DescriptorImageInfo {
+            sampler: vk::Sampler::null(),
+            image_view: baked.cube.view,
+            image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+        }];
+        let smp = [vk::DescriptorImageInfo { sampler, image_view: vk::ImageView::null(), image_layout: vk::ImageLayout::UNDEFINED }];
+        let w = [
+            vk::WriteDescriptorSet::default()
+                .dst_set(set)
+                .dst_binding(0)
+                .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                .buffer_info(&buf),
+            vk::WriteDescriptorSet::default()
+                .dst_set(set)
+                .dst_binding(1)
+                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                .image_info(&img),
+            vk::WriteDescriptorSet::default().dst_set(set).dst_binding(2).descriptor_type(vk::DescriptorType::SAMPLER).image_info(&smp),
+        ];
+        // SAFETY: the set is new and not in use.
+        unsafe { ctx.device.update_descriptor_sets(&w, &[]) };
+        Ok(Self { baked, layout, pool, set, ubo, sampler })
+    }
+
+    fn destroy(self, ctx: &Context, alloc: &mut Allocator) {
+        // SAFETY: called from the renderer's Drop after every fence was waited.
+        unsafe {
+            ctx.device.destroy_descriptor_pool(self.pool, None);
+            ctx.device.destroy_descriptor_set_layout(self.layout, None);
+            ctx.device.destroy_sampler(self.sampler, None);
+        }
+        resources::destroy_buffer(ctx, alloc, self.ubo);
+        resources::destroy_image(ctx, alloc, self.baked.cube);
+    }
 }
 
 fn main_name(name: &str) -> Result<&'static CStr, GpuError> {
@@ -96,7 +236,13 @@ impl<'c> ForwardRenderer<'c> {
             allocation_sizes: Default::default(),
         })?;
         let hdr_features = vk::FormatFeatureFlags::COLOR_ATTACHMENT | vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND;
-        let hdr_format = pick_format(ctx, &[Format::B10G11R11Float, Format::Rgba16Float], hdr_features)
+        let candidates = match settings.hdr_format {
+            // Lookup directions are signed and compared with the CPU twin: full floats.
+            _ if settings.debug_directions => vec![Format::Rgba32Float],
+            Some(f) => vec![f],
+            None => vec![Format::B10G11R11Float, Format::Rgba16Float],
+        };
+        let hdr_format = pick_format(ctx, &candidates, hdr_features)
             .ok_or_else(|| GpuError::Unsupported("no renderable HDR format (B10G11R11 or RGBA16F)".into()))?;
         let depth_format =
             pick_format(ctx, &[Format::Depth32Float, Format::Depth24S8, Format::Depth16], vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT)
@@ -127,13 +273,14 @@ impl<'c> ForwardRenderer<'c> {
             "tonemap set layout",
             &[pipeline::binding(0, vk::DescriptorType::INPUT_ATTACHMENT, vk::ShaderStageFlags::FRAGMENT)],
         )?;
-        let mesh_pl = pipeline::pipeline_layout(
-            ctx,
-            "mesh pipeline layout",
-            &[frame_layout, gpu_scene.material_layout],
-            128,
-            vk::ShaderStageFlags::VERTEX,
-        )?;
+        // Reflections: bake the probe now, at load, and describe it to the shader.
+        let probe = match settings.reflections {
+            ReflectionMode::Off => None,
+            mode => Some(ProbeResources::new(ctx, &mut alloc, &gpu_scene, scene, settings, mode)?),
+        };
+        let mut mesh_sets = vec![frame_layout, gpu_scene.material_layout];
+        mesh_sets.extend(probe.as_ref().map(|p| p.layout));
+        let mesh_pl = pipeline::pipeline_layout(ctx, "mesh pipeline layout", &mesh_sets, 128, vk::ShaderStageFlags::VERTEX)?;
         let tonemap_pl = pipeline::pipeline_layout(ctx, "tonemap pipeline layout", &[tonemap_layout], 4, vk::ShaderStageFlags::FRAGMENT)?;
 
         // Only the variants this scene's draws need.
@@ -147,11 +294,7 @@ impl<'c> ForwardRenderer<'c> {
             let module = match variant_module.get(&key.alpha) {
                 Some(m) => *m,
                 None => {
-                    let spv = match key.alpha {
-                        AlphaKey::Opaque => shaders::MESH_OPAQUE,
-                        AlphaKey::Mask => shaders::MESH_MASK,
-                        AlphaKey::Blend => shaders::MESH_BLEND,
-                    };
+                    let spv = mesh_variant(key.alpha, settings.reflections, settings.debug_directions);
                     let m = pipeline::shader_module(ctx, &spv)?;
                     modules.push(m);
                     variant_module.insert(key.alpha, m);
@@ -300,6 +443,7 @@ impl<'c> ForwardRenderer<'c> {
             garbage: DeletionQueue::default(),
             frame: 0,
             settings: settings.clone(),
+            probe,
         })
     }
 
@@ -310,6 +454,11 @@ impl<'c> ForwardRenderer<'c> {
     /// Objects waiting in the deletion queue.
     pub fn pending_deletions(&self) -> usize {
         self.garbage.len()
+    }
+
+    /// The baked probe, when reflections are on.
+    pub fn probe(&self) -> Option<&BakedProbe> {
+        self.probe.as_ref().map(|p| &p.baked)
     }
 
     fn free(&self, g: Garbage, alloc: &mut Allocator) {
@@ -349,40 +498,9 @@ impl<'c> ForwardRenderer<'c> {
 
     fn write_frame_uniforms(&mut self, slot: usize, scene: &Scene) -> Result<(), GpuError> {
         let aspect = self.settings.width as f32 / self.settings.height as f32;
-        let vp: Mat4 = scene.camera.view_proj(aspect);
-        let mut floats: Vec<f32> = vp.to_cols_array().to_vec();
-        let eye = scene.camera.position();
-        floats.extend_from_slice(&[eye.x, eye.y, eye.z, 1.0]);
-        let (lights, ambient) = if scene.lights.is_empty() {
-            // A scene without lights gets a key light from above and a fill.
-            (vec![(Vec3::new(-0.4, -1.0, -0.6).normalize().extend(0.0), Vec3::splat(3.0).extend(0.0))], [0.3f32, 0.3, 0.32])
-        } else {
-            let l = scene
-                .lights
-                .iter()
-                .take(MAX_LIGHTS)
-                .map(|l| {
-                    let c = l.color * l.intensity;
-                    match l.kind {
-                        LightKind::Directional { direction } => (direction.extend(0.0), c.extend(0.0)),
-                        LightKind::Point { position, range } => (position.extend(1.0), c.extend(range.unwrap_or(0.0))),
-                    }
-                })
-                .collect();
-            (l, [0.1, 0.1, 0.11])
-        };
-        floats.extend_from_slice(&[ambient[0], ambient[1], ambient[2], 0.0]);
-        let count_bits = f32::from_bits(lights.len() as u32);
-        floats.extend_from_slice(&[count_bits, 0.0, 0.0, 0.0]);
-        for i in 0..MAX_LIGHTS {
-            let (p, c) = lights.get(i).copied().unwrap_or_default();
-            floats.extend_from_slice(&p.to_array());
-            floats.extend_from_slice(&c.to_array());
-        }
+        let bytes = draw::frame_uniforms(scene, scene.camera.view_proj(aspect), scene.camera.position());
         let dst = self.frame_ubos[slot].mapped_mut().ok_or_else(|| GpuError::Unsupported("frame uniforms not host-visible".into()))?;
-        for (i, f) in floats.iter().enumerate() {
-            dst[i * 4..i * 4 + 4].copy_from_slice(&f.to_le_bytes());
-        }
+        dst[..bytes.len()].copy_from_slice(&bytes);
         Ok(())
     }
 
@@ -501,7 +619,7 @@ impl<'c> ForwardRenderer<'c> {
         unsafe { self.ctx.device.get_query_pool_results(q, 0, &mut ts, vk::QueryResultFlags::TYPE_64) }
             .check("vkGetQueryPoolResults", || "frame timestamps".into())?;
         let period = f64::from(self.ctx.limits().timestamp_period);
-        Ok(Some(ts[1].wrapping_sub(ts[0]) as f64 * period / 1e6))
+        Ok(Some((ts[1].wrapping_sub(ts[0]) & self.ctx.timestamp_mask()) as f64 * period / 1e6))
     }
 
     /// Record frame slot `s`. With `readback`, also copy the output (and HDR) to the host buffers.
@@ -550,39 +668,13 @@ impl<'c> ForwardRenderer<'c> {
             ctx.begin_label(cmd, "shade hdr");
             d.cmd_set_viewport(cmd, 0, &[viewport]);
             d.cmd_set_scissor(cmd, 0, &[area]);
-            d.cmd_bind_vertex_buffers(cmd, 0, &[scene.vertices.raw], &[0]);
-            d.cmd_bind_index_buffer(cmd, scene.indices.raw, 0, vk::IndexType::UINT32);
-            let mut bound_pipeline = None;
-            let mut bound_material = None;
-            for draw in draws {
-                let Some(&p) = self.pipelines.get(&draw.key) else { continue };
-                if bound_pipeline != Some(p) {
-                    d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p);
-                    if bound_pipeline.is_none() {
-                        d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, self.mesh_pl, 0, &[self.frame_sets[s]], &[]);
-                    }
-                    bound_pipeline = Some(p);
-                }
-                if bound_material != Some(draw.material) {
-                    d.cmd_bind_descriptor_sets(
-                        cmd,
-                        vk::PipelineBindPoint::GRAPHICS,
-                        self.mesh_pl,
-                        1,
-                        &[scene.material_sets[draw.material]],
-                        &[],
-                    );
-                    bound_material = Some(draw.material);
-                }
-                let normal = Mat4::from_mat3(glam::Mat3::from_mat4(draw.model).inverse().transpose());
-                let mut pc = [0u8; 128];
-                for (i, f) in draw.model.to_cols_array().iter().chain(normal.to_cols_array().iter()).enumerate() {
-                    pc[i * 4..i * 4 + 4].copy_from_slice(&f.to_le_bytes());
-                }
-                d.cmd_push_constants(cmd, self.mesh_pl, vk::ShaderStageFlags::VERTEX, 0, &pc);
-                let m = scene.meshes[draw.mesh];
-                d.cmd_draw_indexed(cmd, m.index_count, 1, m.first_index, m.vertex_offset, 0);
-            }
+            let target = DrawTarget {
+                layout: self.mesh_pl,
+                pipelines: &self.pipelines,
+                frame_set: self.frame_sets[s],
+                probe_set: self.probe.as_ref().map(|p| p.set),
+            };
+            draw::record_draws(ctx, cmd, scene, draws, &target);
             ctx.end_label(cmd);
             d.cmd_next_subpass(cmd, vk::SubpassContents::INLINE);
             ctx.begin_label(cmd, "tonemap");
@@ -660,6 +752,14 @@ fn decode_hdr(bytes: &[u8], format: Format, pixels: usize) -> Vec<[f32; 3]> {
                 [h(0), h(2), h(4)]
             })
             .collect(),
+        Format::Rgba32Float => bytes
+            .chunks_exact(16)
+            .take(pixels)
+            .map(|c| {
+                let f = |i: usize| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
+                [f(0), f(4), f(8)]
+            })
+            .collect(),
         _ => {
             bytes.chunks_exact(4).take(pixels).map(|c| crate::hdr::unpack_b10g11r11(u32::from_le_bytes([c[0], c[1], c[2], c[3]]))).collect()
         }
@@ -711,6 +811,9 @@ impl Drop for ForwardRenderer<'_> {
         }
         if let Some(scene) = self.scene.take() {
             scene.destroy(ctx, &mut alloc);
+        }
+        if let Some(p) = self.probe.take() {
+            p.destroy(ctx, &mut alloc);
         }
         drop(alloc);
     }

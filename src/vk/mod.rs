@@ -11,9 +11,11 @@
 //! - `forward`: the per-frame recording, timestamps at pass boundaries.
 //! - `conv`: conversions and nothing else.
 
+mod bake;
 mod context;
 mod conv;
 mod debug;
+mod draw;
 mod error;
 mod forward;
 mod frame;
@@ -24,6 +26,7 @@ mod scene_gpu;
 mod targets;
 mod upload;
 
+pub use bake::{BakeSettings, BakeTimings, BakedProbe};
 pub use context::{Context, ContextOptions, DeviceInfo};
 pub use debug::{ALLOWED_WARNINGS, DebugLog, DebugMessage, Severity, is_allowed};
 pub use error::GpuError;

@@ -131,7 +131,26 @@ pub fn create_render_pass(ctx: &Context, desc: &RenderPassDesc) -> Result<vk::Re
         );
     }
 
-    let info = vk::RenderPassCreateInfo::default().attachments(&attachments).subpasses(&subpasses).dependencies(&deps);
+    let masks = vec![(1u32 << desc.views) - 1; desc.subpasses.len()];
+    let correlation = [(1u32 << desc.views) - 1];
+    let mut multiview = vk::RenderPassMultiviewCreateInfo::default().view_masks(&masks).correlation_masks(&correlation);
+    let mut info = vk::RenderPassCreateInfo::default().attachments(&attachments).subpasses(&subpasses).dependencies(&deps);
+    if desc.views > 1 {
+        if !ctx.multiview {
+            return Err(GpuError::Unsupported(format!("{}: needs the multiview feature (required by Vulkan 1.1)", desc.name)));
+        }
+        // Dependencies between views of one subpass stay within each view.
+        for d in &mut deps {
+            if d.src_subpass != vk::SUBPASS_EXTERNAL && d.dst_subpass != vk::SUBPASS_EXTERNAL {
+                d.dependency_flags |= vk::DependencyFlags::VIEW_LOCAL;
+            }
+        }
+        info = vk::RenderPassCreateInfo::default()
+            .attachments(&attachments)
+            .subpasses(&subpasses)
+            .dependencies(&deps)
+            .push_next(&mut multiview);
+    }
     // SAFETY: all arrays referenced by `info` are locals alive for the call.
     let rp = unsafe { ctx.device.create_render_pass(&info, None) }.check("vkCreateRenderPass", || desc.name.into())?;
     ctx.set_name(rp, desc.name);

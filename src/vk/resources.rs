@@ -58,6 +58,8 @@ pub struct ImageDesc<'a> {
     pub aspect: vk::ImageAspectFlags,
     /// Prefer LAZILY_ALLOCATED memory (transient attachments only).
     pub lazy: bool,
+    /// Array layers (> 1: the view is a 2D array, e.g. for multiview).
+    pub layers: u32,
 }
 
 /// The memory type for a transient attachment: the lazy type if there is
@@ -122,7 +124,7 @@ pub fn create_image(ctx: &Context, alloc: &mut Allocator, desc: &ImageDesc<'_>) 
         .format(desc.format)
         .extent(vk::Extent3D { width: desc.extent.width, height: desc.extent.height, depth: 1 })
         .mip_levels(desc.mip_levels)
-        .array_layers(1)
+        .array_layers(desc.layers.max(1))
         .samples(samples(desc.samples))
         .tiling(vk::ImageTiling::OPTIMAL)
         .usage(desc.usage)
@@ -170,20 +172,94 @@ pub fn create_image(ctx: &Context, alloc: &mut Allocator, desc: &ImageDesc<'_>) 
             ImageMemory::Allocator(a)
         }
     };
-    let view_info =
-        vk::ImageViewCreateInfo::default().image(raw).view_type(vk::ImageViewType::TYPE_2D).format(desc.format).subresource_range(
-            vk::ImageSubresourceRange {
-                aspect_mask: desc.aspect,
-                base_mip_level: 0,
-                level_count: desc.mip_levels,
-                base_array_layer: 0,
-                layer_count: 1,
-            },
-        );
+    let view_info = vk::ImageViewCreateInfo::default()
+        .image(raw)
+        .view_type(if desc.layers > 1 { vk::ImageViewType::TYPE_2D_ARRAY } else { vk::ImageViewType::TYPE_2D })
+        .format(desc.format)
+        .subresource_range(vk::ImageSubresourceRange {
+            aspect_mask: desc.aspect,
+            base_mip_level: 0,
+            level_count: desc.mip_levels,
+            base_array_layer: 0,
+            layer_count: desc.layers.max(1),
+        });
     // SAFETY: the image is bound to memory; the view matches its format and range.
     let view = unsafe { ctx.device.create_image_view(&view_info, None) }.check("vkCreateImageView", || desc.name.into())?;
     ctx.set_name(view, &format!("{} view", desc.name));
     Ok(Image { raw, view, memory: Some(memory) })
+}
+
+/// A cube image (6 layers, `mips` levels) with a cube view of every level.
+/// No STORAGE, MUTABLE_FORMAT or ALIAS: Mali may compress it (AFBC).
+pub fn create_cube(
+    ctx: &Context,
+    alloc: &mut Allocator,
+    name: &str,
+    format: vk::Format,
+    size: u32,
+    mips: u32,
+    usage: vk::ImageUsageFlags,
+) -> Result<Image, GpuError> {
+    let info = vk::ImageCreateInfo::default()
+        .flags(vk::ImageCreateFlags::CUBE_COMPATIBLE)
+        .image_type(vk::ImageType::TYPE_2D)
+        .format(format)
+        .extent(vk::Extent3D { width: size, height: size, depth: 1 })
+        .mip_levels(mips)
+        .array_layers(6)
+        .samples(vk::SampleCountFlags::TYPE_1)
+        .tiling(vk::ImageTiling::OPTIMAL)
+        .usage(usage)
+        .sharing_mode(vk::SharingMode::EXCLUSIVE)
+        .initial_layout(vk::ImageLayout::UNDEFINED);
+    // SAFETY: valid device and create info.
+    let raw = unsafe { ctx.device.create_image(&info, None) }.check("vkCreateImage", || name.into())?;
+    ctx.set_name(raw, name);
+    // SAFETY: raw was just created on this device.
+    let requirements = unsafe { ctx.device.get_image_memory_requirements(raw) };
+    let size_bytes = requirements.size;
+    let a = alloc
+        .allocate(&AllocationCreateDesc {
+            name,
+            requirements,
+            location: MemoryLocation::GpuOnly,
+            linear: false,
+            allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+        })
+        .map_err(|e| {
+            // SAFETY: the image has no memory bound and is not in use.
+            unsafe { ctx.device.destroy_image(raw, None) };
+            alloc_error(e, name, size_bytes)
+        })?;
+    // SAFETY: the allocation satisfies the image's requirements.
+    unsafe { ctx.device.bind_image_memory(raw, a.memory(), a.offset()) }.check("vkBindImageMemory", || name.into())?;
+    let mut img = Image { raw, view: vk::ImageView::null(), memory: Some(ImageMemory::Allocator(a)) };
+    img.view = create_view(ctx, &img, format, vk::ImageViewType::CUBE, (0, mips), (0, 6), &format!("{name} cube view"))?;
+    Ok(img)
+}
+
+/// A view of `levels` (base, count) and `layers` (base, count) of a colour image.
+pub fn create_view(
+    ctx: &Context,
+    img: &Image,
+    format: vk::Format,
+    ty: vk::ImageViewType,
+    levels: (u32, u32),
+    layers: (u32, u32),
+    name: &str,
+) -> Result<vk::ImageView, GpuError> {
+    let info =
+        vk::ImageViewCreateInfo::default().image(img.raw).view_type(ty).format(format).subresource_range(vk::ImageSubresourceRange {
+            aspect_mask: vk::ImageAspectFlags::COLOR,
+            base_mip_level: levels.0,
+            level_count: levels.1,
+            base_array_layer: layers.0,
+            layer_count: layers.1,
+        });
+    // SAFETY: the range lies inside the image, which is bound to memory.
+    let v = unsafe { ctx.device.create_image_view(&info, None) }.check("vkCreateImageView", || name.into())?;
+    ctx.set_name(v, name);
+    Ok(v)
 }
 
 pub fn samples(n: u32) -> vk::SampleCountFlags {

@@ -34,6 +34,7 @@ struct MaterialUniform {
     base_color: [f32; 4],
     emissive: [f32; 4],
     params: [f32; 4],
+    extra: [f32; 4],
 }
 
 pub struct GpuScene {
@@ -126,8 +127,9 @@ impl GpuScene {
                 base_color: m.base_color_factor,
                 emissive: [m.emissive_factor[0], m.emissive_factor[1], m.emissive_factor[2], m.normal_scale],
                 params: [m.metallic_factor, m.roughness_factor, m.alpha_cutoff, m.occlusion_strength],
+                extra: [m.reflection.unwrap_or(1.0), 0.0, 0.0, 0.0],
             };
-            let fields: Vec<f32> = u.base_color.iter().chain(&u.emissive).chain(&u.params).copied().collect();
+            let fields: Vec<f32> = u.base_color.iter().chain(&u.emissive).chain(&u.params).chain(&u.extra).copied().collect();
             for (j, f) in fields.iter().enumerate() {
                 let at = i * stride as usize + j * 4;
                 ubo_bytes[at..at + 4].copy_from_slice(&f.to_le_bytes());

@@ -55,6 +55,7 @@ pub fn create_targets(
                 usage,
                 aspect: if depth { vk::ImageAspectFlags::DEPTH } else { vk::ImageAspectFlags::COLOR },
                 lazy: a.transient,
+                layers: desc.views,
             },
         );
         match made {

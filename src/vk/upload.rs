@@ -126,6 +126,7 @@ impl UploadBatch {
                 usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST | vk::ImageUsageFlags::TRANSFER_SRC,
                 aspect: vk::ImageAspectFlags::COLOR,
                 lazy: false,
+                layers: 1,
             },
         )?;
         let src = self.stage(ctx, alloc, name, rgba8)?;

@@ -372,3 +372,62 @@ fn lights_on_nodes() {
     assert!(matches!(s.lights[2].kind, LightKind::Point { .. }));
     assert!(s.warnings.iter().any(|w| w.pointer == "/extensions/KHR_lights_punctual/lights/2"));
 }
+
+/// Found by fuzzing: finite but huge coordinates (a misaligned view read as
+/// floats, or a huge scale) used to load, and the framing camera came out
+/// NaN. They are refused at the node that places them.
+#[test]
+fn huge_world_coordinates_are_refused_at_the_node() {
+    let huge = doc(
+        &f32s(&[0.0, 0.0, 0.0, 3e30, 0.0, 0.0, 0.0, 1.0, 0.0]),
+        json!({
+            "bufferViews": [{"buffer": 0, "byteLength": 36}],
+            "accessors": [pos_accessor(0, 0, 3)],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+            "nodes": [{"mesh": 0}]
+        }),
+    );
+    let e = load_json("huge-pos", &huge).unwrap_err();
+    assert_eq!(pointer(&e), "/nodes/0", "{e}");
+    assert!(e.to_string().contains("exceed"), "{e}");
+
+    let scaled = doc(
+        &f32s(&TRI),
+        json!({
+            "bufferViews": [{"buffer": 0, "byteLength": 36}],
+            "accessors": [pos_accessor(0, 0, 3)],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+            "nodes": [{"children": [1], "scale": [1e20, 1, 1]}, {"mesh": 0, "scale": [1e5, 1, 1]}]
+        }),
+    );
+    let e = load_json("huge-scale", &scaled).unwrap_err();
+    assert_eq!(pointer(&e), "/nodes/1", "{e}");
+
+    let camera = doc(
+        &f32s(&TRI),
+        json!({
+            "cameras": [{"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.1}}],
+            "nodes": [{"camera": 0, "translation": [0, 0, 1e25]}]
+        }),
+    );
+    let e = load_json("huge-camera", &camera).unwrap_err();
+    assert_eq!(pointer(&e), "/nodes/0", "{e}");
+}
+
+/// A tiny object far from the origin still gets a finite framing camera
+/// (the eye would otherwise round to the target).
+#[test]
+fn a_tiny_object_far_away_frames_finitely() {
+    let d = doc(
+        &f32s(&TRI.map(|c| c * 1e-6)),
+        json!({
+            "bufferViews": [{"buffer": 0, "byteLength": 36}],
+            "accessors": [pos_accessor(0, 0, 3)],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+            "nodes": [{"mesh": 0, "translation": [1e15, -1e15, 1e15]}]
+        }),
+    );
+    let s = load_json("tiny-far", &d).unwrap();
+    assert!(s.camera.view.is_finite(), "{:?}", s.camera.view);
+    assert!(s.camera.view_proj(1.0).is_finite());
+}

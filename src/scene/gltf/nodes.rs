@@ -1,4 +1,5 @@
-//! The node hierarchy: world matrices, instances, the camera and lights.
+//! The node hierarchy: world matrices, instances, the camera, lights and
+//! reflection probes (node extras, parsed by `crate::reflect::probe`).
 //!
 //! Why the graph is checked before it is walked: glTF requires the nodes to
 //! form a forest, but a file can say otherwise (a cycle, a node with two
@@ -27,6 +28,8 @@ pub struct Walk {
     pub instances: Vec<Instance>,
     pub camera: Option<Camera>,
     pub lights: Vec<Light>,
+    /// Reflection probes declared in node extras (`extras.refllab.probe`).
+    pub probes: Vec<crate::reflect::Probe>,
 }
 
 /// The nodes to draw: the default scene, else scene 0, else every root node.
@@ -111,7 +114,16 @@ pub fn walk(src: &mut Source, mats: &mut Materials, warnings: &mut Vec<SceneWarn
                 slot.insert(convert_mesh(src, mats, m, &mut out.meshes, warnings)?);
             }
             for &mesh in converted.get(&m).into_iter().flatten() {
+                if let Some(b) = out.meshes.get(mesh).map(|x| x.bounds.transformed(world)).filter(|b| !b.is_empty()) {
+                    validate::world_bounds(b.min.to_array(), b.max.to_array())
+                        .map_err(|p| src.err(&ptr, format!("mesh {m} as placed by this node: {p}")))?;
+                }
                 out.instances.push(Instance { mesh, world, mirrored: world.determinant() < 0.0, motion: None, node: ptr.clone() });
+            }
+        }
+        if let Some(extras) = node.extras.as_deref() {
+            if let Some(probe) = crate::reflect::probe_from_extras(extras.get(), &ptr, &src.file, world, warnings)? {
+                out.probes.push(probe);
             }
         }
         if let (None, Some(c)) = (&out.camera, node.camera) {
@@ -187,6 +199,8 @@ fn camera(src: &Source, c: usize, n: usize, world: Mat4) -> Result<Camera, Scene
     if z == Vec3::ZERO || x == Vec3::ZERO {
         return Err(src.err(format!("/nodes/{n}"), "camera node's transform is degenerate (zero scale)"));
     }
+    let eye = world.w_axis.truncate().to_array();
+    validate::world_bounds(eye, eye).map_err(|p| src.err(format!("/nodes/{n}"), format!("camera position: {p}")))?;
     let y = z.cross(x);
     let rigid = Mat4::from_cols(x.extend(0.0), y.extend(0.0), z.extend(0.0), world.w_axis.truncate().extend(1.0));
     Ok(Camera { name: cam.name.clone().unwrap_or_else(|| ptr.clone()), view: rigid.inverse(), projection })

@@ -1,0 +1,101 @@
+// Local correction of cubemap lookups (box projection), probe influence and
+// roughness → LOD: the GPU twin of src/reflect/box_projection.rs and of
+// probe_influence / probe_blend_weights in src/reflect/probe.rs.
+//
+// Each function does the same operations in the same order as its Rust twin
+// (the module docs there give the numerics: why EPS = 2^-64, the outside
+// tolerance, the at-capture fallback). Include it with
+//     #include "common/box_projection.wgsl"
+// The result of box_project is NOT normalised, and is never zero, Inf or NaN
+// for finite inputs. Nothing here relies on Inf or NaN (Vulkan may assume
+// there are none): the guard is a compare-and-select, and the sign is taken
+// from the bits.
+
+// 2^-64: components of R smaller than this in magnitude become ±BP_EPS.
+const BP_EPS: f32 = 0x1p-64f;
+// 2^126: the slab parameter of a guarded axis; finite, and BP_T_NEVER * BP_EPS too.
+const BP_T_NEVER: f32 = 0x1p126f;
+// Outside tolerance, per axis: 2^-13 of the box's extent on that axis ...
+const BP_TOL_BOX: f32 = 0x1p-13f;
+// ... plus 2^-19 (16 f32::EPSILON) of the corners' magnitude on that axis,
+const BP_TOL_ULPS: f32 = 0x1p-19f;
+// and never below 2^-100.
+const BP_TOL_MIN: f32 = 0x1p-100f;
+
+// copysign(BP_EPS, r) where |r| < BP_EPS, else r; per component.
+fn guard_direction(r: vec3<f32>) -> vec3<f32> {
+    let signed_eps = bitcast<vec3<f32>>((bitcast<vec3<u32>>(r) & vec3<u32>(0x80000000u)) | vec3<u32>(bitcast<u32>(BP_EPS)));
+    return select(r, signed_eps, abs(r) < vec3<f32>(BP_EPS));
+}
+
+// The outside tolerance of a box given by its world-space corners, per axis.
+fn box_tolerance(box_min: vec3<f32>, box_max: vec3<f32>) -> vec3<f32> {
+    let ext = box_max - box_min;
+    let mag = max(abs(box_min), abs(box_max));
+    return max(ext * BP_TOL_BOX + mag * BP_TOL_ULPS, vec3<f32>(BP_TOL_MIN));
+}
+
+// The shared body: p relative to the capture, dmin = Bmin - P and
+// dmax = Bmax - P the signed distances to the faces, the box relative to the
+// capture, tol from box_tolerance.
+fn box_project_core(p: vec3<f32>, dmin: vec3<f32>, dmax: vec3<f32>, r: vec3<f32>, bmin: vec3<f32>, bmax: vec3<f32>, tol: vec3<f32>) -> vec3<f32> {
+    let g = guard_direction(r);
+    if (any(dmin > tol) || any(dmax < -tol)) {
+        return g; // outside: the uncorrected lookup
+    }
+    // Within the tolerance outside a face: move onto it (zero for inside points).
+    let shift = max(dmin, vec3<f32>(0.0)) + min(dmax, vec3<f32>(0.0));
+    let q = p + shift;
+    let ta = (dmin - shift) / g;
+    let tb = (dmax - shift) / g;
+    // A guarded axis's slab never ends (as for an exactly parallel ray).
+    let tf = select(max(ta, tb), vec3<f32>(BP_T_NEVER), abs(r) < vec3<f32>(BP_EPS));
+    let t = max(min(tf.x, min(tf.y, tf.z)), 0.0);
+    // The axes whose slab gave t are exactly on their exit face; the others
+    // are clamped into the box against rounding.
+    let exit = select(bmin, bmax, g > vec3<f32>(0.0));
+    let h = select(clamp(q + g * t, bmin, bmax), exit, tf == vec3<f32>(t));
+    if (all(abs(h) <= max(tol, vec3<f32>(BP_TOL_MIN)))) {
+        return g; // the hit is at the capture position: H - C would be ~0
+    }
+    return h;
+}
+
+// Box projection with everything relative to the capture position C
+// (p = P - C, bmin = Bmin - C, bmax = Bmax - C, tol = box_tolerance(Bmin, Bmax)),
+// for a shader that interpolates capture-relative positions.
+fn box_project_rel(p: vec3<f32>, r: vec3<f32>, bmin: vec3<f32>, bmax: vec3<f32>, tol: vec3<f32>) -> vec3<f32> {
+    return box_project_core(p, bmin - p, bmax - p, r, bmin, bmax, tol);
+}
+
+// Box projection in world space: the lookup direction for shading point p
+// reflecting along r, probe box [box_min, box_max] captured at capture.
+fn box_project(p: vec3<f32>, r: vec3<f32>, box_min: vec3<f32>, box_max: vec3<f32>, capture: vec3<f32>) -> vec3<f32> {
+    let tol = box_tolerance(box_min, box_max);
+    let bmin = box_min - capture;
+    let bmax = box_max - capture;
+    return box_project_core(p - capture, box_min - p, box_max - p, r, bmin, bmax, tol);
+}
+
+// lod = clamp(roughness, 0, 1) * (mip_count - 1): linear in glTF's perceptual
+// roughness (Frostbite's sqrt(alpha) mapping).
+fn roughness_to_lod(roughness: f32, mip_count: u32) -> f32 {
+    return clamp(roughness, 0.0, 1.0) * f32(max(mip_count, 1u) - 1u);
+}
+
+// A probe's influence at p: 1 inside and on its box, falling linearly to 0
+// at `blend` outside it (Chebyshev distance). Any common frame for p and the
+// box works (world or capture-relative). blend > 0.
+fn probe_influence(p: vec3<f32>, box_min: vec3<f32>, box_max: vec3<f32>, blend: f32) -> f32 {
+    let d = max(max(box_min - p, p - box_max), vec3<f32>(0.0));
+    let out_dist = max(d.x, max(d.y, d.z));
+    return clamp(1.0 - out_dist / blend, 0.0, 1.0);
+}
+
+// Weights of the two most specific probes and of the distant environment,
+// from their influences (f_first: the more specific, i.e. smaller, probe):
+// (f1, (1 - f1) f2, (1 - f1)(1 - f2)), which sum to 1.
+fn probe_blend_weights(f_first: f32, f_second: f32) -> vec3<f32> {
+    let rest = 1.0 - f_first;
+    return vec3<f32>(f_first, rest * f_second, rest * (1.0 - f_second));
+}

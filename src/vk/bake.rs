@@ -1,0 +1,639 @@
+//! The probe bake at load: six faces of static geometry into an HDR cube,
+//! a box-filtered chain of that raw bake, then the prefiltered chain.
+//!
+//! Everything is render passes into colour attachments (no STORAGE usage,
+//! no compute), so on Mali the cubes stay AFBC-compressible, and the whole
+//! bake is one command buffer submitted once at load (the only fence wait is
+//! at load, not in the frame loop). GPU timestamps at pass-group boundaries
+//! split the time into faces and prefilter.
+//!
+//! The raw cube exists only during the bake: the Gaussian filter of mip 0
+//! and every GGX sample read its box-filtered levels (area samples instead
+//! of point taps that alias), and it is destroyed once the fence says the
+//! bake is done.
+
+use std::collections::HashMap;
+use std::ffi::CStr;
+use std::time::Instant;
+
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+use gpu_allocator::vulkan::Allocator;
+
+use super::context::Context;
+use super::draw::{self, DrawTarget, FRAME_UBO_SIZE};
+use super::error::{Check, GpuError};
+use super::pipeline::{self, PipelineDesc, binding};
+use super::renderpass::create_render_pass;
+use super::resources::{self, Image, ImageDesc};
+use super::scene_gpu::GpuScene;
+use super::upload::UploadBatch;
+use crate::passes::bake::{FACE_NAMES, Prefilter, bake_pass, face_proj, face_view, filter_pass, gaussian_angles_deg, mip_count};
+use crate::passes::forward::{AlphaKey, PipelineKey, draw_list};
+use crate::reflect::Probe;
+use crate::scene::Scene;
+use crate::shaders;
+
+pub const CUBE_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BakeSettings {
+    pub size: u32,
+    pub prefilter: Prefilter,
+}
+
+/// Where the bake's time went (GPU timestamps; CPU wall time of the submit).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BakeTimings {
+    pub faces_ms: Option<f64>,
+    pub prefilter_ms: Option<f64>,
+    pub wall_ms: f64,
+}
+
+/// A baked, prefiltered probe cube.
+pub struct BakedProbe {
+    pub cube: Image,
+    pub size: u32,
+    pub mips: u32,
+    pub probe: Probe,
+    pub timings: BakeTimings,
+}
+
+/// Objects that live only while the bake records and runs.
+#[derive(Default)]
+struct Scratch {
+    views: Vec<vk::ImageView>,
+    framebuffers: Vec<vk::Framebuffer>,
+    pipelines: Vec<vk::Pipeline>,
+    modules: Vec<vk::ShaderModule>,
+    set_layouts: Vec<vk::DescriptorSetLayout>,
+    pipeline_layouts: Vec<vk::PipelineLayout>,
+    render_passes: Vec<vk::RenderPass>,
+    pools: Vec<vk::DescriptorPool>,
+    samplers: Vec<vk::Sampler>,
+    images: Vec<Image>,
+    buffers: Vec<resources::Buffer>,
+    queries: Vec<vk::QueryPool>,
+}
+
+impl Scratch {
+    fn destroy(self, ctx: &Context, alloc: &mut Allocator) {
+        // SAFETY: called after the bake's fence signalled (or after a failure
+        // left nothing pending), so none of these is in use.
+        unsafe {
+            let d = &ctx.device;
+            self.framebuffers.iter().for_each(|&f| d.destroy_framebuffer(f, None));
+            self.views.iter().for_each(|&v| d.destroy_image_view(v, None));
+            self.pipelines.iter().for_each(|&p| d.destroy_pipeline(p, None));
+            self.modules.iter().for_each(|&m| d.destroy_shader_module(m, None));
+            self.pipeline_layouts.iter().for_each(|&l| d.destroy_pipeline_layout(l, None));
+            self.set_layouts.iter().for_each(|&l| d.destroy_descriptor_set_layout(l, None));
+            self.render_passes.iter().for_each(|&r| d.destroy_render_pass(r, None));
+            self.pools.iter().for_each(|&p| d.destroy_descriptor_pool(p, None));
+            self.samplers.iter().for_each(|&s| d.destroy_sampler(s, None));
+            self.queries.iter().for_each(|&q| d.destroy_query_pool(q, None));
+        }
+        self.images.into_iter().for_each(|i| resources::destroy_image(ctx, alloc, i));
+        self.buffers.into_iter().for_each(|b| resources::destroy_buffer(ctx, alloc, b));
+    }
+}
+
+/// A linear, seamless, never-clamped sampler for cubes.
+pub fn cube_sampler(ctx: &Context, name: &str) -> Result<vk::Sampler, GpuError> {
+    let info = vk::SamplerCreateInfo::default()
+        .mag_filter(vk::Filter::LINEAR)
+        .min_filter(vk::Filter::LINEAR)
+        .mipmap_mode(vk::SamplerMipmapMode::LINEAR)
+        .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+        .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+        .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+        .min_lod(0.0)
+        .max_lod(vk::LOD_CLAMP_NONE);
+    // SAFETY: valid device and create info.
+    let s = unsafe { ctx.device.create_sampler(&info, None) }.check("vkCreateSampler", || name.into())?;
+    ctx.set_name(s, name);
+    Ok(s)
+}
+
+fn entry(name: &str) -> Result<&'static CStr, GpuError> {
+    Ok(match name {
+        "vs_main" => c"vs_main",
+        "fs_main" => c"fs_main",
+        "vs_fullscreen" => c"vs_fullscreen",
+        "fs_gaussian" => c"fs_gaussian",
+        "fs_ggx" => c"fs_ggx",
+        other => return Err(GpuError::Unsupported(format!("unknown entry point {other}"))),
+    })
+}
+
+/// Bake `probe` from the static geometry of `scene`.
+pub fn bake_probe(
+    ctx: &Context,
+    alloc: &mut Allocator,
+    gpu: &GpuScene,
+    scene: &Scene,
+    probe: &Probe,
+    settings: &BakeSettings,
+) -> Result<BakedProbe, GpuError> {
+    let max = ctx.limits().max_image_dimension_cube;
+    if settings.size > max {
+        return Err(GpuError::Unsupported(format!("probe size {} exceeds this device's maxImageDimensionCube {max}", settings.size)));
+    }
+    let mut scratch = Scratch::default();
+    let result = record_and_run(ctx, alloc, gpu, scene, probe, settings, &mut scratch);
+    scratch.destroy(ctx, alloc);
+    result
+}
+
+fn record_and_run(
+    ctx: &Context,
+    alloc: &mut Allocator,
+    gpu: &GpuScene,
+    scene: &Scene,
+    probe: &Probe,
+    settings: &BakeSettings,
+    sc: &mut Scratch,
+) -> Result<BakedProbe, GpuError> {
+    let started = Instant::now();
+    let size = settings.size;
+    let mips = mip_count(size);
+    let d = &ctx.device;
+    let cube_usage = vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_SRC;
+    let out = resources::create_cube(ctx, alloc, "probe cube (prefiltered)", CUBE_FORMAT, size, mips, cube_usage)?;
+    // From here on `out` must be freed on failure too: park it until success.
+    sc.images.push(out);
+    let raw = resources::create_cube(
+        ctx,
+        alloc,
+        "probe cube (raw bake)",
+        CUBE_FORMAT,
+        size,
+        mips,
+        cube_usage | vk::ImageUsageFlags::TRANSFER_DST,
+    )?;
+    sc.images.push(raw);
+    let depth = resources::create_image(
+        ctx,
+        alloc,
+        &ImageDesc {
+            name: "probe bake depth",
+            format: vk::Format::D32_SFLOAT,
+            extent: vk::Extent2D { width: size, height: size },
+            mip_levels: 1,
+            samples: 1,
+            usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
+            aspect: vk::ImageAspectFlags::DEPTH,
+            lazy: true,
+            layers: 6,
+        },
+    )?;
+    sc.images.push(depth);
+    let (out_raw, raw_img, depth_view) = (sc.images[0].raw, sc.images[1].raw, sc.images[2].view);
+    let raw_cube_view = sc.images[1].view;
+
+    let bake_rp = create_render_pass(ctx, &bake_pass())?;
+    sc.render_passes.push(bake_rp);
+    let filter_rp = create_render_pass(ctx, &filter_pass())?;
+    sc.render_passes.push(filter_rp);
+
+    // View uniforms: the shared `Frame` (eye = capture, lights), then the
+    // six face matrices that the multiview vertex shader indexes by view.
+    let align = ctx.limits().min_uniform_buffer_offset_alignment.max(16);
+    let views_offset = FRAME_UBO_SIZE.div_ceil(align) * align;
+    let views_size = 6 * 64;
+    let mut ubo = resources::create_buffer(
+        ctx,
+        alloc,
+        "probe view uniforms",
+        views_offset + views_size,
+        vk::BufferUsageFlags::UNIFORM_BUFFER,
+        MemoryLocation::CpuToGpu,
+    )?;
+    let extent = probe.bounds.extent().min_element().max(1e-6);
+    let znear = (extent * 1e-3).max(1e-5);
+    {
+        let dst = ubo.mapped_mut().ok_or_else(|| GpuError::Unsupported("uniforms not host-visible".into()))?;
+        let frame = draw::frame_uniforms(scene, face_proj(znear) * face_view(0, probe.capture), probe.capture);
+        dst[..frame.len()].copy_from_slice(&frame);
+        for face in 0..6 {
+            let m = face_proj(znear) * face_view(face, probe.capture);
+            for (i, f) in m.to_cols_array().iter().enumerate() {
+                let at = views_offset as usize + face * 64 + i * 4;
+                dst[at..at + 4].copy_from_slice(&f.to_le_bytes());
+            }
+        }
+    }
+    let ubo_raw = ubo.raw;
+    sc.buffers.push(ubo);
+
+    // Descriptor sets: the view set, then one source set per filter source.
+    let vf = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
+    let frame_layout = pipeline::set_layout(
+        ctx,
+        "probe view set layout",
+        &[binding(0, vk::DescriptorType::UNIFORM_BUFFER, vf), binding(1, vk::DescriptorType::UNIFORM_BUFFER, vk::ShaderStageFlags::VERTEX)],
+    )?;
+    sc.set_layouts.push(frame_layout);
+    let frag = vk::ShaderStageFlags::FRAGMENT;
+    let source_layout = pipeline::set_layout(
+        ctx,
+        "prefilter source layout",
+        &[binding(0, vk::DescriptorType::SAMPLED_IMAGE, frag), binding(1, vk::DescriptorType::SAMPLER, frag)],
+    )?;
+    sc.set_layouts.push(source_layout);
+    let n_sources = mips + 1;
+    let sizes = [
+        vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 2 },
+        vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLED_IMAGE, descriptor_count: n_sources },
+        vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLER, descriptor_count: n_sources },
+    ];
+    let pi = vk::DescriptorPoolCreateInfo::default().max_sets(1 + n_sources).pool_sizes(&sizes);
+    // SAFETY: valid device.
+    let pool = unsafe { d.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "probe bake".into())?;
+    sc.pools.push(pool);
+    ctx.set_name(pool, "probe bake descriptor pool");
+    let mut layouts = vec![frame_layout];
+    layouts.extend(std::iter::repeat_n(source_layout, n_sources as usize));
+    let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
+    // SAFETY: the pool was sized for exactly these sets.
+    let sets = unsafe { d.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "probe bake".into())?;
+    let sampler = cube_sampler(ctx, "prefilter source sampler")?;
+    sc.samplers.push(sampler);
+    {
+        let frame = [vk::DescriptorBufferInfo { buffer: ubo_raw, offset: 0, range: FRAME_UBO_SIZE }];
+        let views = [vk::DescriptorBufferInfo { buffer: ubo_raw, offset: views_offset, range: views_size }];
+        let w = [
+            vk::WriteDescriptorSet::default()
+                .dst_set(sets[0])
+                .dst_binding(0)
+                .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                .buffer_info(&frame),
+            vk::WriteDescriptorSet::default()
+                .dst_set(sets[0])
+                .dst_binding(1)
+                .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                .buffer_info(&views),
+        ];
+        // SAFETY: fresh set, not in use.
+        unsafe { d.update_descriptor_sets(&w, &[]) };
+        ctx.set_name(sets[0], "probe view set");
+    }
+    // Source set 0: the raw cube, every level; set 1 + m: the prefiltered mip m alone.
+    let mut source_views = vec![raw_cube_view];
+    for m in 0..mips {
+        let v = resources::create_view(
+            ctx,
+            &sc.images[0],
+            CUBE_FORMAT,
+            vk::ImageViewType::CUBE,
+            (m, 1),
+            (0, 6),
+            &format!("prefiltered mip {m} (source)"),
+        )?;
+        sc.views.push(v);
+        source_views.push(v);
+    }
+    for (i, v) in source_views.iter().enumerate() {
+        let img = [vk::DescriptorImageInfo {
+            sampler: vk::Sampler::null(),
+            image_view: *v,
+            image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+        }];
+        let smp = [vk::DescriptorImageInfo { sampler, image_view: vk::ImageView::null(), image_layout: vk::ImageLayout::UNDEFINED }];
+        let set = sets[1 + i];
+        let w = [
+            vk::WriteDescriptorSet::default()
+                .dst_set(set)
+                .dst_binding(0)
+                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                .image_info(&img),
+            vk::WriteDescriptorSet::default().dst_set(set).dst_binding(1).descriptor_type(vk::DescriptorType::SAMPLER).image_info(&smp),
+        ];
+        // SAFETY: fresh set, not in use.
+        unsafe { d.update_descriptor_sets(&w, &[]) };
+    }
+
+    // Pipelines: the scene's shading without reflections, mirrored (cube
+    // face views are left-handed, see passes::bake), and the filter.
+    let mesh_pl = pipeline::pipeline_layout(
+        ctx,
+        "probe bake pipeline layout",
+        &[frame_layout, gpu.material_layout],
+        128,
+        vk::ShaderStageFlags::VERTEX,
+    )?;
+    sc.pipeline_layouts.push(mesh_pl);
+    let static_scene = Scene { instances: scene.instances.iter().filter(|i| !i.is_dynamic()).cloned().collect(), ..scene.clone() };
+    let mut draws = draw_list(&static_scene, 0.0);
+    for dr in &mut draws {
+        dr.key.mirrored = !dr.key.mirrored;
+    }
+    let mut pipelines: HashMap<PipelineKey, vk::Pipeline> = HashMap::new();
+    let mut modules: HashMap<AlphaKey, vk::ShaderModule> = HashMap::new();
+    for dr in &draws {
+        if pipelines.contains_key(&dr.key) {
+            continue;
+        }
+        let module = match modules.get(&dr.key.alpha) {
+            Some(m) => *m,
+            None => {
+                let spv = match dr.key.alpha {
+                    AlphaKey::Opaque => shaders::MESH_OPAQUE_MULTIVIEW,
+                    AlphaKey::Mask => shaders::MESH_MASK_MULTIVIEW,
+                    AlphaKey::Blend => shaders::MESH_BLEND_MULTIVIEW,
+                };
+                let m = pipeline::shader_module(ctx, &spv)?;
+                sc.modules.push(m);
+                modules.insert(dr.key.alpha, m);
+                m
+            }
+        };
+        let p = pipeline::graphics_pipeline(
+            ctx,
+            &PipelineDesc {
+                name: &format!("probe bake {:?}", dr.key),
+                layout: mesh_pl,
+                render_pass: bake_rp,
+                subpass: 0,
+                vertex: (module, entry("vs_main")?),
+                fragment: (module, entry("fs_main")?),
+                samples: 1,
+                mesh: Some(dr.key),
+            },
+        )?;
+        sc.pipelines.push(p);
+        pipelines.insert(dr.key, p);
+    }
+    let filter_pl = pipeline::pipeline_layout(ctx, "prefilter pipeline layout", &[source_layout], 16, frag)?;
+    sc.pipeline_layouts.push(filter_pl);
+    let fm = pipeline::shader_module(ctx, &shaders::CUBE_FILTER)?;
+    sc.modules.push(fm);
+    let fs = match settings.prefilter {
+        Prefilter::Gaussian => "fs_gaussian",
+        Prefilter::Ggx => "fs_ggx",
+    };
+    let filter_pipeline = pipeline::graphics_pipeline(
+        ctx,
+        &PipelineDesc {
+            name: &format!("prefilter {fs}"),
+            layout: filter_pl,
+            render_pass: filter_rp,
+            subpass: 0,
+            vertex: (fm, entry("vs_fullscreen")?),
+            fragment: (fm, entry(fs)?),
+            samples: 1,
+            mesh: None,
+        },
+    )?;
+    sc.pipelines.push(filter_pipeline);
+
+    let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(3);
+    // SAFETY: valid device.
+    let queries = unsafe { d.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || "probe bake timestamps".into())?;
+    sc.queries.push(queries);
+
+    let batch = UploadBatch::begin(ctx)?;
+    let cmd = batch.cmd;
+    let full = |base_mip, mip_count| vk::ImageSubresourceRange {
+        aspect_mask: vk::ImageAspectFlags::COLOR,
+        base_mip_level: base_mip,
+        level_count: mip_count,
+        base_array_layer: 0,
+        layer_count: 6,
+    };
+    let barrier = |image, range, old, new, src, dst| {
+        vk::ImageMemoryBarrier::default()
+            .image(image)
+            .subresource_range(range)
+            .old_layout(old)
+            .new_layout(new)
+            .src_access_mask(src)
+            .dst_access_mask(dst)
+            .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+            .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+    };
+    let ts = ctx.timestamps;
+    // SAFETY: cmd is recording (UploadBatch::begin); every object used is kept
+    // alive in `sc` or the returned cube until the batch's fence is waited.
+    unsafe {
+        if ts {
+            d.cmd_reset_query_pool(cmd, queries, 0, 3);
+            d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, queries, 0);
+        }
+        ctx.begin_label(cmd, "probe bake");
+        let clears = [
+            vk::ClearValue { color: vk::ClearColorValue { float32: [0.0; 4] } },
+            vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 0.0, stencil: 0 } },
+        ];
+        let face_extent = vk::Extent2D { width: size, height: size };
+        // One multiview pass: view i renders layer i (face FACE_NAMES[i]).
+        let v = resources::create_view(
+            ctx,
+            &sc.images[1],
+            CUBE_FORMAT,
+            vk::ImageViewType::TYPE_2D_ARRAY,
+            (0, 1),
+            (0, 6),
+            "raw faces (multiview)",
+        )?;
+        sc.views.push(v);
+        let fb = framebuffer(ctx, bake_rp, &[v, depth_view], face_extent, "probe faces")?;
+        sc.framebuffers.push(fb);
+        ctx.begin_label(cmd, &format!("bake faces {}", FACE_NAMES.join(" ")));
+        begin_pass(ctx, cmd, bake_rp, fb, face_extent, &clears);
+        let target = DrawTarget { layout: mesh_pl, pipelines: &pipelines, frame_set: sets[0], probe_set: None };
+        draw::record_draws(ctx, cmd, gpu, &draws, &target);
+        d.cmd_end_render_pass(cmd);
+        ctx.end_label(cmd);
+        // Box-filtered chain of the raw bake (read by the filters' LOD choice).
+        ctx.begin_label(cmd, "raw mip chain");
+        // Mip 0 is already TRANSFER_SRC (the bake pass's final layout, with
+        // its dependency to transfer); the rest start undefined.
+        if mips > 1 {
+            d.cmd_pipeline_barrier(
+                cmd,
+                vk::PipelineStageFlags::TOP_OF_PIPE,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::DependencyFlags::empty(),
+                &[],
+                &[],
+                &[barrier(
+                    raw_img,
+                    full(1, mips - 1),
+                    vk::ImageLayout::UNDEFINED,
+                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    vk::AccessFlags::empty(),
+                    vk::AccessFlags::TRANSFER_WRITE,
+                )],
+            );
+        }
+        for m in 1..mips {
+            let (s, t) = ((size >> (m - 1)).max(1) as i32, (size >> m).max(1) as i32);
+            let layers = |mip_level| vk::ImageSubresourceLayers {
+                aspect_mask: vk::ImageAspectFlags::COLOR,
+                mip_level,
+                base_array_layer: 0,
+                layer_count: 6,
+            };
+            let region = vk::ImageBlit::default()
+                .src_subresource(layers(m - 1))
+                .src_offsets([vk::Offset3D::default(), vk::Offset3D { x: s, y: s, z: 1 }])
+                .dst_subresource(layers(m))
+                .dst_offsets([vk::Offset3D::default(), vk::Offset3D { x: t, y: t, z: 1 }]);
+            d.cmd_blit_image(
+                cmd,
+                raw_img,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                raw_img,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &[region],
+                vk::Filter::LINEAR,
+            );
+            d.cmd_pipeline_barrier(
+                cmd,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::DependencyFlags::empty(),
+                &[],
+                &[],
+                &[barrier(
+                    raw_img,
+                    full(m, 1),
+                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                    vk::AccessFlags::TRANSFER_WRITE,
+                    vk::AccessFlags::TRANSFER_READ,
+                )],
+            );
+        }
+        d.cmd_pipeline_barrier(
+            cmd,
+            vk::PipelineStageFlags::TRANSFER,
+            vk::PipelineStageFlags::FRAGMENT_SHADER,
+            vk::DependencyFlags::empty(),
+            &[],
+            &[],
+            &[barrier(
+                raw_img,
+                full(0, mips),
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                vk::AccessFlags::TRANSFER_READ,
+                vk::AccessFlags::SHADER_READ,
+            )],
+        );
+        ctx.end_label(cmd);
+        ctx.end_label(cmd);
+        if ts {
+            d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, queries, 1);
+        }
+
+        // Prefilter, mip by mip: each reads the raw chain or the mip above.
+        ctx.begin_label(cmd, "probe prefilter");
+        d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, filter_pipeline);
+        let angles = gaussian_angles_deg(mips);
+        let texel0 = std::f32::consts::FRAC_PI_2 / size as f32;
+        for m in 0..mips {
+            let extent_m = vk::Extent2D { width: (size >> m).max(1), height: (size >> m).max(1) };
+            let (set, param, source_lod) = match settings.prefilter {
+                Prefilter::Gaussian => {
+                    let angle = angles[m as usize].to_radians();
+                    if m == 0 {
+                        // Area-sample the raw chain at the ring spacing (4 rings).
+                        let lod = ((angle / 4.0) / texel0).log2().clamp(0.0, (mips - 1) as f32);
+                        (sets[1], angle, lod)
+                    } else {
+                        (sets[1 + m as usize], angle, 0.0)
+                    }
+                }
+                Prefilter::Ggx => (sets[1], crate::reflect::lod_to_roughness(m as f32, mips), mips as f32),
+            };
+            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, filter_pl, 0, &[set], &[]);
+            for face in 0..6u32 {
+                let v = resources::create_view(
+                    ctx,
+                    &sc.images[0],
+                    CUBE_FORMAT,
+                    vk::ImageViewType::TYPE_2D,
+                    (m, 1),
+                    (face, 1),
+                    &format!("prefiltered mip {m} face {}", FACE_NAMES[face as usize]),
+                )?;
+                sc.views.push(v);
+                let fb = framebuffer(ctx, filter_rp, &[v], extent_m, &format!("prefilter mip {m} face {}", FACE_NAMES[face as usize]))?;
+                sc.framebuffers.push(fb);
+                begin_pass(ctx, cmd, filter_rp, fb, extent_m, &[]);
+                let mut pc = [0u8; 16];
+                pc[0..4].copy_from_slice(&face.to_le_bytes());
+                pc[4..8].copy_from_slice(&param.to_le_bytes());
+                pc[8..12].copy_from_slice(&source_lod.to_le_bytes());
+                pc[12..16].copy_from_slice(&(size as f32).to_le_bytes());
+                d.cmd_push_constants(cmd, filter_pl, frag, 0, &pc);
+                d.cmd_draw(cmd, 3, 1, 0, 0);
+                d.cmd_end_render_pass(cmd);
+            }
+        }
+        ctx.end_label(cmd);
+        if ts {
+            d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, queries, 2);
+        }
+    }
+    let _ = out_raw;
+    batch.finish(ctx, alloc)?;
+    let mut timings = BakeTimings { wall_ms: started.elapsed().as_secs_f64() * 1e3, ..Default::default() };
+    if ts {
+        let mut t = [0u64; 3];
+        // SAFETY: the batch's fence was waited, so all three queries are written.
+        unsafe { d.get_query_pool_results(queries, 0, &mut t, vk::QueryResultFlags::TYPE_64) }
+            .check("vkGetQueryPoolResults", || "probe bake".into())?;
+        let period = f64::from(ctx.limits().timestamp_period) / 1e6;
+        let mask = ctx.timestamp_mask();
+        timings.faces_ms = Some((t[1].wrapping_sub(t[0]) & mask) as f64 * period);
+        timings.prefilter_ms = Some((t[2].wrapping_sub(t[1]) & mask) as f64 * period);
+    }
+    log::info!(
+        "probe bake{}: {size}² × 6 faces, {mips} mips, {:?} prefilter: faces {} ms, prefilter {} ms, {:.1} ms wall",
+        probe.node.as_deref().map(|n| format!(" {n}")).unwrap_or_default(),
+        settings.prefilter,
+        timings.faces_ms.map(|v| format!("{v:.2}")).unwrap_or("n/a".into()),
+        timings.prefilter_ms.map(|v| format!("{v:.2}")).unwrap_or("n/a".into()),
+        timings.wall_ms
+    );
+    let cube = sc.images.remove(0);
+    Ok(BakedProbe { cube, size, mips, probe: probe.clone(), timings })
+}
+
+fn framebuffer(
+    ctx: &Context,
+    rp: vk::RenderPass,
+    views: &[vk::ImageView],
+    extent: vk::Extent2D,
+    name: &str,
+) -> Result<vk::Framebuffer, GpuError> {
+    let fi = vk::FramebufferCreateInfo::default().render_pass(rp).attachments(views).width(extent.width).height(extent.height).layers(1);
+    // SAFETY: the views match the render pass's attachments.
+    let fb = unsafe { ctx.device.create_framebuffer(&fi, None) }.check("vkCreateFramebuffer", || name.into())?;
+    ctx.set_name(fb, name);
+    Ok(fb)
+}
+
+/// Begin `rp` over the whole `extent` and set a matching viewport and scissor.
+fn begin_pass(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    rp: vk::RenderPass,
+    fb: vk::Framebuffer,
+    extent: vk::Extent2D,
+    clears: &[vk::ClearValue],
+) {
+    let area = vk::Rect2D { offset: vk::Offset2D::default(), extent };
+    let info = vk::RenderPassBeginInfo::default().render_pass(rp).framebuffer(fb).render_area(area).clear_values(clears);
+    let viewport =
+        vk::Viewport { x: 0.0, y: 0.0, width: extent.width as f32, height: extent.height as f32, min_depth: 0.0, max_depth: 1.0 };
+    // SAFETY: cmd is recording outside any render pass; fb belongs to rp.
+    unsafe {
+        ctx.device.cmd_begin_render_pass(cmd, &info, vk::SubpassContents::INLINE);
+        ctx.device.cmd_set_viewport(cmd, 0, &[viewport]);
+        ctx.device.cmd_set_scissor(cmd, 0, &[area]);
+    }
+}

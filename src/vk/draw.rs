@@ -1,0 +1,99 @@
+//! Recording of mesh draws and the per-view uniforms, shared by the forward
+//! pass and the probe bake (one code path, so the bake sees the scene
+//! exactly as the main pass shades it).
+
+use std::collections::HashMap;
+
+use ash::vk;
+use glam::{Mat4, Vec3};
+
+use super::context::Context;
+use super::scene_gpu::GpuScene;
+use crate::passes::forward::{Draw, PipelineKey};
+use crate::scene::{LightKind, Scene};
+
+/// std140 `Frame` of mesh.wgsl: view_proj, camera, ambient, light count, 4 lights.
+pub const FRAME_UBO_SIZE: u64 = 64 + 16 + 16 + 16 + 4 * 32;
+const MAX_LIGHTS: usize = 4;
+
+/// The `Frame` uniform block for a view, as bytes.
+pub fn frame_uniforms(scene: &Scene, view_proj: Mat4, eye: Vec3) -> Vec<u8> {
+    let mut floats: Vec<f32> = view_proj.to_cols_array().to_vec();
+    floats.extend_from_slice(&[eye.x, eye.y, eye.z, 1.0]);
+    let (lights, ambient) = if scene.lights.is_empty() {
+        // A scene without lights gets a key light from above and a fill.
+        (vec![(Vec3::new(-0.4, -1.0, -0.6).normalize().extend(0.0), Vec3::splat(3.0).extend(0.0))], [0.3f32, 0.3, 0.32])
+    } else {
+        let l = scene
+            .lights
+            .iter()
+            .take(MAX_LIGHTS)
+            .map(|l| {
+                let c = l.color * l.intensity;
+                match l.kind {
+                    LightKind::Directional { direction } => (direction.extend(0.0), c.extend(0.0)),
+                    LightKind::Point { position, range } => (position.extend(1.0), c.extend(range.unwrap_or(0.0))),
+                }
+            })
+            .collect();
+        (l, [0.1, 0.1, 0.11])
+    };
+    floats.extend_from_slice(&[ambient[0], ambient[1], ambient[2], 0.0]);
+    floats.extend_from_slice(&[f32::from_bits(lights.len() as u32), 0.0, 0.0, 0.0]);
+    for i in 0..MAX_LIGHTS {
+        let (p, c) = lights.get(i).copied().unwrap_or_default();
+        floats.extend_from_slice(&p.to_array());
+        floats.extend_from_slice(&c.to_array());
+    }
+    floats.iter().flat_map(|f| f.to_le_bytes()).collect()
+}
+
+/// Bound state for [`record_draws`].
+pub struct DrawTarget<'a> {
+    pub layout: vk::PipelineLayout,
+    pub pipelines: &'a HashMap<PipelineKey, vk::Pipeline>,
+    /// Set 0 (the view's uniforms).
+    pub frame_set: vk::DescriptorSet,
+    /// Set 2 (the probe), for pipelines that reflect.
+    pub probe_set: Option<vk::DescriptorSet>,
+}
+
+/// Record `draws` into `cmd`, inside a render pass whose viewport is set.
+/// Pipelines, materials and probe sets are bound only when they change.
+pub fn record_draws(ctx: &Context, cmd: vk::CommandBuffer, scene: &GpuScene, draws: &[Draw], t: &DrawTarget<'_>) {
+    let d = &ctx.device;
+    // SAFETY: cmd is recording inside a render pass compatible with every
+    // pipeline in `t.pipelines`; all handles outlive the submission (their
+    // owners destroy them only after the frame's fence, or via the deletion queue).
+    unsafe {
+        d.cmd_bind_vertex_buffers(cmd, 0, &[scene.vertices.raw], &[0]);
+        d.cmd_bind_index_buffer(cmd, scene.indices.raw, 0, vk::IndexType::UINT32);
+        let mut bound_pipeline = None;
+        let mut bound_material = None;
+        for draw in draws {
+            let Some(&p) = t.pipelines.get(&draw.key) else { continue };
+            if bound_pipeline != Some(p) {
+                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p);
+                if bound_pipeline.is_none() {
+                    d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, t.layout, 0, &[t.frame_set], &[]);
+                    if let Some(ps) = t.probe_set {
+                        d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, t.layout, 2, &[ps], &[]);
+                    }
+                }
+                bound_pipeline = Some(p);
+            }
+            if bound_material != Some(draw.material) {
+                d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, t.layout, 1, &[scene.material_sets[draw.material]], &[]);
+                bound_material = Some(draw.material);
+            }
+            let normal = Mat4::from_mat3(glam::Mat3::from_mat4(draw.model).inverse().transpose());
+            let mut pc = [0u8; 128];
+            for (i, f) in draw.model.to_cols_array().iter().chain(normal.to_cols_array().iter()).enumerate() {
+                pc[i * 4..i * 4 + 4].copy_from_slice(&f.to_le_bytes());
+            }
+            d.cmd_push_constants(cmd, t.layout, vk::ShaderStageFlags::VERTEX, 0, &pc);
+            let m = scene.meshes[draw.mesh];
+            d.cmd_draw_indexed(cmd, m.index_count, 1, m.first_index, m.vertex_offset, 0);
+        }
+    }
+}

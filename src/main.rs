@@ -114,6 +114,19 @@ enum Command {
         #[command(flatten)]
         gpu: GpuArgs,
     },
+    /// Bake the scene's probe at load and write the six faces of every mip
+    /// (px nx py ny pz nz) as EXR (HDR) and PNG (LDR, coverage in alpha).
+    Bake {
+        /// A .gltf or .glb file; the built-in room when absent.
+        scene: Option<PathBuf>,
+        /// Output directory.
+        #[arg(long, default_value = "out/probe")]
+        out: PathBuf,
+        #[command(flatten)]
+        refl: ReflArgs,
+        #[command(flatten)]
+        gpu: GpuArgs,
+    },
     /// List Vulkan devices with their type, versions, memory types and timestampPeriod.
     Devices,
 }
@@ -184,7 +197,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let validate = matches!(&cli.command, Command::Render { gpu, .. } if gpu.validate);
+    let validate = matches!(&cli.command, Command::Render { gpu, .. } | Command::Bake { gpu, .. } if gpu.validate);
     if validate && std::env::var_os("VK_LAYER_ENABLES").is_none() {
         // Arm's vendor checks can only be enabled through the environment in
         // layer 1.3.239 (no VK_EXT_layer_settings). The separator must be ':'.
@@ -227,6 +240,43 @@ fn run(cli: Cli) -> Result<u8, Error> {
                 );
                 for (i, t) in d.memory_types.iter().enumerate() {
                     println!("    memory type {i}: {t}");
+                }
+            }
+            Ok(0)
+        }
+        Command::Bake { scene, out, refl, gpu } => {
+            if let Some(path) = scene.as_deref().filter(|p| !p.exists()) {
+                return Err(Error::Usage(format!("scene file {} does not exist", path.display())));
+            }
+            if refl.reflections == Reflections::Off {
+                return Err(Error::Usage("bake needs --reflections infinite or local".into()));
+            }
+            let loaded = refllab::load_scene(scene.as_deref())?;
+            let ctx = Context::new(&ContextOptions { validation: gpu.validate, device: gpu.device.clone() })?;
+            let mut settings = RenderSettings { width: 16, height: 16, ..RenderSettings::default() };
+            refl.apply(&mut settings);
+            let mut renderer = refllab::vk::ForwardRenderer::new(&ctx, &loaded, &settings)?;
+            let cube = renderer.read_probe()?.ok_or_else(|| Error::Usage("no probe was baked".into()))?;
+            let t = renderer.probe().map(|p| p.timings).unwrap_or_default();
+            let files = refllab::output::write_cube(&out, &cube)?;
+            println!(
+                "{}: probe {}² × 6, {} mips, {:?}: faces {} ms + prefilter {} ms on {}; wrote {} files to {}",
+                loaded.source,
+                cube.size,
+                cube.mips,
+                settings.prefilter,
+                t.faces_ms.map(|v| format!("{v:.1}")).unwrap_or("n/a".into()),
+                t.prefilter_ms.map(|v| format!("{v:.1}")).unwrap_or("n/a".into()),
+                ctx.info.name,
+                files.len(),
+                out.display()
+            );
+            if gpu.validate {
+                let log = ctx.debug_log();
+                let (errors, warnings) = (log.error_count(), log.disallowed_warnings());
+                println!("validation: {errors} error(s), {} disallowed warning(s)", warnings.len());
+                if errors > 0 || !warnings.is_empty() {
+                    return Ok(4);
                 }
             }
             Ok(0)

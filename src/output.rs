@@ -50,6 +50,36 @@ pub fn write_exr(path: &Path, width: u32, height: u32, rgb: &[[f32; 3]]) -> Resu
     std::fs::rename(&tmp, path).map_err(io(path))
 }
 
+/// Linear to sRGB-encoded 8-bit, clamped.
+fn srgb8(v: f32) -> u8 {
+    let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
+    let s = if v <= 0.003_130_8 { v * 12.92 } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
+    (s * 255.0 + 0.5) as u8
+}
+
+/// Write every face of every mip as `DIR/{face}_mip{m}.exr` (linear HDR,
+/// alpha = geometry coverage dropped) and `.png` (clamped, sRGB, with the
+/// coverage as alpha). Face names are Vulkan's layer order: px nx py ny pz nz.
+pub fn write_cube(dir: &Path, cube: &crate::passes::bake::CubeData) -> Result<Vec<PathBuf>, Error> {
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let mut written = Vec::new();
+    for m in 0..cube.mips {
+        let n = cube.size_at(m);
+        for (f, name) in crate::passes::bake::FACE_NAMES.iter().enumerate() {
+            let px = cube.face(m, f);
+            let exr = dir.join(format!("{name}_mip{m}.exr"));
+            let rgb: Vec<[f32; 3]> = px.iter().map(|p| [p[0], p[1], p[2]]).collect();
+            write_exr(&exr, n, n, &rgb)?;
+            let png = dir.join(format!("{name}_mip{m}.png"));
+            let rgba: Vec<u8> =
+                px.iter().flat_map(|p| [srgb8(p[0]), srgb8(p[1]), srgb8(p[2]), (p[3].clamp(0.0, 1.0) * 255.0 + 0.5) as u8]).collect();
+            write_png(&png, n, n, &rgba)?;
+            written.extend([exr, png]);
+        }
+    }
+    Ok(written)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -70,6 +100,16 @@ mod tests {
             .collect();
         assert!(leftovers.is_empty());
         let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn srgb_encoding_endpoints_and_midpoint() {
+        assert_eq!(srgb8(0.0), 0);
+        assert_eq!(srgb8(1.0), 255);
+        assert_eq!(srgb8(2.0), 255);
+        assert_eq!(srgb8(f32::NAN), 0);
+        // Linear 0.214 is sRGB 0.5.
+        assert!((srgb8(0.214) as i32 - 128).abs() <= 1);
     }
 
     #[test]

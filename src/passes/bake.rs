@@ -112,11 +112,11 @@ pub fn mip_count(size: u32) -> u32 {
     32 - size.max(1).leading_zeros()
 }
 
-/// The raw bake: one face at a time into the HDR cube, depth transient.
-pub fn bake_pass() -> RenderPassDesc {
+/// The raw bake into the HDR cube, depth transient: all six faces as the
+/// views of one multiview pass (`views` = 6), or one face (`views` = 1).
+pub fn bake_pass(views: u32) -> RenderPassDesc {
     RenderPassDesc {
-        // All six faces in one multiview pass (see the module docs).
-        views: 6,
+        views,
         name: "probe bake",
         attachments: vec![
             AttachmentDesc {
@@ -226,7 +226,126 @@ mod tests {
 
     #[test]
     fn bake_passes_pass_the_tile_audit() {
-        assert!(bake_pass().audit().is_empty());
+        assert!(bake_pass(6).audit().is_empty() && bake_pass(1).audit().is_empty());
         assert!(filter_pass().audit().is_empty());
+    }
+}
+
+/// A probe cube read back to the host: RGBA (alpha = geometry coverage),
+/// linear HDR, every face of every mip.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CubeData {
+    pub size: u32,
+    pub mips: u32,
+    /// `faces[mip * 6 + face]`: rows top to bottom.
+    pub faces: Vec<Vec<[f32; 4]>>,
+}
+
+impl CubeData {
+    pub fn size_at(&self, mip: u32) -> u32 {
+        (self.size >> mip).max(1)
+    }
+
+    pub fn face(&self, mip: u32, face: usize) -> &[[f32; 4]] {
+        &self.faces[mip as usize * 6 + face]
+    }
+
+    /// Nearest texel of `mip` in direction `d`.
+    pub fn texel(&self, mip: u32, d: Vec3) -> [f32; 4] {
+        let (face, u, v) = dir_to_face_uv(d);
+        let n = self.size_at(mip);
+        let x = ((u * n as f32) as u32).min(n - 1);
+        let y = ((v * n as f32) as u32).min(n - 1);
+        self.face(mip, face)[(y * n + x) as usize]
+    }
+}
+
+/// The seam metric of one mip: the mean colour step between a border texel
+/// and its neighbour across the face edge, divided by the mean step between
+/// horizontally and vertically adjacent texels inside the faces. Seamless
+/// (and correctly oriented) faces give about 1; a flipped or misordered face
+/// makes its edges jump to neighbours far away, giving several times more.
+/// Returns None for mips too small to have an interior.
+pub fn seam_ratio(cube: &CubeData, mip: u32) -> Option<f32> {
+    let n = cube.size_at(mip);
+    if n < 4 {
+        return None;
+    }
+    let diff = |a: [f32; 4], b: [f32; 4]| (0..3).map(|i| (a[i] - b[i]).abs()).sum::<f32>();
+    let (mut inner, mut inner_n) = (0.0f64, 0u64);
+    for face in 0..6 {
+        let px = cube.face(mip, face);
+        for y in 0..n {
+            for x in 0..n {
+                let c = px[(y * n + x) as usize];
+                if x + 1 < n {
+                    inner += f64::from(diff(c, px[(y * n + x + 1) as usize]));
+                    inner_n += 1;
+                }
+                if y + 1 < n {
+                    inner += f64::from(diff(c, px[((y + 1) * n + x) as usize]));
+                    inner_n += 1;
+                }
+            }
+        }
+    }
+    let (mut edge, mut edge_n) = (0.0f64, 0u64);
+    let step = 1.0 / n as f32;
+    for face in 0..6 {
+        let px = cube.face(mip, face);
+        for i in 0..n {
+            let t = (i as f32 + 0.5) * step;
+            // Border texels on the four sides, and the direction half a texel outside.
+            for (x, y, u_out, v_out) in
+                [(0, i, -0.5 * step, t), (n - 1, i, 1.0 + 0.5 * step, t), (i, 0, t, -0.5 * step), (i, n - 1, t, 1.0 + 0.5 * step)]
+            {
+                let inside = px[(y * n + x) as usize];
+                let across = cube.texel(mip, face_dir(face, u_out, v_out));
+                edge += f64::from(diff(inside, across));
+                edge_n += 1;
+            }
+        }
+    }
+    let inner = inner / inner_n.max(1) as f64;
+    let edge = edge / edge_n.max(1) as f64;
+    Some(if inner > 0.0 {
+        (edge / inner) as f32
+    } else if edge > 0.0 {
+        f32::INFINITY
+    } else {
+        1.0
+    })
+}
+
+#[cfg(test)]
+mod seam_tests {
+    use super::*;
+
+    /// A cube whose texels hold a smooth function of their direction.
+    fn smooth_cube(size: u32, flip_face: Option<usize>) -> CubeData {
+        let mut faces = Vec::new();
+        for face in 0..6 {
+            let mut px = Vec::new();
+            for y in 0..size {
+                for x in 0..size {
+                    let (mut u, v) = ((x as f32 + 0.5) / size as f32, (y as f32 + 0.5) / size as f32);
+                    if flip_face == Some(face) {
+                        u = 1.0 - u;
+                    }
+                    let d = face_dir(face, u, v).normalize();
+                    px.push([d.x * 0.5 + 0.5, d.y * 0.5 + 0.5, d.z * 0.5 + 0.5, 1.0]);
+                }
+            }
+            faces.push(px);
+        }
+        CubeData { size, mips: 1, faces }
+    }
+
+    #[test]
+    fn a_smooth_cube_has_no_seams_and_a_flipped_face_shows() {
+        let good = seam_ratio(&smooth_cube(32, None), 0).expect("ratio");
+        assert!(good < 1.5, "{good}");
+        let bad = seam_ratio(&smooth_cube(32, Some(2)), 0).expect("ratio");
+        assert!(bad > 3.0, "{bad}");
     }
 }

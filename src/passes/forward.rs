@@ -257,9 +257,7 @@ mod tests {
         let mut s = crate::scene::builtin::room();
         let mesh = s.instances[0].mesh;
         s.instances.truncate(0);
-        let mut m = crate::scene::Material::default();
-        m.alpha_mode = alpha;
-        s.materials.push(m);
+        s.materials.push(crate::scene::Material { alpha_mode: alpha, ..Default::default() });
         s.meshes[mesh].material = s.materials.len() - 1;
         for (i, world) in [glam::Mat4::from_translation(glam::Vec3::new(0.0, 1.0, -1.0)), second].into_iter().enumerate() {
             s.instances.push(crate::scene::Instance {

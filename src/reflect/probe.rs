@@ -16,8 +16,9 @@
 //! values, so author them Y-up). `size` (optional) is the cube face size,
 //! a power of two in [`MIN_SIZE`]..=[`MAX_SIZE`]; without it the renderer's
 //! `--probe-size` applies. The node's world translation is the capture
-//! position. A zero-volume or inverted box, a malformed field or a bad size
-//! refuses the file with an error naming the node (`/nodes/3: probe box is
+//! position. A zero-volume or inverted box (compared after rounding to
+//! f32), a corner beyond ±[`MAX_BOX_COORDINATE`], a malformed field or a bad
+//! size refuses the file with an error naming the node (`/nodes/3: probe box is
 //! inverted (box_min.x 2 > box_max.x 1)`). A capture position outside its
 //! box is clamped into it, with a warning. Other keys in the probe object
 //! are warned about (a typo like `boxmin` should not pass silently).
@@ -199,7 +200,7 @@ pub fn probe_from_extras(
             let x = c.as_f64().ok_or_else(|| err(&at, format!("{name}[{i}] must be a number, found {c}")))?;
             out[i] = x as f32;
             if !(out[i].is_finite() && out[i].abs() <= MAX_BOX_COORDINATE) {
-                return Err(err(&at, format!("{name}[{i}] = {x} is beyond ±{MAX_BOX_COORDINATE:e}")));
+                return Err(err(&at, format!("{name}[{i}] = {c} is beyond ±{MAX_BOX_COORDINATE:e}")));
             }
         }
         Ok(Vec3::from(out))

@@ -91,7 +91,7 @@ fn malformed_fields_are_refused_with_their_pointer() {
         (
             r#"{"box_min": [0, 0, 0], "box_max": [1, 1e39, 1]}"#,
             "/nodes/3/extras/refllab/probe/box_max",
-            "box_max[1] = 1e39 is beyond ±1e18",
+            "box_max[1] = 1e+39 is beyond ±1e18",
         ),
         (r#"{"box_min": [-2e18, 0, 0], "box_max": [1, 1, 1]}"#, "/nodes/3/extras/refllab/probe/box_min", "beyond ±1e18"),
         (r#"{"box_min": [0, 0, 0], "box_max": [1, 1, 1], "size": 255}"#, "/nodes/3/extras/refllab/probe/size", "power of two"),

@@ -258,6 +258,7 @@ pub fn room() -> Scene {
         instances: b.instances,
         lights: vec![light],
         camera,
+        probes: Vec::new(),
         warnings: Vec::new(),
     }
 }

@@ -70,6 +70,7 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
         instances: walk.instances,
         lights: walk.lights,
         camera: Camera::framing(super::Aabb::EMPTY, 16.0 / 9.0),
+        probes: walk.probes,
         warnings,
     };
     // Without a camera, frame the scene (the renderer recomputes the aspect).

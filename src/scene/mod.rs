@@ -322,6 +322,9 @@ pub struct Scene {
     pub instances: Vec<Instance>,
     pub lights: Vec<Light>,
     pub camera: Camera,
+    /// Reflection probes declared in the file (node extras `refllab.probe`);
+    /// empty means "use the default probe" (see `reflect::resolve_probes`).
+    pub probes: Vec<crate::reflect::Probe>,
     /// Non-fatal problems found while loading (unknown extensions, unused objects...).
     pub warnings: Vec<SceneWarning>,
 }

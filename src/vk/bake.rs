@@ -28,7 +28,7 @@ use super::renderpass::create_render_pass;
 use super::resources::{self, Image, ImageDesc};
 use super::scene_gpu::GpuScene;
 use super::upload::UploadBatch;
-use crate::passes::bake::{FACE_NAMES, Prefilter, bake_pass, face_proj, face_view, filter_pass, gaussian_angles_deg, mip_count};
+use crate::passes::bake::{CubeData, FACE_NAMES, Prefilter, bake_pass, face_proj, face_view, filter_pass, gaussian_angles_deg, mip_count};
 use crate::passes::forward::{AlphaKey, PipelineKey, draw_list};
 use crate::reflect::Probe;
 use crate::scene::Scene;
@@ -184,22 +184,26 @@ fn record_and_run(
             usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
             aspect: vk::ImageAspectFlags::DEPTH,
             lazy: true,
-            layers: 6,
+            layers: if ctx.multiview_bake() { 6 } else { 1 },
         },
     )?;
     sc.images.push(depth);
     let (out_raw, raw_img, depth_view) = (sc.images[0].raw, sc.images[1].raw, sc.images[2].view);
     let raw_cube_view = sc.images[1].view;
 
-    let bake_rp = create_render_pass(ctx, &bake_pass())?;
+    // Multiview where it works (see Context::multiview_bake); otherwise one
+    // pass per face, each in its own command buffer.
+    let multiview = ctx.multiview_bake();
+    let bake_rp = create_render_pass(ctx, &bake_pass(if multiview { 6 } else { 1 }))?;
     sc.render_passes.push(bake_rp);
     let filter_rp = create_render_pass(ctx, &filter_pass())?;
     sc.render_passes.push(filter_rp);
 
-    // View uniforms: the shared `Frame` (eye = capture, lights), then the
-    // six face matrices that the multiview vertex shader indexes by view.
+    // View uniforms: one `Frame` per face (eye = capture, lights, that face's
+    // matrix), then the six face matrices the multiview shader indexes by view.
     let align = ctx.limits().min_uniform_buffer_offset_alignment.max(16);
-    let views_offset = FRAME_UBO_SIZE.div_ceil(align) * align;
+    let frame_stride = FRAME_UBO_SIZE.div_ceil(align) * align;
+    let views_offset = frame_stride * 6;
     let views_size = 6 * 64;
     let mut ubo = resources::create_buffer(
         ctx,
@@ -213,10 +217,11 @@ fn record_and_run(
     let znear = (extent * 1e-3).max(1e-5);
     {
         let dst = ubo.mapped_mut().ok_or_else(|| GpuError::Unsupported("uniforms not host-visible".into()))?;
-        let frame = draw::frame_uniforms(scene, face_proj(znear) * face_view(0, probe.capture), probe.capture);
-        dst[..frame.len()].copy_from_slice(&frame);
         for face in 0..6 {
             let m = face_proj(znear) * face_view(face, probe.capture);
+            let frame = draw::frame_uniforms(scene, m, probe.capture);
+            let at = face * frame_stride as usize;
+            dst[at..at + frame.len()].copy_from_slice(&frame);
             for (i, f) in m.to_cols_array().iter().enumerate() {
                 let at = views_offset as usize + face * 64 + i * 4;
                 dst[at..at + 4].copy_from_slice(&f.to_le_bytes());
@@ -243,40 +248,40 @@ fn record_and_run(
     sc.set_layouts.push(source_layout);
     let n_sources = mips + 1;
     let sizes = [
-        vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 2 },
+        vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 12 },
         vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLED_IMAGE, descriptor_count: n_sources },
         vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLER, descriptor_count: n_sources },
     ];
-    let pi = vk::DescriptorPoolCreateInfo::default().max_sets(1 + n_sources).pool_sizes(&sizes);
+    let pi = vk::DescriptorPoolCreateInfo::default().max_sets(6 + n_sources).pool_sizes(&sizes);
     // SAFETY: valid device.
     let pool = unsafe { d.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "probe bake".into())?;
     sc.pools.push(pool);
     ctx.set_name(pool, "probe bake descriptor pool");
-    let mut layouts = vec![frame_layout];
+    let mut layouts = vec![frame_layout; 6];
     layouts.extend(std::iter::repeat_n(source_layout, n_sources as usize));
     let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
     // SAFETY: the pool was sized for exactly these sets.
     let sets = unsafe { d.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "probe bake".into())?;
     let sampler = cube_sampler(ctx, "prefilter source sampler")?;
     sc.samplers.push(sampler);
-    {
-        let frame = [vk::DescriptorBufferInfo { buffer: ubo_raw, offset: 0, range: FRAME_UBO_SIZE }];
+    for (face, &set) in sets.iter().enumerate().take(6) {
+        let frame = [vk::DescriptorBufferInfo { buffer: ubo_raw, offset: face as u64 * frame_stride, range: FRAME_UBO_SIZE }];
         let views = [vk::DescriptorBufferInfo { buffer: ubo_raw, offset: views_offset, range: views_size }];
         let w = [
             vk::WriteDescriptorSet::default()
-                .dst_set(sets[0])
+                .dst_set(set)
                 .dst_binding(0)
                 .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
                 .buffer_info(&frame),
             vk::WriteDescriptorSet::default()
-                .dst_set(sets[0])
+                .dst_set(set)
                 .dst_binding(1)
                 .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
                 .buffer_info(&views),
         ];
         // SAFETY: fresh set, not in use.
         unsafe { d.update_descriptor_sets(&w, &[]) };
-        ctx.set_name(sets[0], "probe view set");
+        ctx.set_name(set, &format!("probe view set {}", FACE_NAMES[face]));
     }
     // Source set 0: the raw cube, every level; set 1 + m: the prefiltered mip m alone.
     let mut source_views = vec![raw_cube_view];
@@ -300,7 +305,7 @@ fn record_and_run(
             image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
         }];
         let smp = [vk::DescriptorImageInfo { sampler, image_view: vk::ImageView::null(), image_layout: vk::ImageLayout::UNDEFINED }];
-        let set = sets[1 + i];
+        let set = sets[6 + i];
         let w = [
             vk::WriteDescriptorSet::default()
                 .dst_set(set)
@@ -337,10 +342,13 @@ fn record_and_run(
         let module = match modules.get(&dr.key.alpha) {
             Some(m) => *m,
             None => {
-                let spv = match dr.key.alpha {
-                    AlphaKey::Opaque => shaders::MESH_OPAQUE_MULTIVIEW,
-                    AlphaKey::Mask => shaders::MESH_MASK_MULTIVIEW,
-                    AlphaKey::Blend => shaders::MESH_BLEND_MULTIVIEW,
+                let spv = match (dr.key.alpha, multiview) {
+                    (AlphaKey::Opaque, true) => shaders::MESH_OPAQUE_MULTIVIEW,
+                    (AlphaKey::Mask, true) => shaders::MESH_MASK_MULTIVIEW,
+                    (AlphaKey::Blend, true) => shaders::MESH_BLEND_MULTIVIEW,
+                    (AlphaKey::Opaque, false) => shaders::MESH_OPAQUE,
+                    (AlphaKey::Mask, false) => shaders::MESH_MASK,
+                    (AlphaKey::Blend, false) => shaders::MESH_BLEND,
                 };
                 let m = pipeline::shader_module(ctx, &spv)?;
                 sc.modules.push(m);
@@ -392,6 +400,39 @@ fn record_and_run(
     let queries = unsafe { d.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || "probe bake timestamps".into())?;
     sc.queries.push(queries);
 
+    let clears = [
+        vk::ClearValue { color: vk::ClearColorValue { float32: [0.0; 4] } },
+        vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 0.0, stencil: 0 } },
+    ];
+    let face_extent = vk::Extent2D { width: size, height: size };
+    let mut faces_wall_ms = None;
+    if !multiview {
+        let t0 = Instant::now();
+        for (face, name) in FACE_NAMES.iter().enumerate() {
+            let v = resources::create_view(
+                ctx,
+                &sc.images[1],
+                CUBE_FORMAT,
+                vk::ImageViewType::TYPE_2D,
+                (0, 1),
+                (face as u32, 1),
+                &format!("raw face {name}"),
+            )?;
+            sc.views.push(v);
+            let fb = framebuffer(ctx, bake_rp, &[v, depth_view], face_extent, &format!("probe face {name}"))?;
+            sc.framebuffers.push(fb);
+            let fbatch = UploadBatch::begin(ctx)?;
+            ctx.begin_label(fbatch.cmd, &format!("bake face {name}"));
+            begin_pass(ctx, fbatch.cmd, bake_rp, fb, face_extent, &clears);
+            let target = DrawTarget { layout: mesh_pl, pipelines: &pipelines, frame_set: sets[face], probe_set: None };
+            draw::record_draws(ctx, fbatch.cmd, gpu, &draws, &target);
+            // SAFETY: inside the pass begun above on this recording command buffer.
+            unsafe { d.cmd_end_render_pass(fbatch.cmd) };
+            ctx.end_label(fbatch.cmd);
+            fbatch.finish(ctx, alloc)?;
+        }
+        faces_wall_ms = Some(t0.elapsed().as_secs_f64() * 1e3);
+    }
     let batch = UploadBatch::begin(ctx)?;
     let cmd = batch.cmd;
     let full = |base_mip, mip_count| vk::ImageSubresourceRange {
@@ -421,30 +462,27 @@ fn record_and_run(
             d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, queries, 0);
         }
         ctx.begin_label(cmd, "probe bake");
-        let clears = [
-            vk::ClearValue { color: vk::ClearColorValue { float32: [0.0; 4] } },
-            vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 0.0, stencil: 0 } },
-        ];
-        let face_extent = vk::Extent2D { width: size, height: size };
-        // One multiview pass: view i renders layer i (face FACE_NAMES[i]).
-        let v = resources::create_view(
-            ctx,
-            &sc.images[1],
-            CUBE_FORMAT,
-            vk::ImageViewType::TYPE_2D_ARRAY,
-            (0, 1),
-            (0, 6),
-            "raw faces (multiview)",
-        )?;
-        sc.views.push(v);
-        let fb = framebuffer(ctx, bake_rp, &[v, depth_view], face_extent, "probe faces")?;
-        sc.framebuffers.push(fb);
-        ctx.begin_label(cmd, &format!("bake faces {}", FACE_NAMES.join(" ")));
-        begin_pass(ctx, cmd, bake_rp, fb, face_extent, &clears);
-        let target = DrawTarget { layout: mesh_pl, pipelines: &pipelines, frame_set: sets[0], probe_set: None };
-        draw::record_draws(ctx, cmd, gpu, &draws, &target);
-        d.cmd_end_render_pass(cmd);
-        ctx.end_label(cmd);
+        if multiview {
+            // One multiview pass: view i renders layer i (face FACE_NAMES[i]).
+            let v = resources::create_view(
+                ctx,
+                &sc.images[1],
+                CUBE_FORMAT,
+                vk::ImageViewType::TYPE_2D_ARRAY,
+                (0, 1),
+                (0, 6),
+                "raw faces (multiview)",
+            )?;
+            sc.views.push(v);
+            let fb = framebuffer(ctx, bake_rp, &[v, depth_view], face_extent, "probe faces")?;
+            sc.framebuffers.push(fb);
+            ctx.begin_label(cmd, &format!("bake faces {}", FACE_NAMES.join(" ")));
+            begin_pass(ctx, cmd, bake_rp, fb, face_extent, &clears);
+            let target = DrawTarget { layout: mesh_pl, pipelines: &pipelines, frame_set: sets[0], probe_set: None };
+            draw::record_draws(ctx, cmd, gpu, &draws, &target);
+            d.cmd_end_render_pass(cmd);
+            ctx.end_label(cmd);
+        }
         // Box-filtered chain of the raw bake (read by the filters' LOD choice).
         ctx.begin_label(cmd, "raw mip chain");
         // Mip 0 is already TRANSFER_SRC (the bake pass's final layout, with
@@ -541,12 +579,12 @@ fn record_and_run(
                     if m == 0 {
                         // Area-sample the raw chain at the ring spacing (4 rings).
                         let lod = ((angle / 4.0) / texel0).log2().clamp(0.0, (mips - 1) as f32);
-                        (sets[1], angle, lod)
+                        (sets[6], angle, lod)
                     } else {
-                        (sets[1 + m as usize], angle, 0.0)
+                        (sets[6 + m as usize], angle, 0.0)
                     }
                 }
-                Prefilter::Ggx => (sets[1], crate::reflect::lod_to_roughness(m as f32, mips), mips as f32),
+                Prefilter::Ggx => (sets[6], crate::reflect::lod_to_roughness(m as f32, mips), mips as f32),
             };
             d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, filter_pl, 0, &[set], &[]);
             for face in 0..6u32 {
@@ -588,7 +626,9 @@ fn record_and_run(
             .check("vkGetQueryPoolResults", || "probe bake".into())?;
         let period = f64::from(ctx.limits().timestamp_period) / 1e6;
         let mask = ctx.timestamp_mask();
-        timings.faces_ms = Some((t[1].wrapping_sub(t[0]) & mask) as f64 * period);
+        // Without multiview the faces ran in their own submissions: their time
+        // is the CPU wall time of those (GPU-bound) submits.
+        timings.faces_ms = faces_wall_ms.or(Some((t[1].wrapping_sub(t[0]) & mask) as f64 * period));
         timings.prefilter_ms = Some((t[2].wrapping_sub(t[1]) & mask) as f64 * period);
     }
     log::info!(
@@ -636,4 +676,104 @@ fn begin_pass(
         ctx.device.cmd_set_viewport(cmd, 0, &[viewport]);
         ctx.device.cmd_set_scissor(cmd, 0, &[area]);
     }
+}
+
+/// Copy every face of every mip of a baked cube to the host.
+pub fn read_cube(ctx: &Context, alloc: &mut Allocator, probe: &BakedProbe) -> Result<CubeData, GpuError> {
+    let (size, mips) = (probe.size, probe.mips);
+    let level_bytes = |m: u32| u64::from((size >> m).max(1)).pow(2) * 8 * 6;
+    let total: u64 = (0..mips).map(level_bytes).sum();
+    let buf = resources::create_buffer(ctx, alloc, "probe readback", total, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu)?;
+    let batch = UploadBatch::begin(ctx)?;
+    let cmd = batch.cmd;
+    let range = vk::ImageSubresourceRange {
+        aspect_mask: vk::ImageAspectFlags::COLOR,
+        base_mip_level: 0,
+        level_count: mips,
+        base_array_layer: 0,
+        layer_count: 6,
+    };
+    let barrier = |old, new, src, dst| {
+        vk::ImageMemoryBarrier::default()
+            .image(probe.cube.raw)
+            .subresource_range(range)
+            .old_layout(old)
+            .new_layout(new)
+            .src_access_mask(src)
+            .dst_access_mask(dst)
+            .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+            .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+    };
+    let d = &ctx.device;
+    // SAFETY: cmd is recording; the cube is idle (its bake was waited) and is
+    // returned to SHADER_READ_ONLY before the batch ends.
+    unsafe {
+        d.cmd_pipeline_barrier(
+            cmd,
+            vk::PipelineStageFlags::FRAGMENT_SHADER,
+            vk::PipelineStageFlags::TRANSFER,
+            vk::DependencyFlags::empty(),
+            &[],
+            &[],
+            &[barrier(
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                vk::AccessFlags::SHADER_READ,
+                vk::AccessFlags::TRANSFER_READ,
+            )],
+        );
+        let mut offset = 0;
+        let regions: Vec<vk::BufferImageCopy> = (0..mips)
+            .map(|m| {
+                let n = (size >> m).max(1);
+                let r = vk::BufferImageCopy::default()
+                    .buffer_offset(offset)
+                    .image_subresource(vk::ImageSubresourceLayers {
+                        aspect_mask: vk::ImageAspectFlags::COLOR,
+                        mip_level: m,
+                        base_array_layer: 0,
+                        layer_count: 6,
+                    })
+                    .image_extent(vk::Extent3D { width: n, height: n, depth: 1 });
+                offset += level_bytes(m);
+                r
+            })
+            .collect();
+        d.cmd_copy_image_to_buffer(cmd, probe.cube.raw, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, buf.raw, &regions);
+        d.cmd_pipeline_barrier(
+            cmd,
+            vk::PipelineStageFlags::TRANSFER,
+            vk::PipelineStageFlags::FRAGMENT_SHADER | vk::PipelineStageFlags::HOST,
+            vk::DependencyFlags::empty(),
+            &[vk::MemoryBarrier::default().src_access_mask(vk::AccessFlags::TRANSFER_WRITE).dst_access_mask(vk::AccessFlags::HOST_READ)],
+            &[],
+            &[barrier(
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                vk::AccessFlags::empty(),
+                vk::AccessFlags::SHADER_READ,
+            )],
+        );
+    }
+    let done = batch.finish(ctx, alloc);
+    let bytes = buf.mapped().map(|b| b.to_vec()).unwrap_or_default();
+    resources::destroy_buffer(ctx, alloc, buf);
+    done?;
+    let mut faces = Vec::with_capacity(6 * mips as usize);
+    let mut at = 0usize;
+    for m in 0..mips {
+        let n = (size >> m).max(1) as usize;
+        for _ in 0..6 {
+            let face: Vec<[f32; 4]> = bytes[at..at + n * n * 8]
+                .chunks_exact(8)
+                .map(|c| {
+                    let h = |i: usize| crate::hdr::half_to_f32(u16::from_le_bytes([c[i], c[i + 1]]));
+                    [h(0), h(2), h(4), h(6)]
+                })
+                .collect();
+            at += n * n * 8;
+            faces.push(face);
+        }
+    }
+    Ok(CubeData { size, mips, faces })
 }

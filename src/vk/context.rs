@@ -392,6 +392,15 @@ impl Context {
         Ok(())
     }
 
+    /// Whether the probe bake may render its six faces as one multiview pass.
+    ///
+    /// Quirk: lavapipe (Mesa 22.3) drops, in views 1..5, triangles that lie
+    /// outside view 0's frustum (seen as holes in five of the six faces), so
+    /// on llvmpipe the bake renders one pass per face instead.
+    pub(crate) fn multiview_bake(&self) -> bool {
+        self.multiview && !self.info.driver_name.eq_ignore_ascii_case("llvmpipe")
+    }
+
     /// Mask of the valid bits of a timestamp (timestampValidBits).
     pub(crate) fn timestamp_mask(&self) -> u64 {
         if self.timestamp_bits >= 64 { u64::MAX } else { (1u64 << self.timestamp_bits) - 1 }

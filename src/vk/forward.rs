@@ -113,7 +113,7 @@ impl ProbeResources {
         settings: &RenderSettings,
         mode: ReflectionMode,
     ) -> Result<Self, GpuError> {
-        let probes = resolve_probes(&[], scene.static_bounds());
+        let probes = resolve_probes(&scene.probes, scene.static_bounds());
         let probe = &probes[0];
         let size = probe.size_or(settings.probe_size);
         let baked = bake::bake_probe(ctx, alloc, gpu, scene, probe, &BakeSettings { size, prefilter: settings.prefilter })?;
@@ -459,6 +459,12 @@ impl<'c> ForwardRenderer<'c> {
     /// The baked probe, when reflections are on.
     pub fn probe(&self) -> Option<&BakedProbe> {
         self.probe.as_ref().map(|p| &p.baked)
+    }
+
+    /// Every face of every mip of the baked probe (None with reflections off).
+    pub fn read_probe(&mut self) -> Result<Option<crate::passes::bake::CubeData>, GpuError> {
+        let (Some(p), Some(alloc)) = (self.probe.as_ref(), self.alloc.as_mut()) else { return Ok(None) };
+        bake::read_cube(self.ctx, alloc, &p.baked).map(Some)
     }
 
     fn free(&self, g: Garbage, alloc: &mut Allocator) {

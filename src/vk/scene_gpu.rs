@@ -125,7 +125,13 @@ impl GpuScene {
         for (i, m) in scene.materials.iter().enumerate() {
             let u = MaterialUniform {
                 base_color: m.base_color_factor,
-                emissive: [m.emissive_factor[0], m.emissive_factor[1], m.emissive_factor[2], m.normal_scale],
+                // Without a normal map the normal scale is 0, so the flat default texel (128/255 is not exactly 0.5) cannot tilt the normal.
+                emissive: [
+                    m.emissive_factor[0],
+                    m.emissive_factor[1],
+                    m.emissive_factor[2],
+                    if m.normal_texture.is_some() { m.normal_scale } else { 0.0 },
+                ],
                 params: [m.metallic_factor, m.roughness_factor, m.alpha_cutoff, m.occlusion_strength],
                 extra: [m.reflection.unwrap_or(1.0), 0.0, 0.0, 0.0],
             };

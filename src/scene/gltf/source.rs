@@ -40,6 +40,10 @@ pub struct ViewRange {
 /// Largest image side we decode (Vulkan's maxImageDimension2D on lavapipe).
 const MAX_IMAGE_SIDE: u32 = 16384;
 
+/// Largest image file read from a URI: far more than any PNG or JPEG of
+/// [`MAX_IMAGE_SIDE`]² needs, and a bound on what a URI can make us read.
+const MAX_IMAGE_FILE: u64 = 1 << 30;
+
 impl Source {
     /// Read and parse `path`; `file` is how errors name it.
     pub fn open(path: &Path, file: &str, warnings: &mut Vec<SceneWarning>) -> Result<Source, SceneError> {
@@ -80,7 +84,8 @@ impl Source {
         if self.buffers.get(index).is_some_and(Option::is_none) {
             let declared = usize::try_from(json.byte_length.0).map_err(|_| self.err(&ptr, "byteLength too large"))?;
             let mut data = match json.uri.as_deref() {
-                Some(uri) => read_uri(&self.base, uri).map_err(|p| self.err(format!("{ptr}/uri"), p))?,
+                // Only byteLength bytes are used, so no more are read.
+                Some(uri) => read_uri(&self.base, uri, json.byte_length.0).map_err(|p| self.err(format!("{ptr}/uri"), p))?,
                 None if index == 0 => match self.blob.take() {
                     Some(blob) => blob,
                     None => return Err(self.err(ptr, "buffer has no uri and the file has no GLB BIN chunk")),
@@ -131,7 +136,13 @@ impl Source {
         };
         let name = img.name.clone().or_else(|| img.uri.clone().filter(|u| !u.starts_with("data:"))).unwrap_or_else(|| ptr.clone());
         let bytes = match (img.uri.clone(), img.buffer_view) {
-            (Some(uri), _) => read_uri(&self.base, &uri).map_err(|p| self.err(format!("{ptr}/uri"), p))?,
+            (Some(uri), _) => {
+                let bytes = read_uri(&self.base, &uri, MAX_IMAGE_FILE + 1).map_err(|p| self.err(format!("{ptr}/uri"), p))?;
+                if bytes.len() as u64 > MAX_IMAGE_FILE {
+                    return Err(self.err(format!("{ptr}/uri"), format!("image file is larger than {} MiB", MAX_IMAGE_FILE >> 20)));
+                }
+                bytes
+            }
             (None, Some(view)) => {
                 let r = self.view(view.value())?;
                 self.bytes(&r).to_vec()
@@ -359,8 +370,10 @@ pub fn pointer(path: &str) -> String {
 }
 
 /// The bytes a buffer or image URI names: a `data:` URI or a path relative
-/// to the glTF file. Other schemes (http...) are refused.
-fn read_uri(base: &Path, uri: &str) -> Result<Vec<u8>, String> {
+/// to the glTF file, at most `limit` bytes of it. Other schemes (http...) are
+/// refused, and so is anything but a regular file: a URI naming a FIFO,
+/// `/dev/zero` or a terminal would otherwise block or read without end.
+fn read_uri(base: &Path, uri: &str, limit: u64) -> Result<Vec<u8>, String> {
     if let Some(rest) = uri.strip_prefix("data:") {
         let (meta, data) = rest.split_once(',').ok_or("data URI has no ','")?;
         return if meta.ends_with(";base64") {
@@ -376,7 +389,21 @@ fn read_uri(base: &Path, uri: &str) -> Result<Vec<u8>, String> {
     let decoded = percent_decode(uri).ok_or_else(|| format!("URI {uri:?} has a bad %-escape"))?;
     let rel = String::from_utf8(decoded).map_err(|_| format!("URI {uri:?} is not UTF-8 after %-decoding"))?;
     let path = base.join(rel);
-    std::fs::read(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))
+    read_regular_file(&path, limit).map_err(|e| format!("cannot read {}: {e}", path.display()))
+}
+
+/// Up to `limit` bytes of the regular file at `path`.
+fn read_regular_file(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
+    use std::io::Read;
+    // Check the type before opening: opening a FIFO for reading blocks.
+    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
+    if !meta.is_file() {
+        return Err("not a regular file".into());
+    }
+    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let mut data = Vec::with_capacity(usize::try_from(meta.len().min(limit)).unwrap_or(0));
+    file.take(limit).read_to_end(&mut data).map_err(|e| e.to_string())?;
+    Ok(data)
 }
 
 fn percent_decode(s: &str) -> Option<Vec<u8>> {
@@ -449,6 +476,27 @@ mod tests {
         assert_eq!(base64_decode("AAECAw==").unwrap(), [0, 1, 2, 3]);
         assert!(base64_decode("aGV*bG8=").is_err());
         assert!(base64_decode("a").is_err());
+    }
+
+    #[test]
+    fn uris_read_regular_files_only_and_at_most_the_limit() {
+        let dir = std::env::temp_dir().join(format!("refllab-uri-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("b.bin"), [1u8, 2, 3, 4, 5, 6]).unwrap();
+        assert_eq!(read_uri(&dir, "b.bin", 4).unwrap(), [1, 2, 3, 4]);
+        assert_eq!(read_uri(&dir, "b.bin", 100).unwrap().len(), 6);
+        assert!(read_uri(&dir, ".", 100).unwrap_err().contains("not a regular file"));
+        #[cfg(unix)]
+        {
+            // Neither endless nor blocking.
+            assert!(read_uri(&dir, "/dev/zero", 100).unwrap_err().contains("not a regular file"));
+            let fifo = dir.join("fifo");
+            let _ = std::fs::remove_file(&fifo);
+            if std::process::Command::new("mkfifo").arg(&fifo).status().is_ok_and(|s| s.success()) {
+                assert!(read_uri(&dir, "fifo", 100).unwrap_err().contains("not a regular file"));
+            }
+        }
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

@@ -25,6 +25,39 @@ pub fn half_to_f32(h: u16) -> f32 {
     sign * unsigned_small_float(u32::from(h & 0x7fff), 10)
 }
 
+/// f32 to IEEE half, rounding to nearest even; out-of-range values become
+/// ±infinity, NaN stays NaN.
+pub fn f32_to_half(v: f32) -> u16 {
+    let bits = v.to_bits();
+    let sign = ((bits >> 16) & 0x8000) as u16;
+    let exp = ((bits >> 23) & 0xff) as i32;
+    let man = bits & 0x7f_ffff;
+    if exp == 0xff {
+        return sign | 0x7c00 | if man != 0 { 0x200 } else { 0 };
+    }
+    let e = exp - 127 + 15;
+    if e >= 0x1f {
+        return sign | 0x7c00;
+    }
+    if e <= 0 {
+        if e < -10 {
+            return sign;
+        }
+        // Subnormal half: shift the implicit bit in, round to nearest even.
+        let m = man | 0x80_0000;
+        let shift = (14 - e) as u32;
+        let half = m >> shift;
+        let rem = m & ((1 << shift) - 1);
+        let mid = 1 << (shift - 1);
+        let round = rem > mid || (rem == mid && half & 1 == 1);
+        return sign | (half + u32::from(round)) as u16;
+    }
+    let half = ((e as u32) << 10) | (man >> 13);
+    let rem = man & 0x1fff;
+    let round = rem > 0x1000 || (rem == 0x1000 && half & 1 == 1);
+    sign | (half + u32::from(round)) as u16
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -42,6 +75,16 @@ mod tests {
         assert!(unpack_b10g11r11((31 << 6) | 1)[0].is_nan());
         assert!(unpack_b10g11r11((31 << 5 | 1) << 22)[2].is_nan());
         assert_eq!(unpack_b10g11r11(0), [0.0; 3]);
+    }
+
+    #[test]
+    fn half_encoding_round_trips() {
+        for v in [0.0f32, 1.0, -2.0, 0.5, 65504.0, 6.1e-5, 3.0e-6, 1234.5, -0.1] {
+            let back = half_to_f32(f32_to_half(v));
+            assert!((back - v).abs() <= v.abs() * 1e-3 + 1e-7, "{v} -> {back}");
+        }
+        assert!(half_to_f32(f32_to_half(1e6)).is_infinite());
+        assert!(half_to_f32(f32_to_half(f32::NAN)).is_nan());
     }
 
     #[test]

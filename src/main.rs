@@ -46,6 +46,19 @@ struct ReflArgs {
     /// Mip-chain prefilter: gaussian (AMD CubeMapGen's settings from Arm's talk) or ggx.
     #[arg(long, value_enum, default_value_t = PrefilterArg::Gaussian)]
     prefilter: PrefilterArg,
+    /// Use a prefiltered cubemap made elsewhere instead of baking: a directory
+    /// of face images (px nx py ny pz nz, or CubeMapGen's c00..c05) or a .ktx2 file.
+    #[arg(long)]
+    cubemap: Option<PathBuf>,
+    /// Face naming and orientation of --cubemap DIR.
+    #[arg(long, value_enum, default_value_t = LayoutArg::Vulkan)]
+    cubemap_layout: LayoutArg,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
+enum LayoutArg {
+    Vulkan,
+    Cubemapgen,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
@@ -62,7 +75,17 @@ enum PrefilterArg {
 }
 
 impl ReflArgs {
-    fn apply(&self, s: &mut RenderSettings) {
+    fn apply(&self, s: &mut RenderSettings) -> Result<(), Error> {
+        if let Some(path) = &self.cubemap {
+            if !path.exists() {
+                return Err(Error::Usage(format!("cubemap {} does not exist", path.display())));
+            }
+            let layout = match self.cubemap_layout {
+                LayoutArg::Vulkan => refllab::cubemap::FaceLayout::Vulkan,
+                LayoutArg::Cubemapgen => refllab::cubemap::FaceLayout::CubeMapGen,
+            };
+            s.cubemap = Some(std::sync::Arc::new(refllab::cubemap::load(path, layout)?));
+        }
         s.reflections = match self.reflections {
             Reflections::Off => ReflectionMode::Off,
             Reflections::Infinite => ReflectionMode::Infinite,
@@ -73,6 +96,7 @@ impl ReflArgs {
             PrefilterArg::Gaussian => Prefilter::Gaussian,
             PrefilterArg::Ggx => Prefilter::Ggx,
         };
+        Ok(())
     }
 }
 
@@ -254,7 +278,7 @@ fn run(cli: Cli) -> Result<u8, Error> {
             let loaded = refllab::load_scene(scene.as_deref())?;
             let ctx = Context::new(&ContextOptions { validation: gpu.validate, device: gpu.device.clone() })?;
             let mut settings = RenderSettings { width: 16, height: 16, ..RenderSettings::default() };
-            refl.apply(&mut settings);
+            refl.apply(&mut settings)?;
             let mut renderer = refllab::vk::ForwardRenderer::new(&ctx, &loaded, &settings)?;
             let cube = renderer.read_probe()?.ok_or_else(|| Error::Usage("no probe was baked".into()))?;
             let t = renderer.probe().map(|p| p.timings).unwrap_or_default();
@@ -300,7 +324,7 @@ fn run(cli: Cli) -> Result<u8, Error> {
                 hdr_format,
                 ..RenderSettings::default()
             };
-            refl.apply(&mut settings);
+            refl.apply(&mut settings)?;
             let result = refllab::render::render(&ctx, &loaded, &settings)?;
             refllab::output::write_png(&out, result.width, result.height, &result.ldr_rgba8)?;
             if let (Some(path), Some(hdr)) = (&hdr_out, &result.hdr_rgb) {

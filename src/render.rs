@@ -21,6 +21,8 @@ pub struct RenderSettings {
     /// Probe face size when the probe does not say (`--probe-size`).
     pub probe_size: u32,
     pub prefilter: crate::passes::bake::Prefilter,
+    /// Use this prefiltered cube (`--cubemap`) instead of baking one.
+    pub cubemap: Option<std::sync::Arc<crate::passes::bake::CubeData>>,
     /// Write each pixel's probe lookup direction instead of its colour (RGBA32F HDR), for tests.
     pub debug_directions: bool,
 }
@@ -39,6 +41,7 @@ impl Default for RenderSettings {
             probe_size: crate::reflect::probe::DEFAULT_SIZE,
             prefilter: crate::passes::bake::Prefilter::Gaussian,
             debug_directions: false,
+            cubemap: None,
         }
     }
 }

@@ -81,3 +81,29 @@ fn khronos_texture_coordinate_test() {
 fn mirrored_boxes_keep_their_outside_faces() {
     golden("mirrored-boxes", Some("tests/data/mirrored_boxes.gltf"), "192x128", &[], 0.02);
 }
+
+/// The talk's workflow: export the bake, then render with the exported faces
+/// instead of baking; the picture must not change.
+#[test]
+fn an_exported_then_imported_cubemap_renders_like_the_bake() {
+    let out = out_dir();
+    let dir = out.join("exported-probe");
+    let _ = std::fs::remove_dir_all(&dir);
+    let o = run(refllab().args(["bake", "--probe-size", "64", "--out"]).arg(&dir));
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(dir.join("px_mip0.exr").exists() && dir.join("nz_mip6.png").exists());
+    let baked = out.join("cubemap-baked.png");
+    let imported = out.join("cubemap-imported.png");
+    let o = run(refllab().args(["render", "--size", "160x90", "--probe-size", "64", "--out"]).arg(&baked));
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let o = run(refllab().args(["render", "--size", "160x90", "--validate", "--cubemap"]).arg(&dir).arg("--out").arg(&imported));
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let e = flip_between(&baked, &imported);
+    // The control: without reflections the picture differs by far more.
+    let off = out.join("cubemap-off.png");
+    let o = run(refllab().args(["render", "--size", "160x90", "--reflections", "off", "--out"]).arg(&off));
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let control = flip_between(&baked, &off);
+    eprintln!("mean FLIP baked/imported {e:.5}, baked/off {control:.5}");
+    assert!(e < 0.005 && control > 10.0 * e.max(1e-4), "mean FLIP {e} between baked and imported, {control} against no reflections");
+}

@@ -777,3 +777,100 @@ pub fn read_cube(ctx: &Context, alloc: &mut Allocator, probe: &BakedProbe) -> Re
     }
     Ok(CubeData { size, mips, faces })
 }
+
+/// Upload a cubemap made elsewhere (`--cubemap`) as the probe's cube.
+pub fn upload_cube(ctx: &Context, alloc: &mut Allocator, data: &CubeData, probe: &Probe) -> Result<BakedProbe, GpuError> {
+    let max = ctx.limits().max_image_dimension_cube;
+    if data.size > max {
+        return Err(GpuError::Unsupported(format!("cubemap of {}² exceeds this device's maxImageDimensionCube {max}", data.size)));
+    }
+    let started = Instant::now();
+    let usage = vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST | vk::ImageUsageFlags::TRANSFER_SRC;
+    let cube = resources::create_cube(ctx, alloc, "probe cube (imported)", CUBE_FORMAT, data.size, data.mips, usage)?;
+    let bytes: Vec<u8> =
+        data.faces.iter().flatten().flat_map(|p| p.iter().flat_map(|&c| crate::hdr::f32_to_half(c).to_le_bytes())).collect();
+    let mut batch = UploadBatch::begin(ctx)?;
+    let staged = batch.stage_bytes(ctx, alloc, "imported cube", &bytes);
+    let src = match staged {
+        Ok(b) => b,
+        Err(e) => {
+            resources::destroy_image(ctx, alloc, cube);
+            return Err(e);
+        }
+    };
+    let range = vk::ImageSubresourceRange {
+        aspect_mask: vk::ImageAspectFlags::COLOR,
+        base_mip_level: 0,
+        level_count: data.mips,
+        base_array_layer: 0,
+        layer_count: 6,
+    };
+    let barrier = |old, new, src_access, dst_access| {
+        vk::ImageMemoryBarrier::default()
+            .image(cube.raw)
+            .subresource_range(range)
+            .old_layout(old)
+            .new_layout(new)
+            .src_access_mask(src_access)
+            .dst_access_mask(dst_access)
+            .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+            .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+    };
+    let mut offset = 0u64;
+    let regions: Vec<vk::BufferImageCopy> = (0..data.mips)
+        .map(|m| {
+            let n = data.size_at(m);
+            let r = vk::BufferImageCopy::default()
+                .buffer_offset(offset)
+                .image_subresource(vk::ImageSubresourceLayers {
+                    aspect_mask: vk::ImageAspectFlags::COLOR,
+                    mip_level: m,
+                    base_array_layer: 0,
+                    layer_count: 6,
+                })
+                .image_extent(vk::Extent3D { width: n, height: n, depth: 1 });
+            offset += u64::from(n) * u64::from(n) * 8 * 6;
+            r
+        })
+        .collect();
+    let d = &ctx.device;
+    // SAFETY: recording; the cube and staging buffer live until finish() waits.
+    unsafe {
+        d.cmd_pipeline_barrier(
+            batch.cmd,
+            vk::PipelineStageFlags::TOP_OF_PIPE,
+            vk::PipelineStageFlags::TRANSFER,
+            vk::DependencyFlags::empty(),
+            &[],
+            &[],
+            &[barrier(
+                vk::ImageLayout::UNDEFINED,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                vk::AccessFlags::empty(),
+                vk::AccessFlags::TRANSFER_WRITE,
+            )],
+        );
+        d.cmd_copy_buffer_to_image(batch.cmd, src, cube.raw, vk::ImageLayout::TRANSFER_DST_OPTIMAL, &regions);
+        d.cmd_pipeline_barrier(
+            batch.cmd,
+            vk::PipelineStageFlags::TRANSFER,
+            vk::PipelineStageFlags::FRAGMENT_SHADER,
+            vk::DependencyFlags::empty(),
+            &[],
+            &[],
+            &[barrier(
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                vk::AccessFlags::TRANSFER_WRITE,
+                vk::AccessFlags::SHADER_READ,
+            )],
+        );
+    }
+    if let Err(e) = batch.finish(ctx, alloc) {
+        resources::destroy_image(ctx, alloc, cube);
+        return Err(e);
+    }
+    let timings = BakeTimings { wall_ms: started.elapsed().as_secs_f64() * 1e3, ..Default::default() };
+    log::info!("probe cube imported: {}² × 6, {} mips, {:.1} ms", data.size, data.mips, timings.wall_ms);
+    Ok(BakedProbe { cube, size: data.size, mips: data.mips, probe: probe.clone(), timings })
+}

@@ -116,7 +116,10 @@ impl ProbeResources {
         let probes = resolve_probes(&scene.probes, scene.static_bounds());
         let probe = &probes[0];
         let size = probe.size_or(settings.probe_size);
-        let baked = bake::bake_probe(ctx, alloc, gpu, scene, probe, &BakeSettings { size, prefilter: settings.prefilter })?;
+        let baked = match &settings.cubemap {
+            Some(data) => bake::upload_cube(ctx, alloc, data, probe)?,
+            None => bake::bake_probe(ctx, alloc, gpu, scene, probe, &BakeSettings { size, prefilter: settings.prefilter })?,
+        };
         let frag = vk::ShaderStageFlags::FRAGMENT;
         let layout = pipeline::set_layout(
             ctx,

@@ -78,6 +78,11 @@ impl UploadBatch {
         Ok(raw)
     }
 
+    /// Stage `bytes` for a copy recorded by the caller; freed by finish().
+    pub fn stage_bytes(&mut self, ctx: &Context, alloc: &mut Allocator, name: &str, bytes: &[u8]) -> Result<vk::Buffer, GpuError> {
+        self.stage(ctx, alloc, name, bytes)
+    }
+
     /// A device-local buffer filled with `bytes`.
     pub fn buffer(
         &mut self,

@@ -43,6 +43,20 @@ pub fn text(o: &Output) -> String {
     )
 }
 
+/// Mean FLIP error between two PNG files of the same size.
+pub fn flip_between(a: &Path, b: &Path) -> f32 {
+    let a = image::open(a).expect("image a").to_rgb8();
+    let b = image::open(b).expect("image b").to_rgb8();
+    assert_eq!(a.dimensions(), b.dimensions());
+    let (w, h) = a.dimensions();
+    let err = nv_flip::flip(
+        nv_flip::FlipImageRgb8::with_data(w, h, a.as_raw()),
+        nv_flip::FlipImageRgb8::with_data(w, h, b.as_raw()),
+        nv_flip::DEFAULT_PIXELS_PER_DEGREE,
+    );
+    nv_flip::FlipPool::from_image(&err).mean()
+}
+
 /// Compare `actual` (a PNG just rendered) with `tests/golden/NAME.png` by
 /// mean FLIP error. With REFLLAB_BLESS=1 the reference is (re)written
 /// instead. On a mismatch, NAME-actual.png and NAME-diff.png (FLIP error

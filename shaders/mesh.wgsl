@@ -12,11 +12,14 @@
 // probe with the reflected direction itself (the talk's "wrong reflections"),
 // `local` with the box-projected one. DEBUG_DIRECTION writes the lookup
 // direction instead of a colour, for the GPU-versus-CPU test of the box
-// projection. MULTIVIEW renders the six faces of a probe bake in one pass
+// projection. PROBES=2 blends the draw's two probes by their influence
+// (1 inside a box, fading to 0 over its blend distance outside), the rest
+// going to the distant environment; a scene with one probe never has the
+// second lookup. MULTIVIEW renders the six faces of a probe bake in one pass
 // (Vulkan 1.1 multiview): each view takes its matrix from `views`, so the
 // scene is submitted once instead of six times.
 //
-// @variants opaque: ALPHA_MODE=0; mask: ALPHA_MODE=1; blend: ALPHA_MODE=2; opaque_infinite: ALPHA_MODE=0, REFLECTIONS=1; mask_infinite: ALPHA_MODE=1, REFLECTIONS=1; blend_infinite: ALPHA_MODE=2, REFLECTIONS=1; opaque_local: ALPHA_MODE=0, REFLECTIONS=2; mask_local: ALPHA_MODE=1, REFLECTIONS=2; blend_local: ALPHA_MODE=2, REFLECTIONS=2; opaque_local_directions: ALPHA_MODE=0, REFLECTIONS=2, DEBUG_DIRECTION=1; opaque_multiview: ALPHA_MODE=0, MULTIVIEW=1; mask_multiview: ALPHA_MODE=1, MULTIVIEW=1; blend_multiview: ALPHA_MODE=2, MULTIVIEW=1
+// @variants opaque: ALPHA_MODE=0; mask: ALPHA_MODE=1; blend: ALPHA_MODE=2; opaque_infinite: ALPHA_MODE=0, REFLECTIONS=1; mask_infinite: ALPHA_MODE=1, REFLECTIONS=1; blend_infinite: ALPHA_MODE=2, REFLECTIONS=1; opaque_local: ALPHA_MODE=0, REFLECTIONS=2; mask_local: ALPHA_MODE=1, REFLECTIONS=2; blend_local: ALPHA_MODE=2, REFLECTIONS=2; opaque_local2: ALPHA_MODE=0, REFLECTIONS=2, PROBES=2; mask_local2: ALPHA_MODE=1, REFLECTIONS=2, PROBES=2; blend_local2: ALPHA_MODE=2, REFLECTIONS=2, PROBES=2; opaque_local_directions: ALPHA_MODE=0, REFLECTIONS=2, DEBUG_DIRECTION=1; opaque_multiview: ALPHA_MODE=0, MULTIVIEW=1; mask_multiview: ALPHA_MODE=1, MULTIVIEW=1; blend_multiview: ALPHA_MODE=2, MULTIVIEW=1
 
 override ALPHA_MODE: u32 = 0u;
 
@@ -73,17 +76,31 @@ var<immediate> pc: Immediates;
 #if REFLECTIONS
 #include "common/box_projection.wgsl"
 
-struct Probe {
+struct ProbeBox {
     box_min: vec4<f32>,
     box_max: vec4<f32>,
-    capture: vec4<f32>,
+    capture: vec4<f32>,   // w: blend distance
     params: vec4<f32>,    // x: mip count
-    sky: vec4<f32>,       // rgb: distant environment where the probe saw no geometry
 }
 
-@group(2) @binding(0) var<uniform> probe: Probe;
+struct Probes {
+    a: ProbeBox,
+    b: ProbeBox,
+    sky: vec4<f32>,       // rgb: distant environment, where no probe saw geometry
+}
+
+@group(2) @binding(0) var<uniform> probes: Probes;
 @group(2) @binding(1) var probe_cube: texture_cube<f32>;
 @group(2) @binding(2) var probe_smp: sampler;
+#if PROBES == 2
+@group(2) @binding(3) var probe_cube_b: texture_cube<f32>;
+#endif
+
+// A probe's radiance: its coverage alpha lerps to the distant environment
+// (Arm's sky mask).
+fn probe_radiance(env: vec4<f32>) -> vec3<f32> {
+    return env.rgb + (1.0 - env.a) * probes.sky.rgb;
+}
 
 // Split-sum environment BRDF, Karis' analytic fit for mobile
 // ("Physically Based Shading on Mobile", 2014).
@@ -244,16 +261,25 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     }
 #if REFLECTIONS
     let r = reflect(-v, n);
+    let pa = probes.a;
 #if REFLECTIONS == 2
-    let dir = box_project(in.world_pos, r, probe.box_min.xyz, probe.box_max.xyz, probe.capture.xyz);
+    let dir = box_project(in.world_pos, r, pa.box_min.xyz, pa.box_max.xyz, pa.capture.xyz);
 #else
     let dir = r;
 #endif
-    let lod = roughness_to_lod(roughness, u32(probe.params.x));
-    let env = textureSampleLevel(probe_cube, probe_smp, dir, lod);
-    // Arm's sky mask: alpha is the probe's geometry coverage, so what it did
-    // not see comes from the distant environment.
-    let radiance = env.rgb + (1.0 - env.a) * probe.sky.rgb;
+    var radiance = probe_radiance(textureSampleLevel(probe_cube, probe_smp, dir, roughness_to_lod(roughness, u32(pa.params.x))));
+#if REFLECTIONS == 2
+    let f_a = probe_influence(in.world_pos, pa.box_min.xyz, pa.box_max.xyz, pa.capture.w);
+#if PROBES == 2
+    let pb = probes.b;
+    let dir_b = box_project(in.world_pos, r, pb.box_min.xyz, pb.box_max.xyz, pb.capture.xyz);
+    let env_b = probe_radiance(textureSampleLevel(probe_cube_b, probe_smp, dir_b, roughness_to_lod(roughness, u32(pb.params.x))));
+    let w = probe_blend_weights(f_a, probe_influence(in.world_pos, pb.box_min.xyz, pb.box_max.xyz, pb.capture.w));
+    radiance = w.x * radiance + w.y * env_b + w.z * probes.sky.rgb;
+#else
+    radiance = f_a * radiance + (1.0 - f_a) * probes.sky.rgb;
+#endif
+#endif
     color += radiance * env_brdf_approx(f0, roughness, n_v) * material.extra.x * ao;
 #endif
     var alpha = 1.0;

@@ -107,3 +107,9 @@ fn an_exported_then_imported_cubemap_renders_like_the_bake() {
     eprintln!("mean FLIP baked/imported {e:.5}, baked/off {control:.5}");
     assert!(e < 0.005 && control > 10.0 * e.max(1e-4), "mean FLIP {e} between baked and imported, {control} against no reflections");
 }
+
+/// Two probes declared in node extras; each box reflects through its own.
+#[test]
+fn two_probes_from_node_extras() {
+    golden("two-probes", Some("tests/data/two_probes.gltf"), "192x128", &[], 0.02);
+}

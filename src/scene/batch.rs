@@ -5,8 +5,9 @@
 //! pillars) whose draws each carry fixed overhead, and Arm's best practices
 //! flag command buffers with many tiny indexed draws (pipeline bubbles on
 //! Mali). Dynamic instances are never batched: they move every frame. A
-//! material used by a single instance is left alone, so the reflective
-//! props keep their identity for probe assignment. Only meshes under
+//! material used by a single instance is left alone, and instances are only
+//! merged with others in the same probe box, so every batch still has one
+//! probe (and the pair of probes it blends) to reflect. Only meshes under
 //! [`BATCH_MAX_INDICES`] are merged: large meshes already amortise their draw,
 //! and copying a big mesh per instance would multiply its memory.
 
@@ -23,15 +24,21 @@ pub const BATCH_MAX_INDICES: usize = 1536;
 /// Merge small static instances by material (in place). Mirroring transforms are
 /// baked with their winding flipped, so the result never needs a CW pipeline.
 pub fn batch_static(scene: &mut Scene) {
-    let mut by_material: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
+    let probes = crate::reflect::resolve_probes(&scene.probes, scene.static_bounds());
+    let mut by_material: BTreeMap<(usize, Option<usize>), Vec<usize>> = BTreeMap::new();
     for (i, inst) in scene.instances.iter().enumerate() {
         if !inst.is_dynamic() && scene.meshes[inst.mesh].indices.len() < BATCH_MAX_INDICES {
-            by_material.entry(scene.meshes[inst.mesh].material).or_default().push(i);
+            let probe = if probes.len() > 1 {
+                crate::reflect::probe_for_bounds(scene.meshes[inst.mesh].bounds.transformed(inst.world), &probes)
+            } else {
+                None
+            };
+            by_material.entry((scene.meshes[inst.mesh].material, probe)).or_default().push(i);
         }
     }
     let mut drop = vec![false; scene.instances.len()];
     let mut added = Vec::new();
-    for (material, members) in by_material {
+    for ((material, _probe), members) in by_material {
         if members.len() < 2 {
             continue;
         }

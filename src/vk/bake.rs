@@ -424,7 +424,7 @@ fn record_and_run(
             let fbatch = UploadBatch::begin(ctx)?;
             ctx.begin_label(fbatch.cmd, &format!("bake face {name}"));
             begin_pass(ctx, fbatch.cmd, bake_rp, fb, face_extent, &clears);
-            let target = DrawTarget { layout: mesh_pl, pipelines: &pipelines, frame_set: sets[face], probe_set: None };
+            let target = DrawTarget { layout: mesh_pl, pipelines: &pipelines, frame_set: sets[face], probes: None };
             draw::record_draws(ctx, fbatch.cmd, gpu, &draws, &target);
             // SAFETY: inside the pass begun above on this recording command buffer.
             unsafe { d.cmd_end_render_pass(fbatch.cmd) };
@@ -478,7 +478,7 @@ fn record_and_run(
             sc.framebuffers.push(fb);
             ctx.begin_label(cmd, &format!("bake faces {}", FACE_NAMES.join(" ")));
             begin_pass(ctx, cmd, bake_rp, fb, face_extent, &clears);
-            let target = DrawTarget { layout: mesh_pl, pipelines: &pipelines, frame_set: sets[0], probe_set: None };
+            let target = DrawTarget { layout: mesh_pl, pipelines: &pipelines, frame_set: sets[0], probes: None };
             draw::record_draws(ctx, cmd, gpu, &draws, &target);
             d.cmd_end_render_pass(cmd);
             ctx.end_label(cmd);

@@ -54,8 +54,16 @@ pub struct DrawTarget<'a> {
     pub pipelines: &'a HashMap<PipelineKey, vk::Pipeline>,
     /// Set 0 (the view's uniforms).
     pub frame_set: vk::DescriptorSet,
-    /// Set 2 (the probe), for pipelines that reflect.
-    pub probe_set: Option<vk::DescriptorSet>,
+    /// Set 2 (the probes), for pipelines that reflect: the sets, and which
+    /// set each scene instance uses.
+    pub probes: Option<ProbeBinding<'a>>,
+}
+
+#[derive(Clone, Copy)]
+pub struct ProbeBinding<'a> {
+    pub sets: &'a [vk::DescriptorSet],
+    /// Indexed by `Draw::instance`.
+    pub per_instance: &'a [usize],
 }
 
 /// Record `draws` into `cmd`, inside a render pass whose viewport is set.
@@ -70,17 +78,22 @@ pub fn record_draws(ctx: &Context, cmd: vk::CommandBuffer, scene: &GpuScene, dra
         d.cmd_bind_index_buffer(cmd, scene.indices.raw, 0, vk::IndexType::UINT32);
         let mut bound_pipeline = None;
         let mut bound_material = None;
+        let mut bound_probe = None;
         for draw in draws {
             let Some(&p) = t.pipelines.get(&draw.key) else { continue };
             if bound_pipeline != Some(p) {
                 d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p);
                 if bound_pipeline.is_none() {
                     d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, t.layout, 0, &[t.frame_set], &[]);
-                    if let Some(ps) = t.probe_set {
-                        d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, t.layout, 2, &[ps], &[]);
-                    }
                 }
                 bound_pipeline = Some(p);
+            }
+            if let Some(pb) = &t.probes {
+                let set = pb.per_instance.get(draw.instance).and_then(|&i| pb.sets.get(i)).copied();
+                if let Some(set) = set.filter(|s| bound_probe != Some(*s)) {
+                    d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, t.layout, 2, &[set], &[]);
+                    bound_probe = Some(set);
+                }
             }
             if bound_material != Some(draw.material) {
                 d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, t.layout, 1, &[scene.material_sets[draw.material]], &[]);

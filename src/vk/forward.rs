@@ -16,19 +16,19 @@ use ash::vk;
 use gpu_allocator::MemoryLocation;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 
-use super::bake::{self, BakeSettings, BakedProbe};
+use super::bake::{self, BakedProbe};
 use super::context::Context;
 use super::draw::{self, DrawTarget, FRAME_UBO_SIZE};
 use super::error::{Check, GpuError};
 use super::frame::{self, DeletionQueue, FRAMES_IN_FLIGHT, FrameSlot};
 use super::pipeline::{self, PipelineDesc};
+use super::probes::ProbeResources;
 use super::renderpass::create_render_pass;
 use super::resources::{self, Buffer};
 use super::scene_gpu::GpuScene;
 use super::targets::{self, Targets, pick_format};
 use crate::passes::desc::{Consumer, Format, RenderPassDesc};
 use crate::passes::forward::{AlphaKey, Draw, ForwardAttachments, ForwardConfig, PipelineKey, ReflectionMode, draw_list, forward_pass};
-use crate::reflect::resolve_probes;
 use crate::render::{FrameStats, RenderOutput, RenderSettings};
 use crate::scene::Scene;
 use crate::shaders;
@@ -75,10 +75,13 @@ pub struct ForwardRenderer<'c> {
 }
 
 /// The shader module for an alpha mode and reflection mode.
-fn mesh_variant(alpha: AlphaKey, reflections: ReflectionMode, debug_directions: bool) -> shaders::ShaderSpv {
+fn mesh_variant(alpha: AlphaKey, reflections: ReflectionMode, debug_directions: bool, two_probes: bool) -> shaders::ShaderSpv {
     use ReflectionMode::*;
     match (alpha, reflections) {
         _ if debug_directions => shaders::MESH_OPAQUE_LOCAL_DIRECTIONS,
+        (AlphaKey::Opaque, Local) if two_probes => shaders::MESH_OPAQUE_LOCAL2,
+        (AlphaKey::Mask, Local) if two_probes => shaders::MESH_MASK_LOCAL2,
+        (AlphaKey::Blend, Local) if two_probes => shaders::MESH_BLEND_LOCAL2,
         (AlphaKey::Opaque, Off) => shaders::MESH_OPAQUE,
         (AlphaKey::Mask, Off) => shaders::MESH_MASK,
         (AlphaKey::Blend, Off) => shaders::MESH_BLEND,
@@ -88,133 +91,6 @@ fn mesh_variant(alpha: AlphaKey, reflections: ReflectionMode, debug_directions: 
         (AlphaKey::Opaque, Local) => shaders::MESH_OPAQUE_LOCAL,
         (AlphaKey::Mask, Local) => shaders::MESH_MASK_LOCAL,
         (AlphaKey::Blend, Local) => shaders::MESH_BLEND_LOCAL,
-    }
-}
-
-/// std140 `Probe` of mesh.wgsl.
-const PROBE_UBO_SIZE: u64 = 5 * 16;
-
-/// The probe as the forward pass sees it: the baked cube, its uniforms and set 2.
-struct ProbeResources {
-    baked: BakedProbe,
-    layout: vk::DescriptorSetLayout,
-    pool: vk::DescriptorPool,
-    set: vk::DescriptorSet,
-    ubo: Buffer,
-    sampler: vk::Sampler,
-}
-
-impl ProbeResources {
-    fn new(
-        ctx: &Context,
-        alloc: &mut Allocator,
-        gpu: &GpuScene,
-        scene: &Scene,
-        settings: &RenderSettings,
-        mode: ReflectionMode,
-    ) -> Result<Self, GpuError> {
-        let probes = resolve_probes(&scene.probes, scene.static_bounds());
-        let probe = &probes[0];
-        let size = probe.size_or(settings.probe_size);
-        let baked = match &settings.cubemap {
-            Some(data) => bake::upload_cube(ctx, alloc, data, probe)?,
-            None => bake::bake_probe(ctx, alloc, gpu, scene, probe, &BakeSettings { size, prefilter: settings.prefilter })?,
-        };
-        let frag = vk::ShaderStageFlags::FRAGMENT;
-        let layout = pipeline::set_layout(
-            ctx,
-            "probe set layout",
-            &[
-                pipeline::binding(0, vk::DescriptorType::UNIFORM_BUFFER, frag),
-                pipeline::binding(1, vk::DescriptorType::SAMPLED_IMAGE, frag),
-                pipeline::binding(2, vk::DescriptorType::SAMPLER, frag),
-            ],
-        )?;
-        let sizes = [
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 1 },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLED_IMAGE, descriptor_count: 1 },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLER, descriptor_count: 1 },
-        ];
-        let pi = vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes);
-        // SAFETY: valid device.
-        let pool = unsafe { ctx.device.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "probe".into())?;
-        ctx.set_name(pool, "probe descriptor pool");
-        let layouts = [layout];
-        let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
-        // SAFETY: the pool holds exactly this set.
-        let set = unsafe { ctx.device.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "probe".into())?[0];
-        ctx.set_name(set, &format!("probe set ({mode:?})"));
-        let mut ubo = resources::create_buffer(
-            ctx,
-            alloc,
-            "probe uniforms",
-            PROBE_UBO_SIZE,
-            vk::BufferUsageFlags::UNIFORM_BUFFER,
-            MemoryLocation::CpuToGpu,
-        )?;
-        let b = probe.bounds;
-        let sky = [0.1f32, 0.1, 0.11];
-        let floats: [f32; 20] = [
-            b.min.x,
-            b.min.y,
-            b.min.z,
-            0.0,
-            b.max.x,
-            b.max.y,
-            b.max.z,
-            0.0,
-            probe.capture.x,
-            probe.capture.y,
-            probe.capture.z,
-            0.0,
-            baked.mips as f32,
-            0.0,
-            0.0,
-            0.0,
-            sky[0],
-            sky[1],
-            sky[2],
-            0.0,
-        ];
-        let dst = ubo.mapped_mut().ok_or_else(|| GpuError::Unsupported("probe uniforms not host-visible".into()))?;
-        for (i, f) in floats.iter().enumerate() {
-            dst[i * 4..i * 4 + 4].copy_from_slice(&f.to_le_bytes());
-        }
-        let sampler = bake::cube_sampler(ctx, "probe sampler")?;
-        let buf = [vk::DescriptorBufferInfo { buffer: ubo.raw, offset: 0, range: PROBE_UBO_SIZE }];
-        let img = [vk::DescriptorImageInfo {
-            sampler: vk::Sampler::null(),
-            image_view: baked.cube.view,
-            image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-        }];
-        let smp = [vk::DescriptorImageInfo { sampler, image_view: vk::ImageView::null(), image_layout: vk::ImageLayout::UNDEFINED }];
-        let w = [
-            vk::WriteDescriptorSet::default()
-                .dst_set(set)
-                .dst_binding(0)
-                .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
-                .buffer_info(&buf),
-            vk::WriteDescriptorSet::default()
-                .dst_set(set)
-                .dst_binding(1)
-                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
-                .image_info(&img),
-            vk::WriteDescriptorSet::default().dst_set(set).dst_binding(2).descriptor_type(vk::DescriptorType::SAMPLER).image_info(&smp),
-        ];
-        // SAFETY: the set is new and not in use.
-        unsafe { ctx.device.update_descriptor_sets(&w, &[]) };
-        Ok(Self { baked, layout, pool, set, ubo, sampler })
-    }
-
-    fn destroy(self, ctx: &Context, alloc: &mut Allocator) {
-        // SAFETY: called from the renderer's Drop after every fence was waited.
-        unsafe {
-            ctx.device.destroy_descriptor_pool(self.pool, None);
-            ctx.device.destroy_descriptor_set_layout(self.layout, None);
-            ctx.device.destroy_sampler(self.sampler, None);
-        }
-        resources::destroy_buffer(ctx, alloc, self.ubo);
-        resources::destroy_image(ctx, alloc, self.baked.cube);
     }
 }
 
@@ -297,7 +173,12 @@ impl<'c> ForwardRenderer<'c> {
             let module = match variant_module.get(&key.alpha) {
                 Some(m) => *m,
                 None => {
-                    let spv = mesh_variant(key.alpha, settings.reflections, settings.debug_directions);
+                    let spv = mesh_variant(
+                        key.alpha,
+                        settings.reflections,
+                        settings.debug_directions,
+                        probe.as_ref().is_some_and(|p| p.two_probes),
+                    );
                     let m = pipeline::shader_module(ctx, &spv)?;
                     modules.push(m);
                     variant_module.insert(key.alpha, m);
@@ -461,13 +342,16 @@ impl<'c> ForwardRenderer<'c> {
 
     /// The baked probe, when reflections are on.
     pub fn probe(&self) -> Option<&BakedProbe> {
-        self.probe.as_ref().map(|p| &p.baked)
+        self.probe.as_ref().and_then(|p| p.baked.first())
     }
 
     /// Every face of every mip of the baked probe (None with reflections off).
     pub fn read_probe(&mut self) -> Result<Option<crate::passes::bake::CubeData>, GpuError> {
         let (Some(p), Some(alloc)) = (self.probe.as_ref(), self.alloc.as_mut()) else { return Ok(None) };
-        bake::read_cube(self.ctx, alloc, &p.baked).map(Some)
+        match p.baked.first() {
+            Some(b) => bake::read_cube(self.ctx, alloc, b).map(Some),
+            None => Ok(None),
+        }
     }
 
     fn free(&self, g: Garbage, alloc: &mut Allocator) {
@@ -681,7 +565,7 @@ impl<'c> ForwardRenderer<'c> {
                 layout: self.mesh_pl,
                 pipelines: &self.pipelines,
                 frame_set: self.frame_sets[s],
-                probe_set: self.probe.as_ref().map(|p| p.set),
+                probes: self.probe.as_ref().map(|p| p.binding()),
             };
             draw::record_draws(ctx, cmd, scene, draws, &target);
             ctx.end_label(cmd);

@@ -20,6 +20,7 @@ mod error;
 mod forward;
 mod frame;
 mod pipeline;
+mod probes;
 mod renderpass;
 mod resources;
 mod scene_gpu;

@@ -58,6 +58,29 @@ pub fn f32_to_half(v: f32) -> u16 {
     sign | (half + u32::from(round)) as u16
 }
 
+/// RGB of `pixels` texels of an HDR attachment read back in `format`.
+pub fn decode_hdr(bytes: &[u8], format: crate::passes::desc::Format, pixels: usize) -> Vec<[f32; 3]> {
+    match format {
+        crate::passes::desc::Format::Rgba16Float => bytes
+            .chunks_exact(8)
+            .take(pixels)
+            .map(|c| {
+                let h = |i: usize| half_to_f32(u16::from_le_bytes([c[i], c[i + 1]]));
+                [h(0), h(2), h(4)]
+            })
+            .collect(),
+        crate::passes::desc::Format::Rgba32Float => bytes
+            .chunks_exact(16)
+            .take(pixels)
+            .map(|c| {
+                let f = |i: usize| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
+                [f(0), f(4), f(8)]
+            })
+            .collect(),
+        _ => bytes.chunks_exact(4).take(pixels).map(|c| unpack_b10g11r11(u32::from_le_bytes([c[0], c[1], c[2], c[3]]))).collect(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

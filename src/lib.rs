@@ -11,6 +11,7 @@ pub mod error;
 pub mod hdr;
 pub mod output;
 pub mod passes;
+pub mod profile;
 pub mod reflect;
 pub mod render;
 pub mod scene;

@@ -94,6 +94,22 @@ pub fn world_bounds(min: [f32; 3], max: [f32; 3]) -> Result<(), String> {
     }
 }
 
+/// Largest magnitude a projection matrix entry may have: with view-space
+/// coordinates within about ±2·[`MAX_COORDINATE`], a clip-space coordinate
+/// (four products summed) then stays below f32::MAX.
+pub const MAX_PROJECTION_ENTRY: f32 = 1e19;
+
+/// A projection matrix (column-major) the GPU can apply without overflow:
+/// every entry finite and within ±[`MAX_PROJECTION_ENTRY`].
+pub fn projection(m: &[f32; 16]) -> Result<(), String> {
+    match m.iter().find(|e| !(e.is_finite() && e.abs() <= MAX_PROJECTION_ENTRY)) {
+        None => Ok(()),
+        Some(e) => Err(format!(
+            "projection matrix entry {e} exceeds ±{MAX_PROJECTION_ENTRY:e}: yfov, xmag/ymag or the clip planes are too small or too close"
+        )),
+    }
+}
+
 /// glTF camera.perspective: 0 < yfov < π, aspect > 0, 0 < znear < zfar.
 pub fn perspective(yfov: f32, aspect: Option<f32>, znear: f32, zfar: Option<f32>) -> Result<(), String> {
     if !(yfov.is_finite() && yfov > 0.0 && yfov < std::f32::consts::PI) {
@@ -263,6 +279,19 @@ mod tests {
         assert!(world_bounds([0.0; 3], [1e19, 0.0, 0.0]).unwrap_err().contains("exceed"));
         assert!(world_bounds([f32::NEG_INFINITY, 0.0, 0.0], [0.0; 3]).is_err());
         assert!(world_bounds([f32::NAN, 0.0, 0.0], [0.0; 3]).is_err());
+    }
+
+    #[test]
+    fn projection_entries() {
+        let mut m = [0.0f32; 16];
+        m[0] = 2.4;
+        assert!(projection(&m).is_ok());
+        m[5] = 1e20;
+        assert!(projection(&m).unwrap_err().contains("exceeds"));
+        m[5] = f32::INFINITY;
+        assert!(projection(&m).is_err());
+        m[5] = f32::NAN;
+        assert!(projection(&m).is_err());
     }
 
     #[test]

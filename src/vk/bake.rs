@@ -13,7 +13,6 @@
 //! bake is done.
 
 use std::collections::HashMap;
-use std::ffi::CStr;
 use std::time::Instant;
 
 use ash::vk;
@@ -23,13 +22,15 @@ use gpu_allocator::vulkan::Allocator;
 use super::context::Context;
 use super::draw::{self, DrawTarget, FRAME_UBO_SIZE};
 use super::error::{Check, GpuError};
+use super::mesh_pipelines::{self, MeshTarget, MeshVariant, entry};
+use super::pass_util::{begin_pass, cube_sampler, framebuffer};
 use super::pipeline::{self, PipelineDesc, binding};
 use super::renderpass::create_render_pass;
 use super::resources::{self, Image, ImageDesc};
 use super::scene_gpu::GpuScene;
 use super::upload::UploadBatch;
-use crate::passes::bake::{CubeData, FACE_NAMES, Prefilter, bake_pass, face_proj, face_view, filter_pass, gaussian_angles_deg, mip_count};
-use crate::passes::forward::{AlphaKey, PipelineKey, draw_list};
+use crate::passes::bake::{FACE_NAMES, Prefilter, bake_pass, face_proj, face_view, filter_pass, gaussian_angles_deg, mip_count};
+use crate::passes::forward::{PipelineKey, ReflectionMode, draw_list};
 use crate::reflect::Probe;
 use crate::scene::Scene;
 use crate::shaders;
@@ -96,34 +97,6 @@ impl Scratch {
         self.images.into_iter().for_each(|i| resources::destroy_image(ctx, alloc, i));
         self.buffers.into_iter().for_each(|b| resources::destroy_buffer(ctx, alloc, b));
     }
-}
-
-/// A linear, seamless, never-clamped sampler for cubes.
-pub fn cube_sampler(ctx: &Context, name: &str) -> Result<vk::Sampler, GpuError> {
-    let info = vk::SamplerCreateInfo::default()
-        .mag_filter(vk::Filter::LINEAR)
-        .min_filter(vk::Filter::LINEAR)
-        .mipmap_mode(vk::SamplerMipmapMode::LINEAR)
-        .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-        .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-        .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-        .min_lod(0.0)
-        .max_lod(vk::LOD_CLAMP_NONE);
-    // SAFETY: valid device and create info.
-    let s = unsafe { ctx.device.create_sampler(&info, None) }.check("vkCreateSampler", || name.into())?;
-    ctx.set_name(s, name);
-    Ok(s)
-}
-
-fn entry(name: &str) -> Result<&'static CStr, GpuError> {
-    Ok(match name {
-        "vs_main" => c"vs_main",
-        "fs_main" => c"fs_main",
-        "vs_fullscreen" => c"vs_fullscreen",
-        "fs_gaussian" => c"fs_gaussian",
-        "fs_ggx" => c"fs_ggx",
-        other => return Err(GpuError::Unsupported(format!("unknown entry point {other}"))),
-    })
 }
 
 /// Bake `probe` from the static geometry of `scene`.
@@ -334,44 +307,11 @@ fn record_and_run(
         dr.key.mirrored = !dr.key.mirrored;
     }
     let mut pipelines: HashMap<PipelineKey, vk::Pipeline> = HashMap::new();
-    let mut modules: HashMap<AlphaKey, vk::ShaderModule> = HashMap::new();
-    for dr in &draws {
-        if pipelines.contains_key(&dr.key) {
-            continue;
-        }
-        let module = match modules.get(&dr.key.alpha) {
-            Some(m) => *m,
-            None => {
-                let spv = match (dr.key.alpha, multiview) {
-                    (AlphaKey::Opaque, true) => shaders::MESH_OPAQUE_MULTIVIEW,
-                    (AlphaKey::Mask, true) => shaders::MESH_MASK_MULTIVIEW,
-                    (AlphaKey::Blend, true) => shaders::MESH_BLEND_MULTIVIEW,
-                    (AlphaKey::Opaque, false) => shaders::MESH_OPAQUE,
-                    (AlphaKey::Mask, false) => shaders::MESH_MASK,
-                    (AlphaKey::Blend, false) => shaders::MESH_BLEND,
-                };
-                let m = pipeline::shader_module(ctx, &spv)?;
-                sc.modules.push(m);
-                modules.insert(dr.key.alpha, m);
-                m
-            }
-        };
-        let p = pipeline::graphics_pipeline(
-            ctx,
-            &PipelineDesc {
-                name: &format!("probe bake {:?}", dr.key),
-                layout: mesh_pl,
-                render_pass: bake_rp,
-                subpass: 0,
-                vertex: (module, entry("vs_main")?),
-                fragment: (module, entry("fs_main")?),
-                samples: 1,
-                mesh: Some(dr.key),
-            },
-        )?;
-        sc.pipelines.push(p);
-        pipelines.insert(dr.key, p);
-    }
+    let variant = MeshVariant { reflections: ReflectionMode::Off, two_probes: false, debug_directions: false, multiview };
+    let target = MeshTarget { name: "probe bake", layout: mesh_pl, render_pass: bake_rp, samples: 1, variant };
+    let made = mesh_pipelines::create(ctx, draws.iter().map(|d| d.key), &target, &mut sc.modules, &mut pipelines);
+    sc.pipelines.extend(pipelines.values().copied());
+    made?;
     let filter_pl = pipeline::pipeline_layout(ctx, "prefilter pipeline layout", &[source_layout], 16, frag)?;
     sc.pipeline_layouts.push(filter_pl);
     let fm = pipeline::shader_module(ctx, &shaders::CUBE_FILTER)?;
@@ -641,236 +581,4 @@ fn record_and_run(
     );
     let cube = sc.images.remove(0);
     Ok(BakedProbe { cube, size, mips, probe: probe.clone(), timings })
-}
-
-fn framebuffer(
-    ctx: &Context,
-    rp: vk::RenderPass,
-    views: &[vk::ImageView],
-    extent: vk::Extent2D,
-    name: &str,
-) -> Result<vk::Framebuffer, GpuError> {
-    let fi = vk::FramebufferCreateInfo::default().render_pass(rp).attachments(views).width(extent.width).height(extent.height).layers(1);
-    // SAFETY: the views match the render pass's attachments.
-    let fb = unsafe { ctx.device.create_framebuffer(&fi, None) }.check("vkCreateFramebuffer", || name.into())?;
-    ctx.set_name(fb, name);
-    Ok(fb)
-}
-
-/// Begin `rp` over the whole `extent` and set a matching viewport and scissor.
-fn begin_pass(
-    ctx: &Context,
-    cmd: vk::CommandBuffer,
-    rp: vk::RenderPass,
-    fb: vk::Framebuffer,
-    extent: vk::Extent2D,
-    clears: &[vk::ClearValue],
-) {
-    let area = vk::Rect2D { offset: vk::Offset2D::default(), extent };
-    let info = vk::RenderPassBeginInfo::default().render_pass(rp).framebuffer(fb).render_area(area).clear_values(clears);
-    let viewport =
-        vk::Viewport { x: 0.0, y: 0.0, width: extent.width as f32, height: extent.height as f32, min_depth: 0.0, max_depth: 1.0 };
-    // SAFETY: cmd is recording outside any render pass; fb belongs to rp.
-    unsafe {
-        ctx.device.cmd_begin_render_pass(cmd, &info, vk::SubpassContents::INLINE);
-        ctx.device.cmd_set_viewport(cmd, 0, &[viewport]);
-        ctx.device.cmd_set_scissor(cmd, 0, &[area]);
-    }
-}
-
-/// Copy every face of every mip of a baked cube to the host.
-pub fn read_cube(ctx: &Context, alloc: &mut Allocator, probe: &BakedProbe) -> Result<CubeData, GpuError> {
-    let (size, mips) = (probe.size, probe.mips);
-    let level_bytes = |m: u32| u64::from((size >> m).max(1)).pow(2) * 8 * 6;
-    let total: u64 = (0..mips).map(level_bytes).sum();
-    let buf = resources::create_buffer(ctx, alloc, "probe readback", total, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu)?;
-    let batch = UploadBatch::begin(ctx)?;
-    let cmd = batch.cmd;
-    let range = vk::ImageSubresourceRange {
-        aspect_mask: vk::ImageAspectFlags::COLOR,
-        base_mip_level: 0,
-        level_count: mips,
-        base_array_layer: 0,
-        layer_count: 6,
-    };
-    let barrier = |old, new, src, dst| {
-        vk::ImageMemoryBarrier::default()
-            .image(probe.cube.raw)
-            .subresource_range(range)
-            .old_layout(old)
-            .new_layout(new)
-            .src_access_mask(src)
-            .dst_access_mask(dst)
-            .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-            .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-    };
-    let d = &ctx.device;
-    // SAFETY: cmd is recording; the cube is idle (its bake was waited) and is
-    // returned to SHADER_READ_ONLY before the batch ends.
-    unsafe {
-        d.cmd_pipeline_barrier(
-            cmd,
-            vk::PipelineStageFlags::FRAGMENT_SHADER,
-            vk::PipelineStageFlags::TRANSFER,
-            vk::DependencyFlags::empty(),
-            &[],
-            &[],
-            &[barrier(
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                vk::AccessFlags::SHADER_READ,
-                vk::AccessFlags::TRANSFER_READ,
-            )],
-        );
-        let mut offset = 0;
-        let regions: Vec<vk::BufferImageCopy> = (0..mips)
-            .map(|m| {
-                let n = (size >> m).max(1);
-                let r = vk::BufferImageCopy::default()
-                    .buffer_offset(offset)
-                    .image_subresource(vk::ImageSubresourceLayers {
-                        aspect_mask: vk::ImageAspectFlags::COLOR,
-                        mip_level: m,
-                        base_array_layer: 0,
-                        layer_count: 6,
-                    })
-                    .image_extent(vk::Extent3D { width: n, height: n, depth: 1 });
-                offset += level_bytes(m);
-                r
-            })
-            .collect();
-        d.cmd_copy_image_to_buffer(cmd, probe.cube.raw, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, buf.raw, &regions);
-        d.cmd_pipeline_barrier(
-            cmd,
-            vk::PipelineStageFlags::TRANSFER,
-            vk::PipelineStageFlags::FRAGMENT_SHADER | vk::PipelineStageFlags::HOST,
-            vk::DependencyFlags::empty(),
-            &[vk::MemoryBarrier::default().src_access_mask(vk::AccessFlags::TRANSFER_WRITE).dst_access_mask(vk::AccessFlags::HOST_READ)],
-            &[],
-            &[barrier(
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                vk::AccessFlags::empty(),
-                vk::AccessFlags::SHADER_READ,
-            )],
-        );
-    }
-    let done = batch.finish(ctx, alloc);
-    let bytes = buf.mapped().map(|b| b.to_vec()).unwrap_or_default();
-    resources::destroy_buffer(ctx, alloc, buf);
-    done?;
-    let mut faces = Vec::with_capacity(6 * mips as usize);
-    let mut at = 0usize;
-    for m in 0..mips {
-        let n = (size >> m).max(1) as usize;
-        for _ in 0..6 {
-            let face: Vec<[f32; 4]> = bytes[at..at + n * n * 8]
-                .chunks_exact(8)
-                .map(|c| {
-                    let h = |i: usize| crate::hdr::half_to_f32(u16::from_le_bytes([c[i], c[i + 1]]));
-                    [h(0), h(2), h(4), h(6)]
-                })
-                .collect();
-            at += n * n * 8;
-            faces.push(face);
-        }
-    }
-    Ok(CubeData { size, mips, faces })
-}
-
-/// Upload a cubemap made elsewhere (`--cubemap`) as the probe's cube.
-pub fn upload_cube(ctx: &Context, alloc: &mut Allocator, data: &CubeData, probe: &Probe) -> Result<BakedProbe, GpuError> {
-    let max = ctx.limits().max_image_dimension_cube;
-    if data.size > max {
-        return Err(GpuError::Unsupported(format!("cubemap of {}² exceeds this device's maxImageDimensionCube {max}", data.size)));
-    }
-    let started = Instant::now();
-    let usage = vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST | vk::ImageUsageFlags::TRANSFER_SRC;
-    let cube = resources::create_cube(ctx, alloc, "probe cube (imported)", CUBE_FORMAT, data.size, data.mips, usage)?;
-    let bytes: Vec<u8> =
-        data.faces.iter().flatten().flat_map(|p| p.iter().flat_map(|&c| crate::hdr::f32_to_half(c).to_le_bytes())).collect();
-    let mut batch = UploadBatch::begin(ctx)?;
-    let staged = batch.stage_bytes(ctx, alloc, "imported cube", &bytes);
-    let src = match staged {
-        Ok(b) => b,
-        Err(e) => {
-            resources::destroy_image(ctx, alloc, cube);
-            return Err(e);
-        }
-    };
-    let range = vk::ImageSubresourceRange {
-        aspect_mask: vk::ImageAspectFlags::COLOR,
-        base_mip_level: 0,
-        level_count: data.mips,
-        base_array_layer: 0,
-        layer_count: 6,
-    };
-    let barrier = |old, new, src_access, dst_access| {
-        vk::ImageMemoryBarrier::default()
-            .image(cube.raw)
-            .subresource_range(range)
-            .old_layout(old)
-            .new_layout(new)
-            .src_access_mask(src_access)
-            .dst_access_mask(dst_access)
-            .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-            .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-    };
-    let mut offset = 0u64;
-    let regions: Vec<vk::BufferImageCopy> = (0..data.mips)
-        .map(|m| {
-            let n = data.size_at(m);
-            let r = vk::BufferImageCopy::default()
-                .buffer_offset(offset)
-                .image_subresource(vk::ImageSubresourceLayers {
-                    aspect_mask: vk::ImageAspectFlags::COLOR,
-                    mip_level: m,
-                    base_array_layer: 0,
-                    layer_count: 6,
-                })
-                .image_extent(vk::Extent3D { width: n, height: n, depth: 1 });
-            offset += u64::from(n) * u64::from(n) * 8 * 6;
-            r
-        })
-        .collect();
-    let d = &ctx.device;
-    // SAFETY: recording; the cube and staging buffer live until finish() waits.
-    unsafe {
-        d.cmd_pipeline_barrier(
-            batch.cmd,
-            vk::PipelineStageFlags::TOP_OF_PIPE,
-            vk::PipelineStageFlags::TRANSFER,
-            vk::DependencyFlags::empty(),
-            &[],
-            &[],
-            &[barrier(
-                vk::ImageLayout::UNDEFINED,
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                vk::AccessFlags::empty(),
-                vk::AccessFlags::TRANSFER_WRITE,
-            )],
-        );
-        d.cmd_copy_buffer_to_image(batch.cmd, src, cube.raw, vk::ImageLayout::TRANSFER_DST_OPTIMAL, &regions);
-        d.cmd_pipeline_barrier(
-            batch.cmd,
-            vk::PipelineStageFlags::TRANSFER,
-            vk::PipelineStageFlags::FRAGMENT_SHADER,
-            vk::DependencyFlags::empty(),
-            &[],
-            &[],
-            &[barrier(
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                vk::AccessFlags::TRANSFER_WRITE,
-                vk::AccessFlags::SHADER_READ,
-            )],
-        );
-    }
-    if let Err(e) = batch.finish(ctx, alloc) {
-        resources::destroy_image(ctx, alloc, cube);
-        return Err(e);
-    }
-    let timings = BakeTimings { wall_ms: started.elapsed().as_secs_f64() * 1e3, ..Default::default() };
-    log::info!("probe cube imported: {}² × 6, {} mips, {:.1} ms", data.size, data.mips, timings.wall_ms);
-    Ok(BakedProbe { cube, size: data.size, mips: data.mips, probe: probe.clone(), timings })
 }

@@ -14,11 +14,14 @@
 mod bake;
 mod context;
 mod conv;
+mod cube_io;
 mod debug;
 mod draw;
 mod error;
 mod forward;
 mod frame;
+mod mesh_pipelines;
+mod pass_util;
 mod pipeline;
 mod probes;
 mod renderpass;

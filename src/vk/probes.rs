@@ -81,7 +81,7 @@ impl ProbeResources {
         let mut baked = Vec::with_capacity(used);
         for (i, probe) in probes.iter().take(used).enumerate() {
             let b = match (&settings.cubemap, i) {
-                (Some(data), 0) => bake::upload_cube(ctx, alloc, data, probe),
+                (Some(data), 0) => super::cube_io::upload_cube(ctx, alloc, data, probe),
                 _ => bake::bake_probe(
                     ctx,
                     alloc,
@@ -147,7 +147,7 @@ impl ProbeResources {
             vk::BufferUsageFlags::UNIFORM_BUFFER,
             MemoryLocation::CpuToGpu,
         )?;
-        let sampler = bake::cube_sampler(ctx, "probe sampler")?;
+        let sampler = super::pass_util::cube_sampler(ctx, "probe sampler")?;
         let ubo_raw = ubo.raw;
         let dst = ubo.mapped_mut().ok_or_else(|| GpuError::Unsupported("probe uniforms not host-visible".into()))?;
         for (k, &(a, b)) in distinct.iter().enumerate() {

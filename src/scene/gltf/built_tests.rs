@@ -431,3 +431,19 @@ fn a_tiny_object_far_away_frames_finitely() {
     assert!(s.camera.view.is_finite(), "{:?}", s.camera.view);
     assert!(s.camera.view_proj(1.0).is_finite());
 }
+
+/// Found by fuzzing: a positive but denormal yfov passed the parameter
+/// checks and made the projection infinite.
+#[test]
+fn a_camera_whose_projection_overflows_is_refused() {
+    for (what, cam) in [
+        ("yfov", json!({"type": "perspective", "perspective": {"yfov": 1e-45, "znear": 1.0, "zfar": 100.0}})),
+        ("ymag", json!({"type": "orthographic", "orthographic": {"xmag": 1.0, "ymag": 1e-40, "znear": 0.0, "zfar": 10.0}})),
+    ] {
+        let d = doc(&f32s(&TRI), json!({"cameras": [cam], "nodes": [{"camera": 0}]}));
+        match load_json(&format!("cam-{what}"), &d) {
+            Err(e) => assert_eq!(pointer(&e), "/cameras/0", "{what}: {e}"),
+            Ok(s) => panic!("{what}: loaded with projection {:?}", s.camera.proj_matrix(1.0)),
+        }
+    }
+}

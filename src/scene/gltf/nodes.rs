@@ -203,7 +203,13 @@ fn camera(src: &Source, c: usize, n: usize, world: Mat4) -> Result<Camera, Scene
     validate::world_bounds(eye, eye).map_err(|p| src.err(format!("/nodes/{n}"), format!("camera position: {p}")))?;
     let y = z.cross(x);
     let rigid = Mat4::from_cols(x.extend(0.0), y.extend(0.0), z.extend(0.0), world.w_axis.truncate().extend(1.0));
-    Ok(Camera { name: cam.name.clone().unwrap_or_else(|| ptr.clone()), view: rigid.inverse(), projection })
+    let camera = Camera { name: cam.name.clone().unwrap_or_else(|| ptr.clone()), view: rigid.inverse(), projection };
+    // Parameters can be in range and still overflow the matrix (a yfov of
+    // 1e-45 is positive): check it at the extreme aspects the CLI allows.
+    for aspect in [1.0 / 16384.0, 16384.0] {
+        validate::projection(&camera.proj_matrix(aspect).to_cols_array()).map_err(|p| src.err(&ptr, p))?;
+    }
+    Ok(camera)
 }
 
 /// KHR_lights_punctual light `l` placed by node `n`. Invalid lights are

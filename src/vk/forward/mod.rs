@@ -9,35 +9,37 @@
 //! frame.
 
 use std::collections::HashMap;
-use std::ffi::CStr;
 use std::time::Instant;
 
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 
-use super::bake::{self, BakedProbe};
-use super::context::Context;
-use super::draw::{self, DrawTarget, FRAME_UBO_SIZE};
-use super::error::{Check, GpuError};
-use super::frame::{self, DeletionQueue, FRAMES_IN_FLIGHT, FrameSlot};
-use super::pipeline::{self, PipelineDesc};
-use super::probes::ProbeResources;
-use super::renderpass::create_render_pass;
-use super::resources::{self, Buffer};
-use super::scene_gpu::GpuScene;
-use super::targets::{self, Targets, pick_format};
 use crate::passes::desc::{Consumer, Format, RenderPassDesc};
-use crate::passes::forward::{AlphaKey, Draw, ForwardAttachments, ForwardConfig, PipelineKey, ReflectionMode, draw_list, forward_pass};
+use crate::passes::forward::{ForwardAttachments, ForwardConfig, PipelineKey, ReflectionMode, draw_list, forward_pass};
 use crate::render::{FrameStats, RenderOutput, RenderSettings};
 use crate::scene::Scene;
 use crate::shaders;
+use crate::vk::bake::BakedProbe;
+use crate::vk::context::Context;
+use crate::vk::draw::{self, FRAME_UBO_SIZE};
+use crate::vk::error::{Check, GpuError};
+use crate::vk::frame::{self, DeletionQueue, FRAMES_IN_FLIGHT, FrameSlot};
+use crate::vk::mesh_pipelines::{self, MeshTarget, MeshVariant, entry};
+use crate::vk::pipeline::{self, PipelineDesc};
+use crate::vk::probes::ProbeResources;
+use crate::vk::renderpass::create_render_pass;
+use crate::vk::resources::{self, Buffer};
+use crate::vk::scene_gpu::GpuScene;
+use crate::vk::targets::{self, Targets, pick_format};
 
 /// What the deletion queue holds until the frames that used it are done.
 enum Garbage {
     Targets(Targets),
     DescriptorSet(vk::DescriptorSet),
 }
+
+mod record;
 
 pub struct ForwardRenderer<'c> {
     ctx: &'c Context,
@@ -72,36 +74,6 @@ pub struct ForwardRenderer<'c> {
     frame: u64,
     settings: RenderSettings,
     probe: Option<ProbeResources>,
-}
-
-/// The shader module for an alpha mode and reflection mode.
-fn mesh_variant(alpha: AlphaKey, reflections: ReflectionMode, debug_directions: bool, two_probes: bool) -> shaders::ShaderSpv {
-    use ReflectionMode::*;
-    match (alpha, reflections) {
-        _ if debug_directions => shaders::MESH_OPAQUE_LOCAL_DIRECTIONS,
-        (AlphaKey::Opaque, Local) if two_probes => shaders::MESH_OPAQUE_LOCAL2,
-        (AlphaKey::Mask, Local) if two_probes => shaders::MESH_MASK_LOCAL2,
-        (AlphaKey::Blend, Local) if two_probes => shaders::MESH_BLEND_LOCAL2,
-        (AlphaKey::Opaque, Off) => shaders::MESH_OPAQUE,
-        (AlphaKey::Mask, Off) => shaders::MESH_MASK,
-        (AlphaKey::Blend, Off) => shaders::MESH_BLEND,
-        (AlphaKey::Opaque, Infinite) => shaders::MESH_OPAQUE_INFINITE,
-        (AlphaKey::Mask, Infinite) => shaders::MESH_MASK_INFINITE,
-        (AlphaKey::Blend, Infinite) => shaders::MESH_BLEND_INFINITE,
-        (AlphaKey::Opaque, Local) => shaders::MESH_OPAQUE_LOCAL,
-        (AlphaKey::Mask, Local) => shaders::MESH_MASK_LOCAL,
-        (AlphaKey::Blend, Local) => shaders::MESH_BLEND_LOCAL,
-    }
-}
-
-fn main_name(name: &str) -> Result<&'static CStr, GpuError> {
-    Ok(match name {
-        "vs_main" => c"vs_main",
-        "fs_main" => c"fs_main",
-        "vs_fullscreen" => c"vs_fullscreen",
-        "fs_tonemap" => c"fs_tonemap",
-        other => return Err(GpuError::Unsupported(format!("unknown entry point {other}"))),
-    })
 }
 
 impl<'c> ForwardRenderer<'c> {
@@ -167,45 +139,15 @@ impl<'c> ForwardRenderer<'c> {
         keys.sort();
         keys.dedup();
         let mut modules = Vec::new();
-        let mut variant_module: HashMap<AlphaKey, vk::ShaderModule> = HashMap::new();
         let mut pipelines = HashMap::new();
-        for key in &keys {
-            let module = match variant_module.get(&key.alpha) {
-                Some(m) => *m,
-                None => {
-                    let spv = mesh_variant(
-                        key.alpha,
-                        settings.reflections,
-                        settings.debug_directions,
-                        probe.as_ref().is_some_and(|p| p.two_probes),
-                    );
-                    let m = pipeline::shader_module(ctx, &spv)?;
-                    modules.push(m);
-                    variant_module.insert(key.alpha, m);
-                    m
-                }
-            };
-            let name = format!(
-                "mesh {:?}{}{}",
-                key.alpha,
-                if key.double_sided { " double-sided" } else { "" },
-                if key.mirrored { " mirrored" } else { "" }
-            );
-            let p = pipeline::graphics_pipeline(
-                ctx,
-                &PipelineDesc {
-                    name: &name,
-                    layout: mesh_pl,
-                    render_pass,
-                    subpass: 0,
-                    vertex: (module, main_name("vs_main")?),
-                    fragment: (module, main_name("fs_main")?),
-                    samples: settings.msaa,
-                    mesh: Some(*key),
-                },
-            )?;
-            pipelines.insert(*key, p);
-        }
+        let variant = MeshVariant {
+            reflections: settings.reflections,
+            two_probes: probe.as_ref().is_some_and(|p| p.two_probes),
+            debug_directions: settings.debug_directions,
+            multiview: false,
+        };
+        let target = MeshTarget { name: "mesh", layout: mesh_pl, render_pass, samples: settings.msaa, variant };
+        mesh_pipelines::create(ctx, keys, &target, &mut modules, &mut pipelines)?;
         let tm = pipeline::shader_module(ctx, &shaders::TONEMAP)?;
         modules.push(tm);
         let tonemap_pipeline = pipeline::graphics_pipeline(
@@ -215,8 +157,8 @@ impl<'c> ForwardRenderer<'c> {
                 layout: tonemap_pl,
                 render_pass,
                 subpass: 1,
-                vertex: (tm, main_name("vs_fullscreen")?),
-                fragment: (tm, main_name("fs_tonemap")?),
+                vertex: (tm, entry("vs_fullscreen")?),
+                fragment: (tm, entry("fs_tonemap")?),
                 samples: 1,
                 mesh: None,
             },
@@ -349,7 +291,7 @@ impl<'c> ForwardRenderer<'c> {
     pub fn read_probe(&mut self) -> Result<Option<crate::passes::bake::CubeData>, GpuError> {
         let (Some(p), Some(alloc)) = (self.probe.as_ref(), self.alloc.as_mut()) else { return Ok(None) };
         match p.baked.first() {
-            Some(b) => bake::read_cube(self.ctx, alloc, b).map(Some),
+            Some(b) => super::cube_io::read_cube(self.ctx, alloc, b).map(Some),
             None => Ok(None),
         }
     }
@@ -406,7 +348,7 @@ impl<'c> ForwardRenderer<'c> {
         self.alloc = Some(alloc);
         let (ldr_buf, hdr_buf, stats) = result?;
         let ldr = ldr_buf.mapped().map(|m| m[..(w * h * 4) as usize].to_vec()).unwrap_or_default();
-        let hdr = hdr_buf.as_ref().and_then(|b| b.mapped()).map(|m| decode_hdr(m, self.config.hdr_format, (w * h) as usize));
+        let hdr = hdr_buf.as_ref().and_then(|b| b.mapped()).map(|m| crate::hdr::decode_hdr(m, self.config.hdr_format, (w * h) as usize));
         let alloc = self.alloc.as_mut().ok_or_else(|| GpuError::Unsupported("allocator missing".into()))?;
         resources::destroy_buffer(self.ctx, alloc, ldr_buf);
         if let Some(b) = hdr_buf {
@@ -514,108 +456,6 @@ impl<'c> ForwardRenderer<'c> {
         let period = f64::from(self.ctx.limits().timestamp_period);
         Ok(Some((ts[1].wrapping_sub(ts[0]) & self.ctx.timestamp_mask()) as f64 * period / 1e6))
     }
-
-    /// Record frame slot `s`. With `readback`, also copy the output (and HDR) to the host buffers.
-    fn record(&self, s: usize, draws: &[Draw], readback: Option<(&Buffer, Option<&Buffer>)>) -> Result<(), GpuError> {
-        let ctx = self.ctx;
-        let d = &ctx.device;
-        let cmd = self.slots[s].cmd;
-        let targets = self.targets.as_ref().ok_or_else(|| GpuError::Unsupported("no render targets".into()))?;
-        let scene = self.scene.as_ref().ok_or_else(|| GpuError::Unsupported("no scene".into()))?;
-        let extent = targets.extent;
-        let clears: Vec<vk::ClearValue> = self
-            .desc
-            .attachments
-            .iter()
-            .map(|a| {
-                if a.format.is_depth() {
-                    // Reverse-Z: the far plane is 0.
-                    vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 0.0, stencil: 0 } }
-                } else {
-                    vk::ClearValue { color: vk::ClearColorValue { float32: [0.0, 0.0, 0.0, 1.0] } }
-                }
-            })
-            .collect();
-        let area = vk::Rect2D { offset: vk::Offset2D::default(), extent };
-        let viewport =
-            vk::Viewport { x: 0.0, y: 0.0, width: extent.width as f32, height: extent.height as f32, min_depth: 0.0, max_depth: 1.0 };
-        // SAFETY: cmd is in the recording state (begin_slot); every handle used
-        // below is owned by this renderer and outlives the submission (it is
-        // destroyed only after all fences are waited, or via the deletion queue).
-        unsafe {
-            if let Some(&q) = self.queries.get(s) {
-                d.cmd_reset_query_pool(cmd, q, 0, 2);
-                d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, q, 0);
-            }
-            ctx.begin_label(cmd, "forward");
-            let pass = match (readback, self.readback_pass) {
-                (Some(_), Some(rp)) => rp,
-                _ => self.render_pass,
-            };
-            let rp = vk::RenderPassBeginInfo::default()
-                .render_pass(pass)
-                .framebuffer(targets.framebuffer)
-                .render_area(area)
-                .clear_values(&clears);
-            d.cmd_begin_render_pass(cmd, &rp, vk::SubpassContents::INLINE);
-            ctx.begin_label(cmd, "shade hdr");
-            d.cmd_set_viewport(cmd, 0, &[viewport]);
-            d.cmd_set_scissor(cmd, 0, &[area]);
-            let target = DrawTarget {
-                layout: self.mesh_pl,
-                pipelines: &self.pipelines,
-                frame_set: self.frame_sets[s],
-                probes: self.probe.as_ref().map(|p| p.binding()),
-            };
-            draw::record_draws(ctx, cmd, scene, draws, &target);
-            ctx.end_label(cmd);
-            d.cmd_next_subpass(cmd, vk::SubpassContents::INLINE);
-            ctx.begin_label(cmd, "tonemap");
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.tonemap_pipeline);
-            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, self.tonemap_pl, 0, &[self.tonemap_set], &[]);
-            d.cmd_push_constants(cmd, self.tonemap_pl, vk::ShaderStageFlags::FRAGMENT, 0, &self.settings.exposure.to_le_bytes());
-            d.cmd_draw(cmd, 3, 1, 0, 0);
-            ctx.end_label(cmd);
-            d.cmd_end_render_pass(cmd);
-            ctx.end_label(cmd);
-            if let Some(&q) = self.queries.get(s) {
-                d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, q, 1);
-            }
-            if let Some((ldr, hdr)) = readback {
-                ctx.begin_label(cmd, "readback");
-                let copy = |img: vk::Image, buf: &Buffer| {
-                    let region = vk::BufferImageCopy::default()
-                        .image_subresource(vk::ImageSubresourceLayers {
-                            aspect_mask: vk::ImageAspectFlags::COLOR,
-                            mip_level: 0,
-                            base_array_layer: 0,
-                            layer_count: 1,
-                        })
-                        .image_extent(vk::Extent3D { width: extent.width, height: extent.height, depth: 1 });
-                    d.cmd_copy_image_to_buffer(cmd, img, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, buf.raw, &[region]);
-                };
-                copy(targets.images[self.idx.output].raw, ldr);
-                if let Some(hdr) = hdr {
-                    copy(targets.images[self.idx.hdr_resolved].raw, hdr);
-                }
-                let mb = vk::MemoryBarrier::default()
-                    .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-                    .dst_access_mask(vk::AccessFlags::HOST_READ);
-                d.cmd_pipeline_barrier(
-                    cmd,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::PipelineStageFlags::HOST,
-                    vk::DependencyFlags::empty(),
-                    &[mb],
-                    &[],
-                    &[],
-                );
-                ctx.end_label(cmd);
-            }
-            d.end_command_buffer(cmd).check("vkEndCommandBuffer", || "forward pass".into())?;
-        }
-        Ok(())
-    }
 }
 
 /// Point the tone-map set at the HDR view it reads as an input attachment.
@@ -633,30 +473,6 @@ fn write_input_set(ctx: &Context, set: vk::DescriptorSet, view: vk::ImageView) {
     // SAFETY: callers pass a set no pending command buffer uses (a new one).
     unsafe { ctx.device.update_descriptor_sets(&[w], &[]) };
     ctx.set_name(set, "tonemap input set");
-}
-
-fn decode_hdr(bytes: &[u8], format: Format, pixels: usize) -> Vec<[f32; 3]> {
-    match format {
-        Format::Rgba16Float => bytes
-            .chunks_exact(8)
-            .take(pixels)
-            .map(|c| {
-                let h = |i: usize| crate::hdr::half_to_f32(u16::from_le_bytes([c[i], c[i + 1]]));
-                [h(0), h(2), h(4)]
-            })
-            .collect(),
-        Format::Rgba32Float => bytes
-            .chunks_exact(16)
-            .take(pixels)
-            .map(|c| {
-                let f = |i: usize| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
-                [f(0), f(4), f(8)]
-            })
-            .collect(),
-        _ => {
-            bytes.chunks_exact(4).take(pixels).map(|c| crate::hdr::unpack_b10g11r11(u32::from_le_bytes([c[0], c[1], c[2], c[3]]))).collect()
-        }
-    }
 }
 
 impl Drop for ForwardRenderer<'_> {

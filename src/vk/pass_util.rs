@@ -1,0 +1,60 @@
+//! Small helpers shared by passes recorded outside the frame loop (the probe
+//! bake and its prefilter): framebuffers, beginning a full-extent pass, and
+//! the cube sampler.
+
+use ash::vk;
+
+use super::context::Context;
+use super::error::{Check, GpuError};
+
+/// A linear, seamless, never-clamped sampler for cubes.
+pub fn cube_sampler(ctx: &Context, name: &str) -> Result<vk::Sampler, GpuError> {
+    let info = vk::SamplerCreateInfo::default()
+        .mag_filter(vk::Filter::LINEAR)
+        .min_filter(vk::Filter::LINEAR)
+        .mipmap_mode(vk::SamplerMipmapMode::LINEAR)
+        .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+        .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+        .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+        .min_lod(0.0)
+        .max_lod(vk::LOD_CLAMP_NONE);
+    // SAFETY: valid device and create info.
+    let s = unsafe { ctx.device.create_sampler(&info, None) }.check("vkCreateSampler", || name.into())?;
+    ctx.set_name(s, name);
+    Ok(s)
+}
+
+pub fn framebuffer(
+    ctx: &Context,
+    rp: vk::RenderPass,
+    views: &[vk::ImageView],
+    extent: vk::Extent2D,
+    name: &str,
+) -> Result<vk::Framebuffer, GpuError> {
+    let fi = vk::FramebufferCreateInfo::default().render_pass(rp).attachments(views).width(extent.width).height(extent.height).layers(1);
+    // SAFETY: the views match the render pass's attachments.
+    let fb = unsafe { ctx.device.create_framebuffer(&fi, None) }.check("vkCreateFramebuffer", || name.into())?;
+    ctx.set_name(fb, name);
+    Ok(fb)
+}
+
+/// Begin `rp` over the whole `extent` and set a matching viewport and scissor.
+pub fn begin_pass(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    rp: vk::RenderPass,
+    fb: vk::Framebuffer,
+    extent: vk::Extent2D,
+    clears: &[vk::ClearValue],
+) {
+    let area = vk::Rect2D { offset: vk::Offset2D::default(), extent };
+    let info = vk::RenderPassBeginInfo::default().render_pass(rp).framebuffer(fb).render_area(area).clear_values(clears);
+    let viewport =
+        vk::Viewport { x: 0.0, y: 0.0, width: extent.width as f32, height: extent.height as f32, min_depth: 0.0, max_depth: 1.0 };
+    // SAFETY: cmd is recording outside any render pass; fb belongs to rp.
+    unsafe {
+        ctx.device.cmd_begin_render_pass(cmd, &info, vk::SubpassContents::INLINE);
+        ctx.device.cmd_set_viewport(cmd, 0, &[viewport]);
+        ctx.device.cmd_set_scissor(cmd, 0, &[area]);
+    }
+}

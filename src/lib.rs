@@ -6,6 +6,7 @@
 //! resources, the only module that touches Vulkan) → render passes described
 //! as data in [`passes`] → pixels and numbers ([`render`], [`output`]).
 
+pub mod bench;
 pub mod cubemap;
 pub mod error;
 pub mod hdr;

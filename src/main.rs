@@ -8,6 +8,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod profile_cmd;
+
 use refllab::Error;
 use refllab::passes::bake::Prefilter;
 use refllab::passes::desc::Format;
@@ -23,19 +25,19 @@ struct Cli {
 }
 
 #[derive(clap::Args, Clone)]
-struct GpuArgs {
+pub struct GpuArgs {
     /// Use this device: an index from `refllab devices`, or part of its name.
     #[arg(long)]
-    device: Option<String>,
+    pub device: Option<String>,
     /// Enable the Khronos validation layer with synchronisation validation and
     /// best practices (with Arm's checks); exit 4 on any error, any warning not
     /// on the allow-list, or a NaN/Inf in the HDR frame.
     #[arg(long)]
-    validate: bool,
+    pub validate: bool,
 }
 
 #[derive(clap::Args, Clone)]
-struct ReflArgs {
+pub struct ReflArgs {
     /// off: no probe, no bake, no reflection code; infinite: the uncorrected
     /// cubemap lookup (Arm's "wrong reflections"); local: box-projected.
     #[arg(long, value_enum, default_value_t = Reflections::Local)]
@@ -75,7 +77,7 @@ enum PrefilterArg {
 }
 
 impl ReflArgs {
-    fn apply(&self, s: &mut RenderSettings) -> Result<(), Error> {
+    pub fn apply(&self, s: &mut RenderSettings) -> Result<(), Error> {
         if let Some(path) = &self.cubemap {
             if !path.exists() {
                 return Err(Error::Usage(format!("cubemap {} does not exist", path.display())));
@@ -151,6 +153,8 @@ enum Command {
         #[command(flatten)]
         gpu: GpuArgs,
     },
+    /// Measure per-frame and per-pass cost (median, p95, p99, max, stutters), or run the benchmark suite.
+    Profile(profile_cmd::ProfileArgs),
     /// List Vulkan devices with their type, versions, memory types and timestampPeriod.
     Devices,
 }
@@ -166,7 +170,7 @@ fn usage() -> String {
     }
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32), String> {
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("expected WxH, got {s:?}"))?;
     let w: u32 = w.trim().parse().map_err(|_| format!("bad width in {s:?}"))?;
     let h: u32 = h.trim().parse().map_err(|_| format!("bad height in {s:?}"))?;
@@ -184,7 +188,7 @@ fn parse_hdr_format(s: &str) -> Result<Format, String> {
     }
 }
 
-fn parse_msaa(s: &str) -> Result<u32, String> {
+pub fn parse_msaa(s: &str) -> Result<u32, String> {
     match s {
         "1" => Ok(1),
         "4" => Ok(4),
@@ -221,7 +225,11 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let validate = matches!(&cli.command, Command::Render { gpu, .. } | Command::Bake { gpu, .. } if gpu.validate);
+    let validate = match &cli.command {
+        Command::Render { gpu, .. } | Command::Bake { gpu, .. } => gpu.validate,
+        Command::Profile(p) => p.gpu.validate,
+        Command::Devices => false,
+    };
     if validate && std::env::var_os("VK_LAYER_ENABLES").is_none() {
         // Arm's vendor checks can only be enabled through the environment in
         // layer 1.3.239 (no VK_EXT_layer_settings). The separator must be ':'.
@@ -250,6 +258,7 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<u8, Error> {
     match cli.command {
+        Command::Profile(args) => profile_cmd::run(args),
         Command::Devices => {
             let devices = Context::list_devices()?;
             if devices.is_empty() {

@@ -47,16 +47,20 @@ impl Default for RenderSettings {
 }
 
 /// Timings of one frame, in milliseconds.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct FrameStats {
     /// CPU time spent recording the command buffer.
     pub cpu_record_ms: f64,
+    /// CPU time in vkQueueSubmit.
+    pub cpu_submit_ms: f64,
     /// CPU time waiting on the slot's fence (the GPU two frames back).
     pub cpu_wait_ms: f64,
     /// Submit-to-submit wall time: in steady state, the frame's cost.
     pub frame_ms: f64,
-    /// GPU time between the render-pass boundary timestamps, if available.
+    /// GPU time of the whole frame (first to last pass-boundary timestamp), if available.
     pub gpu_ms: Option<f64>,
+    /// GPU time of each pass, in submission order (empty without timestamps).
+    pub passes: Vec<(String, f64)>,
 }
 
 #[derive(Clone, Debug)]

@@ -257,6 +257,11 @@ fn one_texel<'a>(name: &'a str, rgba8: &'a [u8; 4]) -> TextureUpload<'a> {
     TextureUpload { name, format: vk::Format::R8G8B8A8_UNORM, width: 1, height: 1, rgba8, mipmapped: false }
 }
 
+/// Trilinear, repeating: what the benchmark floor samples with.
+pub fn linear_repeat_sampler(ctx: &Context) -> Result<vk::Sampler, GpuError> {
+    create_sampler(ctx, &SamplerDesc::default())
+}
+
 /// A sampler for `desc`. LOD is never clamped (minLod 0, maxLod unbounded):
 /// textures sampled without mipmaps simply have one level, which is what
 /// Arm's best practices ask for instead of LOD clamping. W wraps like U.

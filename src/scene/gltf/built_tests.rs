@@ -173,10 +173,11 @@ fn required_extensions_and_bad_values() {
     let e = load_json("req", &d).unwrap_err();
     assert_eq!(pointer(&e), "/extensionsRequired/1");
     assert!(e.to_string().contains("unsupported required extension KHR_draco_mesh_compression"), "{e}");
-    // 1e39 overflows f32 to infinity.
+    // 1e39 is beyond f32 (serde_json's float_roundtrip refuses it at parse
+    // time; without it, it would be infinity and refused as not finite).
     let text = serde_json::to_string(&base).unwrap().replace("\"nodes\":[{}]", "\"nodes\":[{\"translation\":[1e39,0,0]}]");
     let e = load(&write("inf", "t.gltf", text.as_bytes())).unwrap_err();
-    assert_eq!(pointer(&e), "/nodes/0/translation", "{e}");
+    assert!(pointer(&e).starts_with("/nodes/0/translation"), "{e}");
     // gltf validation errors become pointers.
     let mut d = base.clone();
     d["nodes"] = json!([{"mesh": 7}]);

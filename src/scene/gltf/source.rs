@@ -62,7 +62,7 @@ impl Source {
         } else {
             (bytes, None)
         };
-        let (root, animations) = parse_json(&json_bytes).map_err(|p| SceneError::invalid(file, "/", p))?;
+        let (root, animations) = parse_json(&json_bytes).map_err(|(ptr, p)| SceneError::invalid(file, ptr, p))?;
         if animations > 0 {
             super::warn(warnings, file, "/animations", format!("{animations} animation(s) ignored; the scene is drawn at rest"));
         }
@@ -232,10 +232,10 @@ fn split_glb(bytes: &[u8]) -> Result<Glb<'_>, String> {
 /// a scene without `nodes` gets an empty list; and `animations` are taken
 /// out before deserialising (they are not played, and gltf-json refuses
 /// valid ones, e.g. a channel target with no `node`). Returns the root and
-/// how many animations were dropped.
-fn parse_json(bytes: &[u8]) -> Result<(json::Root, usize), String> {
+/// how many animations were dropped, or the pointer and problem.
+fn parse_json(bytes: &[u8]) -> Result<(json::Root, usize), (String, String)> {
     use serde_json::Value;
-    let mut value: Value = serde_json::from_slice(bytes).map_err(|e| format!("invalid JSON: {e}"))?;
+    let mut value: Value = serde_json::from_slice(bytes).map_err(|e| ("/".to_string(), format!("invalid JSON: {e}")))?;
     integralise(&mut value, 0);
     let mut animations = 0;
     if let Value::Object(root) = &mut value {
@@ -248,9 +248,85 @@ fn parse_json(bytes: &[u8]) -> Result<(json::Root, usize), String> {
             }
         }
     }
-    let text = serde_json::to_vec(&value).map_err(|e| format!("invalid JSON: {e}"))?;
-    let root = json::deserialize::from_slice(&text).map_err(|e| format!("not a valid glTF document: {e}"))?;
-    Ok((root, animations))
+    let text = serde_json::to_vec(&value).map_err(|e| ("/".to_string(), format!("invalid JSON: {e}")))?;
+    match json::deserialize::from_slice(&text) {
+        Ok(root) => Ok((root, animations)),
+        Err(e) => {
+            Err(locate_type_error(&value).unwrap_or_else(|| ("/".into(), format!("not a valid glTF document: {}", without_position(&e)))))
+        }
+    }
+}
+
+/// The pointer (relative to `v`) of the first number in `v` beyond f32's
+/// range.
+fn beyond_f32(v: &serde_json::Value, at: String) -> Option<String> {
+    use serde_json::Value;
+    match v {
+        Value::Number(n) => n.as_f64().filter(|x| x.abs() > f64::from(f32::MAX)).map(|_| at),
+        Value::Array(a) => a.iter().enumerate().find_map(|(i, x)| beyond_f32(x, format!("{at}/{i}"))),
+        Value::Object(o) => o.iter().find_map(|(k, x)| beyond_f32(x, format!("{at}/{}", k.replace('~', "~0").replace('/', "~1")))),
+        _ => None,
+    }
+}
+
+/// serde's message without " at line L column C": the position is in the
+/// re-serialised text, not in the user's file, and would mislead.
+fn without_position(e: &serde_json::Error) -> String {
+    let msg = e.to_string();
+    match msg.rfind(" at line ") {
+        Some(i) => msg[..i].to_string(),
+        None => msg,
+    }
+}
+
+/// Which top-level object a deserialisation error is in: each element of
+/// the root arrays (and `asset`) is deserialised alone until one fails, so
+/// the error names `/accessors/3` rather than the whole file.
+fn locate_type_error(value: &serde_json::Value) -> Option<(String, String)> {
+    use serde::de::DeserializeOwned;
+    use serde_json::Value;
+    fn fails<T: DeserializeOwned>(v: &Value) -> Option<String> {
+        let text = serde_json::to_vec(v).ok()?;
+        serde_json::from_slice::<T>(&text).err().map(|e| without_position(&e))
+    }
+    let root = value.as_object()?;
+    if let Some(problem) = root.get("asset").and_then(fails::<json::Asset>) {
+        return Some(("/asset".into(), problem));
+    }
+    let arrays: [(&str, fn(&Value) -> Option<String>); 12] = [
+        ("accessors", fails::<json::Accessor>),
+        ("buffers", fails::<json::Buffer>),
+        ("bufferViews", fails::<json::buffer::View>),
+        ("cameras", fails::<json::Camera>),
+        ("images", fails::<json::Image>),
+        ("materials", fails::<json::Material>),
+        ("meshes", fails::<json::Mesh>),
+        ("nodes", fails::<json::Node>),
+        ("samplers", fails::<json::texture::Sampler>),
+        ("scenes", fails::<json::Scene>),
+        ("skins", fails::<json::Skin>),
+        ("textures", fails::<json::Texture>),
+    ];
+    for (key, check) in arrays {
+        match root.get(key) {
+            None => {}
+            Some(Value::Array(items)) => {
+                if let Some((i, problem)) = items.iter().enumerate().find_map(|(i, v)| check(v).map(|p| (i, p))) {
+                    let mut at = format!("/{key}/{i}");
+                    if problem.starts_with("number out of range") {
+                        // serde (float_roundtrip) refuses 1e39 for an f32:
+                        // point at the number itself.
+                        if let Some(inner) = items.get(i).and_then(|v| beyond_f32(v, String::new())) {
+                            at.push_str(&inner);
+                        }
+                    }
+                    return Some((at, format!("not a valid glTF {}: {problem}", key.trim_end_matches('s'))));
+                }
+            }
+            Some(other) => return Some((format!("/{key}"), format!("must be an array, found {other}"))),
+        }
+    }
+    None
 }
 
 fn integralise(v: &mut serde_json::Value, depth: usize) {
@@ -529,6 +605,21 @@ mod tests {
     fn spec_optional_fields_gltf_json_requires() {
         let (root, animations) = parse_json(br#"{"asset":{"version":"2.0"},"scenes":[{}],"animations":[{"channels":[{"sampler":0,"target":{"path":"pointer"}}],"samplers":[]}]}"#).unwrap();
         assert_eq!((root.scenes[0].nodes.len(), animations), (0, 1));
+    }
+
+    #[test]
+    fn type_errors_name_the_object_and_drop_the_rewritten_position() {
+        let (ptr, problem) =
+            parse_json(br#"{"asset":{"version":"2.0"},"accessors":[{"componentType":5126,"count":1,"type":"VEC3"},{"componentType":5126,"count":"x","type":"VEC3"}]}"#).unwrap_err();
+        assert_eq!(ptr, "/accessors/1", "{problem}");
+        assert!(problem.contains("invalid type") && !problem.contains("line"), "{problem}");
+        let (ptr, _) = parse_json(br#"{"asset":{"version":2}}"#).unwrap_err();
+        assert_eq!(ptr, "/asset");
+        let (ptr, _) = parse_json(br#"{"asset":{"version":"2.0"},"nodes":{}}"#).unwrap_err();
+        assert_eq!(ptr, "/nodes");
+        let (ptr, problem) = parse_json(br#"{"asset":{"version":"2.0"},"scene":"x"}"#).unwrap_err();
+        assert_eq!(ptr, "/", "{problem}");
+        assert!(problem.starts_with("not a valid glTF document") && !problem.contains("line"), "{problem}");
     }
 
     #[test]

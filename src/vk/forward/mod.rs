@@ -287,6 +287,11 @@ impl<'c> ForwardRenderer<'c> {
         self.probe.as_ref().and_then(|p| p.baked.first())
     }
 
+    /// How many probes were baked (0 with reflections off).
+    pub fn probe_count(&self) -> usize {
+        self.probe.as_ref().map_or(0, |p| p.baked.len())
+    }
+
     /// Every face of every mip of the baked probe (None with reflections off).
     pub fn read_probe(&mut self) -> Result<Option<crate::passes::bake::CubeData>, GpuError> {
         let (Some(p), Some(alloc)) = (self.probe.as_ref(), self.alloc.as_mut()) else { return Ok(None) };
@@ -387,7 +392,8 @@ impl<'c> ForwardRenderer<'c> {
         } else {
             None
         };
-        let mut stats = Vec::with_capacity(frames as usize);
+        let mut stats: Vec<FrameStats> = Vec::with_capacity(frames as usize);
+        let base = self.frame;
         let mut last_end = Instant::now();
         for f in 0..frames {
             let s = (self.frame % FRAMES_IN_FLIGHT as u64) as usize;
@@ -400,11 +406,10 @@ impl<'c> ForwardRenderer<'c> {
                     self.free(g, alloc);
                 }
                 if let Some(&q) = self.queries.get(s) {
-                    if let Some(gpu_ms) = self.read_timestamps(q)? {
-                        if let Some(st) = stats.get_mut(done as usize) {
-                            let st: &mut FrameStats = st;
-                            st.gpu_ms = Some(gpu_ms);
-                        }
+                    let gpu_ms = self.read_timestamps(q)?;
+                    // Frames submitted by an earlier render() call have no entry here.
+                    if let Some(st) = done.checked_sub(base).and_then(|i| stats.get_mut(i as usize)) {
+                        set_gpu(st, gpu_ms);
                     }
                 }
             }
@@ -418,15 +423,19 @@ impl<'c> ForwardRenderer<'c> {
             let slot = &mut self.slots[s];
             let cmds = [slot.cmd];
             let submit = vk::SubmitInfo::default().command_buffers(&cmds);
+            let t_submit = Instant::now();
             // SAFETY: the command buffer was ended by record(); the fence was reset in begin_slot.
             unsafe { ctx.device.queue_submit(ctx.queue, &[submit], slot.fence) }.check("vkQueueSubmit", || "forward pass".into())?;
+            let submitted = t_submit.elapsed();
             slot.submitted = Some(self.frame);
             let now = Instant::now();
             stats.push(FrameStats {
                 cpu_record_ms: recorded.as_secs_f64() * 1e3,
+                cpu_submit_ms: submitted.as_secs_f64() * 1e3,
                 cpu_wait_ms: waited.as_secs_f64() * 1e3,
                 frame_ms: (now - last_end).as_secs_f64() * 1e3,
                 gpu_ms: None,
+                passes: Vec::new(),
             });
             last_end = now;
             self.frame += 1;
@@ -437,25 +446,31 @@ impl<'c> ForwardRenderer<'c> {
             // SAFETY: waiting on this device's fences.
             unsafe { ctx.device.wait_for_fences(&[s.fence], true, u64::MAX) }.check("vkWaitForFences", || "forward pass".into())?;
             if let (Some(done), Some(&q)) = (s.submitted, self.queries.get(i)) {
-                if let Some(gpu_ms) = self.read_timestamps(q)? {
-                    let base = self.frame - u64::from(frames);
-                    if let Some(st) = done.checked_sub(base).and_then(|d| stats.get_mut(d as usize)) {
-                        st.gpu_ms = Some(gpu_ms);
-                    }
+                let gpu_ms = self.read_timestamps(q)?;
+                if let Some(st) = done.checked_sub(base).and_then(|d| stats.get_mut(d as usize)) {
+                    set_gpu(st, gpu_ms);
                 }
             }
         }
         Ok((ldr_buf, hdr_buf, stats))
     }
 
-    fn read_timestamps(&self, q: vk::QueryPool) -> Result<Option<f64>, GpuError> {
+    /// GPU milliseconds between the forward pass's two boundary timestamps.
+    fn read_timestamps(&self, q: vk::QueryPool) -> Result<f64, GpuError> {
         let mut ts = [0u64; 2];
         // SAFETY: the slot's fence has signalled, so both queries are written.
         unsafe { self.ctx.device.get_query_pool_results(q, 0, &mut ts, vk::QueryResultFlags::TYPE_64) }
             .check("vkGetQueryPoolResults", || "frame timestamps".into())?;
         let period = f64::from(self.ctx.limits().timestamp_period);
-        Ok(Some((ts[1].wrapping_sub(ts[0]) & self.ctx.timestamp_mask()) as f64 * period / 1e6))
+        Ok((ts[1].wrapping_sub(ts[0]) & self.ctx.timestamp_mask()) as f64 * period / 1e6)
     }
+}
+
+/// The frame has one pass with timestamps around it: the forward pass (the
+/// tone map is its second subpass, on tile, so it has no timestamp of its own).
+fn set_gpu(st: &mut FrameStats, gpu_ms: f64) {
+    st.gpu_ms = Some(gpu_ms);
+    st.passes = vec![("forward".into(), gpu_ms)];
 }
 
 /// Point the tone-map set at the HDR view it reads as an input attachment.

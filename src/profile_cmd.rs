@@ -1,0 +1,118 @@
+//! `refllab profile`: the command-line half (the library's `bench` and
+//! `profile` modules do the work). Part of the binary, so it may use clap.
+
+use std::path::PathBuf;
+
+use refllab::Error;
+use refllab::profile::{BandwidthEstimate, report};
+use refllab::render::RenderSettings;
+use refllab::vk::{Context, ContextOptions};
+
+#[derive(clap::Args)]
+pub struct ProfileArgs {
+    /// A .gltf or .glb file; the built-in room when absent.
+    pub scene: Option<PathBuf>,
+    /// Frames to measure, after the warm-up.
+    #[arg(long, default_value_t = 120, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub frames: u32,
+    /// Frames rendered first and dropped (shader compilation, caches).
+    #[arg(long, default_value_t = 30)]
+    pub warmup: u32,
+    /// Output size, WxH (or use --preset).
+    #[arg(long, value_parser = crate::parse_size, conflicts_with = "preset")]
+    pub size: Option<(u32, u32)>,
+    /// nexus10 (2560x1600, the tablet in Arm's talk), 1080p, 720p or 360p.
+    #[arg(long, value_parser = parse_preset)]
+    pub preset: Option<(u32, u32)>,
+    /// Every frame's numbers and the summary, as JSON (written atomically).
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// One row per frame, as CSV (written atomically).
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Frame time per frame with per-pass stacks, next to the distribution (PNG).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Size of the --plot image, WxH.
+    #[arg(long, default_value = "1200x500", value_parser = crate::parse_size)]
+    pub plot_size: (u32, u32),
+    /// Run the standard benchmark matrix instead of one configuration.
+    #[arg(long)]
+    pub suite: bool,
+    /// Print per-pass median ratios between two runs' JSON files, B against A.
+    #[arg(long, num_args = 2, value_names = ["A", "B"])]
+    pub compare: Option<Vec<PathBuf>>,
+    #[command(flatten)]
+    pub refl: crate::ReflArgs,
+    /// MSAA sample count, resolved inside the render pass.
+    #[arg(long, default_value_t = 1, value_parser = crate::parse_msaa)]
+    pub msaa: u32,
+    #[command(flatten)]
+    pub gpu: crate::GpuArgs,
+}
+
+fn parse_preset(s: &str) -> Result<(u32, u32), String> {
+    refllab::bench::preset(s).ok_or_else(|| {
+        let names: Vec<&str> = refllab::bench::PRESETS.iter().map(|p| p.0).collect();
+        format!("unknown preset {s:?}; presets: {}", names.join(", "))
+    })
+}
+
+fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
+    move |source| Error::Io { path: path.display().to_string(), source }
+}
+
+fn report_err(e: report::ReportError) -> Error {
+    Error::Image(e.to_string())
+}
+
+pub fn run(a: ProfileArgs) -> Result<u8, Error> {
+    if let Some(paths) = &a.compare {
+        let load = |p: &PathBuf| report::load_json(p).map_err(|e| Error::Usage(format!("{}: {e}", p.display())));
+        let (x, y) = (load(&paths[0])?, load(&paths[1])?);
+        print!("{}", report::compare(&x, &y));
+        return Ok(0);
+    }
+    if let Some(path) = a.scene.as_deref().filter(|p| !p.exists()) {
+        return Err(Error::Usage(format!("scene file {} does not exist", path.display())));
+    }
+    let scene = refllab::load_scene(a.scene.as_deref())?;
+    let ctx = Context::new(&ContextOptions { validation: a.gpu.validate, device: a.gpu.device.clone() })?;
+    if a.suite {
+        let sizes = [(640, 360), (1280, 720), (2560, 1600)];
+        let result = refllab::bench::suite(&ctx, &scene, a.warmup, a.frames, &sizes)?;
+        print!("{}", report::print_suite(&result));
+        if let Some(p) = &a.json {
+            report::save_json(p, &result).map_err(report_err)?;
+        }
+        return Ok(0);
+    }
+    let (w, h) = a.size.or(a.preset).unwrap_or((1280, 720));
+    let mut settings = RenderSettings { width: w, height: h, msaa: a.msaa, ..RenderSettings::default() };
+    a.refl.apply(&mut settings)?;
+    let refllab::bench::Profiled { run, bake, pass } = refllab::bench::profile(&ctx, &scene, &settings, a.warmup, a.frames)?;
+    print!("{}", report::print_table(&run));
+    if let Some(b) = bake {
+        println!("probe bake (once, at load): faces {:?} ms, prefilter {:?} ms, {:.1} ms wall", b.faces_ms, b.prefilter_ms, b.wall_ms);
+    }
+    let est = refllab::profile::bandwidth::estimate_pass(&pass, w, h);
+    println!(
+        "{} pass, per frame: tiler {:.2} MiB ({:.1} MiB/s at 60 fps), immediate-mode {:.2} MiB ({:.1} MiB/s). {}",
+        pass.name,
+        est.tiler_mib_per_frame(),
+        est.tiler_mib_per_s(),
+        est.immediate_mib_per_frame(),
+        est.immediate_mib_per_s(),
+        BandwidthEstimate::label()
+    );
+    if let Some(p) = &a.json {
+        report::save_json(p, &run).map_err(report_err)?;
+    }
+    if let Some(p) = &a.csv {
+        report::write_atomic(p, report::to_csv(&run).as_bytes()).map_err(io(p))?;
+    }
+    if let Some(p) = &a.plot {
+        refllab::profile::plot::plot(&run, p, a.plot_size.0, a.plot_size.1).map_err(Error::Image)?;
+    }
+    Ok(0)
+}

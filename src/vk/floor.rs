@@ -1,0 +1,296 @@
+//! The benchmark floor: a render pass that draws one full-screen textured
+//! triangle into an RGBA8 target, with the same frames-in-flight loop and
+//! pass-boundary timestamps as the forward renderer. Its median frame time
+//! is the denominator of every suite ratio: it is what filling the screen
+//! once costs on this device, so "2× the floor" means the same thing on
+//! lavapipe and on a phone.
+
+use std::time::Instant;
+
+use ash::vk;
+use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+
+use super::context::Context;
+use super::error::{Check, GpuError};
+use super::frame::{self, FRAMES_IN_FLIGHT, FrameSlot};
+use super::mesh_pipelines::entry;
+use super::pass_util::begin_pass;
+use super::pipeline::{self, PipelineDesc, binding};
+use super::renderpass::create_render_pass;
+use super::resources::Image;
+use super::targets::{self, Targets};
+use super::upload::{TextureUpload, UploadBatch};
+use crate::passes::desc::{AttachmentDesc, Consumer, Format, LoadOp, RenderPassDesc, StoreOp, SubpassDesc};
+use crate::render::FrameStats;
+use crate::shaders;
+
+/// The floor's pass: one stored RGBA8 colour attachment, nothing loaded.
+pub fn floor_pass() -> RenderPassDesc {
+    RenderPassDesc {
+        name: "floor",
+        views: 1,
+        attachments: vec![AttachmentDesc {
+            name: "floor output",
+            format: Format::Rgba8Srgb,
+            samples: 1,
+            load: LoadOp::DontCare,
+            store: StoreOp::Store,
+            transient: false,
+            consumer: Consumer::Readback,
+        }],
+        subpasses: vec![SubpassDesc { name: "fill", colors: vec![0], resolves: vec![None], inputs: vec![], depth: None }],
+    }
+}
+
+/// Render `frames` floor frames at `width`×`height`; per-frame timings.
+pub fn run_floor(ctx: &Context, width: u32, height: u32, frames: u32) -> Result<Vec<FrameStats>, GpuError> {
+    let mut alloc = Allocator::new(&AllocatorCreateDesc {
+        instance: ctx.instance.clone(),
+        device: ctx.device.clone(),
+        physical_device: ctx.physical,
+        debug_settings: Default::default(),
+        buffer_device_address: false,
+        allocation_sizes: Default::default(),
+    })?;
+    let mut images: Vec<Image> = Vec::new();
+    let mut targets_made: Option<Targets> = None;
+    let mut slots: Vec<FrameSlot> = Vec::new();
+    let mut handles = Handles::default();
+    let result = run(ctx, &mut alloc, width, height, frames, &mut images, &mut targets_made, &mut slots, &mut handles);
+    // Teardown after every fence (waited in `run`, or nothing pending on failure).
+    // SAFETY: waiting on our own fences before destroying what they guard.
+    unsafe {
+        for s in &slots {
+            let _ = ctx.device.wait_for_fences(&[s.fence], true, u64::MAX);
+        }
+    }
+    frame::destroy_slots(ctx, slots);
+    handles.destroy(ctx);
+    if let Some(t) = targets_made {
+        targets::destroy_targets(ctx, &mut alloc, t);
+    }
+    for i in images {
+        super::resources::destroy_image(ctx, &mut alloc, i);
+    }
+    result
+}
+
+#[derive(Default)]
+struct Handles {
+    render_pass: Option<vk::RenderPass>,
+    set_layout: Option<vk::DescriptorSetLayout>,
+    layout: Option<vk::PipelineLayout>,
+    module: Option<vk::ShaderModule>,
+    pipeline: Option<vk::Pipeline>,
+    pool: Option<vk::DescriptorPool>,
+    sampler: Option<vk::Sampler>,
+    queries: Vec<vk::QueryPool>,
+}
+
+impl Handles {
+    fn destroy(self, ctx: &Context) {
+        let d = &ctx.device;
+        // SAFETY: nothing is pending (the caller waited every fence).
+        unsafe {
+            if let Some(p) = self.pipeline {
+                d.destroy_pipeline(p, None);
+            }
+            if let Some(l) = self.layout {
+                d.destroy_pipeline_layout(l, None);
+            }
+            if let Some(l) = self.set_layout {
+                d.destroy_descriptor_set_layout(l, None);
+            }
+            if let Some(m) = self.module {
+                d.destroy_shader_module(m, None);
+            }
+            if let Some(p) = self.pool {
+                d.destroy_descriptor_pool(p, None);
+            }
+            if let Some(s) = self.sampler {
+                d.destroy_sampler(s, None);
+            }
+            if let Some(r) = self.render_pass {
+                d.destroy_render_pass(r, None);
+            }
+            self.queries.into_iter().for_each(|q| d.destroy_query_pool(q, None));
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run(
+    ctx: &Context,
+    alloc: &mut Allocator,
+    width: u32,
+    height: u32,
+    frames: u32,
+    images: &mut Vec<Image>,
+    targets_made: &mut Option<Targets>,
+    slots: &mut Vec<FrameSlot>,
+    h: &mut Handles,
+) -> Result<Vec<FrameStats>, GpuError> {
+    let d = &ctx.device;
+    // A 512² checker texture with a full mip chain, as in the reference fill.
+    let texels: Vec<u8> = (0..512u32 * 512)
+        .flat_map(|i| if ((i % 512) / 32 + (i / 512) / 32) % 2 == 0 { [230, 220, 200, 255] } else { [40, 60, 90, 255] })
+        .collect();
+    let mut batch = UploadBatch::begin(ctx)?;
+    let made = batch.texture(
+        ctx,
+        alloc,
+        &TextureUpload {
+            name: "floor texture",
+            format: vk::Format::R8G8B8A8_SRGB,
+            width: 512,
+            height: 512,
+            rgba8: &texels,
+            mipmapped: true,
+        },
+    );
+    let finished = batch.finish(ctx, alloc);
+    images.push(made?);
+    finished?;
+    let desc = floor_pass();
+    let rp = create_render_pass(ctx, &desc)?;
+    h.render_pass = Some(rp);
+    let extent = vk::Extent2D { width, height };
+    *targets_made = Some(targets::create_targets(ctx, alloc, &desc, rp, extent)?);
+    let fb = targets_made.as_ref().map(|t| t.framebuffer).unwrap_or_default();
+    let frag = vk::ShaderStageFlags::FRAGMENT;
+    let set_layout = pipeline::set_layout(
+        ctx,
+        "floor set layout",
+        &[binding(0, vk::DescriptorType::SAMPLED_IMAGE, frag), binding(1, vk::DescriptorType::SAMPLER, frag)],
+    )?;
+    h.set_layout = Some(set_layout);
+    let layout = pipeline::pipeline_layout(ctx, "floor pipeline layout", &[set_layout], 0, frag)?;
+    h.layout = Some(layout);
+    let module = pipeline::shader_module(ctx, &shaders::FLOOR)?;
+    h.module = Some(module);
+    let pipe = pipeline::graphics_pipeline(
+        ctx,
+        &PipelineDesc {
+            name: "floor",
+            layout,
+            render_pass: rp,
+            subpass: 0,
+            vertex: (module, entry("vs_fullscreen")?),
+            fragment: (module, entry("fs_floor")?),
+            samples: 1,
+            mesh: None,
+        },
+    )?;
+    h.pipeline = Some(pipe);
+    let sizes = [
+        vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLED_IMAGE, descriptor_count: 1 },
+        vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLER, descriptor_count: 1 },
+    ];
+    // SAFETY: valid device.
+    let pool = unsafe { d.create_descriptor_pool(&vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes), None) }
+        .check("vkCreateDescriptorPool", || "floor".into())?;
+    h.pool = Some(pool);
+    let layouts = [set_layout];
+    // SAFETY: the pool holds exactly this set.
+    let set = unsafe { d.allocate_descriptor_sets(&vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts)) }
+        .check("vkAllocateDescriptorSets", || "floor".into())?[0];
+    let sampler = super::scene_gpu::linear_repeat_sampler(ctx)?;
+    h.sampler = Some(sampler);
+    let img = [vk::DescriptorImageInfo {
+        sampler: vk::Sampler::null(),
+        image_view: images[0].view,
+        image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+    }];
+    let smp = [vk::DescriptorImageInfo { sampler, image_view: vk::ImageView::null(), image_layout: vk::ImageLayout::UNDEFINED }];
+    let w = [
+        vk::WriteDescriptorSet::default().dst_set(set).dst_binding(0).descriptor_type(vk::DescriptorType::SAMPLED_IMAGE).image_info(&img),
+        vk::WriteDescriptorSet::default().dst_set(set).dst_binding(1).descriptor_type(vk::DescriptorType::SAMPLER).image_info(&smp),
+    ];
+    // SAFETY: the set is new and not in use.
+    unsafe { d.update_descriptor_sets(&w, &[]) };
+    *slots = frame::create_slots(ctx)?;
+    if ctx.timestamps {
+        for i in 0..FRAMES_IN_FLIGHT {
+            // SAFETY: valid device.
+            let q = unsafe {
+                d.create_query_pool(&vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2), None)
+            }
+            .check("vkCreateQueryPool", || format!("floor frame {i}"))?;
+            h.queries.push(q);
+        }
+    }
+    let period = f64::from(ctx.limits().timestamp_period) / 1e6;
+    let read = |q: vk::QueryPool| -> Result<f64, GpuError> {
+        let mut t = [0u64; 2];
+        // SAFETY: the slot's fence signalled, so both queries are written.
+        unsafe { d.get_query_pool_results(q, 0, &mut t, vk::QueryResultFlags::TYPE_64) }
+            .check("vkGetQueryPoolResults", || "floor".into())?;
+        Ok((t[1].wrapping_sub(t[0]) & ctx.timestamp_mask()) as f64 * period)
+    };
+    let mut stats: Vec<FrameStats> = Vec::with_capacity(frames as usize);
+    let mut last = Instant::now();
+    for f in 0..frames as usize {
+        let s = f % FRAMES_IN_FLIGHT;
+        let tw = Instant::now();
+        frame::begin_slot(ctx, &mut slots[s])?;
+        let waited = tw.elapsed().as_secs_f64() * 1e3;
+        if let (Some(done), Some(&q)) = (slots[s].submitted, h.queries.get(s)) {
+            let g = read(q)?;
+            if let Some(st) = stats.get_mut(done as usize) {
+                st.gpu_ms = Some(g);
+                st.passes = vec![("floor".into(), g)];
+            }
+        }
+        let tr = Instant::now();
+        let cmd = slots[s].cmd;
+        ctx.begin_label(cmd, "floor");
+        // SAFETY: cmd is recording; every handle lives until teardown after the last fence.
+        unsafe {
+            if let Some(&q) = h.queries.get(s) {
+                d.cmd_reset_query_pool(cmd, q, 0, 2);
+                d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, q, 0);
+            }
+            begin_pass(ctx, cmd, rp, fb, extent, &[]);
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipe);
+            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, layout, 0, &[set], &[]);
+            d.cmd_draw(cmd, 3, 1, 0, 0);
+            d.cmd_end_render_pass(cmd);
+            if let Some(&q) = h.queries.get(s) {
+                d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, q, 1);
+            }
+        }
+        ctx.end_label(cmd);
+        // SAFETY: recording ends here.
+        unsafe { d.end_command_buffer(cmd) }.check("vkEndCommandBuffer", || "floor".into())?;
+        let recorded = tr.elapsed().as_secs_f64() * 1e3;
+        let ts = Instant::now();
+        let cmds = [cmd];
+        // SAFETY: the command buffer is complete; the fence was reset by begin_slot.
+        unsafe { d.queue_submit(ctx.queue, &[vk::SubmitInfo::default().command_buffers(&cmds)], slots[s].fence) }
+            .check("vkQueueSubmit", || "floor".into())?;
+        slots[s].submitted = Some(f as u64);
+        let submitted = ts.elapsed().as_secs_f64() * 1e3;
+        let now = Instant::now();
+        stats.push(FrameStats {
+            cpu_record_ms: recorded,
+            cpu_submit_ms: submitted,
+            cpu_wait_ms: waited,
+            frame_ms: (now - last).as_secs_f64() * 1e3,
+            gpu_ms: None,
+            passes: Vec::new(),
+        });
+        last = now;
+    }
+    for (slot, q) in slots.iter().zip(h.queries.iter().map(Some).chain(std::iter::repeat(None))) {
+        // SAFETY: waiting on our own fences.
+        unsafe { d.wait_for_fences(&[slot.fence], true, u64::MAX) }.check("vkWaitForFences", || "floor".into())?;
+        if let (Some(done), Some(&q)) = (slot.submitted, q) {
+            let g = read(q)?;
+            if let Some(st) = stats.get_mut(done as usize) {
+                st.gpu_ms = Some(g);
+                st.passes = vec![("floor".into(), g)];
+            }
+        }
+    }
+    Ok(stats)
+}

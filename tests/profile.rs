@@ -1,0 +1,75 @@
+//! `refllab profile` on lavapipe: the files it writes, per-pass timestamps,
+//! pruning visible in the metadata, usage errors, and the suite's shape.
+
+mod common;
+use common::*;
+
+use refllab::profile::report;
+
+fn profile(args: &[&str], tag: &str) -> refllab::profile::ProfileRun {
+    let out = out_dir();
+    let json = out.join(format!("profile-{tag}.json"));
+    let _ = std::fs::remove_file(&json);
+    let o = run(refllab().args(["profile", "--size", "96x54", "--frames", "6", "--warmup", "2", "--json"]).arg(&json).args(args));
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    report::load_json(&json).expect("the JSON parses back")
+}
+
+#[test]
+fn every_frame_has_timestamped_passes_and_the_files_are_complete() {
+    let out = out_dir();
+    let (csv, png) = (out.join("profile.csv"), out.join("profile.png"));
+    let run = profile(&["--csv", csv.to_str().expect("utf-8"), "--plot", png.to_str().expect("utf-8"), "--plot-size", "640x240"], "full");
+    assert_eq!(run.frames.len(), 6);
+    assert_eq!(run.meta.warmup, 2);
+    for f in &run.frames {
+        assert!(!f.passes.is_empty(), "frame {} has no pass timings", f.index);
+        for p in &f.passes {
+            assert!(p.gpu_ms > 0.0 && p.gpu_ms.is_finite(), "frame {} pass {}: {}", f.index, p.name, p.gpu_ms);
+        }
+        assert!(f.gpu_total_ms.is_some_and(|t| t > 0.0));
+    }
+    // Frame indices are the measured frames, after the warm-up, in order.
+    assert!(run.frames.windows(2).all(|w| w[1].index == w[0].index + 1) && run.frames[0].index == 2);
+    let csv_text = std::fs::read_to_string(&csv).expect("csv");
+    assert_eq!(csv_text.lines().count(), 7, "a header and six rows");
+    let img = image::open(&png).expect("a valid PNG");
+    assert_eq!((img.width(), img.height()), (640, 240));
+}
+
+#[test]
+fn pruned_features_do_not_appear() {
+    let off = profile(&["--reflections", "off"], "off");
+    assert!(off.meta.features.iter().any(|f| f == "reflections:off"), "{:?}", off.meta.features);
+    assert!(!off.meta.features.iter().any(|f| f.starts_with("probes:")), "{:?}", off.meta.features);
+    let local = profile(&["--reflections", "local"], "local");
+    assert!(local.meta.features.iter().any(|f| f == "probes:1"), "{:?}", local.meta.features);
+    // The compare view reads both files back.
+    let out = out_dir();
+    let o = run(refllab().args(["profile", "--compare"]).arg(out.join("profile-off.json")).arg(out.join("profile-local.json")));
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("forward"), "{}", text(&o));
+}
+
+#[test]
+fn zero_frames_or_size_is_a_usage_error() {
+    for args in [&["profile", "--frames", "0"][..], &["profile", "--size", "0x0"], &["profile", "--preset", "nexus7"]] {
+        let o = run(refllab().args(args));
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"));
+    }
+}
+
+#[test]
+fn the_suite_measures_each_mode_against_the_floor() {
+    let ctx = refllab::vk::Context::new(&refllab::vk::ContextOptions::default()).expect("lavapipe");
+    let scene = refllab::load_scene(None).expect("room");
+    let s = refllab::bench::suite(&ctx, &scene, 1, 3, &[(64, 36)]).expect("suite");
+    assert_eq!(s.rows.len(), 3);
+    for r in &s.rows {
+        assert!(r.floor_ms > 0.0 && r.median_ms > 0.0 && r.ratio_to_floor.is_finite(), "{r:?}");
+        assert!(r.main_pass_ms.is_some(), "{r:?}");
+    }
+    assert!(s.bake_ms.is_some_and(|b| b > 0.0));
+    assert!(report::print_suite(&s).contains("64x36"));
+}

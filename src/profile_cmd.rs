@@ -87,6 +87,9 @@ pub fn run(a: ProfileArgs) -> Result<u8, Error> {
         }
         return Ok(0);
     }
+    if a.plot.is_some() && (a.plot_size.0 < 320 || a.plot_size.1 < 200 || a.plot_size.0 > 8192 || a.plot_size.1 > 8192) {
+        return Err(Error::Usage(format!("--plot-size {}x{} out of range (320x200 to 8192x8192)", a.plot_size.0, a.plot_size.1)));
+    }
     let (w, h) = a.size.or(a.preset).unwrap_or((1280, 720));
     let mut settings = RenderSettings { width: w, height: h, msaa: a.msaa, ..RenderSettings::default() };
     a.refl.apply(&mut settings)?;

@@ -39,6 +39,15 @@ struct Label {
     y: i32,
     text: String,
     rgb: [u8; 3],
+    /// Glyphs reaching past this x are left out (a title must not run into
+    /// the next panel).
+    clip: i32,
+}
+
+impl Label {
+    fn new(x: i32, y: i32, text: impl Into<String>) -> Self {
+        Label { x, y, text: text.into(), rgb: TEXT, clip: i32::MAX }
+    }
 }
 
 fn err<E: std::fmt::Display>(e: E) -> String {
@@ -71,9 +80,17 @@ fn ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, usize) {
 }
 
 /// Blit `text` with its top-left corner at (x, y), `scale` pixels per font pixel.
+/// An unclipped label that would leave the image is moved back into it
+/// first; a clipped one (a title) is cut instead.
 fn blit_text(buf: &mut [u8], w: u32, h: u32, l: &Label, scale: i32) {
     let fallback = font8x8::legacy::BASIC_LEGACY[usize::from(b'?')];
+    let advance = 8 * scale;
+    let x0 = if l.clip == i32::MAX { l.x.min(w as i32 - advance * l.text.chars().count() as i32).max(0) } else { l.x };
+    let clip = l.clip.min(w as i32);
     for (k, ch) in l.text.chars().enumerate() {
+        if x0 + (k as i32 + 1) * advance > clip {
+            break;
+        }
         let glyph = font8x8::legacy::BASIC_LEGACY.get(ch as usize).copied().unwrap_or(fallback);
         for (row, bits) in glyph.iter().enumerate() {
             for col in 0..8 {
@@ -82,7 +99,7 @@ fn blit_text(buf: &mut [u8], w: u32, h: u32, l: &Label, scale: i32) {
                 }
                 for dy in 0..scale {
                     for dx in 0..scale {
-                        let x = l.x + (k as i32 * 8 + col) * scale + dx;
+                        let x = x0 + (k as i32 * 8 + col) * scale + dx;
                         let y = l.y + row as i32 * scale + dy;
                         if (0..w as i32).contains(&x) && (0..h as i32).contains(&y) {
                             let i = (y as usize * w as usize + x as usize) * 3;
@@ -124,13 +141,23 @@ fn axes<DB: DrawingBackend>(
         chart.draw_series([PathElement::new(vec![(x0, y), (x1, y)], GRID)]).map_err(err)?;
         let (_, yy) = chart.backend_coord(&(x0, y));
         let text = format!("{y:.yd$}");
-        labels.push(Label { x: px.start - 4 - m.char_w * text.len() as i32, y: yy - m.line_h / 2, text, rgb: TEXT });
+        labels.push(Label::new(px.start - 4 - m.char_w * text.len() as i32, yy - m.line_h / 2, text));
     }
-    let (xt, xd) = ticks(x0, x1, ((px.end - px.start) / (10 * m.char_w)).max(2) as usize);
+    // As many x ticks as fit with two characters of space between labels.
+    let plot_w = px.end - px.start;
+    let mut target = (plot_w / (4 * m.char_w)).max(1) as usize;
+    let (xt, xd) = loop {
+        let (t, d) = ticks(x0, x1, target);
+        let widest = t.iter().map(|x| format!("{x:.d$}").len()).max().unwrap_or(1) as i32 + 2;
+        if target == 1 || t.len() as i32 * widest * m.char_w <= plot_w {
+            break (t, d);
+        }
+        target -= 1;
+    };
     for &x in &xt {
         let (xx, yy) = chart.backend_coord(&(x, 0.0));
         let text = format!("{x:.xd$}");
-        labels.push(Label { x: xx - m.char_w * text.len() as i32 / 2, y: yy + 4, text, rgb: TEXT });
+        labels.push(Label::new(xx - m.char_w * text.len() as i32 / 2, yy + 4, text));
     }
     chart.draw_series([PathElement::new(vec![(x0, y1), (x0, 0.0), (x1, 0.0)], BLACK)]).map_err(err)?;
     Ok((px.start, px.end, py.start, py.end))
@@ -138,8 +165,8 @@ fn axes<DB: DrawingBackend>(
 
 /// Render `run` as a `width`×`height` PNG at `path` (see the module docs).
 pub fn plot(run: &ProfileRun, path: &std::path::Path, width: u32, height: u32) -> Result<(), String> {
-    if !(320..=16384).contains(&width) || !(200..=16384).contains(&height) {
-        return Err(format!("plot: size {width}x{height} outside 320x200..16384x16384"));
+    if !(320..=8192).contains(&width) || !(200..=8192).contains(&height) {
+        return Err(format!("plot: size {width}x{height} outside 320x200..8192x8192"));
     }
     if run.frames.is_empty() {
         return Err("plot: no frames to plot".into());
@@ -197,7 +224,7 @@ fn draw(run: &ProfileRun, buf: &mut [u8], width: u32, height: u32) -> Result<Vec
         cursor += item_w;
     }
     rows.truncate(3);
-    let top = (rows.len() as i32 + 1) * m.line_h + 8;
+    let top = (rows.len() as i32 + 1).max(2) * m.line_h + 8;
     let (margin_left, margin_bottom) = (7 * m.char_w + 8, 2 * m.line_h + 8);
     let mut chart = ChartBuilder::on(&left)
         .margin_top(top)
@@ -212,20 +239,20 @@ fn draw(run: &ProfileRun, buf: &mut [u8], width: u32, height: u32) -> Result<Vec
         chart.draw_series(AreaSeries::new(pts, 0.0, PALETTE[j % PALETTE.len()].mix(0.85).filled())).map_err(err)?;
     }
     chart.draw_series(LineSeries::new(f.iter().map(|s| (s.index as f64, clean(s.frame_ms))), BLACK.stroke_width(1))).map_err(err)?;
-    let title = format!("frame time per frame (ms), passes stacked: {}x{} {}", run.meta.width, run.meta.height, run.meta.device);
-    labels.push(Label { x: pl, y: 4, text: title, rgb: TEXT });
+    let title = format!("frame time (ms) per frame, GPU passes stacked; {}x{}, {}", run.meta.width, run.meta.height, run.meta.device);
+    labels.push(Label { clip: split - 4, ..Label::new(pl, 4, title) });
     for (i, row) in rows.iter().enumerate() {
         let y = 4 + (i as i32 + 1) * m.line_h;
         for (dx, name, c) in row {
             let x = pl + dx;
             root.draw(&Rectangle::new([(x, y), (x + m.char_w - 2, y + m.char_w - 2)], c.filled())).map_err(err)?;
-            labels.push(Label { x: x + m.char_w + 4, y, text: name.clone(), rgb: TEXT });
+            labels.push(Label::new(x + m.char_w + 4, y, name.clone()));
         }
     }
-    labels.push(Label { x: (pl + pr) / 2 - 6 * m.char_w, y: pb + m.line_h + 6, text: "frame index".into(), rgb: TEXT });
+    labels.push(Label::new((pl + pr) / 2 - 6 * m.char_w, pb + m.line_h + 6, "frame index"));
 
     // Right: the frame-time distribution.
-    histogram(run, &right, m, &mut labels)?;
+    histogram(run, &right, m, top, &mut labels)?;
     root.present().map_err(err)?;
     Ok(labels)
 }
@@ -234,6 +261,7 @@ fn histogram<DB: DrawingBackend>(
     run: &ProfileRun,
     area: &DrawingArea<DB, Shift>,
     m: Metrics,
+    top: i32,
     labels: &mut Vec<Label>,
 ) -> Result<(), String> {
     let v: Vec<f64> = run.frames.iter().map(|f| clean(f.frame_ms)).collect();
@@ -251,7 +279,7 @@ fn histogram<DB: DrawingBackend>(
     let cmax = counts.iter().copied().max().unwrap_or(1) as f64;
     let y1 = (cmax * 1.15).max(1.0);
     let mut chart = ChartBuilder::on(area)
-        .margin_top(2 * m.line_h + 8)
+        .margin_top(top)
         .margin_left(5 * m.char_w + 8)
         .margin_bottom(2 * m.line_h + 8)
         .margin_right(16)
@@ -263,17 +291,20 @@ fn histogram<DB: DrawingBackend>(
         Rectangle::new([(a, 0.0), (a + wbin, c as f64)], PALETTE[0].mix(0.8).filled())
     });
     chart.draw_series(bars).map_err(err)?;
+    let rx = area.get_base_pixel().0 + 4;
+    let right_end = rx + area.dim_in_pixel().0 as i32;
+    let title = format!("frame_ms distribution, {} frames", v.len());
+    labels.push(Label { clip: right_end, ..Label::new(rx, 4, title) });
     let s = &run.summary.frame;
-    for (name, x, c) in [("median", s.median, RGBColor(220, 40, 40)), ("p99", s.p99, RGBColor(240, 140, 0))] {
-        chart.draw_series([PathElement::new(vec![(x, 0.0), (x, cmax * 1.05)], c.stroke_width(2))]).map_err(err)?;
-        let (xx, yy) = chart.backend_coord(&(x, cmax * 1.05));
-        let text = format!("{name} {x:.2}");
-        let y = if name == "p99" { yy - m.line_h } else { yy - 2 * m.line_h };
-        labels.push(Label { x: xx - m.char_w * text.len() as i32 / 2, y, text, rgb: [c.0, c.1, c.2] });
+    let mut x = rx;
+    for (name, v, c) in [("median", s.median, RGBColor(220, 40, 40)), ("p99", s.p99, RGBColor(240, 140, 0))] {
+        chart.draw_series([PathElement::new(vec![(v, 0.0), (v, y1)], c.stroke_width(2))]).map_err(err)?;
+        let text = format!("{name} {v:.3} ms");
+        let next = x + (text.len() as i32 + 2) * m.char_w;
+        labels.push(Label { rgb: [c.0, c.1, c.2], clip: right_end, ..Label::new(x, 4 + m.line_h, text) });
+        x = next;
     }
-    let rx = area.get_base_pixel().0;
-    labels.push(Label { x: rx + 4, y: 4, text: format!("frame_ms distribution, {} frames", v.len()), rgb: TEXT });
-    labels.push(Label { x: (pl + pr) / 2 - 5 * m.char_w, y: pb + m.line_h + 6, text: "frame ms".into(), rgb: TEXT });
+    labels.push(Label::new((pl + pr) / 2 - 4 * m.char_w, pb + m.line_h + 6, "frame ms"));
     Ok(())
 }
 
@@ -314,8 +345,10 @@ mod tests {
     #[test]
     fn round_ticks() {
         assert_eq!(ticks(0.0, 10.0, 5), (vec![0.0, 2.0, 4.0, 6.0, 8.0, 10.0], 0));
-        let (t, d) = ticks(0.0, 0.9, 4);
-        assert_eq!((t.len(), d), (5, 1));
+        // 0.9 / 4 = 0.225 rounds up to a step of 0.5.
+        assert_eq!(ticks(0.0, 0.9, 4), (vec![0.0, 0.5], 1));
+        let (t, d) = ticks(2.0, 2.3, 3);
+        assert_eq!(t.iter().map(|v| format!("{v:.d$}")).collect::<Vec<_>>(), ["2.0", "2.1", "2.2", "2.3"]);
         assert_eq!(ticks(3.0, 3.0, 4).0, vec![3.0]);
     }
 }

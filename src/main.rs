@@ -319,9 +319,6 @@ fn run(cli: Cli) -> Result<u8, Error> {
                 return Err(Error::Usage(format!("scene file {} does not exist", path.display())));
             }
             let loaded = refllab::load_scene(scene.as_deref())?;
-            for w in &loaded.warnings {
-                log::warn!("{}: {w}", loaded.source);
-            }
             let ctx = Context::new(&ContextOptions { validation: gpu.validate, device: gpu.device.clone() })?;
             let mut settings = RenderSettings {
                 width: size.0,

@@ -85,6 +85,9 @@ pub const MAX_BOX_COORDINATE: f32 = 1e18;
 /// largest extent on every axis.
 pub const FLAT_REL: f32 = 1e-3;
 
+/// The smallest extent a default probe box gets on any axis (world units).
+pub const MIN_EXTENT: f32 = 1e-6;
+
 /// One reflection probe: a capture position and its box, in world space.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Probe {
@@ -254,7 +257,9 @@ pub fn default_probe(static_bounds: Aabb) -> Probe {
     let largest = ext.max_element();
     let mag = b.min.abs().max(b.max.abs()).max_element();
     let ulps = 16.0 * f32::EPSILON * mag;
-    let floor = if largest > 0.0 { (FLAT_REL * largest).max(ulps) } else { ulps.max(1.0) };
+    // An absolute floor too: for denormal-sized geometry both relative terms
+    // underflow to 0 and the box would have no volume.
+    let floor = if largest > 0.0 { (FLAT_REL * largest).max(ulps).max(MIN_EXTENT) } else { ulps.max(1.0) };
     let half = ext.max(Vec3::splat(floor)) * 0.5;
     let (mut min, mut max) = (b.min, b.max);
     for i in 0..3 {

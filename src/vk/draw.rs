@@ -74,8 +74,6 @@ pub fn record_draws(ctx: &Context, cmd: vk::CommandBuffer, scene: &GpuScene, dra
     // pipeline in `t.pipelines`; all handles outlive the submission (their
     // owners destroy them only after the frame's fence, or via the deletion queue).
     unsafe {
-        d.cmd_bind_vertex_buffers(cmd, 0, &[scene.vertices.raw], &[0]);
-        d.cmd_bind_index_buffer(cmd, scene.indices.raw, 0, vk::IndexType::UINT32);
         let mut bound_pipeline = None;
         let mut bound_material = None;
         let mut bound_probe = None;
@@ -84,6 +82,10 @@ pub fn record_draws(ctx: &Context, cmd: vk::CommandBuffer, scene: &GpuScene, dra
             if bound_pipeline != Some(p) {
                 d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p);
                 if bound_pipeline.is_none() {
+                    // Geometry is bound with the first draw, so a pass that draws
+                    // nothing binds nothing (the tone-map pipeline has no vertex input).
+                    d.cmd_bind_vertex_buffers(cmd, 0, &[scene.vertices.raw], &[0]);
+                    d.cmd_bind_index_buffer(cmd, scene.indices.raw, 0, vk::IndexType::UINT32);
                     d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, t.layout, 0, &[t.frame_set], &[]);
                 }
                 bound_pipeline = Some(p);

@@ -293,21 +293,22 @@ fn locate_type_error(value: &serde_json::Value) -> Option<(String, String)> {
     if let Some(problem) = root.get("asset").and_then(fails::<json::Asset>) {
         return Some(("/asset".into(), problem));
     }
-    let arrays: [(&str, fn(&Value) -> Option<String>); 12] = [
-        ("accessors", fails::<json::Accessor>),
-        ("buffers", fails::<json::Buffer>),
-        ("bufferViews", fails::<json::buffer::View>),
-        ("cameras", fails::<json::Camera>),
-        ("images", fails::<json::Image>),
-        ("materials", fails::<json::Material>),
-        ("meshes", fails::<json::Mesh>),
-        ("nodes", fails::<json::Node>),
-        ("samplers", fails::<json::texture::Sampler>),
-        ("scenes", fails::<json::Scene>),
-        ("skins", fails::<json::Skin>),
-        ("textures", fails::<json::Texture>),
+    type Check = fn(&Value) -> Option<String>;
+    let arrays: [(&str, &str, Check); 12] = [
+        ("accessors", "accessor", fails::<json::Accessor>),
+        ("buffers", "buffer", fails::<json::Buffer>),
+        ("bufferViews", "bufferView", fails::<json::buffer::View>),
+        ("cameras", "camera", fails::<json::Camera>),
+        ("images", "image", fails::<json::Image>),
+        ("materials", "material", fails::<json::Material>),
+        ("meshes", "mesh", fails::<json::Mesh>),
+        ("nodes", "node", fails::<json::Node>),
+        ("samplers", "sampler", fails::<json::texture::Sampler>),
+        ("scenes", "scene", fails::<json::Scene>),
+        ("skins", "skin", fails::<json::Skin>),
+        ("textures", "texture", fails::<json::Texture>),
     ];
-    for (key, check) in arrays {
+    for (key, one, check) in arrays {
         match root.get(key) {
             None => {}
             Some(Value::Array(items)) => {
@@ -320,7 +321,7 @@ fn locate_type_error(value: &serde_json::Value) -> Option<(String, String)> {
                             at.push_str(&inner);
                         }
                     }
-                    return Some((at, format!("not a valid glTF {}: {problem}", key.trim_end_matches('s'))));
+                    return Some((at, format!("not a valid glTF {one}: {problem}")));
                 }
             }
             Some(other) => return Some((format!("/{key}"), format!("must be an array, found {other}"))),

@@ -106,6 +106,10 @@ impl<'c> ForwardRenderer<'c> {
             output_consumer: Consumer::Readback,
             hdr_readback: settings.hdr_readback,
         };
+        // With nothing to draw the HDR frame is the clear colour: no stored
+        // variant (it would store an attachment no pipeline touched).
+        let nothing_drawn = draw_list(scene, 0.0).is_empty();
+        let config = ForwardConfig { hdr_readback: config.hdr_readback && !nothing_drawn, ..config };
         let (desc, idx) = forward_pass(&ForwardConfig { hdr_readback: false, ..config });
         let readback_desc = config.hdr_readback.then(|| forward_pass(&config).0);
         let gpu_scene = GpuScene::upload(ctx, &mut alloc, scene)?;
@@ -125,7 +129,13 @@ impl<'c> ForwardRenderer<'c> {
             &[pipeline::binding(0, vk::DescriptorType::INPUT_ATTACHMENT, vk::ShaderStageFlags::FRAGMENT)],
         )?;
         // Reflections: bake the probe now, at load, and describe it to the shader.
+        // Pruning: a scene with no static geometry has nothing to bake, so no probe.
+        let nothing_static = draw_list(scene, 0.0).iter().all(|d| scene.instances[d.instance].is_dynamic());
+        if nothing_static && settings.reflections != ReflectionMode::Off {
+            log::info!("no static geometry to bake: reflections off");
+        }
         let probe = match settings.reflections {
+            _ if nothing_static => None,
             ReflectionMode::Off => None,
             mode => Some(ProbeResources::new(ctx, &mut alloc, &gpu_scene, scene, settings, mode)?),
         };
@@ -287,6 +297,14 @@ impl<'c> ForwardRenderer<'c> {
         self.probe.as_ref().and_then(|p| p.baked.first())
     }
 
+    /// Device memory the allocator holds: (allocated, reserved) bytes.
+    pub fn memory_report(&self) -> (u64, u64) {
+        self.alloc.as_ref().map_or((0, 0), |a| {
+            let r = a.generate_report();
+            (r.total_allocated_bytes, r.total_capacity_bytes)
+        })
+    }
+
     /// How many probes were baked (0 with reflections off).
     pub fn probe_count(&self) -> usize {
         self.probe.as_ref().map_or(0, |p| p.baked.len())
@@ -353,7 +371,12 @@ impl<'c> ForwardRenderer<'c> {
         self.alloc = Some(alloc);
         let (ldr_buf, hdr_buf, stats) = result?;
         let ldr = ldr_buf.mapped().map(|m| m[..(w * h * 4) as usize].to_vec()).unwrap_or_default();
-        let hdr = hdr_buf.as_ref().and_then(|b| b.mapped()).map(|m| crate::hdr::decode_hdr(m, self.config.hdr_format, (w * h) as usize));
+        let hdr = match hdr_buf.as_ref().and_then(|b| b.mapped()) {
+            Some(m) => Some(crate::hdr::decode_hdr(m, self.config.hdr_format, (w * h) as usize)),
+            // Asked for, but nothing was drawn: the frame is the clear colour.
+            None if self.settings.hdr_readback => Some(vec![[0.0; 3]; (w * h) as usize]),
+            None => None,
+        };
         let alloc = self.alloc.as_mut().ok_or_else(|| GpuError::Unsupported("allocator missing".into()))?;
         resources::destroy_buffer(self.ctx, alloc, ldr_buf);
         if let Some(b) = hdr_buf {

@@ -36,6 +36,14 @@ pub struct GpuArgs {
     pub validate: bool,
 }
 
+impl GpuArgs {
+    pub fn context_options(&self) -> ContextOptions {
+        // REFLLAB_MEMORY_LIMIT (bytes) is the out-of-memory tests' fault injection.
+        let memory_limit = std::env::var("REFLLAB_MEMORY_LIMIT").ok().and_then(|v| v.parse().ok());
+        ContextOptions { validation: self.validate, device: self.device.clone(), memory_limit }
+    }
+}
+
 #[derive(clap::Args, Clone)]
 pub struct ReflArgs {
     /// off: no probe, no bake, no reflection code; infinite: the uncorrected
@@ -285,7 +293,7 @@ fn run(cli: Cli) -> Result<u8, Error> {
                 return Err(Error::Usage("bake needs --reflections infinite or local".into()));
             }
             let loaded = refllab::load_scene(scene.as_deref())?;
-            let ctx = Context::new(&ContextOptions { validation: gpu.validate, device: gpu.device.clone() })?;
+            let ctx = Context::new(&gpu.context_options())?;
             let mut settings = RenderSettings { width: 16, height: 16, ..RenderSettings::default() };
             refl.apply(&mut settings)?;
             let mut renderer = refllab::vk::ForwardRenderer::new(&ctx, &loaded, &settings)?;
@@ -319,7 +327,7 @@ fn run(cli: Cli) -> Result<u8, Error> {
                 return Err(Error::Usage(format!("scene file {} does not exist", path.display())));
             }
             let loaded = refllab::load_scene(scene.as_deref())?;
-            let ctx = Context::new(&ContextOptions { validation: gpu.validate, device: gpu.device.clone() })?;
+            let ctx = Context::new(&gpu.context_options())?;
             let mut settings = RenderSettings {
                 width: size.0,
                 height: size.1,

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use refllab::Error;
 use refllab::profile::{BandwidthEstimate, report};
 use refllab::render::RenderSettings;
-use refllab::vk::{Context, ContextOptions};
+use refllab::vk::Context;
 
 #[derive(clap::Args)]
 pub struct ProfileArgs {
@@ -77,7 +77,7 @@ pub fn run(a: ProfileArgs) -> Result<u8, Error> {
         return Err(Error::Usage(format!("scene file {} does not exist", path.display())));
     }
     let scene = refllab::load_scene(a.scene.as_deref())?;
-    let ctx = Context::new(&ContextOptions { validation: a.gpu.validate, device: a.gpu.device.clone() })?;
+    let ctx = Context::new(&a.gpu.context_options())?;
     if a.suite {
         let sizes = [(640, 360), (1280, 720), (2560, 1600)];
         let result = refllab::bench::suite(&ctx, &scene, a.warmup, a.frames, &sizes)?;

@@ -126,3 +126,12 @@ fn device_can_be_chosen_by_index_or_name_and_a_wrong_one_lists_the_choices() {
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(String::from_utf8_lossy(&o.stderr).contains("[0] llvmpipe"), "{}", text(&o));
 }
+
+#[test]
+fn out_of_device_memory_exits_1_naming_what_was_being_allocated() {
+    let o = run(refllab().args(["render", "--size", "32x32", "--out"]).arg(out_dir().join("oom.png")).env("REFLLAB_MEMORY_LIMIT", "65536"));
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("out of device memory while allocating"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}

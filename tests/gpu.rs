@@ -91,3 +91,15 @@ fn hdr_readback_matches_the_tone_mapped_output() {
     assert!(lum(&hdr[hi]) > lum(&hdr[lo]));
     assert!(ldr(hi) > ldr(lo), "tone mapping must preserve order: {} vs {}", ldr(hi), ldr(lo));
 }
+
+#[test]
+fn running_out_of_device_memory_names_the_allocation() {
+    // Fault injection: a device with 256 KiB to give.
+    let ctx = Context::new(&ContextOptions { memory_limit: Some(256 << 10), ..ContextOptions::default() }).expect("lavapipe");
+    let scene = refllab::load_scene(None).expect("room");
+    let err = ForwardRenderer::new(&ctx, &scene, &settings(64, 36, 1)).err().expect("the room needs more than 256 KiB");
+    let msg = err.to_string();
+    assert!(matches!(err, refllab::vk::GpuError::OutOfMemory { .. }), "{msg}");
+    assert!(msg.starts_with("out of device memory while allocating "), "{msg}");
+    assert!(msg.len() > "out of device memory while allocating ".len() + 3, "the allocation must be named: {msg}");
+}

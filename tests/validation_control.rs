@@ -22,7 +22,7 @@ fn arm_lod_clamping_warning_fires_for_a_clamped_sampler() {
             "VK_VALIDATION_FEATURE_ENABLE_BEST_PRACTICES_EXT:VALIDATION_CHECK_ENABLE_VENDOR_SPECIFIC_ARM",
         );
     }
-    let ctx = Context::new(&ContextOptions { validation: true, device: None }).expect("context with validation");
+    let ctx = Context::new(&ContextOptions { validation: true, ..ContextOptions::default() }).expect("context with validation");
     assert!(ctx.debug_log().disallowed_warnings().is_empty(), "clean before the provocation: {:?}", ctx.debug_log().messages());
     ctx.provoke_lod_clamping_warning().expect("create the bad sampler");
     let warnings = ctx.debug_log().disallowed_warnings();

@@ -29,6 +29,10 @@ pub struct ContextOptions {
     pub validation: bool,
     /// `--device NAME|INDEX`.
     pub device: Option<String>,
+    /// Refuse device allocations beyond this many bytes in all, as if the
+    /// device had run out (the fault-injection hook of the out-of-memory
+    /// tests; the CLI reads it from `REFLLAB_MEMORY_LIMIT`).
+    pub memory_limit: Option<u64>,
 }
 
 /// A physical device as `refllab devices` shows it.
@@ -65,6 +69,9 @@ pub struct Context {
     pub(crate) multiview: bool,
     pub info: DeviceInfo,
     log: Arc<DebugLog>,
+    pub(crate) memory_limit: Option<u64>,
+    /// Bytes currently allocated through `resources` (for `memory_limit`).
+    pub(crate) allocated: std::sync::atomic::AtomicU64,
 }
 
 fn load_entry() -> Result<ash::Entry, GpuError> {
@@ -257,6 +264,8 @@ impl Context {
                     multiview,
                     info,
                     log,
+                    memory_limit: opts.memory_limit,
+                    allocated: std::sync::atomic::AtomicU64::new(0),
                 };
                 ctx.set_name(ctx.queue, "graphics queue");
                 Ok(ctx)

@@ -83,13 +83,16 @@ pub fn create_buffer(
     let raw = unsafe { ctx.device.create_buffer(&info, None) }.check("vkCreateBuffer", || name.into())?;
     // SAFETY: raw was just created on this device.
     let requirements = unsafe { ctx.device.get_buffer_memory_requirements(raw) };
-    let allocation = alloc
-        .allocate(&AllocationCreateDesc { name, requirements, location, linear: true, allocation_scheme: buffer_scheme(raw, usage) })
-        .map_err(|e| {
-            // SAFETY: the buffer has no memory bound and is not in use.
-            unsafe { ctx.device.destroy_buffer(raw, None) };
-            alloc_error(e, name, size)
-        })?;
+    let allocation = allocate(
+        ctx,
+        alloc,
+        &AllocationCreateDesc { name, requirements, location, linear: true, allocation_scheme: buffer_scheme(raw, usage) },
+    )
+    .map_err(|e| {
+        // SAFETY: the buffer has no memory bound and is not in use.
+        unsafe { ctx.device.destroy_buffer(raw, None) };
+        alloc_error(e, name, size)
+    })?;
     // SAFETY: the allocation satisfies the buffer's requirements and is unbound.
     unsafe { ctx.device.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) }.check("vkBindBufferMemory", || name.into())?;
     ctx.set_name(raw, name);
@@ -107,6 +110,25 @@ fn buffer_scheme(raw: vk::Buffer, usage: vk::BufferUsageFlags) -> AllocationSche
     } else {
         AllocationScheme::GpuAllocatorManaged
     }
+}
+
+/// Every allocation goes through here, so the optional memory limit (fault
+/// injection) sees them all.
+fn allocate(ctx: &Context, alloc: &mut Allocator, desc: &AllocationCreateDesc<'_>) -> Result<Allocation, gpu_allocator::AllocationError> {
+    use std::sync::atomic::Ordering;
+    if let Some(limit) = ctx.memory_limit {
+        if ctx.allocated.load(Ordering::Relaxed) + desc.requirements.size > limit {
+            return Err(gpu_allocator::AllocationError::OutOfMemory);
+        }
+    }
+    let a = alloc.allocate(desc)?;
+    ctx.allocated.fetch_add(a.size(), Ordering::Relaxed);
+    Ok(a)
+}
+
+fn free(ctx: &Context, alloc: &mut Allocator, a: Allocation) {
+    ctx.allocated.fetch_sub(a.size().min(ctx.allocated.load(std::sync::atomic::Ordering::Relaxed)), std::sync::atomic::Ordering::Relaxed);
+    let _ = alloc.free(a);
 }
 
 fn alloc_error(e: gpu_allocator::AllocationError, name: &str, size: u64) -> GpuError {
@@ -154,19 +176,22 @@ pub fn create_image(ctx: &Context, alloc: &mut Allocator, desc: &ImageDesc<'_>) 
                 );
             }
             let size = requirements.size;
-            let a = alloc
-                .allocate(&AllocationCreateDesc {
+            let a = allocate(
+                ctx,
+                alloc,
+                &AllocationCreateDesc {
                     name: desc.name,
                     requirements,
                     location: MemoryLocation::GpuOnly,
                     linear: false,
                     allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-                })
-                .map_err(|e| {
-                    // SAFETY: the image has no memory bound and is not in use.
-                    unsafe { ctx.device.destroy_image(raw, None) };
-                    alloc_error(e, desc.name, size)
-                })?;
+                },
+            )
+            .map_err(|e| {
+                // SAFETY: the image has no memory bound and is not in use.
+                unsafe { ctx.device.destroy_image(raw, None) };
+                alloc_error(e, desc.name, size)
+            })?;
             // SAFETY: the allocation satisfies the image's requirements.
             unsafe { ctx.device.bind_image_memory(raw, a.memory(), a.offset()) }.check("vkBindImageMemory", || desc.name.into())?;
             ImageMemory::Allocator(a)
@@ -218,19 +243,22 @@ pub fn create_cube(
     // SAFETY: raw was just created on this device.
     let requirements = unsafe { ctx.device.get_image_memory_requirements(raw) };
     let size_bytes = requirements.size;
-    let a = alloc
-        .allocate(&AllocationCreateDesc {
+    let a = allocate(
+        ctx,
+        alloc,
+        &AllocationCreateDesc {
             name,
             requirements,
             location: MemoryLocation::GpuOnly,
             linear: false,
             allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-        })
-        .map_err(|e| {
-            // SAFETY: the image has no memory bound and is not in use.
-            unsafe { ctx.device.destroy_image(raw, None) };
-            alloc_error(e, name, size_bytes)
-        })?;
+        },
+    )
+    .map_err(|e| {
+        // SAFETY: the image has no memory bound and is not in use.
+        unsafe { ctx.device.destroy_image(raw, None) };
+        alloc_error(e, name, size_bytes)
+    })?;
     // SAFETY: the allocation satisfies the image's requirements.
     unsafe { ctx.device.bind_image_memory(raw, a.memory(), a.offset()) }.check("vkBindImageMemory", || name.into())?;
     let mut img = Image { raw, view: vk::ImageView::null(), memory: Some(ImageMemory::Allocator(a)) };
@@ -277,7 +305,7 @@ pub fn destroy_buffer(ctx: &Context, alloc: &mut Allocator, mut b: Buffer) {
     // SAFETY: the caller guarantees no pending GPU use (see above).
     unsafe { ctx.device.destroy_buffer(b.raw, None) };
     if let Some(a) = b.allocation.take() {
-        let _ = alloc.free(a);
+        free(ctx, alloc, a);
     }
 }
 
@@ -289,9 +317,7 @@ pub fn destroy_image(ctx: &Context, alloc: &mut Allocator, mut i: Image) {
         ctx.device.destroy_image(i.raw, None);
     }
     match i.memory.take() {
-        Some(ImageMemory::Allocator(a)) => {
-            let _ = alloc.free(a);
-        }
+        Some(ImageMemory::Allocator(a)) => free(ctx, alloc, a),
         // SAFETY: the image bound to this memory was destroyed above.
         Some(ImageMemory::Lazy(m)) => unsafe { ctx.device.free_memory(m, None) },
         None => {}

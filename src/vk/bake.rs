@@ -28,6 +28,7 @@ use super::pipeline::{self, PipelineDesc, binding};
 use super::renderpass::create_render_pass;
 use super::resources::{self, Image, ImageDesc};
 use super::scene_gpu::GpuScene;
+use super::sync;
 use super::upload::UploadBatch;
 use crate::passes::bake::{FACE_NAMES, Prefilter, bake_pass, face_proj, face_view, filter_pass, gaussian_angles_deg, mip_count};
 use crate::passes::forward::{PipelineKey, ReflectionMode, draw_list};
@@ -375,24 +376,8 @@ fn record_and_run(
     }
     let batch = UploadBatch::begin(ctx)?;
     let cmd = batch.cmd;
-    let full = |base_mip, mip_count| vk::ImageSubresourceRange {
-        aspect_mask: vk::ImageAspectFlags::COLOR,
-        base_mip_level: base_mip,
-        level_count: mip_count,
-        base_array_layer: 0,
-        layer_count: 6,
-    };
-    let barrier = |image, range, old, new, src, dst| {
-        vk::ImageMemoryBarrier::default()
-            .image(image)
-            .subresource_range(range)
-            .old_layout(old)
-            .new_layout(new)
-            .src_access_mask(src)
-            .dst_access_mask(dst)
-            .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-            .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-    };
+    let full = |base_mip, mip_count| sync::color_range(base_mip, mip_count, 6);
+    let barrier = sync::image_barrier;
     let ts = ctx.timestamps;
     // SAFETY: cmd is recording (UploadBatch::begin); every object used is kept
     // alive in `sc` or the returned cube until the batch's fence is waited.

@@ -12,6 +12,7 @@ use super::bake::{BakeTimings, BakedProbe, CUBE_FORMAT};
 use super::context::Context;
 use super::error::GpuError;
 use super::resources;
+use super::sync;
 use super::upload::UploadBatch;
 use crate::passes::bake::CubeData;
 use crate::reflect::Probe;
@@ -24,24 +25,8 @@ pub fn read_cube(ctx: &Context, alloc: &mut Allocator, probe: &BakedProbe) -> Re
     let buf = resources::create_buffer(ctx, alloc, "probe readback", total, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu)?;
     let batch = UploadBatch::begin(ctx)?;
     let cmd = batch.cmd;
-    let range = vk::ImageSubresourceRange {
-        aspect_mask: vk::ImageAspectFlags::COLOR,
-        base_mip_level: 0,
-        level_count: mips,
-        base_array_layer: 0,
-        layer_count: 6,
-    };
-    let barrier = |old, new, src, dst| {
-        vk::ImageMemoryBarrier::default()
-            .image(probe.cube.raw)
-            .subresource_range(range)
-            .old_layout(old)
-            .new_layout(new)
-            .src_access_mask(src)
-            .dst_access_mask(dst)
-            .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-            .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-    };
+    let range = sync::color_range(0, mips, 6);
+    let barrier = |old, new, src, dst| sync::image_barrier(probe.cube.raw, range, old, new, src, dst);
     let d = &ctx.device;
     // SAFETY: cmd is recording; the cube is idle (its bake was waited) and is
     // returned to SHADER_READ_ONLY before the batch ends.
@@ -136,24 +121,8 @@ pub fn upload_cube(ctx: &Context, alloc: &mut Allocator, data: &CubeData, probe:
             return Err(e);
         }
     };
-    let range = vk::ImageSubresourceRange {
-        aspect_mask: vk::ImageAspectFlags::COLOR,
-        base_mip_level: 0,
-        level_count: data.mips,
-        base_array_layer: 0,
-        layer_count: 6,
-    };
-    let barrier = |old, new, src_access, dst_access| {
-        vk::ImageMemoryBarrier::default()
-            .image(cube.raw)
-            .subresource_range(range)
-            .old_layout(old)
-            .new_layout(new)
-            .src_access_mask(src_access)
-            .dst_access_mask(dst_access)
-            .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-            .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-    };
+    let range = sync::color_range(0, data.mips, 6);
+    let barrier = |old, new, src, dst| sync::image_barrier(cube.raw, range, old, new, src, dst);
     let mut offset = 0u64;
     let regions: Vec<vk::BufferImageCopy> = (0..data.mips)
         .map(|m| {

@@ -28,6 +28,7 @@ mod probes;
 mod renderpass;
 mod resources;
 mod scene_gpu;
+mod sync;
 mod targets;
 mod upload;
 

@@ -15,6 +15,7 @@ use gpu_allocator::vulkan::Allocator;
 use super::context::Context;
 use super::error::{Check, GpuError};
 use super::resources::{self, Buffer, Image, ImageDesc};
+use super::sync;
 
 /// One texture to upload: RGBA8 texels, top row first.
 #[derive(Clone, Copy)]
@@ -135,24 +136,8 @@ impl UploadBatch {
             },
         )?;
         let src = self.stage(ctx, alloc, name, rgba8)?;
-        let range = |base, count| vk::ImageSubresourceRange {
-            aspect_mask: vk::ImageAspectFlags::COLOR,
-            base_mip_level: base,
-            level_count: count,
-            base_array_layer: 0,
-            layer_count: 1,
-        };
-        let barrier = |r, old, new, src_access, dst_access| {
-            vk::ImageMemoryBarrier::default()
-                .image(img.raw)
-                .subresource_range(r)
-                .old_layout(old)
-                .new_layout(new)
-                .src_access_mask(src_access)
-                .dst_access_mask(dst_access)
-                .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-        };
+        let range = |base, count| sync::color_range(base, count, 1);
+        let barrier = |r, old, new, src, dst| sync::image_barrier(img.raw, r, old, new, src, dst);
         let d = &ctx.device;
         let cmd = self.cmd;
         // SAFETY: cmd is recording; the image and staging buffer are alive until

@@ -20,8 +20,8 @@
 //! `src/scene/gltf/corpus_tests.rs`; this one proves the whole path, GPU
 //! upload and validation included.
 //!
-//! Environment: `REFLLAB_GLTF_CORPUS` (the corpus folder; default the shared
-//! copy beside the checkout), `REFLLAB_CORPUS_JOBS` (parallel renders,
+//! Environment: `REFLLAB_GLTF_CORPUS` (the corpus folder; default the vendored
+//! copy in tests/data/gltf-validator), `REFLLAB_CORPUS_JOBS` (parallel renders,
 //! default the core count, 2 to 4), `REFLLAB_CORPUS_FILTER` (only assets whose path contains it),
 //! `REFLLAB_CORPUS_VERBOSE=1` (print every asset's outcome; use with
 //! `--nocapture`). A missing corpus fails the test: a silent pass would hide
@@ -36,7 +36,7 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-const DEFAULT_CORPUS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/conformance/gltf-validator");
+const DEFAULT_CORPUS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/gltf-validator");
 
 /// Longest one render may take before it counts as a hang and is killed.
 const TIMEOUT: Duration = Duration::from_secs(60);

@@ -62,9 +62,8 @@ fn seed_glbs() -> &'static [(String, Vec<u8>)] {
     static GLBS: OnceLock<Vec<(String, Vec<u8>)>> = OnceLock::new();
     GLBS.get_or_init(|| {
         let mut out: Vec<(String, Vec<u8>)> = seed_models().iter().map(|(n, v)| (format!("{n} as GLB"), to_glb(v))).collect();
-        let corpus = std::env::var("REFLLAB_GLTF_CORPUS")
-            .map(PathBuf::from)
-            .unwrap_or_else(|_| common::repo().join("../shared/conformance/gltf-validator"));
+        let corpus =
+            std::env::var("REFLLAB_GLTF_CORPUS").map(PathBuf::from).unwrap_or_else(|_| common::repo().join("tests/data/gltf-validator"));
         let mut glbs = Vec::new();
         find_glbs(&corpus, &mut glbs);
         glbs.sort();

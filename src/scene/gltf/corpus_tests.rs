@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 
 use super::{SUPPORTED_EXTENSIONS, load};
 
-/// The shared copy beside the checkout (CI lays `shared/` next to the clone).
-const DEFAULT_CORPUS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/conformance/gltf-validator");
+/// The vendored copy (tests/data/gltf-validator, Apache-2.0, see its SOURCES.md).
+const DEFAULT_CORPUS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/gltf-validator");
 
 /// Valid assets (per the validator) that the loader refuses on purpose:
 /// (path suffix, why). Each refusal must also name the pointer given here.

@@ -430,61 +430,7 @@ fn record_and_run(
                 )],
             );
         }
-        for m in 1..mips {
-            let (s, t) = ((size >> (m - 1)).max(1) as i32, (size >> m).max(1) as i32);
-            let layers = |mip_level| vk::ImageSubresourceLayers {
-                aspect_mask: vk::ImageAspectFlags::COLOR,
-                mip_level,
-                base_array_layer: 0,
-                layer_count: 6,
-            };
-            let region = vk::ImageBlit::default()
-                .src_subresource(layers(m - 1))
-                .src_offsets([vk::Offset3D::default(), vk::Offset3D { x: s, y: s, z: 1 }])
-                .dst_subresource(layers(m))
-                .dst_offsets([vk::Offset3D::default(), vk::Offset3D { x: t, y: t, z: 1 }]);
-            d.cmd_blit_image(
-                cmd,
-                raw_img,
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                raw_img,
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                &[region],
-                vk::Filter::LINEAR,
-            );
-            d.cmd_pipeline_barrier(
-                cmd,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::DependencyFlags::empty(),
-                &[],
-                &[],
-                &[barrier(
-                    raw_img,
-                    full(m, 1),
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                    vk::AccessFlags::TRANSFER_WRITE,
-                    vk::AccessFlags::TRANSFER_READ,
-                )],
-            );
-        }
-        d.cmd_pipeline_barrier(
-            cmd,
-            vk::PipelineStageFlags::TRANSFER,
-            vk::PipelineStageFlags::FRAGMENT_SHADER,
-            vk::DependencyFlags::empty(),
-            &[],
-            &[],
-            &[barrier(
-                raw_img,
-                full(0, mips),
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                vk::AccessFlags::TRANSFER_READ,
-                vk::AccessFlags::SHADER_READ,
-            )],
-        );
+        sync::record_mip_chain(d, cmd, raw_img, (size, size), mips, 6);
         ctx.end_label(cmd);
         ctx.end_label(cmd);
         if ts {

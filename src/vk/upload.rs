@@ -167,71 +167,23 @@ impl UploadBatch {
                 })
                 .image_extent(vk::Extent3D { width, height, depth: 1 });
             d.cmd_copy_buffer_to_image(cmd, src, img.raw, vk::ImageLayout::TRANSFER_DST_OPTIMAL, &[copy]);
-            let (mut w, mut h) = (width as i32, height as i32);
-            for level in 1..levels {
-                d.cmd_pipeline_barrier(
-                    cmd,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::DependencyFlags::empty(),
-                    &[],
-                    &[],
-                    &[barrier(
-                        range(level - 1, 1),
-                        vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                        vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                        vk::AccessFlags::TRANSFER_WRITE,
-                        vk::AccessFlags::TRANSFER_READ,
-                    )],
-                );
-                let (nw, nh) = ((w / 2).max(1), (h / 2).max(1));
-                let layers = |mip_level| vk::ImageSubresourceLayers {
-                    aspect_mask: vk::ImageAspectFlags::COLOR,
-                    mip_level,
-                    base_array_layer: 0,
-                    layer_count: 1,
-                };
-                let region = vk::ImageBlit::default()
-                    .src_subresource(layers(level - 1))
-                    .src_offsets([vk::Offset3D::default(), vk::Offset3D { x: w, y: h, z: 1 }])
-                    .dst_subresource(layers(level))
-                    .dst_offsets([vk::Offset3D::default(), vk::Offset3D { x: nw, y: nh, z: 1 }]);
-                d.cmd_blit_image(
-                    cmd,
-                    img.raw,
-                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                    img.raw,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    &[region],
-                    vk::Filter::LINEAR,
-                );
-                (w, h) = (nw, nh);
-            }
-            let mut to_read = vec![barrier(
-                range(levels - 1, 1),
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                vk::AccessFlags::TRANSFER_WRITE,
-                vk::AccessFlags::SHADER_READ,
-            )];
-            if levels > 1 {
-                to_read.push(barrier(
-                    range(0, levels - 1),
-                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                    vk::AccessFlags::TRANSFER_READ,
-                    vk::AccessFlags::SHADER_READ,
-                ));
-            }
+            // Level 0 becomes the chain's source; the helper leaves every level readable.
             d.cmd_pipeline_barrier(
                 cmd,
                 vk::PipelineStageFlags::TRANSFER,
-                vk::PipelineStageFlags::FRAGMENT_SHADER,
+                vk::PipelineStageFlags::TRANSFER,
                 vk::DependencyFlags::empty(),
                 &[],
                 &[],
-                &to_read,
+                &[barrier(
+                    range(0, 1),
+                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                    vk::AccessFlags::TRANSFER_WRITE,
+                    vk::AccessFlags::TRANSFER_READ,
+                )],
             );
+            sync::record_mip_chain(d, cmd, img.raw, (width, height), levels, 1);
         }
         Ok(img)
     }

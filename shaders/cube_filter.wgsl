@@ -9,7 +9,7 @@
 // point that aliases); for later mips the filtered mip above.
 //
 // fs_ggx: GGX importance sampling at one roughness (Karis, "Real Shading in
-// Unreal Engine 4"), N = GGX_SAMPLES Hammersley samples with N = V = R.
+// Unreal Engine 4"), `samples` Hammersley samples with N = V = R.
 // Each sample reads the raw bake at the LOD whose texel solid angle matches
 // the sample's (Křivánek & Colbert's filtered importance sampling), which
 // is what removes fireflies from bright small sources at low sample counts.
@@ -17,7 +17,6 @@
 #include "common/cube.wgsl"
 
 const PI: f32 = 3.14159265358979;
-const GGX_SAMPLES: u32 = 64u;
 const RINGS: u32 = 4u;
 const TAPS_PER_RING: u32 = 8u;
 
@@ -29,6 +28,10 @@ struct Immediates {
     source_lod: f32,
     // Face size in texels of the source's level 0.
     source_size: f32,
+    // ggx: samples per texel.
+    samples: u32,
+    // ggx: added to each sample's source LOD.
+    lod_bias: f32,
 }
 
 @group(0) @binding(0) var source: texture_cube<f32>;
@@ -108,8 +111,9 @@ fn fs_ggx(in: VsOut) -> @location(0) vec4<f32> {
     let max_lod = pc.source_lod - 1.0;
     var sum = vec4<f32>(0.0);
     var weight = 0.0;
-    for (var i = 0u; i < GGX_SAMPLES; i += 1u) {
-        let xi = vec2<f32>(f32(i) / f32(GGX_SAMPLES), radical_inverse(i));
+    let count = max(pc.samples, 1u);
+    for (var i = 0u; i < count; i += 1u) {
+        let xi = vec2<f32>(f32(i) / f32(count), radical_inverse(i));
         let phi = 2.0 * PI * xi.x;
         let cos_t = sqrt((1.0 - xi.y) / (1.0 + (a2 - 1.0) * xi.y));
         let sin_t = sqrt(max(1.0 - cos_t * cos_t, 0.0));
@@ -121,8 +125,8 @@ fn fs_ggx(in: VsOut) -> @location(0) vec4<f32> {
             let d_den = cos_t * cos_t * (a2 - 1.0) + 1.0;
             let d = a2 / (PI * d_den * d_den);
             let pdf = d * 0.25;
-            let omega_sample = 1.0 / (f32(GGX_SAMPLES) * pdf + 1e-6);
-            let lod = clamp(0.5 * log2(omega_sample / omega_texel) + 1.0, 0.0, max_lod);
+            let omega_sample = 1.0 / (f32(count) * pdf + 1e-6);
+            let lod = clamp(0.5 * log2(omega_sample / omega_texel) + pc.lod_bias, 0.0, max_lod);
             sum += n_l * textureSampleLevel(source, source_smp, l, lod);
             weight += n_l;
         }

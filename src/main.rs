@@ -8,6 +8,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod prefilter_cmd;
 mod profile_cmd;
 
 use refllab::Error;
@@ -56,6 +57,9 @@ pub struct ReflArgs {
     /// Mip-chain prefilter: gaussian (AMD CubeMapGen's settings from Arm's talk) or ggx.
     #[arg(long, value_enum, default_value_t = PrefilterArg::Gaussian)]
     prefilter: PrefilterArg,
+    /// GGX samples per texel (--prefilter ggx).
+    #[arg(long, default_value_t = refllab::passes::bake::DEFAULT_GGX_SAMPLES, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    ggx_samples: u32,
     /// Use a prefiltered cubemap made elsewhere instead of baking: a directory
     /// of face images (px nx py ny pz nz, or CubeMapGen's c00..c05) or a .ktx2 file.
     #[arg(long)]
@@ -66,9 +70,18 @@ pub struct ReflArgs {
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
-enum LayoutArg {
+pub enum LayoutArg {
     Vulkan,
     Cubemapgen,
+}
+
+impl From<LayoutArg> for refllab::cubemap::FaceLayout {
+    fn from(l: LayoutArg) -> Self {
+        match l {
+            LayoutArg::Vulkan => refllab::cubemap::FaceLayout::Vulkan,
+            LayoutArg::Cubemapgen => refllab::cubemap::FaceLayout::CubeMapGen,
+        }
+    }
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
@@ -79,7 +92,7 @@ enum Reflections {
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
-enum PrefilterArg {
+pub enum PrefilterArg {
     Gaussian,
     Ggx,
 }
@@ -90,10 +103,7 @@ impl ReflArgs {
             if !path.exists() {
                 return Err(Error::Usage(format!("cubemap {} does not exist", path.display())));
             }
-            let layout = match self.cubemap_layout {
-                LayoutArg::Vulkan => refllab::cubemap::FaceLayout::Vulkan,
-                LayoutArg::Cubemapgen => refllab::cubemap::FaceLayout::CubeMapGen,
-            };
+            let layout = self.cubemap_layout.into();
             s.cubemap = Some(std::sync::Arc::new(refllab::cubemap::load(path, layout)?));
         }
         s.reflections = match self.reflections {
@@ -104,7 +114,7 @@ impl ReflArgs {
         s.probe_size = self.probe_size;
         s.prefilter = match self.prefilter {
             PrefilterArg::Gaussian => Prefilter::Gaussian,
-            PrefilterArg::Ggx => Prefilter::Ggx,
+            PrefilterArg::Ggx => Prefilter::Ggx { samples: self.ggx_samples },
         };
         Ok(())
     }
@@ -163,6 +173,8 @@ enum Command {
     },
     /// Measure per-frame and per-pass cost (median, p95, p99, max, stutters), or run the benchmark suite.
     Profile(profile_cmd::ProfileArgs),
+    /// Prefilter level 0 of a cube made elsewhere with the bake's GPU chain; time it, write KTX2, and compare with a reference chain.
+    Prefilter(prefilter_cmd::PrefilterArgs),
     /// List Vulkan devices with their type, versions, memory types and timestampPeriod.
     Devices,
 }
@@ -236,6 +248,7 @@ fn main() -> ExitCode {
     let validate = match &cli.command {
         Command::Render { gpu, .. } | Command::Bake { gpu, .. } => gpu.validate,
         Command::Profile(p) => p.gpu.validate,
+        Command::Prefilter(p) => p.gpu.validate,
         Command::Devices => false,
     };
     if validate && std::env::var_os("VK_LAYER_ENABLES").is_none() {
@@ -267,6 +280,7 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<u8, Error> {
     match cli.command {
         Command::Profile(args) => profile_cmd::run(args),
+        Command::Prefilter(args) => prefilter_cmd::run(args),
         Command::Devices => {
             let devices = Context::list_devices()?;
             if devices.is_empty() {

@@ -50,6 +50,26 @@ pub fn write_exr(path: &Path, width: u32, height: u32, rgb: &[[f32; 3]]) -> Resu
     std::fs::rename(&tmp, path).map_err(io(path))
 }
 
+/// Write a panorama as Radiance `.hdr` (RGB; alpha dropped).
+pub fn write_hdr(path: &Path, p: &crate::cubemap::panorama::Panorama) -> Result<(), Error> {
+    ensure_parent(path)?;
+    let rgb: Vec<image::Rgb<f32>> = p.pixels.iter().map(|c| image::Rgb([c[0], c[1], c[2]])).collect();
+    let tmp = temp_path(path);
+    let file = std::fs::File::create(&tmp).map_err(io(&tmp))?;
+    image::codecs::hdr::HdrEncoder::new(std::io::BufWriter::new(file))
+        .encode(&rgb, p.width as usize, p.height as usize)
+        .map_err(|e| Error::Image(format!("{}: {e}", path.display())))?;
+    std::fs::rename(&tmp, path).map_err(io(path))
+}
+
+/// Write `bytes` to `path` atomically.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), Error> {
+    ensure_parent(path)?;
+    let tmp = temp_path(path);
+    std::fs::write(&tmp, bytes).map_err(io(&tmp))?;
+    std::fs::rename(&tmp, path).map_err(io(path))
+}
+
 /// Linear to sRGB-encoded 8-bit, clamped.
 fn srgb8(v: f32) -> u8 {
     let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
@@ -60,6 +80,9 @@ fn srgb8(v: f32) -> u8 {
 /// Write every face of every mip as `DIR/{face}_mip{m}.exr` (linear HDR,
 /// alpha = geometry coverage dropped) and `.png` (clamped, sRGB, with the
 /// coverage as alpha). Face names are Vulkan's layer order: px nx py ny pz nz.
+/// The whole cube also goes to `DIR/cube.ktx2` (RGBA16F, every mip), which
+/// `--cubemap` loads, and mip 0 to `DIR/panorama.hdr` (equirectangular,
+/// 4·size × 2·size), the only input the glTF-IBL-Sampler's CLI takes.
 pub fn write_cube(dir: &Path, cube: &crate::passes::bake::CubeData) -> Result<Vec<PathBuf>, Error> {
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let mut written = Vec::new();
@@ -77,6 +100,12 @@ pub fn write_cube(dir: &Path, cube: &crate::passes::bake::CubeData) -> Result<Ve
             written.extend([exr, png]);
         }
     }
+    let ktx2 = dir.join("cube.ktx2");
+    write_bytes(&ktx2, &crate::cubemap::ktx2::write(cube, crate::cubemap::ktx2::Ktx2Format::Rgba16f))?;
+    written.push(ktx2);
+    let pano = dir.join("panorama.hdr");
+    write_hdr(&pano, &crate::cubemap::panorama::Panorama::from_cube(cube, 0, 2 * cube.size))?;
+    written.push(pano);
     Ok(written)
 }
 

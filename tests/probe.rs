@@ -21,7 +21,7 @@ fn settings(prefilter: Prefilter) -> RenderSettings {
 fn faces_follow_vulkan_conventions_and_have_no_seams() {
     let ctx = ctx();
     let scene = refllab::load_scene(None).expect("room");
-    for prefilter in [Prefilter::Gaussian, Prefilter::Ggx] {
+    for prefilter in [Prefilter::Gaussian, Prefilter::GGX] {
         let mut r = ForwardRenderer::new(&ctx, &scene, &settings(prefilter)).expect("renderer");
         let cube = r.read_probe().expect("read").expect("a probe");
         assert_eq!((cube.size, cube.mips), (64, 7));

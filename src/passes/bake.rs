@@ -98,9 +98,20 @@ pub enum Prefilter {
     /// first mip 5°, ×2 per mip, each mip filtered from the one above.
     Gaussian,
     /// GGX importance sampling, one roughness per mip, reading lower mips of
-    /// the raw bake for distant samples (Karis' filtered importance sampling).
-    Ggx,
+    /// the raw bake for distant samples (Křivánek and Colbert's filtered
+    /// importance sampling), with `samples` Hammersley samples per texel.
+    Ggx { samples: u32 },
 }
+
+impl Prefilter {
+    /// GGX with the sample count the bake uses by default: with filtered
+    /// importance sampling, 64 samples are within a few percent of 1024
+    /// (see the README's comparison with the glTF-IBL-Sampler).
+    pub const GGX: Prefilter = Prefilter::Ggx { samples: DEFAULT_GGX_SAMPLES };
+}
+
+/// Default GGX sample count per texel.
+pub const DEFAULT_GGX_SAMPLES: u32 = 64;
 
 /// Gaussian filter angle in degrees applied to produce each mip.
 pub fn gaussian_angles_deg(mips: u32) -> Vec<f32> {

@@ -22,19 +22,18 @@ use gpu_allocator::vulkan::Allocator;
 use super::context::Context;
 use super::draw::{self, DrawTarget, FRAME_UBO_SIZE};
 use super::error::{Check, GpuError};
-use super::mesh_pipelines::{self, MeshTarget, MeshVariant, entry};
-use super::pass_util::{begin_pass, cube_sampler, framebuffer};
-use super::pipeline::{self, PipelineDesc, binding};
+use super::mesh_pipelines::{self, MeshTarget, MeshVariant};
+use super::pass_util::{begin_pass, framebuffer};
+use super::pipeline::{self, binding};
 use super::renderpass::create_render_pass;
 use super::resources::{self, Image, ImageDesc};
 use super::scene_gpu::GpuScene;
-use super::sync;
+use super::scratch::Scratch;
 use super::upload::UploadBatch;
-use crate::passes::bake::{FACE_NAMES, Prefilter, bake_pass, face_proj, face_view, filter_pass, gaussian_angles_deg, mip_count};
+use crate::passes::bake::{FACE_NAMES, Prefilter, bake_pass, face_proj, face_view, mip_count};
 use crate::passes::forward::{PipelineKey, ReflectionMode, draw_list};
 use crate::reflect::Probe;
 use crate::scene::Scene;
-use crate::shaders;
 
 pub const CUBE_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 
@@ -59,45 +58,6 @@ pub struct BakedProbe {
     pub mips: u32,
     pub probe: Probe,
     pub timings: BakeTimings,
-}
-
-/// Objects that live only while the bake records and runs.
-#[derive(Default)]
-struct Scratch {
-    views: Vec<vk::ImageView>,
-    framebuffers: Vec<vk::Framebuffer>,
-    pipelines: Vec<vk::Pipeline>,
-    modules: Vec<vk::ShaderModule>,
-    set_layouts: Vec<vk::DescriptorSetLayout>,
-    pipeline_layouts: Vec<vk::PipelineLayout>,
-    render_passes: Vec<vk::RenderPass>,
-    pools: Vec<vk::DescriptorPool>,
-    samplers: Vec<vk::Sampler>,
-    images: Vec<Image>,
-    buffers: Vec<resources::Buffer>,
-    queries: Vec<vk::QueryPool>,
-}
-
-impl Scratch {
-    fn destroy(self, ctx: &Context, alloc: &mut Allocator) {
-        // SAFETY: called after the bake's fence signalled (or after a failure
-        // left nothing pending), so none of these is in use.
-        unsafe {
-            let d = &ctx.device;
-            self.framebuffers.iter().for_each(|&f| d.destroy_framebuffer(f, None));
-            self.views.iter().for_each(|&v| d.destroy_image_view(v, None));
-            self.pipelines.iter().for_each(|&p| d.destroy_pipeline(p, None));
-            self.modules.iter().for_each(|&m| d.destroy_shader_module(m, None));
-            self.pipeline_layouts.iter().for_each(|&l| d.destroy_pipeline_layout(l, None));
-            self.set_layouts.iter().for_each(|&l| d.destroy_descriptor_set_layout(l, None));
-            self.render_passes.iter().for_each(|&r| d.destroy_render_pass(r, None));
-            self.pools.iter().for_each(|&p| d.destroy_descriptor_pool(p, None));
-            self.samplers.iter().for_each(|&s| d.destroy_sampler(s, None));
-            self.queries.iter().for_each(|&q| d.destroy_query_pool(q, None));
-        }
-        self.images.into_iter().for_each(|i| resources::destroy_image(ctx, alloc, i));
-        self.buffers.into_iter().for_each(|b| resources::destroy_buffer(ctx, alloc, b));
-    }
 }
 
 /// Bake `probe` from the static geometry of `scene`.
@@ -170,8 +130,6 @@ fn record_and_run(
     let multiview = ctx.multiview_bake();
     let bake_rp = create_render_pass(ctx, &bake_pass(if multiview { 6 } else { 1 }))?;
     sc.render_passes.push(bake_rp);
-    let filter_rp = create_render_pass(ctx, &filter_pass())?;
-    sc.render_passes.push(filter_rp);
 
     // View uniforms: one `Frame` per face (eye = capture, lights, that face's
     // matrix), then the six face matrices the multiview shader indexes by view.
@@ -205,7 +163,7 @@ fn record_and_run(
     let ubo_raw = ubo.raw;
     sc.buffers.push(ubo);
 
-    // Descriptor sets: the view set, then one source set per filter source.
+    // Descriptor sets: one view set per face.
     let vf = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
     let frame_layout = pipeline::set_layout(
         ctx,
@@ -213,32 +171,17 @@ fn record_and_run(
         &[binding(0, vk::DescriptorType::UNIFORM_BUFFER, vf), binding(1, vk::DescriptorType::UNIFORM_BUFFER, vk::ShaderStageFlags::VERTEX)],
     )?;
     sc.set_layouts.push(frame_layout);
-    let frag = vk::ShaderStageFlags::FRAGMENT;
-    let source_layout = pipeline::set_layout(
-        ctx,
-        "prefilter source layout",
-        &[binding(0, vk::DescriptorType::SAMPLED_IMAGE, frag), binding(1, vk::DescriptorType::SAMPLER, frag)],
-    )?;
-    sc.set_layouts.push(source_layout);
-    let n_sources = mips + 1;
-    let sizes = [
-        vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 12 },
-        vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLED_IMAGE, descriptor_count: n_sources },
-        vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLER, descriptor_count: n_sources },
-    ];
-    let pi = vk::DescriptorPoolCreateInfo::default().max_sets(6 + n_sources).pool_sizes(&sizes);
+    let sizes = [vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 12 }];
+    let pi = vk::DescriptorPoolCreateInfo::default().max_sets(6).pool_sizes(&sizes);
     // SAFETY: valid device.
     let pool = unsafe { d.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "probe bake".into())?;
     sc.pools.push(pool);
     ctx.set_name(pool, "probe bake descriptor pool");
-    let mut layouts = vec![frame_layout; 6];
-    layouts.extend(std::iter::repeat_n(source_layout, n_sources as usize));
+    let layouts = vec![frame_layout; 6];
     let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
     // SAFETY: the pool was sized for exactly these sets.
     let sets = unsafe { d.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "probe bake".into())?;
-    let sampler = cube_sampler(ctx, "prefilter source sampler")?;
-    sc.samplers.push(sampler);
-    for (face, &set) in sets.iter().enumerate().take(6) {
+    for (face, &set) in sets.iter().enumerate() {
         let frame = [vk::DescriptorBufferInfo { buffer: ubo_raw, offset: face as u64 * frame_stride, range: FRAME_UBO_SIZE }];
         let views = [vk::DescriptorBufferInfo { buffer: ubo_raw, offset: views_offset, range: views_size }];
         let w = [
@@ -256,40 +199,6 @@ fn record_and_run(
         // SAFETY: fresh set, not in use.
         unsafe { d.update_descriptor_sets(&w, &[]) };
         ctx.set_name(set, &format!("probe view set {}", FACE_NAMES[face]));
-    }
-    // Source set 0: the raw cube, every level; set 1 + m: the prefiltered mip m alone.
-    let mut source_views = vec![raw_cube_view];
-    for m in 0..mips {
-        let v = resources::create_view(
-            ctx,
-            &sc.images[0],
-            CUBE_FORMAT,
-            vk::ImageViewType::CUBE,
-            (m, 1),
-            (0, 6),
-            &format!("prefiltered mip {m} (source)"),
-        )?;
-        sc.views.push(v);
-        source_views.push(v);
-    }
-    for (i, v) in source_views.iter().enumerate() {
-        let img = [vk::DescriptorImageInfo {
-            sampler: vk::Sampler::null(),
-            image_view: *v,
-            image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-        }];
-        let smp = [vk::DescriptorImageInfo { sampler, image_view: vk::ImageView::null(), image_layout: vk::ImageLayout::UNDEFINED }];
-        let set = sets[6 + i];
-        let w = [
-            vk::WriteDescriptorSet::default()
-                .dst_set(set)
-                .dst_binding(0)
-                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
-                .image_info(&img),
-            vk::WriteDescriptorSet::default().dst_set(set).dst_binding(1).descriptor_type(vk::DescriptorType::SAMPLER).image_info(&smp),
-        ];
-        // SAFETY: fresh set, not in use.
-        unsafe { d.update_descriptor_sets(&w, &[]) };
     }
 
     // Pipelines: the scene's shading without reflections, mirrored (cube
@@ -313,29 +222,6 @@ fn record_and_run(
     let made = mesh_pipelines::create(ctx, draws.iter().map(|d| d.key), &target, &mut sc.modules, &mut pipelines);
     sc.pipelines.extend(pipelines.values().copied());
     made?;
-    let filter_pl = pipeline::pipeline_layout(ctx, "prefilter pipeline layout", &[source_layout], 16, frag)?;
-    sc.pipeline_layouts.push(filter_pl);
-    let fm = pipeline::shader_module(ctx, &shaders::CUBE_FILTER)?;
-    sc.modules.push(fm);
-    let fs = match settings.prefilter {
-        Prefilter::Gaussian => "fs_gaussian",
-        Prefilter::Ggx => "fs_ggx",
-    };
-    let filter_pipeline = pipeline::graphics_pipeline(
-        ctx,
-        &PipelineDesc {
-            name: &format!("prefilter {fs}"),
-            layout: filter_pl,
-            render_pass: filter_rp,
-            subpass: 0,
-            vertex: (fm, entry("vs_fullscreen")?),
-            fragment: (fm, entry(fs)?),
-            samples: 1,
-            mesh: None,
-        },
-    )?;
-    sc.pipelines.push(filter_pipeline);
-
     let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(3);
     // SAFETY: valid device.
     let queries = unsafe { d.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || "probe bake timestamps".into())?;
@@ -352,7 +238,7 @@ fn record_and_run(
         for (face, name) in FACE_NAMES.iter().enumerate() {
             let v = resources::create_view(
                 ctx,
-                &sc.images[1],
+                sc.images[1].raw,
                 CUBE_FORMAT,
                 vk::ImageViewType::TYPE_2D,
                 (0, 1),
@@ -376,8 +262,6 @@ fn record_and_run(
     }
     let batch = UploadBatch::begin(ctx)?;
     let cmd = batch.cmd;
-    let full = |base_mip, mip_count| sync::color_range(base_mip, mip_count, 6);
-    let barrier = sync::image_barrier;
     let ts = ctx.timestamps;
     // SAFETY: cmd is recording (UploadBatch::begin); every object used is kept
     // alive in `sc` or the returned cube until the batch's fence is waited.
@@ -391,7 +275,7 @@ fn record_and_run(
             // One multiview pass: view i renders layer i (face FACE_NAMES[i]).
             let v = resources::create_view(
                 ctx,
-                &sc.images[1],
+                sc.images[1].raw,
                 CUBE_FORMAT,
                 vk::ImageViewType::TYPE_2D_ARRAY,
                 (0, 1),
@@ -408,86 +292,21 @@ fn record_and_run(
             d.cmd_end_render_pass(cmd);
             ctx.end_label(cmd);
         }
-        // Box-filtered chain of the raw bake (read by the filters' LOD choice).
-        ctx.begin_label(cmd, "raw mip chain");
-        // Mip 0 is already TRANSFER_SRC (the bake pass's final layout, with
-        // its dependency to transfer); the rest start undefined.
-        if mips > 1 {
-            d.cmd_pipeline_barrier(
-                cmd,
-                vk::PipelineStageFlags::TOP_OF_PIPE,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::DependencyFlags::empty(),
-                &[],
-                &[],
-                &[barrier(
-                    raw_img,
-                    full(1, mips - 1),
-                    vk::ImageLayout::UNDEFINED,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    vk::AccessFlags::empty(),
-                    vk::AccessFlags::TRANSFER_WRITE,
-                )],
-            );
-        }
-        sync::record_mip_chain(d, cmd, raw_img, (size, size), mips, 6);
         ctx.end_label(cmd);
-        ctx.end_label(cmd);
-        if ts {
-            d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, queries, 1);
-        }
-
-        // Prefilter, mip by mip: each reads the raw chain or the mip above.
-        ctx.begin_label(cmd, "probe prefilter");
-        d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, filter_pipeline);
-        let angles = gaussian_angles_deg(mips);
-        let texel0 = std::f32::consts::FRAC_PI_2 / size as f32;
-        for m in 0..mips {
-            let extent_m = vk::Extent2D { width: (size >> m).max(1), height: (size >> m).max(1) };
-            let (set, param, source_lod) = match settings.prefilter {
-                Prefilter::Gaussian => {
-                    let angle = angles[m as usize].to_radians();
-                    if m == 0 {
-                        // Area-sample the raw chain at the ring spacing (4 rings).
-                        let lod = ((angle / 4.0) / texel0).log2().clamp(0.0, (mips - 1) as f32);
-                        (sets[6], angle, lod)
-                    } else {
-                        (sets[6 + m as usize], angle, 0.0)
-                    }
-                }
-                Prefilter::Ggx => (sets[6], crate::reflect::lod_to_roughness(m as f32, mips), mips as f32),
-            };
-            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, filter_pl, 0, &[set], &[]);
-            for face in 0..6u32 {
-                let v = resources::create_view(
-                    ctx,
-                    &sc.images[0],
-                    CUBE_FORMAT,
-                    vk::ImageViewType::TYPE_2D,
-                    (m, 1),
-                    (face, 1),
-                    &format!("prefiltered mip {m} face {}", FACE_NAMES[face as usize]),
-                )?;
-                sc.views.push(v);
-                let fb = framebuffer(ctx, filter_rp, &[v], extent_m, &format!("prefilter mip {m} face {}", FACE_NAMES[face as usize]))?;
-                sc.framebuffers.push(fb);
-                begin_pass(ctx, cmd, filter_rp, fb, extent_m, &[]);
-                let mut pc = [0u8; 16];
-                pc[0..4].copy_from_slice(&face.to_le_bytes());
-                pc[4..8].copy_from_slice(&param.to_le_bytes());
-                pc[8..12].copy_from_slice(&source_lod.to_le_bytes());
-                pc[12..16].copy_from_slice(&(size as f32).to_le_bytes());
-                d.cmd_push_constants(cmd, filter_pl, frag, 0, &pc);
-                d.cmd_draw(cmd, 3, 1, 0, 0);
-                d.cmd_end_render_pass(cmd);
-            }
-        }
-        ctx.end_label(cmd);
-        if ts {
-            d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, queries, 2);
-        }
     }
-    let _ = out_raw;
+    // Box-filtered chain of the raw bake (read by the filters' LOD choice).
+    // Mip 0 is already TRANSFER_SRC: the bake pass's final layout, with its
+    // dependency to transfer.
+    super::prefilter::record_raw_chain(ctx, cmd, raw_img, size, mips);
+    if ts {
+        // SAFETY: recording, outside a render pass.
+        unsafe { d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, queries, 1) };
+    }
+    super::prefilter::record(ctx, cmd, sc, raw_cube_view, out_raw, size, mips, settings.prefilter)?;
+    if ts {
+        // SAFETY: as above.
+        unsafe { d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, queries, 2) };
+    }
     batch.finish(ctx, alloc)?;
     let mut timings = BakeTimings { wall_ms: started.elapsed().as_secs_f64() * 1e3, ..Default::default() };
     if ts {
@@ -499,7 +318,8 @@ fn record_and_run(
         let mask = ctx.timestamp_mask();
         // Without multiview the faces ran in their own submissions: their time
         // is the CPU wall time of those (GPU-bound) submits.
-        timings.faces_ms = faces_wall_ms.or(Some((t[1].wrapping_sub(t[0]) & mask) as f64 * period));
+        let gpu_faces = (t[1].wrapping_sub(t[0]) & mask) as f64 * period;
+        timings.faces_ms = Some(faces_wall_ms.unwrap_or(0.0) + gpu_faces);
         timings.prefilter_ms = Some((t[2].wrapping_sub(t[1]) & mask) as f64 * period);
     }
     log::info!(

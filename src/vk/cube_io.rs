@@ -19,14 +19,19 @@ use crate::reflect::Probe;
 
 /// Copy every face of every mip of a baked cube to the host.
 pub fn read_cube(ctx: &Context, alloc: &mut Allocator, probe: &BakedProbe) -> Result<CubeData, GpuError> {
-    let (size, mips) = (probe.size, probe.mips);
+    read_image(ctx, alloc, probe.cube.raw, probe.size, probe.mips)
+}
+
+/// Copy every face of every mip of a `size`² RGBA16F cube in SHADER_READ_ONLY
+/// (left in that layout) to the host.
+pub(super) fn read_image(ctx: &Context, alloc: &mut Allocator, image: vk::Image, size: u32, mips: u32) -> Result<CubeData, GpuError> {
     let level_bytes = |m: u32| u64::from((size >> m).max(1)).pow(2) * 8 * 6;
     let total: u64 = (0..mips).map(level_bytes).sum();
     let buf = resources::create_buffer(ctx, alloc, "probe readback", total, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu)?;
     let batch = UploadBatch::begin(ctx)?;
     let cmd = batch.cmd;
     let range = sync::color_range(0, mips, 6);
-    let barrier = |old, new, src, dst| sync::image_barrier(probe.cube.raw, range, old, new, src, dst);
+    let barrier = |old, new, src, dst| sync::image_barrier(image, range, old, new, src, dst);
     let d = &ctx.device;
     // SAFETY: cmd is recording; the cube is idle (its bake was waited) and is
     // returned to SHADER_READ_ONLY before the batch ends.
@@ -62,7 +67,7 @@ pub fn read_cube(ctx: &Context, alloc: &mut Allocator, probe: &BakedProbe) -> Re
                 r
             })
             .collect();
-        d.cmd_copy_image_to_buffer(cmd, probe.cube.raw, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, buf.raw, &regions);
+        d.cmd_copy_image_to_buffer(cmd, image, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, buf.raw, &regions);
         d.cmd_pipeline_barrier(
             cmd,
             vk::PipelineStageFlags::TRANSFER,

@@ -8,7 +8,7 @@
 use std::time::Instant;
 
 use ash::vk;
-use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+use gpu_allocator::vulkan::Allocator;
 
 use super::context::Context;
 use super::error::{Check, GpuError};
@@ -44,14 +44,7 @@ pub fn floor_pass() -> RenderPassDesc {
 
 /// Render `frames` floor frames at `width`×`height`; per-frame timings.
 pub fn run_floor(ctx: &Context, width: u32, height: u32, frames: u32) -> Result<Vec<FrameStats>, GpuError> {
-    let mut alloc = Allocator::new(&AllocatorCreateDesc {
-        instance: ctx.instance.clone(),
-        device: ctx.device.clone(),
-        physical_device: ctx.physical,
-        debug_settings: Default::default(),
-        buffer_device_address: false,
-        allocation_sizes: Default::default(),
-    })?;
+    let mut alloc = super::resources::new_allocator(ctx)?;
     let mut images: Vec<Image> = Vec::new();
     let mut targets_made: Option<Targets> = None;
     let mut slots: Vec<FrameSlot> = Vec::new();

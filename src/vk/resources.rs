@@ -262,28 +262,40 @@ pub fn create_cube(
     // SAFETY: the allocation satisfies the image's requirements.
     unsafe { ctx.device.bind_image_memory(raw, a.memory(), a.offset()) }.check("vkBindImageMemory", || name.into())?;
     let mut img = Image { raw, view: vk::ImageView::null(), memory: Some(ImageMemory::Allocator(a)) };
-    img.view = create_view(ctx, &img, format, vk::ImageViewType::CUBE, (0, mips), (0, 6), &format!("{name} cube view"))?;
+    img.view = create_view(ctx, img.raw, format, vk::ImageViewType::CUBE, (0, mips), (0, 6), &format!("{name} cube view"))?;
     Ok(img)
+}
+
+/// The allocator every job creates for itself: no buffer device address
+/// (nothing uses it), default block sizes.
+pub fn new_allocator(ctx: &Context) -> Result<Allocator, GpuError> {
+    Ok(Allocator::new(&gpu_allocator::vulkan::AllocatorCreateDesc {
+        instance: ctx.instance.clone(),
+        device: ctx.device.clone(),
+        physical_device: ctx.physical,
+        debug_settings: Default::default(),
+        buffer_device_address: false,
+        allocation_sizes: Default::default(),
+    })?)
 }
 
 /// A view of `levels` (base, count) and `layers` (base, count) of a colour image.
 pub fn create_view(
     ctx: &Context,
-    img: &Image,
+    image: vk::Image,
     format: vk::Format,
     ty: vk::ImageViewType,
     levels: (u32, u32),
     layers: (u32, u32),
     name: &str,
 ) -> Result<vk::ImageView, GpuError> {
-    let info =
-        vk::ImageViewCreateInfo::default().image(img.raw).view_type(ty).format(format).subresource_range(vk::ImageSubresourceRange {
-            aspect_mask: vk::ImageAspectFlags::COLOR,
-            base_mip_level: levels.0,
-            level_count: levels.1,
-            base_array_layer: layers.0,
-            layer_count: layers.1,
-        });
+    let info = vk::ImageViewCreateInfo::default().image(image).view_type(ty).format(format).subresource_range(vk::ImageSubresourceRange {
+        aspect_mask: vk::ImageAspectFlags::COLOR,
+        base_mip_level: levels.0,
+        level_count: levels.1,
+        base_array_layer: layers.0,
+        layer_count: layers.1,
+    });
     // SAFETY: the range lies inside the image, which is bound to memory.
     let v = unsafe { ctx.device.create_image_view(&info, None) }.check("vkCreateImageView", || name.into())?;
     ctx.set_name(v, name);

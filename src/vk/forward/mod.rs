@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use ash::vk;
 use gpu_allocator::MemoryLocation;
-use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+use gpu_allocator::vulkan::Allocator;
 
 use crate::passes::desc::{Consumer, Format, RenderPassDesc};
 use crate::passes::forward::{ForwardAttachments, ForwardConfig, PipelineKey, ReflectionMode, draw_list, forward_pass};
@@ -78,14 +78,7 @@ pub struct ForwardRenderer<'c> {
 
 impl<'c> ForwardRenderer<'c> {
     pub fn new(ctx: &'c Context, scene: &Scene, settings: &RenderSettings) -> Result<Self, GpuError> {
-        let mut alloc = Allocator::new(&AllocatorCreateDesc {
-            instance: ctx.instance.clone(),
-            device: ctx.device.clone(),
-            physical_device: ctx.physical,
-            debug_settings: Default::default(),
-            buffer_device_address: false,
-            allocation_sizes: Default::default(),
-        })?;
+        let mut alloc = resources::new_allocator(ctx)?;
         let hdr_features = vk::FormatFeatureFlags::COLOR_ATTACHMENT | vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND;
         let candidates = match settings.hdr_format {
             // Lookup directions are signed and compared with the CPU twin: full floats.

@@ -12,10 +12,17 @@
 //!   the suffix for mips), stored upside down relative to Vulkan's faces;
 //! - a KTX2 cube (what the Khronos glTF-IBL-Sampler writes): six faces,
 //!   R16G16B16A16_SFLOAT, R32G32B32A32_SFLOAT or RGBA8 (UNORM/SRGB), no
-//!   supercompression.
+//!   supercompression;
+//! - a Radiance `.hdr` equirectangular panorama (what the glTF-IBL-Sampler
+//!   reads), resampled to a cube of face size height / 2, one level.
 //!
 //! Every face of a mip must be square and of the same size, and each mip
 //! half the one above; errors name the offending file.
+
+pub mod compare;
+pub mod ggx_exact;
+pub mod ktx2;
+pub mod panorama;
 
 use std::path::{Path, PathBuf};
 
@@ -42,15 +49,28 @@ pub fn load(path: &Path, layout: FaceLayout) -> Result<CubeData, Error> {
         load_dir(path, layout)
     } else if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("ktx2")) {
         let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.display().to_string(), source })?;
-        load_ktx2(&bytes).map_err(|e| bad(path, e))
+        ktx2::load(&bytes).map_err(|e| bad(path, e))
+    } else if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("hdr")) {
+        let p = read_panorama(path)?;
+        Ok(p.to_cube((p.height / 2).max(1)))
     } else {
-        Err(bad(path, "expected a directory of face images or a .ktx2 file"))
+        Err(bad(path, "expected a directory of face images, a .ktx2 cube or a .hdr panorama"))
     }
 }
 
 fn srgb_to_linear(v: u8) -> f32 {
     let c = f32::from(v) / 255.0;
     if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+}
+
+/// A Radiance `.hdr` panorama, which must be twice as wide as it is tall.
+pub fn read_panorama(path: &Path) -> Result<panorama::Panorama, Error> {
+    let img = image::open(path).map_err(|e| bad(path, e))?.to_rgba32f();
+    let (width, height) = img.dimensions();
+    if width != 2 * height || height < 2 {
+        return Err(bad(path, format!("an equirectangular panorama is twice as wide as tall, this one is {width}×{height}")));
+    }
+    Ok(panorama::Panorama { width, height, pixels: img.pixels().map(|p| p.0).collect() })
 }
 
 /// One face image as linear RGBA, rows top to bottom.
@@ -146,122 +166,9 @@ fn load_dir(dir: &Path, layout: FaceLayout) -> Result<CubeData, Error> {
     Ok(CubeData { size, mips, faces })
 }
 
-/// Decodes one texel's bytes to linear RGBA.
-type TexelDecoder = fn(&[u8]) -> [f32; 4];
-
-/// Parse a KTX2 cube (see the module docs for what is accepted).
-pub fn load_ktx2(bytes: &[u8]) -> Result<CubeData, String> {
-    let reader = ktx2::Reader::new(bytes).map_err(|e| format!("not a KTX2 file: {e:?}"))?;
-    let h = reader.header();
-    if h.face_count != 6 {
-        return Err(format!("not a cubemap ({} faces)", h.face_count));
-    }
-    if h.supercompression_scheme.is_some() {
-        return Err("supercompressed KTX2 is not supported".into());
-    }
-    if h.pixel_width != h.pixel_height || h.pixel_width == 0 {
-        return Err(format!("faces are {}×{}, not square", h.pixel_width, h.pixel_height));
-    }
-    let format = h.format.map(|f| f.value()).unwrap_or(0);
-    let (bpp, decode): (usize, TexelDecoder) = match format {
-        97 => (8, |c| {
-            let f = |i: usize| crate::hdr::half_to_f32(u16::from_le_bytes([c[i], c[i + 1]]));
-            [f(0), f(2), f(4), f(6)]
-        }),
-        109 => (16, |c| {
-            let f = |i: usize| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
-            [f(0), f(4), f(8), f(12)]
-        }),
-        37 => (4, |c| [f32::from(c[0]) / 255.0, f32::from(c[1]) / 255.0, f32::from(c[2]) / 255.0, f32::from(c[3]) / 255.0]),
-        43 => (4, |c| [srgb_to_linear(c[0]), srgb_to_linear(c[1]), srgb_to_linear(c[2]), f32::from(c[3]) / 255.0]),
-        other => return Err(format!("vkFormat {other} is not supported (RGBA16F, RGBA32F or RGBA8)")),
-    };
-    let size = h.pixel_width;
-    let mut faces = Vec::new();
-    let mut mips = 0;
-    for (m, level) in reader.levels().enumerate() {
-        let n = (size >> m).max(1) as usize;
-        let face_bytes = n * n * bpp;
-        if level.data.len() < face_bytes * 6 {
-            return Err(format!("mip {m} holds {} bytes, six {n}² faces need {}", level.data.len(), face_bytes * 6));
-        }
-        for f in 0..6 {
-            let d = &level.data[f * face_bytes..(f + 1) * face_bytes];
-            faces.push(d.chunks_exact(bpp).map(decode).collect());
-        }
-        mips += 1;
-    }
-    if mips == 0 {
-        return Err("no mip levels".into());
-    }
-    Ok(CubeData { size, mips, faces })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A minimal uncompressed RGBA32F KTX2 cube: header, level index, an
-    /// empty DFD (just its 4-byte total size), no KVD or SGD.
-    pub(crate) fn ktx2_bytes(size: u32, mips: u32, texel: impl Fn(u32, usize, u32, u32) -> [f32; 4]) -> Vec<u8> {
-        let dfd_offset = 80 + 24 * mips as usize;
-        let header_len = dfd_offset + 4;
-        let mut levels: Vec<Vec<u8>> = Vec::new();
-        for m in 0..mips {
-            let n = (size >> m).max(1);
-            let mut d = Vec::new();
-            for f in 0..6 {
-                for y in 0..n {
-                    for x in 0..n {
-                        for c in texel(m, f, x, y) {
-                            d.extend_from_slice(&c.to_le_bytes());
-                        }
-                    }
-                }
-            }
-            levels.push(d);
-        }
-        let mut out = vec![0xAB, 0x4B, 0x54, 0x58, 0x20, 0x32, 0x30, 0xBB, 0x0D, 0x0A, 0x1A, 0x0A];
-        for v in [109u32, 4, size, size, 0, 0, 6, mips, 0] {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-        // dfd offset/len, kvd offset/len (u32), sgd offset/len (u64).
-        out.extend_from_slice(&(dfd_offset as u32).to_le_bytes());
-        out.extend_from_slice(&4u32.to_le_bytes());
-        out.extend_from_slice(&[0u8; 4 * 2 + 8 * 2]);
-        let mut offset = header_len as u64;
-        let mut index = Vec::new();
-        for l in &levels {
-            index.extend_from_slice(&offset.to_le_bytes());
-            index.extend_from_slice(&(l.len() as u64).to_le_bytes());
-            index.extend_from_slice(&(l.len() as u64).to_le_bytes());
-            offset += l.len() as u64;
-        }
-        out.extend(index);
-        out.extend_from_slice(&4u32.to_le_bytes());
-        for l in levels {
-            out.extend(l);
-        }
-        out
-    }
-
-    #[test]
-    fn ktx2_cube_round_trips_every_face_and_mip() {
-        let bytes = ktx2_bytes(8, 4, |m, f, x, y| [m as f32, f as f32, x as f32, y as f32]);
-        let cube = load_ktx2(&bytes).expect("parse");
-        assert_eq!((cube.size, cube.mips, cube.faces.len()), (8, 4, 24));
-        // Mip 2 is 2×2: texel (x 1, y 1) is index 3.
-        assert_eq!(cube.face(2, 5)[3], [2.0, 5.0, 1.0, 1.0]);
-        assert_eq!(cube.face(0, 3).len(), 64);
-    }
-
-    #[test]
-    fn ktx2_refuses_what_it_cannot_read() {
-        assert!(load_ktx2(b"not ktx").is_err());
-        let mut bytes = ktx2_bytes(4, 1, |_, _, _, _| [0.0; 4]);
-        bytes.truncate(bytes.len() - 10);
-        assert!(load_ktx2(&bytes).is_err(), "truncated level data");
-    }
 
     #[test]
     fn a_directory_in_vulkan_or_cubemapgen_layout_loads_the_same_cube() {

@@ -1,6 +1,15 @@
 // Prefiltering of a probe's mip chain, one face of one mip per draw, as a
 // full-screen triangle in a render pass (colour attachment, no STORAGE).
 //
+// fs_resample: one bilinear tap of a single-level source per texel.
+// - Downsampling by 2 (the raw bake's box chain, each level from the one
+//   above): the tap at the centre of an output texel lands on the shared
+//   corner of the four input texels it covers, so it returns their
+//   average. A render pass per face and level instead of vkCmdBlitImage:
+//   tile-resident on Mali, and on lavapipe several times faster than its
+//   blits of a float cube.
+// - Upsampling by 2 (the Gaussian's mip 0, filtered at half resolution).
+//
 // fs_gaussian: AMD CubeMapGen's Gaussian filter. `angle` is the filter's
 // cone half-angle; weights fall as exp(-θ²/2σ²) with σ = angle / 2, over
 // rings of taps out to the cone's edge. The source is sampled at
@@ -61,25 +70,35 @@ fn tangent_frame(n: vec3<f32>) -> mat3x3<f32> {
 }
 
 @fragment
+fn fs_resample(in: VsOut) -> @location(0) vec4<f32> {
+    return textureSampleLevel(source, source_smp, cube_face_dir(pc.face, in.uv), 0.0);
+}
+
+@fragment
 fn fs_gaussian(in: VsOut) -> @location(0) vec4<f32> {
     let n = normalize(cube_face_dir(pc.face, in.uv));
     let frame = tangent_frame(n);
     let angle = max(pc.param, 1e-4);
     let sigma = angle * 0.5;
-    var sum = textureSampleLevel(source, source_smp, n, pc.source_lod);
-    var weight = 1.0;
+    // A polar quadrature of the cone: each tap weighs its Gaussian value
+    // times the solid angle it stands for, sin θ·Δθ·Δφ on a ring, the cap
+    // π(Δθ/2)² at the centre, and half a band on the last ring, where the
+    // cone cuts the Gaussian off.
+    let dtheta = angle / f32(RINGS);
+    let dphi = 2.0 * PI / f32(TAPS_PER_RING);
+    let cap = PI * 0.25 * dtheta * dtheta;
+    var sum = cap * textureSampleLevel(source, source_smp, n, pc.source_lod);
+    var weight = cap;
     for (var ring = 1u; ring <= RINGS; ring += 1u) {
-        let theta = angle * f32(ring) / f32(RINGS);
-        let w = exp(-(theta * theta) / (2.0 * sigma * sigma));
+        let theta = dtheta * f32(ring);
+        let band = select(1.0, 0.5, ring == RINGS);
+        let wk = exp(-(theta * theta) / (2.0 * sigma * sigma)) * sin(theta) * dtheta * dphi * band;
         // Rotate alternate rings by half a tap so taps do not line up.
         let offset = f32(ring & 1u) * 0.5;
         for (var k = 0u; k < TAPS_PER_RING; k += 1u) {
-            let phi = 2.0 * PI * (f32(k) + offset) / f32(TAPS_PER_RING);
+            let phi = dphi * (f32(k) + offset);
             let local = vec3<f32>(sin(theta) * cos(phi), sin(theta) * sin(phi), cos(theta));
-            let d = frame * local;
-            // sin θ: the ring's circumference grows with θ, so does its share.
-            let wk = w * sin(theta);
-            sum += wk * textureSampleLevel(source, source_smp, d, pc.source_lod);
+            sum += wk * textureSampleLevel(source, source_smp, frame * local, pc.source_lod);
             weight += wk;
         }
     }

@@ -9,7 +9,7 @@
 
 use crate::Error;
 use crate::passes::forward::ReflectionMode;
-use crate::profile::{FrameSample, PassTiming, ProfileMeta, ProfileRun, SuiteMeta, SuiteResult, SuiteRow};
+use crate::profile::{BakeFrame, FrameSample, PassTiming, ProfileMeta, ProfileRun, SuiteMeta, SuiteResult, SuiteRow};
 use crate::render::{FrameStats, RenderSettings};
 use crate::scene::Scene;
 use crate::vk::{BakeTimings, Context, ForwardRenderer};
@@ -136,6 +136,18 @@ pub fn suite(ctx: &Context, scene: &Scene, warmup: u32, frames: u32, sizes: &[(u
             });
         }
     }
+    // The bake's yardstick: a local-reflection frame with the bake's pixel count.
+    let probe_size = RenderSettings::default().probe_size;
+    let (w, h) = (3 * probe_size, 2 * probe_size);
+    let settings = RenderSettings { width: w, height: h, reflections: ReflectionMode::Local, ..RenderSettings::default() };
+    let Profiled { run, .. } = profile(ctx, scene, &settings, warmup, frames)?;
+    let main = run
+        .summary
+        .pass("forward")
+        .map(|p| p.median)
+        .or(run.summary.gpu_total.as_ref().map(|g| g.median))
+        .unwrap_or(run.summary.frame.median);
+    let bake_frame = Some(BakeFrame { probe_size, width: w, height: h, main_pass_ms: main });
     let meta = SuiteMeta {
         device: ctx.info.name.clone(),
         driver: format!("{} {}", ctx.info.driver_name, ctx.info.driver_version),
@@ -147,5 +159,5 @@ pub fn suite(ctx: &Context, scene: &Scene, warmup: u32, frames: u32, sizes: &[(u
         timestamp_period_ns: ctx.info.timestamp_period_ns,
         timestamps: ctx.info.timestamp_period_ns > 0.0,
     };
-    Ok(SuiteResult { meta, rows, bake_ms })
+    Ok(SuiteResult { meta, rows, bake_ms, bake_frame })
 }

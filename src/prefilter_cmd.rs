@@ -58,7 +58,7 @@ pub fn run(args: PrefilterArgs) -> Result<u8, Error> {
     let ctx = Context::new(&args.gpu.context_options())?;
     let (mut gpu_ms, mut wall_ms, mut chain) = (Vec::new(), Vec::new(), None);
     for _ in 0..args.runs {
-        let (out, t) = refllab::vk::prefilter_cube(&ctx, &source, filter)?;
+        let (out, t) = refllab::vk::prefilter_cube(&ctx, &source, &refllab::vk::PrefilterOptions::for_size(filter, source.size))?;
         gpu_ms.extend(t.gpu_ms);
         wall_ms.push(t.wall_ms);
         chain = Some(out);

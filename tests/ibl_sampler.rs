@@ -8,7 +8,7 @@ use std::process::Command;
 
 use refllab::cubemap::compare::compare;
 use refllab::passes::bake::{CubeData, Prefilter};
-use refllab::vk::{Context, ContextOptions, prefilter_cube};
+use refllab::vk::{Context, ContextOptions, PrefilterOptions, prefilter_cube};
 
 const PANORAMA: &str = "tests/data/ibl-sampler/room64.hdr";
 const PEER: &str = "tests/data/ibl-sampler/room64_ggx1024.ktx2";
@@ -24,7 +24,7 @@ fn the_peers_ktx2_matches_our_chain_of_the_same_panorama_face_for_face() {
     let source = load(PANORAMA);
     assert_eq!((source.size, source.mips), (64, 1));
     let ctx = Context::new(&ContextOptions::default()).expect("lavapipe: apt-get install mesa-vulkan-drivers");
-    let (ours, _) = prefilter_cube(&ctx, &source, Prefilter::GGX).expect("prefilter");
+    let (ours, _) = prefilter_cube(&ctx, &source, &PrefilterOptions::for_size(Prefilter::GGX, 64)).expect("prefilter");
     assert_eq!((ours.size, ours.mips), (64, 7));
     let errors = compare(&ours, &peer).expect("same size");
     for e in &errors {

@@ -89,10 +89,15 @@ fn worst_angle(scene: &Scene, w: u32, h: u32) -> (f32, f32, usize) {
     let hdr = out.hdr_rgb.expect("directions");
     // The reference ray is reconstructed in f64: an f32 inverse of a matrix
     // holding 1e5 translations is itself off by more than what is measured.
-    let inv = scene.camera.view_proj(w as f32 / h as f32).as_dmat4().inverse();
+    let inv = (scene.camera.proj_matrix(w as f32 / h as f32).as_dmat4() * scene.camera.view.as_dmat4()).inverse();
     let eye = scene.camera.view.as_dmat4().inverse().w_axis.xyz();
     let p0 = scene.meshes[0].bounds.center();
     let probe = &scene.probes[0];
+    // The twin runs on positions relative to the shading origin, as the
+    // shader does: f32 world positions at 1e5 could not even hold the
+    // reference point to better than 8 mm.
+    let origin = scene.shading_origin().as_dvec3();
+    let rel = |v: Vec3| (v.as_dvec3() - origin).as_vec3();
     let (mut worst, mut covered, mut all) = (0f32, 0, Vec::new());
     for y in 0..h {
         for x in 0..w {
@@ -105,9 +110,9 @@ fn worst_angle(scene: &Scene, w: u32, h: u32) -> (f32, f32, usize) {
             let far = inv * ndc.extend(1.0);
             let dir = (far.xyz() / far.w - eye).normalize();
             let t = (f64::from(p0.y) - eye.y) / dir.y;
-            let p = (eye + dir * t).as_vec3();
+            let p = (eye + dir * t - origin).as_vec3();
             let r = (dir - 2.0 * dir.dot(DVec3::Y) * DVec3::Y).as_vec3();
-            let cpu = box_project(p, r, probe.bounds.min, probe.bounds.max, probe.capture);
+            let cpu = box_project(p, r, rel(probe.bounds.min), rel(probe.bounds.max), rel(probe.capture));
             let angle = gpu.normalize().dot(cpu.normalize()).clamp(-1.0, 1.0).acos();
             worst = worst.max(angle);
             all.push(angle);
@@ -149,17 +154,17 @@ fn stiff_boxes_stay_finite_and_close_to_the_twin() {
             3e-3,
             1e-3,
         ),
-        // Translated 1e5 from the origin. The shader's f32 world positions and
-        // view vector carry ~8e-3 of rounding there (measured: worst 0.061 rad,
-        // median 0.026 rad): finite, but not precise. Camera-relative shading
-        // would remove it; it is not done yet, and these bounds record today's error.
+        // Translated 1e5 from the origin. Positions reach the GPU relative to
+        // the scene's shading origin, so this is as precise as at the origin
+        // (measured: worst 6.9e-4 rad, median 0; with world-space f32
+        // positions it was worst 2.2e-2 rad, median 4.4e-3).
         (
             "far from the origin",
             Vec3::new(1e5, 0.0, -1e5),
             Aabb { min: Vec3::new(1e5 - 5.0, 0.0, -1e5 - 6.0), max: Vec3::new(1e5 + 5.0, 3.5, -1e5 + 6.0) },
             Vec3::new(1e5, 1.75, -1e5),
-            0.1,
-            4e-2,
+            3e-3,
+            1e-3,
         ),
     ];
     for (name, offset, bounds, capture, tol, median_tol) in cases {
@@ -168,4 +173,79 @@ fn stiff_boxes_stay_finite_and_close_to_the_twin() {
         assert!(covered > 0, "{name}: nothing drawn");
         assert!(worst < tol && median < median_tol, "{name}: worst {worst} rad, median {median} rad");
     }
+}
+
+/// The Gaussian's mip 0 is filtered at half resolution and upsampled where
+/// its σ spans enough texels (256²): the chain must match the one filtered
+/// at full size, while a real filter change (GGX) would not.
+#[test]
+fn gaussian_mip0_at_half_resolution_matches_full_resolution() {
+    use refllab::cubemap::compare::compare;
+    use refllab::vk::{PrefilterOptions, gaussian_half_res, prefilter_cube};
+    assert!(gaussian_half_res(256) && !gaussian_half_res(128));
+    let pano = refllab::cubemap::read_panorama(std::path::Path::new("tests/data/ibl-sampler/room64.hdr")).expect("panorama");
+    let source = pano.to_cube(256);
+    let ctx = ctx();
+    let run = |half| {
+        prefilter_cube(&ctx, &source, &PrefilterOptions { filter: Prefilter::Gaussian, gaussian_half_res: half }).expect("prefilter").0
+    };
+    let (half, full) = (run(true), run(false));
+    let errors = compare(&half, &full).expect("same size");
+    for e in &errors {
+        eprintln!("mip {}: rel RMSE {:.5}, rel max {:.4}", e.mip, e.rel_rmse, e.rel_max);
+    }
+    assert!(errors.iter().all(|e| e.rel_rmse < 0.005), "{errors:?}");
+    // The largest differences sit on sharp features of the source (the
+    // light's reflection), and bright ones are many times the mean, so bound
+    // them against the local value (floored at 0.2, where this room's values
+    // are about 0.3 on average).
+    let worst_local = (0..6)
+        .flat_map(|f| half.face(0, f).iter().zip(full.face(0, f)))
+        .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs() / b[c].abs().max(0.2)))
+        .fold(0.0f32, f32::max);
+    eprintln!("mip 0: worst difference relative to the texel {worst_local:.4}");
+    assert!(worst_local < 0.1, "{worst_local}");
+    let ggx = prefilter_cube(&ctx, &source, &PrefilterOptions::for_size(Prefilter::GGX, 256)).expect("ggx").0;
+    let control = compare(&ggx, &full).expect("same size");
+    assert!(control[1].rel_rmse > 10.0 * errors[1].rel_rmse.max(1e-3), "{control:?}");
+}
+
+/// The whole room moved 1e5 units from the world origin renders like the
+/// room at the origin: the stiff case end to end (geometry, lights, camera,
+/// the default probe's bake and its box projection).
+#[test]
+fn the_room_far_from_the_origin_renders_like_the_room_at_it() {
+    use refllab::scene::LightKind;
+    let ctx = ctx();
+    let near = refllab::load_scene(None).expect("room");
+    let offset = Vec3::new(1e5, -3e4, 1e5);
+    let mut far = near.clone();
+    for i in &mut far.instances {
+        i.world = Mat4::from_translation(offset) * i.world;
+    }
+    for l in &mut far.lights {
+        if let LightKind::Point { position, .. } = &mut l.kind {
+            *position += offset;
+        }
+    }
+    far.camera.view = (near.camera.view.as_dmat4() * glam::DMat4::from_translation(-offset.as_dvec3())).as_mat4();
+    assert!(far.probes.is_empty(), "the room's probe is the default one, placed from the bounds");
+    let settings = RenderSettings { width: 160, height: 90, probe_size: 64, hdr_readback: true, ..RenderSettings::default() };
+    let render = |scene: &Scene| {
+        let mut r = ForwardRenderer::new(&ctx, scene, &settings).expect("renderer");
+        r.render(scene).expect("render")
+    };
+    let (a, b) = (render(&near), render(&far));
+    assert_eq!(b.non_finite_count(), Some(0));
+    let diff: u64 = a.ldr_rgba8.iter().zip(&b.ldr_rgba8).map(|(x, y)| u64::from(x.abs_diff(*y))).sum();
+    let mean = diff as f64 / a.ldr_rgba8.len() as f64;
+    let worst = a.ldr_rgba8.iter().zip(&b.ldr_rgba8).map(|(x, y)| x.abs_diff(*y)).max().unwrap_or(0);
+    // Silhouette pixels may flip between two surfaces (a 1e5 translation
+    // rounds vertex positions by up to ulp(1e5) before they become relative):
+    // count the pixels that differ visibly.
+    let pixels =
+        a.ldr_rgba8.chunks(4).zip(b.ldr_rgba8.chunks(4)).filter(|(x, y)| x.iter().zip(y.iter()).any(|(p, q)| p.abs_diff(*q) > 8)).count();
+    let share = pixels as f64 / (160.0 * 90.0);
+    eprintln!("room at 1e5: mean |Δ| {mean:.4} (8-bit), worst {worst}, {pixels} pixels ({:.2}%) off by more than 8", share * 100.0);
+    assert!(mean < 0.5 && share < 0.01, "mean |Δ| {mean}, {pixels} pixels off");
 }

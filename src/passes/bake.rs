@@ -137,8 +137,8 @@ pub fn bake_pass(views: u32) -> RenderPassDesc {
                 load: LoadOp::Clear,
                 store: StoreOp::Store,
                 transient: false,
-                // Blitted into the raw chain next.
-                consumer: Consumer::Readback,
+                // Sampled next: by the first downsample pass of the raw chain.
+                consumer: Consumer::Sampled,
             },
             AttachmentDesc {
                 name: "probe depth",

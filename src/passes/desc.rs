@@ -72,7 +72,7 @@ pub enum StoreOp {
 pub enum Consumer {
     None,
     /// Read by a transfer: copied to the host (headless output, `--hdr-out`,
-    /// NaN checks) or blitted (a probe face into its mip chain).
+    /// NaN checks).
     Readback,
     /// Presented to a swapchain.
     Present,

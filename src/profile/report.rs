@@ -244,6 +244,20 @@ pub struct SuiteResult {
     pub rows: Vec<SuiteRow>,
     /// Probe bake time (GPU if timed, else CPU wall time), done once at load.
     pub bake_ms: Option<f64>,
+    /// The bake's yardstick: the main pass of a local-reflection frame with
+    /// the bake's pixel count (3s × 2s = six s² faces for a probe of size s).
+    #[serde(default)]
+    pub bake_frame: Option<BakeFrame>,
+}
+
+/// One main-pass frame at the bake's pixel count.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BakeFrame {
+    pub probe_size: u32,
+    pub width: u32,
+    pub height: u32,
+    /// Median GPU time of the main pass (else of the frame).
+    pub main_pass_ms: f64,
 }
 
 fn on_off(d: Option<bool>) -> &'static str {
@@ -317,6 +331,17 @@ pub fn print_suite(s: &SuiteResult) -> String {
     }
     if let Some(bake) = s.bake_ms {
         let _ = write!(out, "bake: {bake:.3} ms");
+        if let Some(f) = s.bake_frame.as_ref().filter(|f| f.main_pass_ms > 0.0) {
+            let _ = write!(
+                out,
+                " = {:.2} main-pass frames at the same pixel count ({}x{} = 6 x {}², main pass {:.3} ms)",
+                bake / f.main_pass_ms,
+                f.width,
+                f.height,
+                f.probe_size,
+                f.main_pass_ms
+            );
+        }
         let mut sizes: Vec<(u32, u32)> = Vec::new();
         for r in s.rows.iter().filter(|r| r.reflections == "local" && r.dynamic != Some(true)) {
             if !sizes.contains(&(r.width, r.height)) && r.median_ms > 0.0 {
@@ -437,12 +462,16 @@ mod tests {
             },
             rows: vec![row("infinite", 1000, 1000, 4.0, 3.0), row("local", 1000, 1000, 4.5, 3.2)],
             bake_ms: Some(9.0),
+            bake_frame: Some(BakeFrame { probe_size: 4, width: 12, height: 8, main_pass_ms: 3.0 }),
         };
         let t = print_suite(&s);
         let local: Vec<&str> = t.lines().find(|l| l.starts_with("room local")).unwrap().split_whitespace().collect();
         assert_eq!(local, ["room", "local", "1000x1000", "local", "-", "4.500", "5.625", "1.250", "2.000", "2.25", "4.500"], "{t}");
         assert!(t.contains("local correction 1000x1000 dyn -: +0.500 ms frame, +0.200 ms main pass = 6.3% of main pass"), "{t}");
-        assert!(t.contains("bake: 9.000 ms; 2.0 frames of room local at 1000x1000"), "{t}");
+        assert!(
+            t.contains("bake: 9.000 ms = 3.00 main-pass frames at the same pixel count (12x8 = 6 x 4², main pass 3.000 ms); 2.0 frames of room local at 1000x1000"),
+            "{t}"
+        );
         assert_eq!(suite_from_json(&to_json(&s).unwrap()).unwrap(), s);
     }
 }

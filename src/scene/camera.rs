@@ -59,6 +59,19 @@ impl Camera {
         self.proj_matrix(target_aspect) * self.view
     }
 
+    /// View-to-clip times world-to-view for positions given relative to
+    /// `origin` (see `Scene::shading_origin`): view · T(origin), multiplied
+    /// in f64 so the large translations cancel exactly.
+    pub fn view_proj_relative(&self, target_aspect: f32, origin: Vec3) -> Mat4 {
+        let view = (self.view.as_dmat4() * glam::DMat4::from_translation(origin.as_dvec3())).as_mat4();
+        self.proj_matrix(target_aspect) * view
+    }
+
+    /// The camera's position relative to `origin`, in f64.
+    pub fn position_relative(&self, origin: Vec3) -> Vec3 {
+        (self.view.as_dmat4().inverse().w_axis.truncate() - origin.as_dvec3()).as_vec3()
+    }
+
     /// A perspective camera that frames `bounds` from the front-top-right,
     /// looking at its centre, with the whole box inside a 45° vertical field
     /// of view at `aspect`. Used when a scene has no camera.

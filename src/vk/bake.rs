@@ -103,7 +103,8 @@ fn record_and_run(
         CUBE_FORMAT,
         size,
         mips,
-        cube_usage | vk::ImageUsageFlags::TRANSFER_DST,
+        // Only rendered and sampled (no transfers): Mali keeps it compressed.
+        vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::SAMPLED,
     )?;
     sc.images.push(raw);
     let depth = resources::create_image(
@@ -149,9 +150,11 @@ fn record_and_run(
     let znear = (extent * 1e-3).max(1e-5);
     {
         let dst = ubo.mapped_mut().ok_or_else(|| GpuError::Unsupported("uniforms not host-visible".into()))?;
+        let origin = scene.shading_origin();
+        let capture = (probe.capture.as_dvec3() - origin.as_dvec3()).as_vec3();
         for face in 0..6 {
-            let m = face_proj(znear) * face_view(face, probe.capture);
-            let frame = draw::frame_uniforms(scene, m, probe.capture);
+            let m = face_proj(znear) * face_view(face, capture);
+            let frame = draw::frame_uniforms(scene, m, capture, origin);
             let at = face * frame_stride as usize;
             dst[at..at + frame.len()].copy_from_slice(&frame);
             for (i, f) in m.to_cols_array().iter().enumerate() {
@@ -251,7 +254,8 @@ fn record_and_run(
             let fbatch = UploadBatch::begin(ctx)?;
             ctx.begin_label(fbatch.cmd, &format!("bake face {name}"));
             begin_pass(ctx, fbatch.cmd, bake_rp, fb, face_extent, &clears);
-            let target = DrawTarget { layout: mesh_pl, pipelines: &pipelines, frame_set: sets[face], probes: None };
+            let target =
+                DrawTarget { layout: mesh_pl, pipelines: &pipelines, frame_set: sets[face], origin: scene.shading_origin(), probes: None };
             draw::record_draws(ctx, fbatch.cmd, gpu, &draws, &target);
             // SAFETY: inside the pass begun above on this recording command buffer.
             unsafe { d.cmd_end_render_pass(fbatch.cmd) };
@@ -287,7 +291,8 @@ fn record_and_run(
             sc.framebuffers.push(fb);
             ctx.begin_label(cmd, &format!("bake faces {}", FACE_NAMES.join(" ")));
             begin_pass(ctx, cmd, bake_rp, fb, face_extent, &clears);
-            let target = DrawTarget { layout: mesh_pl, pipelines: &pipelines, frame_set: sets[0], probes: None };
+            let target =
+                DrawTarget { layout: mesh_pl, pipelines: &pipelines, frame_set: sets[0], origin: scene.shading_origin(), probes: None };
             draw::record_draws(ctx, cmd, gpu, &draws, &target);
             d.cmd_end_render_pass(cmd);
             ctx.end_label(cmd);
@@ -295,14 +300,27 @@ fn record_and_run(
         ctx.end_label(cmd);
     }
     // Box-filtered chain of the raw bake (read by the filters' LOD choice).
-    // Mip 0 is already TRANSFER_SRC: the bake pass's final layout, with its
-    // dependency to transfer.
-    super::prefilter::record_raw_chain(ctx, cmd, raw_img, size, mips);
+    // Mip 0 is already SHADER_READ_ONLY: the bake pass's final layout, with
+    // its dependency to fragment-shader reads.
+    let filters = super::prefilter::Filters::new(ctx, sc)?;
+    super::prefilter::record_raw_chain(ctx, cmd, sc, &filters, raw_img, size, mips)?;
     if ts {
         // SAFETY: recording, outside a render pass.
         unsafe { d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, queries, 1) };
     }
-    super::prefilter::record(ctx, cmd, sc, raw_cube_view, out_raw, size, mips, settings.prefilter)?;
+    super::prefilter::record(
+        ctx,
+        alloc,
+        cmd,
+        sc,
+        &filters,
+        raw_cube_view,
+        out_raw,
+        size,
+        mips,
+        settings.prefilter,
+        super::prefilter::gaussian_half_res(size),
+    )?;
     if ts {
         // SAFETY: as above.
         unsafe { d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, queries, 2) };
@@ -320,6 +338,7 @@ fn record_and_run(
         // is the CPU wall time of those (GPU-bound) submits.
         let gpu_faces = (t[1].wrapping_sub(t[0]) & mask) as f64 * period;
         timings.faces_ms = Some(faces_wall_ms.unwrap_or(0.0) + gpu_faces);
+        log::debug!("probe bake: faces wall {faces_wall_ms:?} ms, then GPU {gpu_faces:.2} ms (multiview faces and the raw chain)");
         timings.prefilter_ms = Some((t[2].wrapping_sub(t[1]) & mask) as f64 * period);
     }
     log::info!(

@@ -17,7 +17,7 @@ pub const FRAME_UBO_SIZE: u64 = 64 + 16 + 16 + 16 + 4 * 32;
 const MAX_LIGHTS: usize = 4;
 
 /// The `Frame` uniform block for a view, as bytes.
-pub fn frame_uniforms(scene: &Scene, view_proj: Mat4, eye: Vec3) -> Vec<u8> {
+pub fn frame_uniforms(scene: &Scene, view_proj: Mat4, eye: Vec3, origin: Vec3) -> Vec<u8> {
     let mut floats: Vec<f32> = view_proj.to_cols_array().to_vec();
     floats.extend_from_slice(&[eye.x, eye.y, eye.z, 1.0]);
     let (lights, ambient) = if scene.lights.is_empty() {
@@ -32,7 +32,7 @@ pub fn frame_uniforms(scene: &Scene, view_proj: Mat4, eye: Vec3) -> Vec<u8> {
                 let c = l.color * l.intensity;
                 match l.kind {
                     LightKind::Directional { direction } => (direction.extend(0.0), c.extend(0.0)),
-                    LightKind::Point { position, range } => (position.extend(1.0), c.extend(range.unwrap_or(0.0))),
+                    LightKind::Point { position, range } => ((position - origin).extend(1.0), c.extend(range.unwrap_or(0.0))),
                 }
             })
             .collect();
@@ -54,6 +54,8 @@ pub struct DrawTarget<'a> {
     pub pipelines: &'a HashMap<PipelineKey, vk::Pipeline>,
     /// Set 0 (the view's uniforms).
     pub frame_set: vk::DescriptorSet,
+    /// Model matrices are pushed relative to this (`Scene::shading_origin`).
+    pub origin: Vec3,
     /// Set 2 (the probes), for pipelines that reflect: the sets, and which
     /// set each scene instance uses.
     pub probes: Option<ProbeBinding<'a>>,
@@ -102,8 +104,9 @@ pub fn record_draws(ctx: &Context, cmd: vk::CommandBuffer, scene: &GpuScene, dra
                 bound_material = Some(draw.material);
             }
             let normal = Mat4::from_mat3(glam::Mat3::from_mat4(draw.model).inverse().transpose());
+            let model = (glam::DMat4::from_translation(-t.origin.as_dvec3()) * draw.model.as_dmat4()).as_mat4();
             let mut pc = [0u8; 128];
-            for (i, f) in draw.model.to_cols_array().iter().chain(normal.to_cols_array().iter()).enumerate() {
+            for (i, f) in model.to_cols_array().iter().chain(normal.to_cols_array().iter()).enumerate() {
                 pc[i * 4..i * 4 + 4].copy_from_slice(&f.to_le_bytes());
             }
             d.cmd_push_constants(cmd, t.layout, vk::ShaderStageFlags::VERTEX, 0, &pc);

@@ -56,6 +56,7 @@ pub fn entry(name: &str) -> Result<&'static CStr, GpuError> {
         "fs_tonemap" => c"fs_tonemap",
         "fs_gaussian" => c"fs_gaussian",
         "fs_ggx" => c"fs_ggx",
+        "fs_resample" => c"fs_resample",
         "fs_floor" => c"fs_floor",
         other => return Err(GpuError::Unsupported(format!("unknown entry point {other}"))),
     })

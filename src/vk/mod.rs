@@ -41,4 +41,4 @@ pub use error::GpuError;
 pub use floor::{floor_pass, run_floor};
 pub use forward::ForwardRenderer;
 pub use frame::{DeletionQueue, FRAMES_IN_FLIGHT};
-pub use prefilter::{PrefilterTimings, prefilter_cube};
+pub use prefilter::{PrefilterOptions, PrefilterTimings, gaussian_half_res, prefilter_cube};

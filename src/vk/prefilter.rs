@@ -50,6 +50,16 @@ const PUSH_BYTES: u32 = 24;
 /// noise that −1 starts to show at low roughness.
 const GGX_LOD_BIAS: f32 = -0.5;
 
+/// Whether the Gaussian's mip 0 is filtered at half resolution: when its σ
+/// (4°) spans at least four texels of the half-resolution face, bilinear
+/// upsampling of the result is exact to well under 1% (the interpolation
+/// error of a Gaussian sampled at spacing h is about (h/σ)²/8 of its
+/// curvature), and the filter's taps drop to a quarter.
+pub fn gaussian_half_res(size: u32) -> bool {
+    let half_texel_deg = 90.0 / (size / 2).max(1) as f32;
+    size >= 8 && 4.0 / half_texel_deg >= 4.0
+}
+
 /// GGX samples for mip `m`: the base count up to mip 2, then doubling per
 /// mip up to 1024. Rough mips are small (mip 5 of 256² is 8²), so their
 /// samples are nearly free, and a wider lobe needs more of them for the
@@ -59,35 +69,189 @@ pub(crate) fn ggx_samples(base: u32, m: u32) -> u32 {
     scaled.min(u64::from(base.max(1024))) as u32
 }
 
-/// Record the box-filtered chain of `raw`: level 0 must be TRANSFER_SRC with
-/// its writes made available to transfers; levels 1.. may be undefined. After:
-/// every level is SHADER_READ_ONLY.
-pub(super) fn record_raw_chain(ctx: &Context, cmd: vk::CommandBuffer, raw: vk::Image, size: u32, mips: u32) {
-    ctx.begin_label(cmd, "raw mip chain");
-    if mips > 1 {
-        let b = sync::image_barrier(
-            raw,
-            sync::color_range(1, mips - 1, 6),
-            vk::ImageLayout::UNDEFINED,
-            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-            vk::AccessFlags::empty(),
-            vk::AccessFlags::TRANSFER_WRITE,
-        );
-        // SAFETY: cmd is recording outside a render pass; levels 1.. hold nothing yet.
-        unsafe {
-            ctx.device.cmd_pipeline_barrier(
-                cmd,
-                vk::PipelineStageFlags::TOP_OF_PIPE,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::DependencyFlags::empty(),
-                &[],
-                &[],
-                &[b],
-            )
-        };
+/// The filters' shared objects: the pass, the source set layout, the
+/// pipeline layout, the shader module and the sampler.
+pub(super) struct Filters {
+    render_pass: vk::RenderPass,
+    source_layout: vk::DescriptorSetLayout,
+    layout: vk::PipelineLayout,
+    module: vk::ShaderModule,
+    sampler: vk::Sampler,
+}
+
+impl Filters {
+    pub fn new(ctx: &Context, sc: &mut Scratch) -> Result<Filters, GpuError> {
+        let frag = vk::ShaderStageFlags::FRAGMENT;
+        let render_pass = create_render_pass(ctx, &filter_pass())?;
+        sc.render_passes.push(render_pass);
+        let source_layout = pipeline::set_layout(
+            ctx,
+            "prefilter source layout",
+            &[binding(0, vk::DescriptorType::SAMPLED_IMAGE, frag), binding(1, vk::DescriptorType::SAMPLER, frag)],
+        )?;
+        sc.set_layouts.push(source_layout);
+        let layout = pipeline::pipeline_layout(ctx, "prefilter pipeline layout", &[source_layout], PUSH_BYTES, frag)?;
+        sc.pipeline_layouts.push(layout);
+        let module = pipeline::shader_module(ctx, &shaders::CUBE_FILTER)?;
+        sc.modules.push(module);
+        let sampler = cube_sampler(ctx, "prefilter source sampler")?;
+        sc.samplers.push(sampler);
+        Ok(Filters { render_pass, source_layout, layout, module, sampler })
     }
-    sync::record_mip_chain(&ctx.device, cmd, raw, (size, size), mips, 6);
+
+    fn pipeline(&self, ctx: &Context, sc: &mut Scratch, fs: &str) -> Result<vk::Pipeline, GpuError> {
+        let p = pipeline::graphics_pipeline(
+            ctx,
+            &PipelineDesc {
+                name: &format!("prefilter {fs}"),
+                layout: self.layout,
+                render_pass: self.render_pass,
+                subpass: 0,
+                vertex: (self.module, entry("vs_fullscreen")?),
+                fragment: (self.module, entry(fs)?),
+                samples: 1,
+                mesh: None,
+            },
+        )?;
+        sc.pipelines.push(p);
+        Ok(p)
+    }
+
+    /// One source set per view (a sampled cube view and the sampler).
+    fn source_sets(
+        &self,
+        ctx: &Context,
+        sc: &mut Scratch,
+        views: &[vk::ImageView],
+        name: &str,
+    ) -> Result<Vec<vk::DescriptorSet>, GpuError> {
+        let d = &ctx.device;
+        let n = views.len() as u32;
+        let sizes = [
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLED_IMAGE, descriptor_count: n },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLER, descriptor_count: n },
+        ];
+        let pi = vk::DescriptorPoolCreateInfo::default().max_sets(n).pool_sizes(&sizes);
+        // SAFETY: valid device.
+        let pool = unsafe { d.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || name.into())?;
+        sc.pools.push(pool);
+        ctx.set_name(pool, name);
+        let layouts = vec![self.source_layout; views.len()];
+        let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
+        // SAFETY: the pool was sized for exactly these sets.
+        let sets = unsafe { d.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || name.into())?;
+        for (&set, &v) in sets.iter().zip(views) {
+            let img = [vk::DescriptorImageInfo {
+                sampler: vk::Sampler::null(),
+                image_view: v,
+                image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            }];
+            let smp = [vk::DescriptorImageInfo {
+                sampler: self.sampler,
+                image_view: vk::ImageView::null(),
+                image_layout: vk::ImageLayout::UNDEFINED,
+            }];
+            let w = [
+                vk::WriteDescriptorSet::default()
+                    .dst_set(set)
+                    .dst_binding(0)
+                    .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                    .image_info(&img),
+                vk::WriteDescriptorSet::default().dst_set(set).dst_binding(1).descriptor_type(vk::DescriptorType::SAMPLER).image_info(&smp),
+            ];
+            // SAFETY: fresh set, not in use.
+            unsafe { d.update_descriptor_sets(&w, &[]) };
+        }
+        Ok(sets)
+    }
+
+    /// One face of one level: a pass over `image`'s (mip, face) drawing a
+    /// full-screen triangle with `pc` pushed.
+    #[allow(clippy::too_many_arguments)]
+    fn face_pass(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        sc: &mut Scratch,
+        image: vk::Image,
+        size: u32,
+        m: u32,
+        face: u32,
+        pc: &[u8],
+        what: &str,
+    ) -> Result<(), GpuError> {
+        let name = FACE_NAMES[face as usize];
+        let extent = vk::Extent2D { width: (size >> m).max(1), height: (size >> m).max(1) };
+        let v = resources::create_view(
+            ctx,
+            image,
+            CUBE_FORMAT,
+            vk::ImageViewType::TYPE_2D,
+            (m, 1),
+            (face, 1),
+            &format!("{what} mip {m} face {name}"),
+        )?;
+        sc.views.push(v);
+        let fb = framebuffer(ctx, self.render_pass, &[v], extent, &format!("{what} mip {m} face {name}"))?;
+        sc.framebuffers.push(fb);
+        begin_pass(ctx, cmd, self.render_pass, fb, extent, &[]);
+        // SAFETY: inside the pass begun above; the push range matches the layout.
+        unsafe {
+            ctx.device.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::FRAGMENT, 0, pc);
+            ctx.device.cmd_draw(cmd, 3, 1, 0, 0);
+            ctx.device.cmd_end_render_pass(cmd);
+        }
+        Ok(())
+    }
+}
+
+fn push_constants(face: u32, param: f32, source_lod: f32, size: u32, samples: u32) -> [u8; PUSH_BYTES as usize] {
+    let mut pc = [0u8; PUSH_BYTES as usize];
+    pc[0..4].copy_from_slice(&face.to_le_bytes());
+    pc[4..8].copy_from_slice(&param.to_le_bytes());
+    pc[8..12].copy_from_slice(&source_lod.to_le_bytes());
+    pc[12..16].copy_from_slice(&(size as f32).to_le_bytes());
+    pc[16..20].copy_from_slice(&samples.to_le_bytes());
+    pc[20..24].copy_from_slice(&GGX_LOD_BIAS.to_le_bytes());
+    pc
+}
+
+/// Record the box-filtered chain of `raw`, each level from the one above by
+/// render passes (fs_resample). Before: level 0 is SHADER_READ_ONLY and
+/// visible to fragment shaders; levels 1.. may be undefined. After: every
+/// level is SHADER_READ_ONLY.
+pub(super) fn record_raw_chain(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    sc: &mut Scratch,
+    f: &Filters,
+    raw: vk::Image,
+    size: u32,
+    mips: u32,
+) -> Result<(), GpuError> {
+    if mips < 2 {
+        return Ok(());
+    }
+    let mut views = Vec::new();
+    for m in 0..mips - 1 {
+        let v = resources::create_view(ctx, raw, CUBE_FORMAT, vk::ImageViewType::CUBE, (m, 1), (0, 6), &format!("raw mip {m} (source)"))?;
+        sc.views.push(v);
+        views.push(v);
+    }
+    let sets = f.source_sets(ctx, sc, &views, "raw chain descriptor pool")?;
+    let p = f.pipeline(ctx, sc, "fs_resample")?;
+    ctx.begin_label(cmd, "raw mip chain");
+    // SAFETY: recording outside a render pass; the pipeline lives in `sc`.
+    unsafe { ctx.device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p) };
+    for m in 1..mips {
+        // SAFETY: as above; the set's pool lives in `sc`.
+        unsafe { ctx.device.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, f.layout, 0, &[sets[m as usize - 1]], &[]) };
+        for face in 0..6 {
+            f.face_pass(ctx, cmd, sc, raw, size, m, face, &push_constants(face, 0.0, 0.0, size, 0), "raw")?;
+        }
+    }
     ctx.end_label(cmd);
+    Ok(())
 }
 
 /// Record the prefilter of every mip of `out` (a `size`² cube of `mips`
@@ -97,42 +261,20 @@ pub(super) fn record_raw_chain(ctx: &Context, cmd: vk::CommandBuffer, raw: vk::I
 #[allow(clippy::too_many_arguments)]
 pub(super) fn record(
     ctx: &Context,
+    alloc: &mut Allocator,
     cmd: vk::CommandBuffer,
     sc: &mut Scratch,
+    f: &Filters,
     raw_view: vk::ImageView,
     out: vk::Image,
     size: u32,
     mips: u32,
     filter: Prefilter,
+    gaussian_half: bool,
 ) -> Result<(), GpuError> {
     let d = &ctx.device;
-    let frag = vk::ShaderStageFlags::FRAGMENT;
-    let filter_rp = create_render_pass(ctx, &filter_pass())?;
-    sc.render_passes.push(filter_rp);
-    let source_layout = pipeline::set_layout(
-        ctx,
-        "prefilter source layout",
-        &[binding(0, vk::DescriptorType::SAMPLED_IMAGE, frag), binding(1, vk::DescriptorType::SAMPLER, frag)],
-    )?;
-    sc.set_layouts.push(source_layout);
     // Source 0: the raw chain, every level; source 1 + m: the filtered mip m alone.
-    let n_sources = mips + 1;
-    let sizes = [
-        vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLED_IMAGE, descriptor_count: n_sources },
-        vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLER, descriptor_count: n_sources },
-    ];
-    let pi = vk::DescriptorPoolCreateInfo::default().max_sets(n_sources).pool_sizes(&sizes);
-    // SAFETY: valid device.
-    let pool = unsafe { d.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "prefilter".into())?;
-    sc.pools.push(pool);
-    ctx.set_name(pool, "prefilter descriptor pool");
-    let layouts = vec![source_layout; n_sources as usize];
-    let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
-    // SAFETY: the pool was sized for exactly these sets.
-    let sets = unsafe { d.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "prefilter".into())?;
-    let sampler = cube_sampler(ctx, "prefilter source sampler")?;
-    sc.samplers.push(sampler);
-    let mut source_views = vec![raw_view];
+    let mut views = vec![raw_view];
     for m in 0..mips {
         let v = resources::create_view(
             ctx,
@@ -144,62 +286,40 @@ pub(super) fn record(
             &format!("prefiltered mip {m} (source)"),
         )?;
         sc.views.push(v);
-        source_views.push(v);
+        views.push(v);
     }
-    for (&set, &v) in sets.iter().zip(&source_views) {
-        let img = [vk::DescriptorImageInfo {
-            sampler: vk::Sampler::null(),
-            image_view: v,
-            image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-        }];
-        let smp = [vk::DescriptorImageInfo { sampler, image_view: vk::ImageView::null(), image_layout: vk::ImageLayout::UNDEFINED }];
-        let w = [
-            vk::WriteDescriptorSet::default()
-                .dst_set(set)
-                .dst_binding(0)
-                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
-                .image_info(&img),
-            vk::WriteDescriptorSet::default().dst_set(set).dst_binding(1).descriptor_type(vk::DescriptorType::SAMPLER).image_info(&smp),
-        ];
-        // SAFETY: fresh set, not in use.
-        unsafe { d.update_descriptor_sets(&w, &[]) };
+    // The Gaussian's mip 0 (8°, σ = 4°: eleven texels at 256²) is filtered at
+    // half resolution and upsampled, a quarter of the taps for an error far
+    // below the filter's own: see `gaussian_half_res`.
+    let half = (filter == Prefilter::Gaussian && gaussian_half).then_some(size / 2);
+    if let Some(h) = half {
+        let usage = vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::SAMPLED;
+        let img = resources::create_cube(ctx, alloc, "gaussian mip 0 at half resolution", CUBE_FORMAT, h, 1, usage)?;
+        views.push(img.view);
+        sc.images.push(img);
     }
-    let filter_pl = pipeline::pipeline_layout(ctx, "prefilter pipeline layout", &[source_layout], PUSH_BYTES, frag)?;
-    sc.pipeline_layouts.push(filter_pl);
-    let fm = pipeline::shader_module(ctx, &shaders::CUBE_FILTER)?;
-    sc.modules.push(fm);
-    let fs = match filter {
-        Prefilter::Gaussian => "fs_gaussian",
-        Prefilter::Ggx { .. } => "fs_ggx",
-    };
-    let filter_pipeline = pipeline::graphics_pipeline(
+    let sets = f.source_sets(ctx, sc, &views, "prefilter descriptor pool")?;
+    let p = f.pipeline(
         ctx,
-        &PipelineDesc {
-            name: &format!("prefilter {fs}"),
-            layout: filter_pl,
-            render_pass: filter_rp,
-            subpass: 0,
-            vertex: (fm, entry("vs_fullscreen")?),
-            fragment: (fm, entry(fs)?),
-            samples: 1,
-            mesh: None,
+        sc,
+        match filter {
+            Prefilter::Gaussian => "fs_gaussian",
+            Prefilter::Ggx { .. } => "fs_ggx",
         },
     )?;
-    sc.pipelines.push(filter_pipeline);
-
     ctx.begin_label(cmd, "probe prefilter");
-    // SAFETY: cmd is recording outside a render pass; the pipeline and layout live in `sc`.
-    unsafe { d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, filter_pipeline) };
+    // SAFETY: cmd is recording outside a render pass; the pipeline lives in `sc`.
+    unsafe { d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p) };
     let angles = gaussian_angles_deg(mips);
     let texel0 = std::f32::consts::FRAC_PI_2 / size as f32;
     for m in 0..mips {
-        let extent_m = vk::Extent2D { width: (size >> m).max(1), height: (size >> m).max(1) };
         let (set, param, source_lod, samples) = match filter {
             Prefilter::Gaussian => {
                 let angle = angles[m as usize].to_radians();
                 if m == 0 {
-                    // Area-sample the raw chain at the ring spacing (4 rings).
-                    let lod = ((angle / 4.0) / texel0).log2().clamp(0.0, (mips - 1) as f32);
+                    // Area-sample the raw chain near the ring spacing (4 rings),
+                    // at a whole level: one bilinear fetch per tap, not two.
+                    let lod = ((angle / 4.0) / texel0).log2().floor().clamp(0.0, (mips - 1) as f32);
                     (sets[0], angle, lod, 0)
                 } else {
                     (sets[m as usize], angle, 0.0, 0)
@@ -207,36 +327,38 @@ pub(super) fn record(
             }
             Prefilter::Ggx { samples } => (sets[0], crate::reflect::lod_to_roughness(m as f32, mips), mips as f32, ggx_samples(samples, m)),
         };
-        // SAFETY: as above; the set lives in the pool parked in `sc`.
-        unsafe { d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, filter_pl, 0, &[set], &[]) };
-        for face in 0..6u32 {
-            let name = FACE_NAMES[face as usize];
-            let v = resources::create_view(
-                ctx,
-                out,
-                CUBE_FORMAT,
-                vk::ImageViewType::TYPE_2D,
-                (m, 1),
-                (face, 1),
-                &format!("prefiltered mip {m} face {name}"),
-            )?;
-            sc.views.push(v);
-            let fb = framebuffer(ctx, filter_rp, &[v], extent_m, &format!("prefilter mip {m} face {name}"))?;
-            sc.framebuffers.push(fb);
-            begin_pass(ctx, cmd, filter_rp, fb, extent_m, &[]);
-            let mut pc = [0u8; PUSH_BYTES as usize];
-            pc[0..4].copy_from_slice(&face.to_le_bytes());
-            pc[4..8].copy_from_slice(&param.to_le_bytes());
-            pc[8..12].copy_from_slice(&source_lod.to_le_bytes());
-            pc[12..16].copy_from_slice(&(size as f32).to_le_bytes());
-            pc[16..20].copy_from_slice(&samples.to_le_bytes());
-            pc[20..24].copy_from_slice(&GGX_LOD_BIAS.to_le_bytes());
-            // SAFETY: inside the pass begun above; the push range matches the layout.
-            unsafe {
-                d.cmd_push_constants(cmd, filter_pl, frag, 0, &pc);
-                d.cmd_draw(cmd, 3, 1, 0, 0);
-                d.cmd_end_render_pass(cmd);
+        // SAFETY: as above; the set's pool lives in `sc`.
+        unsafe { d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, f.layout, 0, &[set], &[]) };
+        if let (0, Some(h)) = (m, half) {
+            let half_img = sc.images.last().map(|i| i.raw).unwrap_or_default();
+            for face in 0..6u32 {
+                f.face_pass(
+                    ctx,
+                    cmd,
+                    sc,
+                    half_img,
+                    h,
+                    0,
+                    face,
+                    &push_constants(face, param, source_lod, size, samples),
+                    "gaussian half-res",
+                )?;
             }
+            let up = f.pipeline(ctx, sc, "fs_resample")?;
+            // SAFETY: as above.
+            unsafe {
+                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, up);
+                d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, f.layout, 0, &[sets[views.len() - 1]], &[]);
+            }
+            for face in 0..6u32 {
+                f.face_pass(ctx, cmd, sc, out, size, 0, face, &push_constants(face, 0.0, 0.0, size, 0), "prefiltered")?;
+            }
+            // SAFETY: as above.
+            unsafe { d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p) };
+            continue;
+        }
+        for face in 0..6u32 {
+            f.face_pass(ctx, cmd, sc, out, size, m, face, &push_constants(face, param, source_lod, size, samples), "prefiltered")?;
         }
     }
     ctx.end_label(cmd);
@@ -252,16 +374,32 @@ pub struct PrefilterTimings {
     pub wall_ms: f64,
 }
 
+/// What a standalone prefilter runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PrefilterOptions {
+    pub filter: Prefilter,
+    /// Filter the Gaussian's mip 0 at half resolution (what the bake does
+    /// where [`gaussian_half_res`] allows); false filters it at full size.
+    pub gaussian_half_res: bool,
+}
+
+impl PrefilterOptions {
+    /// The bake's choices for a cube of face size `size`.
+    pub fn for_size(filter: Prefilter, size: u32) -> Self {
+        PrefilterOptions { filter, gaussian_half_res: gaussian_half_res(size) }
+    }
+}
+
 /// Prefilter level 0 of `source` into a full chain (`refllab prefilter`):
 /// the same passes as the bake's, on a cube made elsewhere.
-pub fn prefilter_cube(ctx: &Context, source: &CubeData, filter: Prefilter) -> Result<(CubeData, PrefilterTimings), GpuError> {
+pub fn prefilter_cube(ctx: &Context, source: &CubeData, opts: &PrefilterOptions) -> Result<(CubeData, PrefilterTimings), GpuError> {
     let max = ctx.limits().max_image_dimension_cube;
     if source.size > max {
         return Err(GpuError::Unsupported(format!("cubemap of {}² exceeds this device's maxImageDimensionCube {max}", source.size)));
     }
     let mut alloc = resources::new_allocator(ctx)?;
     let mut sc = Scratch::default();
-    let result = run(ctx, &mut alloc, source, filter, &mut sc);
+    let result = run(ctx, &mut alloc, source, opts, &mut sc);
     sc.destroy(ctx, &mut alloc);
     result
 }
@@ -270,15 +408,15 @@ fn run(
     ctx: &Context,
     alloc: &mut Allocator,
     source: &CubeData,
-    filter: Prefilter,
+    opts: &PrefilterOptions,
     sc: &mut Scratch,
 ) -> Result<(CubeData, PrefilterTimings), GpuError> {
     let started = Instant::now();
     let (size, mips) = (source.size, mip_count(source.size));
-    let t = vk::ImageUsageFlags::TRANSFER_SRC | vk::ImageUsageFlags::SAMPLED;
+    let t = vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::SAMPLED;
     let raw = resources::create_cube(ctx, alloc, "prefilter source (raw)", CUBE_FORMAT, size, mips, t | vk::ImageUsageFlags::TRANSFER_DST)?;
     sc.images.push(raw);
-    let out = resources::create_cube(ctx, alloc, "prefilter output", CUBE_FORMAT, size, mips, t | vk::ImageUsageFlags::COLOR_ATTACHMENT)?;
+    let out = resources::create_cube(ctx, alloc, "prefilter output", CUBE_FORMAT, size, mips, t | vk::ImageUsageFlags::TRANSFER_SRC)?;
     sc.images.push(out);
     let (raw_img, raw_view, out_img) = (sc.images[0].raw, sc.images[0].view, sc.images[1].raw);
     let bytes: Vec<u8> = (0..6)
@@ -301,13 +439,13 @@ fn run(
         vk::AccessFlags::empty(),
         vk::AccessFlags::TRANSFER_WRITE,
     );
-    let to_src = sync::image_barrier(
+    let to_sampled = sync::image_barrier(
         raw_img,
         level0,
         vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-        vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+        vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
         vk::AccessFlags::TRANSFER_WRITE,
-        vk::AccessFlags::TRANSFER_READ,
+        vk::AccessFlags::SHADER_READ,
     );
     let region = vk::BufferImageCopy::default()
         .image_subresource(vk::ImageSubresourceLayers {
@@ -325,14 +463,16 @@ fn run(
         let (top, transfer) = (vk::PipelineStageFlags::TOP_OF_PIPE, vk::PipelineStageFlags::TRANSFER);
         d.cmd_pipeline_barrier(cmd, top, transfer, vk::DependencyFlags::empty(), &[], &[], &[to_dst]);
         d.cmd_copy_buffer_to_image(cmd, staged, raw_img, vk::ImageLayout::TRANSFER_DST_OPTIMAL, &[region]);
-        d.cmd_pipeline_barrier(cmd, transfer, transfer, vk::DependencyFlags::empty(), &[], &[], &[to_src]);
+        let fragment = vk::PipelineStageFlags::FRAGMENT_SHADER;
+        d.cmd_pipeline_barrier(cmd, transfer, fragment, vk::DependencyFlags::empty(), &[], &[], &[to_sampled]);
         if ts {
             d.cmd_reset_query_pool(cmd, queries, 0, 2);
             d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, queries, 0);
         }
     }
-    record_raw_chain(ctx, cmd, raw_img, size, mips);
-    record(ctx, cmd, sc, raw_view, out_img, size, mips, filter)?;
+    let filters = Filters::new(ctx, sc)?;
+    record_raw_chain(ctx, cmd, sc, &filters, raw_img, size, mips)?;
+    record(ctx, alloc, cmd, sc, &filters, raw_view, out_img, size, mips, opts.filter, opts.gaussian_half_res)?;
     if ts {
         // SAFETY: recording, outside a render pass.
         unsafe { d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, queries, 1) };

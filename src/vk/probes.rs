@@ -76,6 +76,7 @@ impl ProbeResources {
         mode: ReflectionMode,
     ) -> Result<Self, GpuError> {
         let probes = resolve_probes(&scene.probes, scene.static_bounds());
+        let origin = scene.shading_origin();
         // Infinite reflections have no box to blend by: one probe.
         let used = if mode == ReflectionMode::Local { probes.len() } else { 1 };
         let mut baked = Vec::with_capacity(used);
@@ -154,9 +155,12 @@ impl ProbeResources {
             let mut floats = Vec::with_capacity(36);
             for i in [a, b] {
                 let (p, mips) = (&probes[i], baked[i.min(baked.len() - 1)].mips);
-                floats.extend_from_slice(&[p.bounds.min.x, p.bounds.min.y, p.bounds.min.z, 0.0]);
-                floats.extend_from_slice(&[p.bounds.max.x, p.bounds.max.y, p.bounds.max.z, 0.0]);
-                floats.extend_from_slice(&[p.capture.x, p.capture.y, p.capture.z, p.blend_distance]);
+                // Relative to the shading origin, like every position the shader sees.
+                let rel = |v: glam::Vec3| (v.as_dvec3() - origin.as_dvec3()).as_vec3();
+                let (bmin, bmax, c) = (rel(p.bounds.min), rel(p.bounds.max), rel(p.capture));
+                floats.extend_from_slice(&[bmin.x, bmin.y, bmin.z, 0.0]);
+                floats.extend_from_slice(&[bmax.x, bmax.y, bmax.z, 0.0]);
+                floats.extend_from_slice(&[c.x, c.y, c.z, p.blend_distance]);
                 floats.extend_from_slice(&[mips as f32, 0.0, 0.0, 0.0]);
             }
             floats.extend_from_slice(&[SKY[0], SKY[1], SKY[2], 0.0]);

@@ -74,6 +74,8 @@ pub struct ForwardRenderer<'c> {
     frame: u64,
     settings: RenderSettings,
     probe: Option<ProbeResources>,
+    /// `Scene::shading_origin` of the scene this renderer was made for.
+    origin: glam::Vec3,
 }
 
 impl<'c> ForwardRenderer<'c> {
@@ -273,6 +275,7 @@ impl<'c> ForwardRenderer<'c> {
             frame: 0,
             settings: settings.clone(),
             probe,
+            origin: scene.shading_origin(),
         })
     }
 
@@ -349,7 +352,9 @@ impl<'c> ForwardRenderer<'c> {
 
     fn write_frame_uniforms(&mut self, slot: usize, scene: &Scene) -> Result<(), GpuError> {
         let aspect = self.settings.width as f32 / self.settings.height as f32;
-        let bytes = draw::frame_uniforms(scene, scene.camera.view_proj(aspect), scene.camera.position());
+        let origin = self.origin;
+        let cam = &scene.camera;
+        let bytes = draw::frame_uniforms(scene, cam.view_proj_relative(aspect, origin), cam.position_relative(origin), origin);
         let dst = self.frame_ubos[slot].mapped_mut().ok_or_else(|| GpuError::Unsupported("frame uniforms not host-visible".into()))?;
         dst[..bytes.len()].copy_from_slice(&bytes);
         Ok(())

@@ -61,6 +61,7 @@ impl ForwardRenderer<'_> {
                 layout: self.mesh_pl,
                 pipelines: &self.pipelines,
                 frame_set: self.frame_sets[s],
+                origin: self.origin,
                 probes: self.probe.as_ref().map(|p| p.binding()),
             };
             draw::record_draws(ctx, cmd, scene, draws, &target);

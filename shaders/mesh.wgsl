@@ -76,10 +76,13 @@ var<immediate> pc: Immediates;
 #if REFLECTIONS
 #include "common/box_projection.wgsl"
 
+// Positions relative to the shading origin O (Scene::shading_origin).
+// The box tolerance and the capture-relative box are derived per pixel, not
+// stored: on lavapipe three more uniform vec4 loads cost more than the ALU.
 struct ProbeBox {
-    box_min: vec4<f32>,
-    box_max: vec4<f32>,
-    capture: vec4<f32>,   // w: blend distance
+    box_min: vec4<f32>,   // xyz: Bmin - O
+    box_max: vec4<f32>,   // xyz: Bmax - O
+    capture: vec4<f32>,   // xyz: C - O, w: blend distance
     params: vec4<f32>,    // x: mip count
 }
 

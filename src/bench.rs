@@ -100,6 +100,9 @@ pub fn floor_ms(ctx: &Context, width: u32, height: u32, warmup: u32, frames: u32
     Ok(crate::render::median(&kept).unwrap_or(f64::NAN))
 }
 
+/// Interleaved rounds per size in the suite (see `suite`).
+pub const SUITE_ROUNDS: u32 = 3;
+
 /// The standard matrix: the built-in room at three sizes × three reflection
 /// modes, each against the floor at its size.
 pub fn suite(ctx: &Context, scene: &Scene, warmup: u32, frames: u32, sizes: &[(u32, u32)]) -> Result<SuiteResult, Error> {
@@ -107,15 +110,34 @@ pub fn suite(ctx: &Context, scene: &Scene, warmup: u32, frames: u32, sizes: &[(u
     let mut bake_ms = None;
     for &(w, h) in sizes {
         let floor = floor_ms(ctx, w, h, warmup, frames)?;
-        for mode in [ReflectionMode::Off, ReflectionMode::Infinite, ReflectionMode::Local] {
-            let settings = RenderSettings { width: w, height: h, reflections: mode, ..RenderSettings::default() };
-            let Profiled { run, bake, .. } = profile(ctx, scene, &settings, warmup, frames)?;
-            if mode == ReflectionMode::Local && bake_ms.is_none() {
-                bake_ms = bake
-                    .map(|b| b.faces_ms.unwrap_or(0.0) + b.prefilter_ms.unwrap_or(0.0))
-                    .filter(|v| *v > 0.0)
-                    .or(bake.map(|b| b.wall_ms));
+        // Interleaved rounds (off, infinite, local, off, ...) pooled per mode:
+        // a machine whose speed drifts (a shared host, thermals) then slows
+        // every mode alike, which is what the small local-versus-infinite
+        // difference needs.
+        let modes = [ReflectionMode::Off, ReflectionMode::Infinite, ReflectionMode::Local];
+        let per_round = frames.div_ceil(SUITE_ROUNDS).max(1);
+        let mut pooled: Vec<Option<ProfileRun>> = vec![None, None, None];
+        for _ in 0..SUITE_ROUNDS {
+            for (k, &mode) in modes.iter().enumerate() {
+                let settings = RenderSettings { width: w, height: h, reflections: mode, ..RenderSettings::default() };
+                let Profiled { run, bake, .. } = profile(ctx, scene, &settings, warmup, per_round)?;
+                if mode == ReflectionMode::Local && bake_ms.is_none() {
+                    bake_ms = bake
+                        .map(|b| b.faces_ms.unwrap_or(0.0) + b.prefilter_ms.unwrap_or(0.0))
+                        .filter(|v| *v > 0.0)
+                        .or(bake.map(|b| b.wall_ms));
+                }
+                pooled[k] = Some(match pooled[k].take() {
+                    None => run,
+                    Some(mut all) => {
+                        all.frames.extend(run.frames);
+                        ProfileRun::new(all.meta, all.frames)
+                    }
+                });
             }
+        }
+        for (&mode, run) in modes.iter().zip(pooled) {
+            let Some(run) = run else { continue };
             // Frame cost: the GPU time between pass boundaries where there are
             // timestamps (what the device spent), else submit-to-submit time.
             let cost = run.summary.gpu_total.as_ref().unwrap_or(&run.summary.frame);

@@ -96,7 +96,8 @@ pub fn run(a: ProfileArgs) -> Result<u8, Error> {
     let refllab::bench::Profiled { run, bake, pass } = refllab::bench::profile(&ctx, &scene, &settings, a.warmup, a.frames)?;
     print!("{}", report::print_table(&run));
     if let Some(b) = bake {
-        println!("probe bake (once, at load): faces {:?} ms, prefilter {:?} ms, {:.1} ms wall", b.faces_ms, b.prefilter_ms, b.wall_ms);
+        let ms = |v: Option<f64>| v.map(|v| format!("{v:.2} ms")).unwrap_or_else(|| "n/a".into());
+        println!("probe bake (once, at load): faces {}, prefilter {}, {:.1} ms wall", ms(b.faces_ms), ms(b.prefilter_ms), b.wall_ms);
     }
     let est = refllab::profile::bandwidth::estimate_pass(&pass, w, h);
     println!(

@@ -4,7 +4,9 @@
 //
 // Each function does the same operations in the same order as its Rust twin
 // (the module docs there give the numerics: why EPS = 2^-64, the outside
-// tolerance, the at-capture fallback). Include it with
+// tolerance, the at-capture fallback), except that box_project_core takes
+// both fallbacks by a final select where the twin returns early: the same
+// result, without divergent control flow. Include it with
 //     #include "common/box_projection.wgsl"
 // The result of box_project is NOT normalised, and is never zero, Inf or NaN
 // for finite inputs. Nothing here relies on Inf or NaN (Vulkan may assume
@@ -39,15 +41,19 @@ fn box_tolerance(box_min: vec3<f32>, box_max: vec3<f32>) -> vec3<f32> {
 // dmax = Bmax - P the signed distances to the faces, the box relative to the
 // capture, tol from box_tolerance.
 fn box_project_core(p: vec3<f32>, dmin: vec3<f32>, dmax: vec3<f32>, r: vec3<f32>, bmin: vec3<f32>, bmax: vec3<f32>, tol: vec3<f32>) -> vec3<f32> {
+    // Branch-free (both fallbacks are selects at the end): the same result
+    // as the Rust twin's early returns, since every intermediate below is
+    // finite for finite inputs, and a select costs a SIMD driver (lavapipe,
+    // and any GPU on a diverging quad) less than masked control flow.
     let g = guard_direction(r);
-    if (any(dmin > tol) || any(dmax < -tol)) {
-        return g; // outside: the uncorrected lookup
-    }
+    let outside = any(dmin > tol) || any(dmax < -tol);
     // Within the tolerance outside a face: move onto it (zero for inside points).
     let shift = max(dmin, vec3<f32>(0.0)) + min(dmax, vec3<f32>(0.0));
     let q = p + shift;
-    let ta = (dmin - shift) / g;
-    let tb = (dmax - shift) / g;
+    // One reciprocal for both slabs (|g| >= BP_EPS, so it is finite).
+    let inv = vec3<f32>(1.0) / g;
+    let ta = (dmin - shift) * inv;
+    let tb = (dmax - shift) * inv;
     // A guarded axis's slab never ends (as for an exactly parallel ray).
     let tf = select(max(ta, tb), vec3<f32>(BP_T_NEVER), abs(r) < vec3<f32>(BP_EPS));
     let t = max(min(tf.x, min(tf.y, tf.z)), 0.0);
@@ -55,10 +61,9 @@ fn box_project_core(p: vec3<f32>, dmin: vec3<f32>, dmax: vec3<f32>, r: vec3<f32>
     // are clamped into the box against rounding.
     let exit = select(bmin, bmax, g > vec3<f32>(0.0));
     let h = select(clamp(q + g * t, bmin, bmax), exit, tf == vec3<f32>(t));
-    if (all(abs(h) <= max(tol, vec3<f32>(BP_TOL_MIN)))) {
-        return g; // the hit is at the capture position: H - C would be ~0
-    }
-    return h;
+    // Outside: the uncorrected lookup; a hit at the capture position (H - C ~ 0): the same.
+    let at_capture = all(abs(h) <= max(tol, vec3<f32>(BP_TOL_MIN)));
+    return select(h, g, outside || at_capture);
 }
 
 // Box projection with everything relative to the capture position C

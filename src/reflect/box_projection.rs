@@ -52,7 +52,8 @@
 //! **Division guard.** A component of `R` with `|r| < EPS` is replaced by
 //! `copysign(EPS, r)` (by the sign bit, so +0 → +EPS and −0 → −EPS; in WGSL
 //! through `bitcast`, which no fast-math assumption can fold). The guarded
-//! direction `g` is what is divided by, so no lane of the vector division
+//! direction `g` is what is divided by (once, as a reciprocal `1/g` that
+//! both slabs multiply by: |1/g| ≤ 2⁶⁴), so no lane of the vector division
 //! ever forms Inf or NaN, and nothing depends on the driver preserving them
 //! (Vulkan lets it assume there are none). The slab of a guarded axis is then
 //! excluded from the `min` (its `t` is set to the finite [`T_NEVER`]), as
@@ -230,8 +231,10 @@ pub fn box_project_core(p: Vec3, dmin: Vec3, dmax: Vec3, r: Vec3, bmin: Vec3, bm
     // Within the tolerance outside a face: move onto it (zero for inside points).
     let shift = dmin.max(Vec3::ZERO) + dmax.min(Vec3::ZERO);
     let q = p + shift;
-    let ta = (dmin - shift) / g;
-    let tb = (dmax - shift) / g;
+    // One reciprocal for both slabs (|g| >= EPS, so it is finite).
+    let inv = Vec3::ONE / g;
+    let ta = (dmin - shift) * inv;
+    let tb = (dmax - shift) * inv;
     // A guarded axis's slab never ends (as for an exactly parallel ray).
     let tf = Vec3::select(r.abs().cmplt(Vec3::splat(EPS)), Vec3::splat(T_NEVER), ta.max(tb));
     let t = tf.x.min(tf.y.min(tf.z)).max(0.0);

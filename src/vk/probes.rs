@@ -157,10 +157,9 @@ impl ProbeResources {
                 let (p, mips) = (&probes[i], baked[i.min(baked.len() - 1)].mips);
                 // Relative to the shading origin, like every position the shader sees.
                 let rel = |v: glam::Vec3| (v.as_dvec3() - origin.as_dvec3()).as_vec3();
-                let (bmin, bmax, c) = (rel(p.bounds.min), rel(p.bounds.max), rel(p.capture));
-                floats.extend_from_slice(&[bmin.x, bmin.y, bmin.z, 0.0]);
-                floats.extend_from_slice(&[bmax.x, bmax.y, bmax.z, 0.0]);
-                floats.extend_from_slice(&[c.x, c.y, c.z, p.blend_distance]);
+                floats.extend_from_slice(&rel(p.bounds.min).extend(0.0).to_array());
+                floats.extend_from_slice(&rel(p.bounds.max).extend(0.0).to_array());
+                floats.extend_from_slice(&rel(p.capture).extend(p.blend_distance).to_array());
                 floats.extend_from_slice(&[mips as f32, 0.0, 0.0, 0.0]);
             }
             floats.extend_from_slice(&[SKY[0], SKY[1], SKY[2], 0.0]);

@@ -1,0 +1,153 @@
+//! Local-mode reflections against ray-traced truth: a box room whose walls
+//! are the probe's box, each wall a flat emissive colour, over a mirror
+//! floor. A ray traced on the CPU (f64) from the eye, off the floor, says
+//! which wall every floor pixel must reflect. Box projection is exact for
+//! this room (the walls are the box), so local mode must agree almost
+//! everywhere, and its reflections of the walls line up with the walls;
+//! the infinite lookup (the talk's "wrong reflections") must not.
+
+use glam::{DVec3, Mat4, Vec2, Vec3};
+use refllab::passes::bake::Prefilter;
+use refllab::passes::forward::ReflectionMode;
+use refllab::render::RenderSettings;
+use refllab::scene::{Camera, Instance, Material, Projection, Scene, shapes};
+use refllab::vk::{Context, ContextOptions, ForwardRenderer};
+
+const MIN: DVec3 = DVec3::new(-5.0, 0.0, -6.0);
+const MAX: DVec3 = DVec3::new(5.0, 3.0, 6.0);
+/// Emissive colour of the faces in the order +X, −X, +Y (ceiling), −Y (floor, unused), +Z, −Z.
+const COLOURS: [[f32; 3]; 6] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 1.0], [0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+const EYE: Vec3 = Vec3::new(1.5, 1.6, 3.5);
+
+fn room() -> Scene {
+    let mut s = refllab::load_scene(None).expect("room");
+    s.textures.clear();
+    s.images.clear();
+    s.lights.clear();
+    let emissive = |c: [f32; 3]| Material {
+        base_color_factor: [0.0, 0.0, 0.0, 1.0],
+        emissive_factor: c,
+        roughness_factor: 1.0,
+        metallic_factor: 0.0,
+        double_sided: true,
+        ..Material::default()
+    };
+    s.materials = COLOURS.iter().map(|&c| emissive(c)).collect();
+    // The floor: a white mirror.
+    s.materials[3] = Material { metallic_factor: 1.0, roughness_factor: 0.0, double_sided: true, ..Material::default() };
+    let (min, max) = (MIN.as_vec3(), MAX.as_vec3());
+    let c = (min + max) * 0.5;
+    let h = (max - min) * 0.5;
+    // (centre, u, v) with u × v pointing into the room.
+    let faces = [
+        (Vec3::new(max.x, c.y, c.z), Vec3::Z * h.z, Vec3::Y * h.y),
+        (Vec3::new(min.x, c.y, c.z), Vec3::NEG_Z * h.z, Vec3::Y * h.y),
+        (Vec3::new(c.x, max.y, c.z), Vec3::X * h.x, Vec3::Z * h.z),
+        (Vec3::new(c.x, min.y, c.z), Vec3::X * h.x, Vec3::NEG_Z * h.z),
+        (Vec3::new(c.x, c.y, max.z), Vec3::NEG_X * h.x, Vec3::Y * h.y),
+        (Vec3::new(c.x, c.y, min.z), Vec3::X * h.x, Vec3::Y * h.y),
+    ];
+    s.meshes =
+        faces.iter().enumerate().map(|(i, &(centre, u, v))| shapes::quad(&format!("face {i}"), centre, u, v, Vec2::ONE, i)).collect();
+    s.instances =
+        (0..6).map(|i| Instance { mesh: i, world: Mat4::IDENTITY, mirrored: false, motion: None, node: format!("face {i}") }).collect();
+    s.camera = Camera {
+        name: "test".into(),
+        view: Mat4::look_at_rh(EYE, Vec3::new(-2.0, 0.3, -6.0), Vec3::Y),
+        projection: Projection::Perspective { yfov: 1.2, aspect: None, znear: 0.05, zfar: None },
+    };
+    s.probes.clear();
+    s
+}
+
+/// The face (index into COLOURS) a ray from inside the room leaves through, and where.
+fn exit(o: DVec3, d: DVec3) -> (usize, DVec3) {
+    let mut best = (f64::INFINITY, 0);
+    for a in 0..3 {
+        if d[a].abs() < 1e-12 {
+            continue;
+        }
+        let (bound, face) = if d[a] > 0.0 { (MAX[a], 2 * a) } else { (MIN[a], 2 * a + 1) };
+        let t = (bound - o[a]) / d[a];
+        if t < best.0 {
+            best = (t, face);
+        }
+    }
+    (best.1, o + d * best.0)
+}
+
+/// The wall a floor pixel must reflect, or None when the pixel is not floor
+/// or its four sub-pixel rays disagree (an edge in the reflection).
+fn truth(scene: &Scene, w: u32, h: u32, x: u32, y: u32) -> Option<usize> {
+    let inv = (scene.camera.proj_matrix(w as f32 / h as f32).as_dmat4() * scene.camera.view.as_dmat4()).inverse();
+    let eye = EYE.as_dvec3();
+    let mut seen = None;
+    for (dx, dy) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)] {
+        let ndc = DVec3::new((x as f64 + dx) / w as f64 * 2.0 - 1.0, 1.0 - (y as f64 + dy) / h as f64 * 2.0, 0.5);
+        let far = inv * ndc.extend(1.0);
+        let d = (far.truncate() / far.w - eye).normalize();
+        let (face, p) = exit(eye, d);
+        if face != 3 {
+            return None;
+        }
+        let (wall, _) = exit(p, DVec3::new(d.x, -d.y, d.z));
+        if seen.is_some_and(|s| s != wall) {
+            return None;
+        }
+        seen = Some(wall);
+    }
+    seen
+}
+
+/// The wall whose colour is nearest the pixel's chromaticity.
+fn classify(rgb: [f32; 3]) -> usize {
+    let sum = (rgb[0] + rgb[1] + rgb[2]).max(1e-6);
+    let c = rgb.map(|v| v / sum);
+    let dist = |k: usize| {
+        let s: f32 = COLOURS[k].iter().sum();
+        (0..3).map(|i| (c[i] - COLOURS[k][i] / s).powi(2)).sum::<f32>()
+    };
+    [0, 1, 2, 4, 5].into_iter().min_by(|&a, &b| dist(a).total_cmp(&dist(b))).unwrap_or(0)
+}
+
+/// (floor pixels compared, share that reflect the wall the ray tracer says).
+fn agreement(mode: ReflectionMode) -> (usize, f64) {
+    let scene = room();
+    let (w, h) = (192, 108);
+    let ctx = Context::new(&ContextOptions::default()).expect("lavapipe: apt-get install mesa-vulkan-drivers");
+    let settings = RenderSettings {
+        width: w,
+        height: h,
+        hdr_readback: true,
+        reflections: mode,
+        prefilter: Prefilter::GGX,
+        ..RenderSettings::default()
+    };
+    let mut r = ForwardRenderer::new(&ctx, &scene, &settings).expect("renderer");
+    let out = r.render(&scene).expect("render");
+    let hdr = out.hdr_rgb.expect("hdr");
+    let (mut n, mut agree) = (0usize, 0usize);
+    for y in 0..h {
+        for x in 0..w {
+            if let Some(wall) = truth(&scene, w, h, x, y) {
+                n += 1;
+                agree += usize::from(classify(hdr[(y * w + x) as usize]) == wall);
+            }
+        }
+    }
+    (n, agree as f64 / n.max(1) as f64)
+}
+
+#[test]
+fn local_reflections_of_the_walls_line_up_with_the_walls() {
+    let (n, local) = agreement(ReflectionMode::Local);
+    let (_, infinite) = agreement(ReflectionMode::Infinite);
+    eprintln!(
+        "floor pixels {n}: the reflected wall matches the ray tracer at {:.2}% (local), {:.2}% (infinite)",
+        local * 100.0,
+        infinite * 100.0
+    );
+    assert!(n > 3000, "the floor should fill much of the view: {n}");
+    assert!(local > 0.99, "local: {local}");
+    assert!(infinite < 0.9, "infinite reflections should be visibly wrong here: {infinite}");
+}

@@ -76,14 +76,14 @@ var<immediate> pc: Immediates;
 #if REFLECTIONS
 #include "common/box_projection.wgsl"
 
-// Positions relative to the shading origin O (Scene::shading_origin).
-// The box tolerance and the capture-relative box are derived per pixel, not
-// stored: on lavapipe three more uniform vec4 loads cost more than the ALU.
+// Positions relative to the shading origin O (Scene::shading_origin). The
+// box tolerance rides in spare components; the capture-relative box is
+// derived per pixel (three more vec4 loads cost more than that on lavapipe).
 struct ProbeBox {
-    box_min: vec4<f32>,   // xyz: Bmin - O
-    box_max: vec4<f32>,   // xyz: Bmax - O
+    box_min: vec4<f32>,   // xyz: Bmin - O, w: box tolerance x
+    box_max: vec4<f32>,   // xyz: Bmax - O, w: box tolerance y
     capture: vec4<f32>,   // xyz: C - O, w: blend distance
-    params: vec4<f32>,    // x: mip count
+    params: vec4<f32>,    // x: mip count, y: box tolerance z
 }
 
 struct Probes {
@@ -266,7 +266,7 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     let r = reflect(-v, n);
     let pa = probes.a;
 #if REFLECTIONS == 2
-    let dir = box_project(in.world_pos, r, pa.box_min.xyz, pa.box_max.xyz, pa.capture.xyz);
+    let dir = box_project_tol(in.world_pos, r, pa.box_min.xyz, pa.box_max.xyz, pa.capture.xyz, vec3<f32>(pa.box_min.w, pa.box_max.w, pa.params.y));
 #else
     let dir = r;
 #endif
@@ -275,7 +275,7 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     let f_a = probe_influence(in.world_pos, pa.box_min.xyz, pa.box_max.xyz, pa.capture.w);
 #if PROBES == 2
     let pb = probes.b;
-    let dir_b = box_project(in.world_pos, r, pb.box_min.xyz, pb.box_max.xyz, pb.capture.xyz);
+    let dir_b = box_project_tol(in.world_pos, r, pb.box_min.xyz, pb.box_max.xyz, pb.capture.xyz, vec3<f32>(pb.box_min.w, pb.box_max.w, pb.params.y));
     let env_b = probe_radiance(textureSampleLevel(probe_cube_b, probe_smp, dir_b, roughness_to_lod(roughness, u32(pb.params.x))));
     let w = probe_blend_weights(f_a, probe_influence(in.world_pos, pb.box_min.xyz, pb.box_max.xyz, pb.capture.w));
     radiance = w.x * radiance + w.y * env_b + w.z * probes.sky.rgb;

@@ -50,16 +50,16 @@ fn box_project_core(p: vec3<f32>, dmin: vec3<f32>, dmax: vec3<f32>, r: vec3<f32>
     // Within the tolerance outside a face: move onto it (zero for inside points).
     let shift = max(dmin, vec3<f32>(0.0)) + min(dmax, vec3<f32>(0.0));
     let q = p + shift;
-    // One reciprocal for both slabs (|g| >= BP_EPS, so it is finite).
-    let inv = vec3<f32>(1.0) / g;
-    let ta = (dmin - shift) * inv;
-    let tb = (dmax - shift) * inv;
+    // Each axis's slab ends at the face the ray moves towards (the larger
+    // slab parameter, the one on g's side): only that one is computed.
+    let toward = g > vec3<f32>(0.0);
+    let d_exit = select(dmin, dmax, toward) - shift;
     // A guarded axis's slab never ends (as for an exactly parallel ray).
-    let tf = select(max(ta, tb), vec3<f32>(BP_T_NEVER), abs(r) < vec3<f32>(BP_EPS));
+    let tf = select(d_exit / g, vec3<f32>(BP_T_NEVER), abs(r) < vec3<f32>(BP_EPS));
     let t = max(min(tf.x, min(tf.y, tf.z)), 0.0);
     // The axes whose slab gave t are exactly on their exit face; the others
     // are clamped into the box against rounding.
-    let exit = select(bmin, bmax, g > vec3<f32>(0.0));
+    let exit = select(bmin, bmax, toward);
     let h = select(clamp(q + g * t, bmin, bmax), exit, tf == vec3<f32>(t));
     // Outside: the uncorrected lookup; a hit at the capture position (H - C ~ 0): the same.
     let at_capture = all(abs(h) <= max(tol, vec3<f32>(BP_TOL_MIN)));
@@ -76,7 +76,12 @@ fn box_project_rel(p: vec3<f32>, r: vec3<f32>, bmin: vec3<f32>, bmax: vec3<f32>,
 // Box projection in world space: the lookup direction for shading point p
 // reflecting along r, probe box [box_min, box_max] captured at capture.
 fn box_project(p: vec3<f32>, r: vec3<f32>, box_min: vec3<f32>, box_max: vec3<f32>, capture: vec3<f32>) -> vec3<f32> {
-    let tol = box_tolerance(box_min, box_max);
+    return box_project_tol(p, r, box_min, box_max, capture, box_tolerance(box_min, box_max));
+}
+
+// box_project with the tolerance given, computed once per probe on the CPU
+// (box_tolerance in Rust): what the mesh shader calls.
+fn box_project_tol(p: vec3<f32>, r: vec3<f32>, box_min: vec3<f32>, box_max: vec3<f32>, capture: vec3<f32>, tol: vec3<f32>) -> vec3<f32> {
     let bmin = box_min - capture;
     let bmax = box_max - capture;
     return box_project_core(p - capture, box_min - p, box_max - p, r, bmin, bmax, tol);

@@ -52,9 +52,9 @@
 //! **Division guard.** A component of `R` with `|r| < EPS` is replaced by
 //! `copysign(EPS, r)` (by the sign bit, so +0 → +EPS and −0 → −EPS; in WGSL
 //! through `bitcast`, which no fast-math assumption can fold). The guarded
-//! direction `g` is what is divided by (once, as a reciprocal `1/g` that
-//! both slabs multiply by: |1/g| ≤ 2⁶⁴), so no lane of the vector division
-//! ever forms Inf or NaN, and nothing depends on the driver preserving them
+//! direction `g` is what is divided by (only the exit face's distance, the
+//! slab parameter on `g`'s side, is needed once the point is in the box), so
+//! no lane of the vector division ever forms Inf or NaN, and nothing depends on the driver preserving them
 //! (Vulkan lets it assume there are none). The slab of a guarded axis is then
 //! excluded from the `min` (its `t` is set to the finite [`T_NEVER`]), as
 //! for an exactly parallel ray, whose slab never ends: so a point on a face
@@ -215,7 +215,17 @@ pub fn box_project(p: Vec3, r: Vec3, box_min: Vec3, box_max: Vec3, capture: Vec3
 
 /// [`box_project`] with the path it took and its intermediate values.
 pub fn box_project_traced(p: Vec3, r: Vec3, box_min: Vec3, box_max: Vec3, capture: Vec3) -> Projected {
-    let tol = box_tolerance(box_min, box_max);
+    box_project_tol_traced(p, r, box_min, box_max, capture, box_tolerance(box_min, box_max))
+}
+
+/// [`box_project`] with the box's tolerance given (computed once per probe
+/// on the CPU by [`box_tolerance`], as the shader receives it): the same
+/// result for the same `tol`.
+pub fn box_project_tol(p: Vec3, r: Vec3, box_min: Vec3, box_max: Vec3, capture: Vec3, tol: Vec3) -> Vec3 {
+    box_project_tol_traced(p, r, box_min, box_max, capture, tol).dir
+}
+
+fn box_project_tol_traced(p: Vec3, r: Vec3, box_min: Vec3, box_max: Vec3, capture: Vec3, tol: Vec3) -> Projected {
     let (bmin, bmax) = relative_box(box_min, box_max, capture);
     box_project_core(p - capture, box_min - p, box_max - p, r, bmin, bmax, tol)
 }
@@ -231,16 +241,17 @@ pub fn box_project_core(p: Vec3, dmin: Vec3, dmax: Vec3, r: Vec3, bmin: Vec3, bm
     // Within the tolerance outside a face: move onto it (zero for inside points).
     let shift = dmin.max(Vec3::ZERO) + dmax.min(Vec3::ZERO);
     let q = p + shift;
-    // One reciprocal for both slabs (|g| >= EPS, so it is finite).
-    let inv = Vec3::ONE / g;
-    let ta = (dmin - shift) * inv;
-    let tb = (dmax - shift) * inv;
+    // From the (shifted) point inside the box, each axis's slab ends at the
+    // face the ray moves towards: the larger of the two slab parameters,
+    // which is the one on g's side, so only that one is computed.
+    let toward = g.cmpgt(Vec3::ZERO);
+    let d_exit = Vec3::select(toward, dmax, dmin) - shift;
     // A guarded axis's slab never ends (as for an exactly parallel ray).
-    let tf = Vec3::select(r.abs().cmplt(Vec3::splat(EPS)), Vec3::splat(T_NEVER), ta.max(tb));
+    let tf = Vec3::select(r.abs().cmplt(Vec3::splat(EPS)), Vec3::splat(T_NEVER), d_exit / g);
     let t = tf.x.min(tf.y.min(tf.z)).max(0.0);
     // The axes whose slab gave t are exactly on their exit face; the others
     // are clamped into the box against rounding.
-    let exit = Vec3::select(g.cmpgt(Vec3::ZERO), bmax, bmin);
+    let exit = Vec3::select(toward, bmax, bmin);
     let h = Vec3::select(tf.cmpeq(Vec3::splat(t)), exit, (q + g * t).clamp(bmin, bmax));
     if h.abs().cmple(tol.max(Vec3::splat(TOL_MIN))).all() {
         return Projected { dir: g, outcome: Outcome::AtCapture, guarded: g, t, hit_rel: h };

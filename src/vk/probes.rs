@@ -157,10 +157,13 @@ impl ProbeResources {
                 let (p, mips) = (&probes[i], baked[i.min(baked.len() - 1)].mips);
                 // Relative to the shading origin, like every position the shader sees.
                 let rel = |v: glam::Vec3| (v.as_dvec3() - origin.as_dvec3()).as_vec3();
-                floats.extend_from_slice(&rel(p.bounds.min).extend(0.0).to_array());
-                floats.extend_from_slice(&rel(p.bounds.max).extend(0.0).to_array());
+                let (bmin, bmax) = (rel(p.bounds.min), rel(p.bounds.max));
+                // The shader's box_project_tol takes the tolerance from here.
+                let tol = crate::reflect::box_projection::box_tolerance(bmin, bmax);
+                floats.extend_from_slice(&bmin.extend(tol.x).to_array());
+                floats.extend_from_slice(&bmax.extend(tol.y).to_array());
                 floats.extend_from_slice(&rel(p.capture).extend(p.blend_distance).to_array());
-                floats.extend_from_slice(&[mips as f32, 0.0, 0.0, 0.0]);
+                floats.extend_from_slice(&[mips as f32, tol.z, 0.0, 0.0]);
             }
             floats.extend_from_slice(&[SKY[0], SKY[1], SKY[2], 0.0]);
             for (j, f) in floats.iter().enumerate() {

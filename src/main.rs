@@ -120,6 +120,15 @@ impl ReflArgs {
     }
 }
 
+/// The validation layer's verdict for a run with no HDR frame to check:
+/// printed, and 4 (validation failed) on any error or disallowed warning.
+pub fn layer_verdict(ctx: &Context) -> u8 {
+    let log = ctx.debug_log();
+    let (errors, warnings) = (log.error_count(), log.disallowed_warnings());
+    println!("validation: {errors} error(s), {} disallowed warning(s)", warnings.len());
+    if errors > 0 || !warnings.is_empty() { 4 } else { 0 }
+}
+
 fn parse_probe_size(s: &str) -> Result<u32, String> {
     let n: u32 = s.parse().map_err(|_| format!("--probe-size must be a number, got {s:?}"))?;
     refllab::reflect::probe::check_size(n)?;
@@ -326,15 +335,7 @@ fn run(cli: Cli) -> Result<u8, Error> {
                 files.len(),
                 out.display()
             );
-            if gpu.validate {
-                let log = ctx.debug_log();
-                let (errors, warnings) = (log.error_count(), log.disallowed_warnings());
-                println!("validation: {errors} error(s), {} disallowed warning(s)", warnings.len());
-                if errors > 0 || !warnings.is_empty() {
-                    return Ok(4);
-                }
-            }
-            Ok(0)
+            Ok(if gpu.validate { layer_verdict(&ctx) } else { 0 })
         }
         Command::Render { scene, size, frames, out, hdr_out, msaa, exposure, hdr_format, refl, gpu } => {
             if let Some(path) = scene.as_deref().filter(|p| !p.exists()) {

@@ -104,13 +104,5 @@ pub fn run(args: PrefilterArgs) -> Result<u8, Error> {
             println!("{m:>3} {r:>9.3} {:>9.4} {}", rel_rmse(&chain, m, &at, &exact), theirs.unwrap_or_else(|| "         -".into()));
         }
     }
-    if args.gpu.validate {
-        let log = ctx.debug_log();
-        let (errors, warnings) = (log.error_count(), log.disallowed_warnings());
-        println!("validation: {errors} error(s), {} disallowed warning(s)", warnings.len());
-        if errors > 0 || !warnings.is_empty() {
-            return Ok(4);
-        }
-    }
-    Ok(0)
+    Ok(if args.gpu.validate { crate::layer_verdict(&ctx) } else { 0 })
 }

@@ -87,3 +87,22 @@ fn a_render_lit_by_the_peers_cube_looks_like_one_lit_by_our_bake() {
     assert!(e < 1.5 && control > 4.0 * e, "baked/peer {e}, baked/off {control}");
     let _ = std::fs::remove_dir_all(out);
 }
+
+#[test]
+fn the_prefilter_command_writes_a_chain_and_reports_its_error_against_the_peer() {
+    let out = std::env::temp_dir().join(format!("refllab-prefilter-{}.ktx2", std::process::id()));
+    let o = refllab()
+        .args(["prefilter", PANORAMA, "--reference", PEER, "--runs", "1", "--validate", "--out"])
+        .arg(&out)
+        .output()
+        .expect("run refllab");
+    let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert_eq!(o.status.code(), Some(0), "{text}");
+    assert!(text.contains("mean rel RMSE over 7 mips") && text.contains("validation: 0 error(s), 0 disallowed warning(s)"), "{text}");
+    let chain = refllab::cubemap::load(&out, Default::default()).expect("written chain loads");
+    assert_eq!((chain.size, chain.mips), (64, 7));
+    let _ = std::fs::remove_file(out);
+    // A missing input is a usage error.
+    let o = refllab().args(["prefilter", "no/such/cube.ktx2"]).output().expect("run refllab");
+    assert_eq!(o.status.code(), Some(2));
+}

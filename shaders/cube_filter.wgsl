@@ -47,20 +47,7 @@ struct Immediates {
 @group(0) @binding(1) var source_smp: sampler;
 var<immediate> pc: Immediates;
 
-struct VsOut {
-    @builtin(position) pos: vec4<f32>,
-    @location(0) uv: vec2<f32>,
-}
-
-@vertex
-fn vs_fullscreen(@builtin(vertex_index) i: u32) -> VsOut {
-    let p = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u));
-    var o: VsOut;
-    o.pos = vec4<f32>(p * 2.0 - 1.0, 0.0, 1.0);
-    // NDC +Y is up and image v runs down.
-    o.uv = vec2<f32>(p.x, 1.0 - p.y);
-    return o;
-}
+#include "common/fullscreen.wgsl"
 
 fn tangent_frame(n: vec3<f32>) -> mat3x3<f32> {
     let up = select(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 0.0, 1.0), abs(n.z) < 0.999);

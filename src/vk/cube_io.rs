@@ -17,6 +17,29 @@ use super::upload::UploadBatch;
 use crate::passes::bake::CubeData;
 use crate::reflect::Probe;
 
+/// One copy region per mip of a `size`² six-layer RGBA16F cube, packed
+/// level after level in a buffer (each level's six faces in layer order):
+/// the layout of the readback, of an imported cube and of a prefilter source.
+pub(super) fn cube_regions(size: u32, mips: u32) -> Vec<vk::BufferImageCopy> {
+    let mut offset = 0u64;
+    (0..mips)
+        .map(|m| {
+            let n = (size >> m).max(1);
+            let r = vk::BufferImageCopy::default()
+                .buffer_offset(offset)
+                .image_subresource(vk::ImageSubresourceLayers {
+                    aspect_mask: vk::ImageAspectFlags::COLOR,
+                    mip_level: m,
+                    base_array_layer: 0,
+                    layer_count: 6,
+                })
+                .image_extent(vk::Extent3D { width: n, height: n, depth: 1 });
+            offset += u64::from(n) * u64::from(n) * 8 * 6;
+            r
+        })
+        .collect()
+}
+
 /// Copy every face of every mip of a baked cube to the host.
 pub fn read_cube(ctx: &Context, alloc: &mut Allocator, probe: &BakedProbe) -> Result<CubeData, GpuError> {
     read_image(ctx, alloc, probe.cube.raw, probe.size, probe.mips)
@@ -50,23 +73,7 @@ pub(super) fn read_image(ctx: &Context, alloc: &mut Allocator, image: vk::Image,
                 vk::AccessFlags::TRANSFER_READ,
             )],
         );
-        let mut offset = 0;
-        let regions: Vec<vk::BufferImageCopy> = (0..mips)
-            .map(|m| {
-                let n = (size >> m).max(1);
-                let r = vk::BufferImageCopy::default()
-                    .buffer_offset(offset)
-                    .image_subresource(vk::ImageSubresourceLayers {
-                        aspect_mask: vk::ImageAspectFlags::COLOR,
-                        mip_level: m,
-                        base_array_layer: 0,
-                        layer_count: 6,
-                    })
-                    .image_extent(vk::Extent3D { width: n, height: n, depth: 1 });
-                offset += level_bytes(m);
-                r
-            })
-            .collect();
+        let regions = cube_regions(size, mips);
         d.cmd_copy_image_to_buffer(cmd, image, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, buf.raw, &regions);
         d.cmd_pipeline_barrier(
             cmd,
@@ -128,23 +135,7 @@ pub fn upload_cube(ctx: &Context, alloc: &mut Allocator, data: &CubeData, probe:
     };
     let range = sync::color_range(0, data.mips, 6);
     let barrier = |old, new, src, dst| sync::image_barrier(cube.raw, range, old, new, src, dst);
-    let mut offset = 0u64;
-    let regions: Vec<vk::BufferImageCopy> = (0..data.mips)
-        .map(|m| {
-            let n = data.size_at(m);
-            let r = vk::BufferImageCopy::default()
-                .buffer_offset(offset)
-                .image_subresource(vk::ImageSubresourceLayers {
-                    aspect_mask: vk::ImageAspectFlags::COLOR,
-                    mip_level: m,
-                    base_array_layer: 0,
-                    layer_count: 6,
-                })
-                .image_extent(vk::Extent3D { width: n, height: n, depth: 1 });
-            offset += u64::from(n) * u64::from(n) * 8 * 6;
-            r
-        })
-        .collect();
+    let regions = cube_regions(data.size, data.mips);
     let d = &ctx.device;
     // SAFETY: recording; the cube and staging buffer live until finish() waits.
     unsafe {

@@ -291,11 +291,13 @@ pub(super) fn record(
     // The Gaussian's mip 0 (8°, σ = 4°: eleven texels at 256²) is filtered at
     // half resolution and upsampled, a quarter of the taps for an error far
     // below the filter's own: see `gaussian_half_res`.
-    let half = (filter == Prefilter::Gaussian && gaussian_half).then_some(size / 2);
-    if let Some(h) = half {
+    let mut half = None;
+    if filter == Prefilter::Gaussian && gaussian_half {
+        let h = size / 2;
         let usage = vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::SAMPLED;
         let img = resources::create_cube(ctx, alloc, "gaussian mip 0 at half resolution", CUBE_FORMAT, h, 1, usage)?;
         views.push(img.view);
+        half = Some((h, img.raw));
         sc.images.push(img);
     }
     let sets = f.source_sets(ctx, sc, &views, "prefilter descriptor pool")?;
@@ -329,8 +331,7 @@ pub(super) fn record(
         };
         // SAFETY: as above; the set's pool lives in `sc`.
         unsafe { d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, f.layout, 0, &[set], &[]) };
-        if let (0, Some(h)) = (m, half) {
-            let half_img = sc.images.last().map(|i| i.raw).unwrap_or_default();
+        if let (0, Some((h, half_img))) = (m, half) {
             for face in 0..6u32 {
                 f.face_pass(
                     ctx,
@@ -447,14 +448,6 @@ fn run(
         vk::AccessFlags::TRANSFER_WRITE,
         vk::AccessFlags::SHADER_READ,
     );
-    let region = vk::BufferImageCopy::default()
-        .image_subresource(vk::ImageSubresourceLayers {
-            aspect_mask: vk::ImageAspectFlags::COLOR,
-            mip_level: 0,
-            base_array_layer: 0,
-            layer_count: 6,
-        })
-        .image_extent(vk::Extent3D { width: size, height: size, depth: 1 });
     let d = &ctx.device;
     let ts = ctx.timestamps;
     // SAFETY: cmd is recording; the staging buffer and both cubes live until
@@ -462,7 +455,7 @@ fn run(
     unsafe {
         let (top, transfer) = (vk::PipelineStageFlags::TOP_OF_PIPE, vk::PipelineStageFlags::TRANSFER);
         d.cmd_pipeline_barrier(cmd, top, transfer, vk::DependencyFlags::empty(), &[], &[], &[to_dst]);
-        d.cmd_copy_buffer_to_image(cmd, staged, raw_img, vk::ImageLayout::TRANSFER_DST_OPTIMAL, &[region]);
+        d.cmd_copy_buffer_to_image(cmd, staged, raw_img, vk::ImageLayout::TRANSFER_DST_OPTIMAL, &cube_io::cube_regions(size, 1));
         let fragment = vk::PipelineStageFlags::FRAGMENT_SHADER;
         d.cmd_pipeline_barrier(cmd, transfer, fragment, vk::DependencyFlags::empty(), &[], &[], &[to_sampled]);
         if ts {

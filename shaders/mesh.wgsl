@@ -15,11 +15,14 @@
 // projection. PROBES=2 blends the draw's two probes by their influence
 // (1 inside a box, fading to 0 over its blend distance outside), the rest
 // going to the distant environment; a scene with one probe never has the
-// second lookup. MULTIVIEW renders the six faces of a probe bake in one pass
+// second lookup. CONTAINED (single-probe local only) is for draws whose
+// bounds lie in their probe's box, with a capture inside it by a margin
+// (reflect::box_projection::contained_applies): box_project_contained, and
+// no influence fade, which is 1 throughout the box. MULTIVIEW renders the six faces of a probe bake in one pass
 // (Vulkan 1.1 multiview): each view takes its matrix from `views`, so the
 // scene is submitted once instead of six times.
 //
-// @variants opaque: ALPHA_MODE=0; mask: ALPHA_MODE=1; blend: ALPHA_MODE=2; opaque_infinite: ALPHA_MODE=0, REFLECTIONS=1; mask_infinite: ALPHA_MODE=1, REFLECTIONS=1; blend_infinite: ALPHA_MODE=2, REFLECTIONS=1; opaque_local: ALPHA_MODE=0, REFLECTIONS=2; mask_local: ALPHA_MODE=1, REFLECTIONS=2; blend_local: ALPHA_MODE=2, REFLECTIONS=2; opaque_local2: ALPHA_MODE=0, REFLECTIONS=2, PROBES=2; mask_local2: ALPHA_MODE=1, REFLECTIONS=2, PROBES=2; blend_local2: ALPHA_MODE=2, REFLECTIONS=2, PROBES=2; opaque_local_directions: ALPHA_MODE=0, REFLECTIONS=2, DEBUG_DIRECTION=1; opaque_multiview: ALPHA_MODE=0, MULTIVIEW=1; mask_multiview: ALPHA_MODE=1, MULTIVIEW=1; blend_multiview: ALPHA_MODE=2, MULTIVIEW=1
+// @variants opaque: ALPHA_MODE=0; mask: ALPHA_MODE=1; blend: ALPHA_MODE=2; opaque_infinite: ALPHA_MODE=0, REFLECTIONS=1; mask_infinite: ALPHA_MODE=1, REFLECTIONS=1; blend_infinite: ALPHA_MODE=2, REFLECTIONS=1; opaque_local: ALPHA_MODE=0, REFLECTIONS=2; mask_local: ALPHA_MODE=1, REFLECTIONS=2; blend_local: ALPHA_MODE=2, REFLECTIONS=2; opaque_local2: ALPHA_MODE=0, REFLECTIONS=2, PROBES=2; mask_local2: ALPHA_MODE=1, REFLECTIONS=2, PROBES=2; blend_local2: ALPHA_MODE=2, REFLECTIONS=2, PROBES=2; opaque_local_directions: ALPHA_MODE=0, REFLECTIONS=2, DEBUG_DIRECTION=1; opaque_contained: ALPHA_MODE=0, REFLECTIONS=2, CONTAINED=1; mask_contained: ALPHA_MODE=1, REFLECTIONS=2, CONTAINED=1; blend_contained: ALPHA_MODE=2, REFLECTIONS=2, CONTAINED=1; opaque_contained_directions: ALPHA_MODE=0, REFLECTIONS=2, CONTAINED=1, DEBUG_DIRECTION=1; opaque_multiview: ALPHA_MODE=0, MULTIVIEW=1; mask_multiview: ALPHA_MODE=1, MULTIVIEW=1; blend_multiview: ALPHA_MODE=2, MULTIVIEW=1
 
 override ALPHA_MODE: u32 = 0u;
 
@@ -265,13 +268,18 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
 #if REFLECTIONS
     let r = reflect(-v, n);
     let pa = probes.a;
+#if CONTAINED
+    let dir = box_project_contained(in.world_pos, r, pa.box_min.xyz, pa.box_max.xyz, pa.capture.xyz);
+#else
 #if REFLECTIONS == 2
     let dir = box_project_tol(in.world_pos, r, pa.box_min.xyz, pa.box_max.xyz, pa.capture.xyz, vec3<f32>(pa.box_min.w, pa.box_max.w, pa.params.y));
 #else
     let dir = r;
 #endif
+#endif
     var radiance = probe_radiance(textureSampleLevel(probe_cube, probe_smp, dir, roughness_to_lod(roughness, u32(pa.params.x))));
 #if REFLECTIONS == 2
+#if !CONTAINED
     let f_a = probe_influence(in.world_pos, pa.box_min.xyz, pa.box_max.xyz, pa.capture.w);
 #if PROBES == 2
     let pb = probes.b;
@@ -281,6 +289,7 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     radiance = w.x * radiance + w.y * env_b + w.z * probes.sky.rgb;
 #else
     radiance = f_a * radiance + (1.0 - f_a) * probes.sky.rgb;
+#endif
 #endif
 #endif
     color += radiance * env_brdf_approx(f0, roughness, n_v) * material.extra.x * ao;

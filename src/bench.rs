@@ -9,7 +9,7 @@
 
 use crate::Error;
 use crate::passes::forward::ReflectionMode;
-use crate::profile::{BakeFrame, FrameSample, PassTiming, ProfileMeta, ProfileRun, SuiteMeta, SuiteResult, SuiteRow};
+use crate::profile::{BakeFrame, FrameSample, PairedCorrection, PassTiming, ProfileMeta, ProfileRun, SuiteMeta, SuiteResult, SuiteRow};
 use crate::render::{FrameStats, RenderSettings};
 use crate::scene::Scene;
 use crate::vk::{BakeTimings, Context, ForwardRenderer};
@@ -56,6 +56,9 @@ fn features(scene: &Scene, settings: &RenderSettings, r: &ForwardRenderer<'_>) -
         f.push(format!("probes:{}", r.probe_count()));
         f.push(format!("prefilter:{:?}", settings.prefilter).to_lowercase());
     }
+    if settings.reflections == ReflectionMode::Local {
+        f.push(format!("contained_instances:{}/{}", r.contained_count(), scene.instances.len()));
+    }
     f.push(format!("dynamic_objects:{}", scene.instances.iter().filter(|i| i.is_dynamic()).count()));
     f
 }
@@ -69,13 +72,9 @@ pub struct Profiled {
     pub pass: crate::passes::desc::RenderPassDesc,
 }
 
-/// Render `warmup + frames` frames and keep the last `frames`.
-pub fn profile(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup: u32, frames: u32) -> Result<Profiled, Error> {
-    let mut s = settings.clone();
-    s.frames = warmup + frames;
-    let mut r = ForwardRenderer::new(ctx, scene, &s)?;
-    let out = r.render(scene)?;
-    let meta = ProfileMeta {
+/// The metadata of a run of `frames` frames after `warmup`.
+fn meta(ctx: &Context, scene: &Scene, s: &RenderSettings, r: &ForwardRenderer<'_>, warmup: u32, frames: u32, timed: bool) -> ProfileMeta {
+    ProfileMeta {
         device: ctx.info.name.clone(),
         driver: format!("{} {}", ctx.info.driver_name, ctx.info.driver_version),
         mesa_version: mesa_version(ctx),
@@ -83,12 +82,22 @@ pub fn profile(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup: 
         width: s.width,
         height: s.height,
         scene: scene.source.clone(),
-        features: features(scene, &s, &r),
+        features: features(scene, s, r),
         warmup,
         frames,
         timestamp_period_ns: ctx.info.timestamp_period_ns,
-        timestamps: out.frames.iter().any(|f| f.gpu_ms.is_some()),
-    };
+        timestamps: timed,
+    }
+}
+
+/// Render `warmup + frames` frames and keep the last `frames`.
+pub fn profile(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup: u32, frames: u32) -> Result<Profiled, Error> {
+    let mut s = settings.clone();
+    s.frames = warmup + frames;
+    let mut r = ForwardRenderer::new(ctx, scene, &s)?;
+    let out = r.render(scene)?;
+    let timed = out.frames.iter().any(|f| f.gpu_ms.is_some());
+    let meta = meta(ctx, scene, &s, &r, warmup, frames, timed);
     let bake = r.probe().map(|p| p.timings);
     Ok(Profiled { run: ProfileRun::new(meta, samples(&out.frames, warmup)), bake, pass: r.desc.clone() })
 }
@@ -100,44 +109,94 @@ pub fn floor_ms(ctx: &Context, width: u32, height: u32, warmup: u32, frames: u32
     Ok(crate::render::median(&kept).unwrap_or(f64::NAN))
 }
 
-/// Interleaved rounds per size in the suite (see `suite`).
-pub const SUITE_ROUNDS: u32 = 3;
+/// Frames each configuration renders per turn when the suite interleaves
+/// them (see `suite`).
+pub const SUITE_BURST: u32 = 2;
+
+/// A frame's main-pass cost: the forward pass's GPU time where timed, else
+/// the frame's GPU time, else its wall time.
+fn main_pass(f: &FrameStats) -> f64 {
+    f.passes.iter().find(|(n, _)| n == "forward").map(|(_, ms)| *ms).or(f.gpu_ms).unwrap_or(f.frame_ms)
+}
+
+/// The first, second and third quartiles of `v` (linear interpolation).
+fn quartiles(v: &[f64]) -> Option<[f64; 3]> {
+    let mut v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| {
+        let x = q * (v.len() - 1) as f64;
+        let (i, f) = (x.floor() as usize, x.fract());
+        v[i] + (v[(i + 1).min(v.len() - 1)] - v[i]) * f
+    };
+    Some([at(0.25), at(0.5), at(0.75)])
+}
 
 /// The standard matrix: the built-in room at three sizes × three reflection
 /// modes, each against the floor at its size.
+///
+/// The three modes of a size live side by side in one process and take turns
+/// of `SUITE_BURST` frames (the order rotating each round), after each has
+/// rendered its warm-up. A shared host's speed drifts over seconds (here it
+/// halves for a second at a time), so turns a fraction of a second apart
+/// see the same machine. That is what the small local-versus-infinite
+/// difference needs: besides the pooled medians, each round gives a paired
+/// correction (local − infinite) / local from the two turns' medians, and the
+/// suite reports the median and quartiles of those.
 pub fn suite(ctx: &Context, scene: &Scene, warmup: u32, frames: u32, sizes: &[(u32, u32)]) -> Result<SuiteResult, Error> {
     let mut rows = Vec::new();
+    let mut corrections = Vec::new();
     let mut bake_ms = None;
+    let modes = [ReflectionMode::Off, ReflectionMode::Infinite, ReflectionMode::Local];
     for &(w, h) in sizes {
         let floor = floor_ms(ctx, w, h, warmup, frames)?;
-        // Interleaved rounds (off, infinite, local, off, ...) pooled per mode:
-        // a machine whose speed drifts (a shared host, thermals) then slows
-        // every mode alike, which is what the small local-versus-infinite
-        // difference needs.
-        let modes = [ReflectionMode::Off, ReflectionMode::Infinite, ReflectionMode::Local];
-        let per_round = frames.div_ceil(SUITE_ROUNDS).max(1);
-        let mut pooled: Vec<Option<ProfileRun>> = vec![None, None, None];
-        for _ in 0..SUITE_ROUNDS {
-            for (k, &mode) in modes.iter().enumerate() {
-                let settings = RenderSettings { width: w, height: h, reflections: mode, ..RenderSettings::default() };
-                let Profiled { run, bake, .. } = profile(ctx, scene, &settings, warmup, per_round)?;
-                if mode == ReflectionMode::Local && bake_ms.is_none() {
-                    bake_ms = bake
-                        .map(|b| b.faces_ms.unwrap_or(0.0) + b.prefilter_ms.unwrap_or(0.0))
-                        .filter(|v| *v > 0.0)
-                        .or(bake.map(|b| b.wall_ms));
-                }
-                pooled[k] = Some(match pooled[k].take() {
-                    None => run,
-                    Some(mut all) => {
-                        all.frames.extend(run.frames);
-                        ProfileRun::new(all.meta, all.frames)
-                    }
-                });
+        let mut renderers = Vec::with_capacity(modes.len());
+        for &mode in &modes {
+            let settings = RenderSettings { width: w, height: h, reflections: mode, frames: warmup.max(1), ..RenderSettings::default() };
+            let mut r = ForwardRenderer::new(ctx, scene, &settings)?;
+            r.render(scene)?;
+            if mode == ReflectionMode::Local && bake_ms.is_none() {
+                bake_ms = r
+                    .probe()
+                    .map(|p| p.timings)
+                    .map(|b| b.faces_ms.unwrap_or(0.0) + b.prefilter_ms.unwrap_or(0.0))
+                    .filter(|v| *v > 0.0)
+                    .or(r.probe().map(|p| p.timings.wall_ms));
+            }
+            renderers.push((settings, r));
+        }
+        let rounds = frames.div_ceil(SUITE_BURST).max(1);
+        let mut kept: Vec<Vec<FrameStats>> = vec![Vec::new(); modes.len()];
+        let mut paired = Vec::with_capacity(rounds as usize);
+        for round in 0..rounds as usize {
+            let mut turn = [f64::NAN; 3];
+            for j in 0..modes.len() {
+                let k = (round + j) % modes.len();
+                let stats = renderers[k].1.render_frames(scene, SUITE_BURST)?;
+                turn[k] = crate::render::median(&stats.iter().map(main_pass).collect::<Vec<_>>()).unwrap_or(f64::NAN);
+                kept[k].extend(stats);
+            }
+            let (inf, local) = (turn[1], turn[2]);
+            if local > 0.0 && inf.is_finite() {
+                paired.push(100.0 * (local - inf) / local);
             }
         }
-        for (&mode, run) in modes.iter().zip(pooled) {
-            let Some(run) = run else { continue };
+        if let Some([q1, median, q3]) = quartiles(&paired) {
+            corrections.push(PairedCorrection {
+                width: w,
+                height: h,
+                rounds: paired.len() as u32,
+                median_pct: median,
+                q1_pct: q1,
+                q3_pct: q3,
+            });
+        }
+        for ((&mode, (settings, r)), stats) in modes.iter().zip(&renderers).zip(kept) {
+            let timed = stats.iter().any(|f| f.gpu_ms.is_some());
+            let n = stats.len() as u32;
+            let run = ProfileRun::new(meta(ctx, scene, settings, r, warmup, n, timed), samples(&stats, 0));
             // Frame cost: the GPU time between pass boundaries where there are
             // timestamps (what the device spent), else submit-to-submit time.
             let cost = run.summary.gpu_total.as_ref().unwrap_or(&run.summary.frame);
@@ -181,5 +240,5 @@ pub fn suite(ctx: &Context, scene: &Scene, warmup: u32, frames: u32, sizes: &[(u
         timestamp_period_ns: ctx.info.timestamp_period_ns,
         timestamps: ctx.info.timestamp_period_ns > 0.0,
     };
-    Ok(SuiteResult { meta, rows, bake_ms, bake_frame })
+    Ok(SuiteResult { meta, rows, bake_ms, bake_frame, corrections })
 }

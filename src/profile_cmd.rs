@@ -36,7 +36,8 @@ pub struct ProfileArgs {
     /// Size of the --plot image, WxH.
     #[arg(long, default_value = "1200x500", value_parser = crate::parse_size)]
     pub plot_size: (u32, u32),
-    /// Run the standard benchmark matrix instead of one configuration.
+    /// Run the standard benchmark matrix instead of one configuration (at
+    /// 640x360, 1280x720 and 2560x1600, or only at --size / --preset).
     #[arg(long)]
     pub suite: bool,
     /// Print per-pass median ratios between two runs' JSON files, B against A.
@@ -79,7 +80,10 @@ pub fn run(a: ProfileArgs) -> Result<u8, Error> {
     let scene = refllab::load_scene(a.scene.as_deref())?;
     let ctx = Context::new(&a.gpu.context_options())?;
     if a.suite {
-        let sizes = [(640, 360), (1280, 720), (2560, 1600)];
+        let sizes = match a.size.or(a.preset) {
+            Some(one) => vec![one],
+            None => vec![(640, 360), (1280, 720), (2560, 1600)],
+        };
         let result = refllab::bench::suite(&ctx, &scene, a.warmup, a.frames, &sizes)?;
         print!("{}", report::print_suite(&result));
         if let Some(p) = &a.json {

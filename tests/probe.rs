@@ -71,8 +71,10 @@ fn floor_scene(offset: Vec3, bounds: Aabb, capture: Vec3) -> Scene {
     s
 }
 
-/// Largest angle (radians) between the GPU's and the CPU twin's lookup directions.
-fn worst_angle(scene: &Scene, w: u32, h: u32) -> (f32, f32, usize) {
+/// Largest and median angle (radians) between the GPU's and the CPU twin's
+/// lookup directions, the pixels compared, and how many instances took the
+/// contained variant (the general twin is the reference for both variants).
+fn worst_angle(scene: &Scene, w: u32, h: u32) -> (f32, f32, usize, usize) {
     let ctx = ctx();
     let settings = RenderSettings {
         width: w,
@@ -84,6 +86,7 @@ fn worst_angle(scene: &Scene, w: u32, h: u32) -> (f32, f32, usize) {
         ..RenderSettings::default()
     };
     let mut r = ForwardRenderer::new(&ctx, scene, &settings).expect("renderer");
+    let contained = r.contained_count();
     let out = r.render(scene).expect("render");
     assert_eq!(out.non_finite_count(), Some(0), "non-finite lookup directions");
     let hdr = out.hdr_rgb.expect("directions");
@@ -119,23 +122,35 @@ fn worst_angle(scene: &Scene, w: u32, h: u32) -> (f32, f32, usize) {
         }
     }
     all.sort_by(f32::total_cmp);
-    (worst, all.get(all.len() / 2).copied().unwrap_or(0.0), covered)
+    (worst, all.get(all.len() / 2).copied().unwrap_or(0.0), covered, contained)
 }
 
 #[test]
 fn shader_lookup_directions_match_the_cpu_twin() {
-    let bounds = Aabb { min: Vec3::new(-5.0, 0.0, -6.0), max: Vec3::new(5.0, 3.5, 6.0) };
-    let (worst, _, covered) = worst_angle(&floor_scene(Vec3::ZERO, bounds, Vec3::new(0.0, 1.75, 0.0)), 64, 48);
-    assert!(covered > 64 * 48 / 3, "the floor should cover the view: {covered}");
-    assert!(worst < 3e-3, "worst angle {worst} rad");
+    // The floor (x and z in ±2, y = 0) inside the room's box takes the
+    // contained variant; a box that cuts it at x = 0.5 leaves part of it
+    // outside, so it takes the general one, fallback included.
+    let room = Aabb { min: Vec3::new(-5.0, 0.0, -6.0), max: Vec3::new(5.0, 3.5, 6.0) };
+    let cut = Aabb { min: Vec3::new(-5.0, 0.0, -6.0), max: Vec3::new(0.5, 3.5, 6.0) };
+    for (name, bounds, capture, want_contained) in
+        [("contained", room, Vec3::new(0.0, 1.75, 0.0), 1), ("general", cut, Vec3::new(-1.0, 1.75, 0.0), 0)]
+    {
+        let (worst, median, covered, contained) = worst_angle(&floor_scene(Vec3::ZERO, bounds, capture), 64, 48);
+        eprintln!("{name}: worst angle {worst:.2e} rad, median {median:.2e}, over {covered} pixels");
+        assert_eq!(contained, want_contained, "{name}: which variant ran");
+        assert!(covered > 64 * 48 / 3, "{name}: the floor should cover the view: {covered}");
+        assert!(worst < 3e-3 && median < 1e-3, "{name}: worst angle {worst} rad, median {median}");
+    }
 }
 
 #[test]
 fn stiff_boxes_stay_finite_and_close_to_the_twin() {
-    // (name, scene offset, box, capture, worst-angle bound, median-angle bound)
-    let cases: [(&str, Vec3, Aabb, Vec3, f32, f32); 4] = [
+    // (name, scene offset, box, capture, worst-angle bound, median-angle
+    // bound, instances on the contained variant: all but the case whose
+    // capture is on the boundary)
+    let cases: [(&str, Vec3, Aabb, Vec3, f32, f32, usize); 4] = [
         // A box a thousand times the scene.
-        ("huge box", Vec3::ZERO, Aabb { min: Vec3::splat(-4000.0), max: Vec3::splat(4000.0) }, Vec3::new(0.0, 1.0, 0.0), 3e-3, 1e-3),
+        ("huge box", Vec3::ZERO, Aabb { min: Vec3::splat(-4000.0), max: Vec3::splat(4000.0) }, Vec3::new(0.0, 1.0, 0.0), 3e-3, 1e-3, 1),
         // Barely larger than the reflector, floor on its bottom face, capture on its boundary.
         (
             "tight box",
@@ -144,6 +159,7 @@ fn stiff_boxes_stay_finite_and_close_to_the_twin() {
             Vec3::new(0.0, 0.01, 0.0),
             2e-2,
             1e-3,
+            0,
         ),
         // Aspect ratio 1e4.
         (
@@ -153,6 +169,7 @@ fn stiff_boxes_stay_finite_and_close_to_the_twin() {
             Vec3::new(0.0, 0.25, 0.0),
             3e-3,
             1e-3,
+            1,
         ),
         // Translated 1e5 from the origin. Positions reach the GPU relative to
         // the scene's shading origin, so this is as precise as at the origin
@@ -165,12 +182,14 @@ fn stiff_boxes_stay_finite_and_close_to_the_twin() {
             Vec3::new(1e5, 1.75, -1e5),
             3e-3,
             1e-3,
+            1,
         ),
     ];
-    for (name, offset, bounds, capture, tol, median_tol) in cases {
-        let (worst, median, covered) = worst_angle(&floor_scene(offset, bounds, capture), 48, 32);
+    for (name, offset, bounds, capture, tol, median_tol, want_contained) in cases {
+        let (worst, median, covered, contained) = worst_angle(&floor_scene(offset, bounds, capture), 48, 32);
         eprintln!("{name}: worst angle {worst:.2e} rad, median {median:.2e}, over {covered} pixels");
         assert!(covered > 0, "{name}: nothing drawn");
+        assert_eq!(contained, want_contained, "{name}: which variant ran");
         assert!(worst < tol && median < median_tol, "{name}: worst {worst} rad, median {median} rad");
     }
 }

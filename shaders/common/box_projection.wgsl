@@ -87,6 +87,19 @@ fn box_project_tol(p: vec3<f32>, r: vec3<f32>, box_min: vec3<f32>, box_max: vec3
     return box_project_core(p - capture, box_min - p, box_max - p, r, bmin, bmax, tol);
 }
 
+// The contained path (box_project_contained in Rust; its docs give the
+// conditions): for a draw whose bounds lie in the box and a capture inside it
+// by a margin, neither fallback can fire, so the point needs no outside test
+// or shift onto the box, and the hit no capture test or snap onto the face.
+// Only the exit slab's parameter is formed; a guarded axis never ends.
+fn box_project_contained(p: vec3<f32>, r: vec3<f32>, box_min: vec3<f32>, box_max: vec3<f32>, capture: vec3<f32>) -> vec3<f32> {
+    let ar = abs(r);
+    let d_exit = select(p - box_min, box_max - p, r >= vec3<f32>(0.0));
+    let tf = select(d_exit / max(ar, vec3<f32>(BP_EPS)), vec3<f32>(BP_T_NEVER), ar < vec3<f32>(BP_EPS));
+    let t = max(min(tf.x, min(tf.y, tf.z)), 0.0);
+    return (p - capture) + r * t;
+}
+
 // lod = clamp(roughness, 0, 1) * (mip_count - 1): linear in glTF's perceptual
 // roughness (Frostbite's sqrt(alpha) mapping).
 fn roughness_to_lod(roughness: f32, mip_count: u32) -> f32 {

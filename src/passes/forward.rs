@@ -141,6 +141,10 @@ pub struct PipelineKey {
     pub double_sided: bool,
     /// The instance's transform mirrors, so its front face is clockwise.
     pub mirrored: bool,
+    /// The draw lies in its (only) probe's box: the shader variant without
+    /// the box projection's fallbacks or the influence fade
+    /// (`reflect::box_projection::contained_applies`).
+    pub contained: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -172,8 +176,10 @@ pub struct Draw {
 
 /// The draws of one frame at time `t`, in submission order: opaque and
 /// masked draws grouped by pipeline then material (fewer state changes),
-/// then blended draws back to front, as alpha blending needs.
-pub fn draw_list(scene: &Scene, t: f32) -> Vec<Draw> {
+/// then blended draws back to front, as alpha blending needs. `contained`
+/// says per instance whether its draw takes the contained variant (missing
+/// entries: no).
+pub fn draw_list(scene: &Scene, t: f32, contained: &[bool]) -> Vec<Draw> {
     let view = scene.camera.view;
     let mut draws: Vec<(Draw, f32)> = scene
         .instances
@@ -185,7 +191,12 @@ pub fn draw_list(scene: &Scene, t: f32) -> Vec<Draw> {
             let model = inst.world_at(t);
             let centre = model.transform_point3(mesh.bounds.center());
             let depth = -(view.transform_point3(centre)).z;
-            let key = PipelineKey { alpha: mat.alpha_mode.into(), double_sided: mat.double_sided, mirrored: model.determinant() < 0.0 };
+            let key = PipelineKey {
+                alpha: mat.alpha_mode.into(),
+                double_sided: mat.double_sided,
+                mirrored: model.determinant() < 0.0,
+                contained: contained.get(i).copied().unwrap_or(false),
+            };
             (Draw { instance: i, mesh: inst.mesh, material: mesh.material, key, model }, depth)
         })
         .filter(|(d, _)| !scene.meshes[d.mesh].indices.is_empty())
@@ -274,7 +285,7 @@ mod tests {
     #[test]
     fn a_mirroring_transform_selects_the_clockwise_variant() {
         let s = two_box_scene(glam::Mat4::from_scale(glam::Vec3::new(-1.0, 1.0, 1.0)), AlphaMode::Opaque);
-        let d = draw_list(&s, 0.0);
+        let d = draw_list(&s, 0.0, &[]);
         assert_eq!(d.iter().filter(|d| d.key.mirrored).count(), 1);
         assert_eq!(d.iter().filter(|d| !d.key.mirrored).count(), 1);
     }
@@ -290,7 +301,7 @@ mod tests {
             .iter()
             .find(|i| i.mesh != blend_mesh && room.materials[room.meshes[i.mesh].material].alpha_mode == AlphaMode::Opaque);
         s.instances.push(extra.expect("an opaque room instance").clone());
-        let d = draw_list(&s, 0.0);
+        let d = draw_list(&s, 0.0, &[]);
         assert_eq!(d.last().map(|d| d.key.alpha), Some(AlphaKey::Blend));
         let blended: Vec<_> = d.iter().filter(|d| d.key.alpha == AlphaKey::Blend).collect();
         assert_eq!(blended.len(), 2);

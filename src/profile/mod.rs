@@ -31,5 +31,5 @@ pub mod report;
 pub mod stats;
 
 pub use bandwidth::BandwidthEstimate;
-pub use report::{BakeFrame, ReportError, SuiteMeta, SuiteResult, SuiteRow};
+pub use report::{BakeFrame, PairedCorrection, ReportError, SuiteMeta, SuiteResult, SuiteRow};
 pub use stats::{FrameSample, PassTiming, ProfileMeta, ProfileRun, RunSummary, Summary};

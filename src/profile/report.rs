@@ -248,6 +248,21 @@ pub struct SuiteResult {
     /// the bake's pixel count (3s × 2s = six s² faces for a probe of size s).
     #[serde(default)]
     pub bake_frame: Option<BakeFrame>,
+    /// The paired local-correction estimate per size (see `bench::suite`).
+    #[serde(default)]
+    pub corrections: Vec<PairedCorrection>,
+}
+
+/// Local correction measured in pairs: per round, (local − infinite) / local
+/// of the main pass from two turns a fraction of a second apart, in percent.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PairedCorrection {
+    pub width: u32,
+    pub height: u32,
+    pub rounds: u32,
+    pub median_pct: f64,
+    pub q1_pct: f64,
+    pub q3_pct: f64,
 }
 
 /// One main-pass frame at the bake's pixel count.
@@ -322,6 +337,13 @@ pub fn print_suite(s: &SuiteResult) -> String {
             let _ = write!(out, ", {:+.3} ms main pass = {pct}% of main pass", l - i);
         }
         out.push('\n');
+    }
+    for c in &s.corrections {
+        let _ = writeln!(
+            out,
+            "local correction {}x{}, paired: median {:.1}% of main pass (quartiles {:.1} to {:.1}%, {} rounds)",
+            c.width, c.height, c.median_pct, c.q1_pct, c.q3_pct, c.rounds
+        );
     }
     for r in s.rows.iter().filter(|r| r.dynamic == Some(true)) {
         if let Some(d) = r.dynamic_pass_ms {
@@ -463,11 +485,13 @@ mod tests {
             rows: vec![row("infinite", 1000, 1000, 4.0, 3.0), row("local", 1000, 1000, 4.5, 3.2)],
             bake_ms: Some(9.0),
             bake_frame: Some(BakeFrame { probe_size: 4, width: 12, height: 8, main_pass_ms: 3.0 }),
+            corrections: vec![PairedCorrection { width: 1000, height: 1000, rounds: 7, median_pct: 4.375, q1_pct: 3.0, q3_pct: 5.5 }],
         };
         let t = print_suite(&s);
         let local: Vec<&str> = t.lines().find(|l| l.starts_with("room local")).unwrap().split_whitespace().collect();
         assert_eq!(local, ["room", "local", "1000x1000", "local", "-", "4.500", "5.625", "1.250", "2.000", "2.25", "4.500"], "{t}");
         assert!(t.contains("local correction 1000x1000 dyn -: +0.500 ms frame, +0.200 ms main pass = 6.3% of main pass"), "{t}");
+        assert!(t.contains("local correction 1000x1000, paired: median 4.4% of main pass (quartiles 3.0 to 5.5%, 7 rounds)"), "{t}");
         assert!(
             t.contains("bake: 9.000 ms = 3.00 main-pass frames at the same pixel count (12x8 = 6 x 4², main pass 3.000 ms); 2.0 frames of room local at 1000x1000"),
             "{t}"

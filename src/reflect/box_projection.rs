@@ -118,6 +118,24 @@
 //! whose slab gave `t` are set to the exit face (`Bmax − C` where `g > 0`,
 //! else `Bmin − C`) instead of `q + t·g`, which could miss it by an ulp, and
 //! the other axes are clamped into the box against the same rounding.
+//!
+//! # The contained path
+//!
+//! Both fallbacks guard against cases that most draws can never produce: a
+//! static mesh that lies in its probe's box cannot shade a point outside it,
+//! and a capture well inside the box can never be hit. For such a draw
+//! ([`contained_applies`], decided per instance at load) the shader runs
+//! [`box_project_contained`] instead: no outside test, no shift onto the
+//! box, no snap onto the exit face or clamp, no capture test, and no
+//! influence fade (it is 1 throughout the box). That is about half the
+//! arithmetic of [`box_project_core`], which is most of what local
+//! correction costs over the infinite lookup (measured: the correction went
+//! from about 9% to about 3% of the main pass on lavapipe). Its result
+//! differs from the general path's by rounding only (the tests bound it
+//! at 1e-6 rad over the stiff cases); the division guard is the same, so
+//! zero, tiny and denormal components behave as described above. Draws that
+//! cross the box (dynamic objects, meshes poking out), scenes with two or
+//! more probes, and captures on or near the boundary keep the general path.
 
 use glam::Vec3;
 
@@ -257,6 +275,52 @@ pub fn box_project_core(p: Vec3, dmin: Vec3, dmax: Vec3, r: Vec3, bmin: Vec3, bm
         return Projected { dir: g, outcome: Outcome::AtCapture, guarded: g, t, hit_rel: h };
     }
     Projected { dir: h, outcome: Outcome::Corrected, guarded: g, t, hit_rel: h }
+}
+
+/// How far inside its box a capture must be, per axis, as a share of the
+/// box's extent on that axis, for [`box_project_contained`] (2⁻¹⁰).
+pub const CAPTURE_MARGIN: f32 = f32::from_bits((127 - 10) << 23);
+
+/// Whether a draw with world bounds `[lo, hi]` may use
+/// [`box_project_contained`] with this probe: its bounds lie within the box
+/// up to [`box_tolerance`], and the capture is inside the box by at least
+/// [`CAPTURE_MARGIN`] of the extent on every axis.
+///
+/// Why those two conditions remove both fallbacks of [`box_project_core`]:
+/// every shading point of the draw is a convex combination of its vertices,
+/// so it is in the box up to the tolerance (interpolation rounds within it),
+/// and the outside test could never fire; a point a hair outside a face gets
+/// `t` clamped to 0 on that face's axis instead of being shifted onto it,
+/// which moves the hit by at most the tolerance. The hit lies on the box
+/// boundary, so with the capture that far inside, `|H − C|` is at least
+/// the margin on the exit axis, far above the few ulp of rounding in
+/// `H − C`: the at-capture test could never fire either, and the result
+/// is never zero. A draw that crosses the box (a dynamic object moving
+/// through it, a mesh poking out) or a capture on the boundary keeps the
+/// general path.
+pub fn contained_applies(lo: Vec3, hi: Vec3, box_min: Vec3, box_max: Vec3, capture: Vec3) -> bool {
+    let tol = box_tolerance(box_min, box_max);
+    let margin = (box_max - box_min) * CAPTURE_MARGIN;
+    lo.cmpge(box_min - tol).all()
+        && hi.cmple(box_max + tol).all()
+        && (capture - box_min).cmpge(margin).all()
+        && (box_max - capture).cmpge(margin).all()
+        && margin.cmpgt(Vec3::ZERO).all()
+}
+
+/// Box projection for a point of a draw that [`contained_applies`] to: the
+/// same direction as [`box_project`] up to rounding (the tests bound the
+/// difference), with neither fallback. Positions in any common frame (the
+/// shader's is relative to the shading origin). The exit slab's distance is
+/// `P − Bmin` or `Bmax − P` by the sign of `r` and is divided by `|r|`; a
+/// guarded axis (`|r| < EPS`) never ends, as in the general path, so the
+/// side chosen for a zero or flushed denormal does not matter.
+pub fn box_project_contained(p: Vec3, r: Vec3, box_min: Vec3, box_max: Vec3, capture: Vec3) -> Vec3 {
+    let ar = r.abs();
+    let d_exit = Vec3::select(r.cmpge(Vec3::ZERO), box_max - p, p - box_min);
+    let tf = Vec3::select(ar.cmplt(Vec3::splat(EPS)), Vec3::splat(T_NEVER), d_exit / ar.max(Vec3::splat(EPS)));
+    let t = tf.x.min(tf.y.min(tf.z)).max(0.0);
+    (p - capture) + r * t
 }
 
 /// The prefiltered-cubemap LOD for a glTF (perceptual) roughness:

@@ -14,7 +14,7 @@ use super::box_projection::*;
 /// answer only for a point within EPS × the box size of such a face, see
 /// `a_point_on_a_face_with_a_tiny_outward_component_travels_along_it`).
 /// For inside points only.
-fn box_project_f64(p: DVec3, r: DVec3, bmin: DVec3, bmax: DVec3, c: DVec3) -> DVec3 {
+pub(super) fn box_project_f64(p: DVec3, r: DVec3, bmin: DVec3, bmax: DVec3, c: DVec3) -> DVec3 {
     let mut t = f64::INFINITY;
     for i in 0..3 {
         if r[i].abs() >= f64::from(EPS) {
@@ -26,17 +26,17 @@ fn box_project_f64(p: DVec3, r: DVec3, bmin: DVec3, bmax: DVec3, c: DVec3) -> DV
     p + r * t - c
 }
 
-fn d(v: Vec3) -> DVec3 {
+pub(super) fn d(v: Vec3) -> DVec3 {
     v.as_dvec3()
 }
 
 /// Angle in radians between two directions.
-fn angle(a: DVec3, b: DVec3) -> f64 {
+pub(super) fn angle(a: DVec3, b: DVec3) -> f64 {
     a.cross(b).length().atan2(a.dot(b))
 }
 
 /// Deterministic generator (SplitMix64), uniform in [0, 1).
-struct Rng(u64);
+pub(super) struct Rng(pub(super) u64);
 impl Rng {
     fn next(&mut self) -> f64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
@@ -45,10 +45,10 @@ impl Rng {
         z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
         ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
     }
-    fn range(&mut self, a: f64, b: f64) -> f64 {
+    pub(super) fn range(&mut self, a: f64, b: f64) -> f64 {
         a + (b - a) * self.next()
     }
-    fn unit(&mut self) -> Vec3 {
+    pub(super) fn unit(&mut self) -> Vec3 {
         loop {
             let v = DVec3::new(self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0));
             let l = v.length();
@@ -58,7 +58,7 @@ impl Rng {
         }
     }
     /// A point inside [min, max] (in f64, rounded to f32 and clamped).
-    fn inside(&mut self, min: Vec3, max: Vec3) -> Vec3 {
+    pub(super) fn inside(&mut self, min: Vec3, max: Vec3) -> Vec3 {
         let p = DVec3::new(
             self.range(min.x as f64, max.x as f64),
             self.range(min.y as f64, max.y as f64),
@@ -91,7 +91,7 @@ fn check(p: Vec3, r: Vec3, box_min: Vec3, box_max: Vec3, c: Vec3, what: &str) ->
     pr
 }
 
-const SPECIAL: [f32; 9] = [0.0, -0.0, 1e-30, -1e-30, f32::MIN_POSITIVE / 2.0, -f32::MIN_POSITIVE / 2.0, 1e-45, -1e-45, 1e-21];
+pub(super) const SPECIAL: [f32; 9] = [0.0, -0.0, 1e-30, -1e-30, f32::MIN_POSITIVE / 2.0, -f32::MIN_POSITIVE / 2.0, 1e-45, -1e-45, 1e-21];
 
 #[test]
 fn zero_tiny_and_denormal_components_are_finite_and_hit_the_boundary() {

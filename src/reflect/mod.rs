@@ -16,6 +16,8 @@ pub mod probe;
 #[cfg(test)]
 mod box_projection_tests;
 #[cfg(test)]
+mod contained_tests;
+#[cfg(test)]
 mod probe_tests;
 #[cfg(test)]
 mod wgsl_tests;

@@ -28,6 +28,7 @@ fn main() {{
     out_buf[1] = vec4<f32>(box_project_rel(p - c, r, bmin - c, bmax - c, box_tolerance(bmin, bmax)), 1.0);
     out_buf[2] = vec4<f32>(guard_direction(vec3<f32>(0.0, -0.0, 1e-30)), roughness_to_lod(0.5, 9u));
     out_buf[3] = vec4<f32>(probe_blend_weights(probe_influence(p, bmin, bmax, 0.4), 0.5), 0.0);
+    out_buf[4] = vec4<f32>(box_project_contained(p, r, bmin, bmax, c), 1.0);
 }}
 "#
     )
@@ -47,9 +48,16 @@ fn module() -> naga::Module {
 fn wgsl_twin_parses_and_validates() {
     let m = module();
     let names: Vec<&str> = m.functions.iter().filter_map(|(_, f)| f.name.as_deref()).collect();
-    for f in
-        ["guard_direction", "box_tolerance", "box_project_rel", "box_project", "roughness_to_lod", "probe_influence", "probe_blend_weights"]
-    {
+    for f in [
+        "guard_direction",
+        "box_tolerance",
+        "box_project_rel",
+        "box_project",
+        "box_project_contained",
+        "roughness_to_lod",
+        "probe_influence",
+        "probe_blend_weights",
+    ] {
         assert!(names.contains(&f), "{f} missing from box_projection.wgsl (has {names:?})");
     }
 }

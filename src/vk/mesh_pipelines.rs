@@ -24,11 +24,18 @@ pub struct MeshVariant {
     pub multiview: bool,
 }
 
-pub fn mesh_variant(alpha: AlphaKey, v: &MeshVariant) -> ShaderSpv {
+/// The module for a draw: `contained` (see `PipelineKey`) matters only for
+/// single-probe local reflections.
+pub fn mesh_variant(alpha: AlphaKey, contained: bool, v: &MeshVariant) -> ShaderSpv {
     use AlphaKey::*;
     use ReflectionMode::*;
+    let contained = contained && v.reflections == Local && !v.two_probes && !v.multiview;
     match (alpha, v.reflections) {
+        _ if v.debug_directions && contained => shaders::MESH_OPAQUE_CONTAINED_DIRECTIONS,
         _ if v.debug_directions => shaders::MESH_OPAQUE_LOCAL_DIRECTIONS,
+        (Opaque, Local) if contained => shaders::MESH_OPAQUE_CONTAINED,
+        (Mask, Local) if contained => shaders::MESH_MASK_CONTAINED,
+        (Blend, Local) if contained => shaders::MESH_BLEND_CONTAINED,
         (Opaque, _) if v.multiview => shaders::MESH_OPAQUE_MULTIVIEW,
         (Mask, _) if v.multiview => shaders::MESH_MASK_MULTIVIEW,
         (Blend, _) if v.multiview => shaders::MESH_BLEND_MULTIVIEW,
@@ -81,24 +88,25 @@ pub fn create(
     modules: &mut Vec<vk::ShaderModule>,
     pipelines: &mut HashMap<PipelineKey, vk::Pipeline>,
 ) -> Result<(), GpuError> {
-    let mut by_alpha: HashMap<AlphaKey, vk::ShaderModule> = HashMap::new();
+    let mut by_module: HashMap<&'static str, vk::ShaderModule> = HashMap::new();
     for key in keys {
         if pipelines.contains_key(&key) {
             continue;
         }
-        let module = match by_alpha.get(&key.alpha) {
+        let spv = mesh_variant(key.alpha, key.contained, &t.variant);
+        let module = match by_module.get(spv.name) {
             Some(m) => *m,
             None => {
-                let m = pipeline::shader_module(ctx, &mesh_variant(key.alpha, &t.variant))?;
+                let m = pipeline::shader_module(ctx, &spv)?;
                 modules.push(m);
-                by_alpha.insert(key.alpha, m);
+                by_module.insert(spv.name, m);
                 m
             }
         };
         let name = format!(
-            "{} {:?}{}{}",
+            "{} {}{}{}",
             t.name,
-            key.alpha,
+            spv.name,
             if key.double_sided { " double-sided" } else { "" },
             if key.mirrored { " mirrored" } else { "" }
         );

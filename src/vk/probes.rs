@@ -23,6 +23,7 @@ use super::pipeline;
 use super::resources::{self, Buffer};
 use super::scene_gpu::GpuScene;
 use crate::passes::forward::ReflectionMode;
+use crate::reflect::box_projection::contained_applies;
 use crate::reflect::{Probe, probe_for_bounds, resolve_probes};
 use crate::render::RenderSettings;
 use crate::scene::{Aabb, Scene};
@@ -41,6 +42,10 @@ pub struct ProbeResources {
     pool: vk::DescriptorPool,
     sets: Vec<vk::DescriptorSet>,
     per_instance: Vec<usize>,
+    /// Per instance: its draw may take the contained shader variant (a
+    /// static draw in the box of a scene's only probe; see
+    /// `reflect::box_projection::contained_applies`).
+    pub contained: Vec<bool>,
     ubo: Buffer,
     sampler: vk::Sampler,
 }
@@ -113,6 +118,17 @@ impl ProbeResources {
         }
         let index: HashMap<(usize, usize), usize> = distinct.iter().enumerate().map(|(i, p)| (*p, i)).collect();
         let per_instance = pairs.iter().map(|p| index[p]).collect();
+        let contained = scene
+            .instances
+            .iter()
+            .map(|inst| {
+                let b = scene.meshes[inst.mesh].bounds.transformed(inst.world);
+                mode == ReflectionMode::Local
+                    && !two_probes
+                    && !inst.is_dynamic()
+                    && probes.first().is_some_and(|p| contained_applies(b.min, b.max, p.bounds.min, p.bounds.max, p.capture))
+            })
+            .collect();
 
         let frag = vk::ShaderStageFlags::FRAGMENT;
         let mut bindings = vec![
@@ -208,7 +224,7 @@ impl ProbeResources {
             unsafe { ctx.device.update_descriptor_sets(&w, &[]) };
         }
         log::info!("{} probe(s) baked, {} probe pair set(s)", baked.len(), n);
-        Ok(Self { baked, two_probes, layout, pool, sets, per_instance, ubo, sampler })
+        Ok(Self { baked, two_probes, layout, pool, sets, per_instance, contained, ubo, sampler })
     }
 
     pub fn binding(&self) -> ProbeBinding<'_> {

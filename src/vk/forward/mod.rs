@@ -103,7 +103,7 @@ impl<'c> ForwardRenderer<'c> {
         };
         // With nothing to draw the HDR frame is the clear colour: no stored
         // variant (it would store an attachment no pipeline touched).
-        let nothing_drawn = draw_list(scene, 0.0).is_empty();
+        let nothing_drawn = draw_list(scene, 0.0, &[]).is_empty();
         let config = ForwardConfig { hdr_readback: config.hdr_readback && !nothing_drawn, ..config };
         let (desc, idx) = forward_pass(&ForwardConfig { hdr_readback: false, ..config });
         let readback_desc = config.hdr_readback.then(|| forward_pass(&config).0);
@@ -125,7 +125,7 @@ impl<'c> ForwardRenderer<'c> {
         )?;
         // Reflections: bake the probe now, at load, and describe it to the shader.
         // Pruning: a scene with no static geometry has nothing to bake, so no probe.
-        let nothing_static = draw_list(scene, 0.0).iter().all(|d| scene.instances[d.instance].is_dynamic());
+        let nothing_static = draw_list(scene, 0.0, &[]).iter().all(|d| scene.instances[d.instance].is_dynamic());
         if nothing_static && settings.reflections != ReflectionMode::Off {
             log::info!("no static geometry to bake: reflections off");
         }
@@ -140,7 +140,8 @@ impl<'c> ForwardRenderer<'c> {
         let tonemap_pl = pipeline::pipeline_layout(ctx, "tonemap pipeline layout", &[tonemap_layout], 4, vk::ShaderStageFlags::FRAGMENT)?;
 
         // Only the variants this scene's draws need.
-        let mut keys: Vec<PipelineKey> = draw_list(scene, 0.0).iter().map(|d| d.key).collect();
+        let contained: &[bool] = probe.as_ref().map_or(&[], |p| &p.contained);
+        let mut keys: Vec<PipelineKey> = draw_list(scene, 0.0, contained).iter().map(|d| d.key).collect();
         keys.sort();
         keys.dedup();
         let mut modules = Vec::new();
@@ -302,6 +303,11 @@ impl<'c> ForwardRenderer<'c> {
     }
 
     /// How many probes were baked (0 with reflections off).
+    /// How many of the scene's instances draw with the contained variant.
+    pub fn contained_count(&self) -> usize {
+        self.probe.as_ref().map_or(0, |p| p.contained.iter().filter(|&&c| c).count())
+    }
+
     pub fn probe_count(&self) -> usize {
         self.probe.as_ref().map_or(0, |p| p.baked.len())
     }
@@ -358,6 +364,15 @@ impl<'c> ForwardRenderer<'c> {
         let dst = self.frame_ubos[slot].mapped_mut().ok_or_else(|| GpuError::Unsupported("frame uniforms not host-visible".into()))?;
         dst[..bytes.len()].copy_from_slice(&bytes);
         Ok(())
+    }
+
+    /// Render `frames` more frames (whatever `settings.frames` says) and
+    /// return their numbers: how the suite interleaves configurations.
+    pub fn render_frames(&mut self, scene: &Scene, frames: u32) -> Result<Vec<FrameStats>, GpuError> {
+        let keep = std::mem::replace(&mut self.settings.frames, frames);
+        let out = self.render(scene);
+        self.settings.frames = keep;
+        Ok(out?.frames)
     }
 
     /// Render `settings.frames` frames of `scene`; read back the last.
@@ -437,7 +452,7 @@ impl<'c> ForwardRenderer<'c> {
             let t = f as f32 / 60.0;
             let t_rec = Instant::now();
             self.write_frame_uniforms(s, scene)?;
-            let draws = draw_list(scene, t);
+            let draws = draw_list(scene, t, self.probe.as_ref().map_or(&[], |p| &p.contained));
             let last = f + 1 == frames;
             self.record(s, &draws, if last { Some((&ldr_buf, hdr_buf.as_ref())) } else { None })?;
             let recorded = t_rec.elapsed();

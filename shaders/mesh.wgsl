@@ -15,8 +15,9 @@
 // projection. PROBES=2 blends the draw's two probes by their influence
 // (1 inside a box, fading to 0 over its blend distance outside), the rest
 // going to the distant environment; a scene with one probe never has the
-// second lookup. CONTAINED (single-probe local only) is for draws whose
-// bounds lie in their probe's box, with a capture inside it by a margin
+// second lookup. CONTAINED (local, one lookup) is for draws whose bounds
+// lie in their probe's box, out of any other probe's reach, with a capture
+// inside the box by a margin
 // (reflect::box_projection::contained_applies): box_project_contained, and
 // no influence fade, which is 1 throughout the box. MULTIVIEW renders the six faces of a probe bake in one pass
 // (Vulkan 1.1 multiview): each view takes its matrix from `views`, so the

@@ -144,6 +144,25 @@ fn shader_lookup_directions_match_the_cpu_twin() {
 }
 
 #[test]
+fn with_two_probes_a_draw_deep_in_one_box_is_contained() {
+    // The floor lies in the room's box; a second probe either far away (no
+    // influence reaches the floor: its pair is the room twice, so it is
+    // contained) or overlapping it (the pair blends two probes: general).
+    let room = Aabb { min: Vec3::new(-5.0, 0.0, -6.0), max: Vec3::new(5.0, 3.5, 6.0) };
+    let apart = Aabb { min: Vec3::new(20.0, 0.0, -6.0), max: Vec3::new(30.0, 3.5, 6.0) };
+    let overlapping = Aabb { min: Vec3::new(1.5, 0.0, -6.0), max: Vec3::new(30.0, 3.5, 6.0) };
+    for (name, second, want_contained) in [("apart", apart, 1), ("overlapping", overlapping, 0)] {
+        let mut s = floor_scene(Vec3::ZERO, room, Vec3::new(0.0, 1.75, 0.0));
+        s.probes.push(Probe::new(Some("/nodes/second".into()), second.center(), second, Some(16)));
+        let (worst, median, covered, contained) = worst_angle(&s, 48, 32);
+        eprintln!("{name}: worst angle {worst:.2e} rad, median {median:.2e}, over {covered} pixels");
+        assert_eq!(contained, want_contained, "{name}: which variant ran");
+        assert!(covered > 48 * 32 / 3, "{name}: the floor should cover the view: {covered}");
+        assert!(worst < 3e-3 && median < 1e-3, "{name}: worst angle {worst} rad, median {median}");
+    }
+}
+
+#[test]
 fn stiff_boxes_stay_finite_and_close_to_the_twin() {
     // (name, scene offset, box, capture, worst-angle bound, median-angle
     // bound, instances on the contained variant: all but the case whose

@@ -141,7 +141,8 @@ pub struct PipelineKey {
     pub double_sided: bool,
     /// The instance's transform mirrors, so its front face is clockwise.
     pub mirrored: bool,
-    /// The draw lies in its (only) probe's box: the shader variant without
+    /// The draw lies in its probe's box, out of every other probe's reach:
+    /// the shader variant without
     /// the box projection's fallbacks or the influence fade
     /// (`reflect::box_projection::contained_applies`).
     pub contained: bool,

@@ -134,8 +134,9 @@
 //! differs from the general path's by rounding only (the tests bound it
 //! at 1e-6 rad over the stiff cases); the division guard is the same, so
 //! zero, tiny and denormal components behave as described above. Draws that
-//! cross the box (dynamic objects, meshes poking out), scenes with two or
-//! more probes, and captures on or near the boundary keep the general path.
+//! cross the box (dynamic objects, meshes poking out), draws that a second
+//! probe's influence reaches (they blend two lookups), and captures on or
+//! near the boundary keep the general path.
 
 use glam::Vec3;
 

@@ -25,11 +25,13 @@ pub struct MeshVariant {
 }
 
 /// The module for a draw: `contained` (see `PipelineKey`) matters only for
-/// single-probe local reflections.
+/// local reflections. A contained draw in a scene with several probes binds a
+/// set whose pair is one probe twice; the one-probe module leaves the set's
+/// second cube unused, which a pipeline may.
 pub fn mesh_variant(alpha: AlphaKey, contained: bool, v: &MeshVariant) -> ShaderSpv {
     use AlphaKey::*;
     use ReflectionMode::*;
-    let contained = contained && v.reflections == Local && !v.two_probes && !v.multiview;
+    let contained = contained && v.reflections == Local && !v.multiview;
     match (alpha, v.reflections) {
         _ if v.debug_directions && contained => shaders::MESH_OPAQUE_CONTAINED_DIRECTIONS,
         _ if v.debug_directions => shaders::MESH_OPAQUE_LOCAL_DIRECTIONS,

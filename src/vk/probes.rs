@@ -43,7 +43,8 @@ pub struct ProbeResources {
     sets: Vec<vk::DescriptorSet>,
     per_instance: Vec<usize>,
     /// Per instance: its draw may take the contained shader variant (a
-    /// static draw in the box of a scene's only probe; see
+    /// static draw in the box of its primary probe, with no other probe's
+    /// influence reaching it; see
     /// `reflect::box_projection::contained_applies`).
     pub contained: Vec<bool>,
     ubo: Buffer,
@@ -118,15 +119,18 @@ impl ProbeResources {
         }
         let index: HashMap<(usize, usize), usize> = distinct.iter().enumerate().map(|(i, p)| (*p, i)).collect();
         let per_instance = pairs.iter().map(|p| index[p]).collect();
+        // A draw whose pair is one probe twice has no neighbour's influence
+        // to blend; if it also lies in that probe's box, it is contained.
         let contained = scene
             .instances
             .iter()
-            .map(|inst| {
+            .zip(&pairs)
+            .map(|(inst, &(primary, secondary))| {
                 let b = scene.meshes[inst.mesh].bounds.transformed(inst.world);
                 mode == ReflectionMode::Local
-                    && !two_probes
+                    && primary == secondary
                     && !inst.is_dynamic()
-                    && probes.first().is_some_and(|p| contained_applies(b.min, b.max, p.bounds.min, p.bounds.max, p.capture))
+                    && probes.get(primary).is_some_and(|p| contained_applies(b.min, b.max, p.bounds.min, p.bounds.max, p.capture))
             })
             .collect();
 

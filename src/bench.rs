@@ -8,7 +8,7 @@
 //! full-screen textured pass), so its ratios hold on any device.
 
 use crate::Error;
-use crate::passes::forward::ReflectionMode;
+use crate::passes::forward::{ReflectionMode, draw_list};
 use crate::profile::{BakeFrame, FrameSample, PairedCorrection, PassTiming, ProfileMeta, ProfileRun, SuiteMeta, SuiteResult, SuiteRow};
 use crate::render::{FrameStats, RenderSettings};
 use crate::scene::Scene;
@@ -57,7 +57,7 @@ fn features(scene: &Scene, settings: &RenderSettings, r: &ForwardRenderer<'_>) -
         f.push(format!("prefilter:{:?}", settings.prefilter).to_lowercase());
     }
     if settings.reflections == ReflectionMode::Local {
-        f.push(format!("contained_instances:{}/{}", r.contained_count(), scene.instances.len()));
+        f.push(format!("contained_draws:{}/{}", r.contained_count(scene, 0.0), draw_list(scene, 0.0, &|_, _| false).len()));
     }
     f.push(format!("dynamic_objects:{}", scene.instances.iter().filter(|i| i.is_dynamic()).count()));
     f

@@ -86,7 +86,7 @@ fn worst_angle(scene: &Scene, w: u32, h: u32) -> (f32, f32, usize, usize) {
         ..RenderSettings::default()
     };
     let mut r = ForwardRenderer::new(&ctx, scene, &settings).expect("renderer");
-    let contained = r.contained_count();
+    let contained = r.contained_count(scene, 0.0);
     let out = r.render(scene).expect("render");
     assert_eq!(out.non_finite_count(), Some(0), "non-finite lookup directions");
     let hdr = out.hdr_rgb.expect("directions");
@@ -160,6 +160,34 @@ fn with_two_probes_a_draw_deep_in_one_box_is_contained() {
         assert!(covered > 48 * 32 / 3, "{name}: the floor should cover the view: {covered}");
         assert!(worst < 3e-3 && median < 1e-3, "{name}: worst angle {worst} rad, median {median}");
     }
+}
+
+#[test]
+fn a_dynamic_draw_is_contained_only_while_it_is_in_the_box() {
+    // A copy of the floor quad at y = 3.4, bobbing 0.2 up and down at 0.5 Hz
+    // under a ceiling at 3.5: inside at t = 0 and t = 1.5 (y = 3.2), out at
+    // t = 0.5 (y = 3.6).
+    let room = Aabb { min: Vec3::new(-5.0, 0.0, -6.0), max: Vec3::new(5.0, 3.5, 6.0) };
+    let mut s = floor_scene(Vec3::ZERO, room, Vec3::new(0.0, 1.75, 0.0));
+    let motion = Some(refllab::scene::Motion::SpinBob { speed: 0.0, amplitude: 0.2, bob_hz: 0.5 });
+    let world = Mat4::from_translation(Vec3::new(0.0, 3.4, 0.0));
+    s.instances.push(Instance { mesh: 0, world, mirrored: false, motion, node: "bobbing".into() });
+    let ctx = ctx();
+    let settings = RenderSettings {
+        width: 48,
+        height: 32,
+        frames: 100,
+        reflections: ReflectionMode::Local,
+        probe_size: 16,
+        ..RenderSettings::default()
+    };
+    let mut r = ForwardRenderer::new(&ctx, &s, &settings).expect("renderer");
+    assert_eq!([0.0, 0.5, 1.5].map(|t| r.contained_count(&s, t)), [2, 1, 2], "the static floor always, the bobbing quad in the box only");
+    // Both states need a pipeline, made at load: the floor's and the quad's
+    // contained one are the same, the quad's general one is the second.
+    assert_eq!(r.pipeline_count(), 2);
+    let out = r.render(&s).expect("render");
+    assert_eq!(out.frames.len(), 100);
 }
 
 #[test]

@@ -178,9 +178,8 @@ pub struct Draw {
 /// The draws of one frame at time `t`, in submission order: opaque and
 /// masked draws grouped by pipeline then material (fewer state changes),
 /// then blended draws back to front, as alpha blending needs. `contained`
-/// says per instance whether its draw takes the contained variant (missing
-/// entries: no).
-pub fn draw_list(scene: &Scene, t: f32, contained: &[bool]) -> Vec<Draw> {
+/// says whether instance `i` drawn with `model` takes the contained variant.
+pub fn draw_list(scene: &Scene, t: f32, contained: &dyn Fn(usize, &Mat4) -> bool) -> Vec<Draw> {
     let view = scene.camera.view;
     let mut draws: Vec<(Draw, f32)> = scene
         .instances
@@ -196,7 +195,7 @@ pub fn draw_list(scene: &Scene, t: f32, contained: &[bool]) -> Vec<Draw> {
                 alpha: mat.alpha_mode.into(),
                 double_sided: mat.double_sided,
                 mirrored: model.determinant() < 0.0,
-                contained: contained.get(i).copied().unwrap_or(false),
+                contained: contained(i, &model),
             };
             (Draw { instance: i, mesh: inst.mesh, material: mesh.material, key, model }, depth)
         })
@@ -286,7 +285,7 @@ mod tests {
     #[test]
     fn a_mirroring_transform_selects_the_clockwise_variant() {
         let s = two_box_scene(glam::Mat4::from_scale(glam::Vec3::new(-1.0, 1.0, 1.0)), AlphaMode::Opaque);
-        let d = draw_list(&s, 0.0, &[]);
+        let d = draw_list(&s, 0.0, &|_, _| false);
         assert_eq!(d.iter().filter(|d| d.key.mirrored).count(), 1);
         assert_eq!(d.iter().filter(|d| !d.key.mirrored).count(), 1);
     }
@@ -302,7 +301,7 @@ mod tests {
             .iter()
             .find(|i| i.mesh != blend_mesh && room.materials[room.meshes[i.mesh].material].alpha_mode == AlphaMode::Opaque);
         s.instances.push(extra.expect("an opaque room instance").clone());
-        let d = draw_list(&s, 0.0, &[]);
+        let d = draw_list(&s, 0.0, &|_, _| false);
         assert_eq!(d.last().map(|d| d.key.alpha), Some(AlphaKey::Blend));
         let blended: Vec<_> = d.iter().filter(|d| d.key.alpha == AlphaKey::Blend).collect();
         assert_eq!(blended.len(), 2);

@@ -124,7 +124,8 @@
 //! Both fallbacks guard against cases that most draws can never produce: a
 //! static mesh that lies in its probe's box cannot shade a point outside it,
 //! and a capture well inside the box can never be hit. For such a draw
-//! ([`contained_applies`], decided per instance at load) the shader runs
+//! ([`contained_applies`], decided per draw: once for a static one, every
+//! frame for a moving one, which has both pipelines) the shader runs
 //! [`box_project_contained`] instead: no outside test, no shift onto the
 //! box, no snap onto the exit face or clamp, no capture test, and no
 //! influence fade (it is 1 throughout the box). That is about half the
@@ -134,9 +135,9 @@
 //! differs from the general path's by rounding only (the tests bound it
 //! at 1e-6 rad over the stiff cases); the division guard is the same, so
 //! zero, tiny and denormal components behave as described above. Draws that
-//! cross the box (dynamic objects, meshes poking out), draws that a second
-//! probe's influence reaches (they blend two lookups), and captures on or
-//! near the boundary keep the general path.
+//! cross the box (meshes poking out, a moving object while it does), draws
+//! that a second probe's influence reaches (they blend two lookups), and
+//! captures on or near the boundary keep the general path.
 
 use glam::Vec3;
 
@@ -296,9 +297,9 @@ pub const CAPTURE_MARGIN: f32 = f32::from_bits((127 - 10) << 23);
 /// boundary, so with the capture that far inside, `|H − C|` is at least
 /// the margin on the exit axis, far above the few ulp of rounding in
 /// `H − C`: the at-capture test could never fire either, and the result
-/// is never zero. A draw that crosses the box (a dynamic object moving
-/// through it, a mesh poking out) or a capture on the boundary keeps the
-/// general path.
+/// is never zero. A draw that crosses the box (a mesh poking out, a dynamic
+/// object while it moves through a face) or a capture on the boundary keeps
+/// the general path.
 pub fn contained_applies(lo: Vec3, hi: Vec3, box_min: Vec3, box_max: Vec3, capture: Vec3) -> bool {
     let tol = box_tolerance(box_min, box_max);
     let margin = (box_max - box_min) * CAPTURE_MARGIN;

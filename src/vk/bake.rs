@@ -215,7 +215,7 @@ fn record_and_run(
     )?;
     sc.pipeline_layouts.push(mesh_pl);
     let static_scene = Scene { instances: scene.instances.iter().filter(|i| !i.is_dynamic()).cloned().collect(), ..scene.clone() };
-    let mut draws = draw_list(&static_scene, 0.0, &[]);
+    let mut draws = draw_list(&static_scene, 0.0, &|_, _| false);
     for dr in &mut draws {
         dr.key.mirrored = !dr.key.mirrored;
     }

@@ -42,11 +42,10 @@ pub struct ProbeResources {
     pool: vk::DescriptorPool,
     sets: Vec<vk::DescriptorSet>,
     per_instance: Vec<usize>,
-    /// Per instance: its draw may take the contained shader variant (a
-    /// static draw in the box of its primary probe, with no other probe's
-    /// influence reaching it; see
-    /// `reflect::box_projection::contained_applies`).
-    pub contained: Vec<bool>,
+    /// Per instance, in local mode: the box and capture of its probe when
+    /// no other probe's influence reaches it (its pair is one probe twice),
+    /// i.e. when its draw may take the contained variant (see `contained`).
+    contain_in: Vec<Option<(Aabb, Vec3)>>,
     ubo: Buffer,
     sampler: vk::Sampler,
 }
@@ -73,6 +72,23 @@ pub fn probe_pairs(scene: &Scene, probes: &[Probe]) -> Vec<(usize, usize)> {
 }
 
 impl ProbeResources {
+    /// Whether instance `i`, drawn with object-to-world `world`, takes the
+    /// contained variant: its probe is one probe twice and its bounds at
+    /// `world` lie in that probe's box (`reflect::box_projection::
+    /// contained_applies`, which also asks for the capture to be inside).
+    /// Static draws decide the same way every frame; a dynamic one per
+    /// frame, as it moves.
+    pub fn contained(&self, scene: &Scene, i: usize, world: &glam::Mat4) -> bool {
+        let (Some(Some((bounds, capture))), Some(inst)) = (self.contain_in.get(i), scene.instances.get(i)) else { return false };
+        let b = scene.meshes[inst.mesh].bounds.transformed(*world);
+        contained_applies(b.min, b.max, bounds.min, bounds.max, *capture)
+    }
+
+    /// Whether instance `i` could take the contained variant at some time.
+    pub fn may_contain(&self, i: usize) -> bool {
+        matches!(self.contain_in.get(i), Some(Some(_)))
+    }
+
     pub fn new(
         ctx: &Context,
         alloc: &mut Allocator,
@@ -120,17 +136,12 @@ impl ProbeResources {
         let index: HashMap<(usize, usize), usize> = distinct.iter().enumerate().map(|(i, p)| (*p, i)).collect();
         let per_instance = pairs.iter().map(|p| index[p]).collect();
         // A draw whose pair is one probe twice has no neighbour's influence
-        // to blend; if it also lies in that probe's box, it is contained.
-        let contained = scene
-            .instances
+        // to blend; where it also lies in that probe's box, it is contained.
+        let contain_in = pairs
             .iter()
-            .zip(&pairs)
-            .map(|(inst, &(primary, secondary))| {
-                let b = scene.meshes[inst.mesh].bounds.transformed(inst.world);
-                mode == ReflectionMode::Local
-                    && primary == secondary
-                    && !inst.is_dynamic()
-                    && probes.get(primary).is_some_and(|p| contained_applies(b.min, b.max, p.bounds.min, p.bounds.max, p.capture))
+            .map(|&(primary, secondary)| {
+                let p = probes.get(primary).filter(|_| mode == ReflectionMode::Local && primary == secondary);
+                p.map(|p| (p.bounds, p.capture))
             })
             .collect();
 
@@ -228,7 +239,7 @@ impl ProbeResources {
             unsafe { ctx.device.update_descriptor_sets(&w, &[]) };
         }
         log::info!("{} probe(s) baked, {} probe pair set(s)", baked.len(), n);
-        Ok(Self { baked, two_probes, layout, pool, sets, per_instance, contained, ubo, sampler })
+        Ok(Self { baked, two_probes, layout, pool, sets, per_instance, contain_in, ubo, sampler })
     }
 
     pub fn binding(&self) -> ProbeBinding<'_> {

@@ -103,7 +103,7 @@ impl<'c> ForwardRenderer<'c> {
         };
         // With nothing to draw the HDR frame is the clear colour: no stored
         // variant (it would store an attachment no pipeline touched).
-        let nothing_drawn = draw_list(scene, 0.0, &[]).is_empty();
+        let nothing_drawn = draw_list(scene, 0.0, &|_, _| false).is_empty();
         let config = ForwardConfig { hdr_readback: config.hdr_readback && !nothing_drawn, ..config };
         let (desc, idx) = forward_pass(&ForwardConfig { hdr_readback: false, ..config });
         let readback_desc = config.hdr_readback.then(|| forward_pass(&config).0);
@@ -125,7 +125,7 @@ impl<'c> ForwardRenderer<'c> {
         )?;
         // Reflections: bake the probe now, at load, and describe it to the shader.
         // Pruning: a scene with no static geometry has nothing to bake, so no probe.
-        let nothing_static = draw_list(scene, 0.0, &[]).iter().all(|d| scene.instances[d.instance].is_dynamic());
+        let nothing_static = draw_list(scene, 0.0, &|_, _| false).iter().all(|d| scene.instances[d.instance].is_dynamic());
         if nothing_static && settings.reflections != ReflectionMode::Off {
             log::info!("no static geometry to bake: reflections off");
         }
@@ -140,8 +140,15 @@ impl<'c> ForwardRenderer<'c> {
         let tonemap_pl = pipeline::pipeline_layout(ctx, "tonemap pipeline layout", &[tonemap_layout], 4, vk::ShaderStageFlags::FRAGMENT)?;
 
         // Only the variants this scene's draws need.
-        let contained: &[bool] = probe.as_ref().map_or(&[], |p| &p.contained);
-        let mut keys: Vec<PipelineKey> = draw_list(scene, 0.0, contained).iter().map(|d| d.key).collect();
+        // A dynamic draw may move in and out of its probe's box: both variants.
+        let contained = |i: usize, m: &glam::Mat4| probe.as_ref().is_some_and(|p| p.contained(scene, i, m));
+        let mut keys: Vec<PipelineKey> = Vec::new();
+        for d in draw_list(scene, 0.0, &contained) {
+            keys.push(d.key);
+            if scene.instances[d.instance].is_dynamic() && probe.as_ref().is_some_and(|p| p.may_contain(d.instance)) {
+                keys.push(PipelineKey { contained: !d.key.contained, ..d.key });
+            }
+        }
         keys.sort();
         keys.dedup();
         let mut modules = Vec::new();
@@ -303,9 +310,15 @@ impl<'c> ForwardRenderer<'c> {
     }
 
     /// How many probes were baked (0 with reflections off).
-    /// How many of the scene's instances draw with the contained variant.
-    pub fn contained_count(&self) -> usize {
-        self.probe.as_ref().map_or(0, |p| p.contained.iter().filter(|&&c| c).count())
+    /// How many mesh pipelines the pass made (one per distinct `PipelineKey`).
+    pub fn pipeline_count(&self) -> usize {
+        self.pipelines.len()
+    }
+
+    /// How many of `scene`'s draws take the contained variant at time `t`.
+    pub fn contained_count(&self, scene: &Scene, t: f32) -> usize {
+        let Some(p) = self.probe.as_ref() else { return 0 };
+        draw_list(scene, t, &|i, m| p.contained(scene, i, m)).iter().filter(|d| d.key.contained).count()
     }
 
     pub fn probe_count(&self) -> usize {
@@ -452,7 +465,8 @@ impl<'c> ForwardRenderer<'c> {
             let t = f as f32 / 60.0;
             let t_rec = Instant::now();
             self.write_frame_uniforms(s, scene)?;
-            let draws = draw_list(scene, t, self.probe.as_ref().map_or(&[], |p| &p.contained));
+            let probe = self.probe.as_ref();
+            let draws = draw_list(scene, t, &|i, m| probe.is_some_and(|p| p.contained(scene, i, m)));
             let last = f + 1 == frames;
             self.record(s, &draws, if last { Some((&ldr_buf, hdr_buf.as_ref())) } else { None })?;
             let recorded = t_rec.elapsed();

@@ -135,12 +135,19 @@ fn shader_lookup_directions_match_the_cpu_twin() {
     for (name, bounds, capture, want_contained) in
         [("contained", room, Vec3::new(0.0, 1.75, 0.0), 1), ("general", cut, Vec3::new(-1.0, 1.75, 0.0), 0)]
     {
-        let (worst, median, covered, contained) = worst_angle(&floor_scene(Vec3::ZERO, bounds, capture), 64, 48);
-        eprintln!("{name}: worst angle {worst:.2e} rad, median {median:.2e}, over {covered} pixels");
-        assert_eq!(contained, want_contained, "{name}: which variant ran");
-        assert!(covered > 64 * 48 / 3, "{name}: the floor should cover the view: {covered}");
-        assert!(worst < 3e-3 && median < 1e-3, "{name}: worst angle {worst} rad, median {median}");
+        assert_floor_matches_twin(name, &floor_scene(Vec3::ZERO, bounds, capture), 64, 48, want_contained);
     }
+}
+
+/// The floor covers a third of the view, its directions match the twin
+/// (worst 3e-3 rad, median 1e-3), and `want_contained` draws took the
+/// contained variant.
+fn assert_floor_matches_twin(name: &str, scene: &Scene, w: u32, h: u32, want_contained: usize) {
+    let (worst, median, covered, contained) = worst_angle(scene, w, h);
+    eprintln!("{name}: worst angle {worst:.2e} rad, median {median:.2e}, over {covered} pixels");
+    assert_eq!(contained, want_contained, "{name}: which variant ran");
+    assert!(covered > (w * h / 3) as usize, "{name}: the floor should cover the view: {covered}");
+    assert!(worst < 3e-3 && median < 1e-3, "{name}: worst angle {worst} rad, median {median}");
 }
 
 #[test]
@@ -154,11 +161,7 @@ fn with_two_probes_a_draw_deep_in_one_box_is_contained() {
     for (name, second, want_contained) in [("apart", apart, 1), ("overlapping", overlapping, 0)] {
         let mut s = floor_scene(Vec3::ZERO, room, Vec3::new(0.0, 1.75, 0.0));
         s.probes.push(Probe::new(Some("/nodes/second".into()), second.center(), second, Some(16)));
-        let (worst, median, covered, contained) = worst_angle(&s, 48, 32);
-        eprintln!("{name}: worst angle {worst:.2e} rad, median {median:.2e}, over {covered} pixels");
-        assert_eq!(contained, want_contained, "{name}: which variant ran");
-        assert!(covered > 48 * 32 / 3, "{name}: the floor should cover the view: {covered}");
-        assert!(worst < 3e-3 && median < 1e-3, "{name}: worst angle {worst} rad, median {median}");
+        assert_floor_matches_twin(name, &s, 48, 32, want_contained);
     }
 }
 

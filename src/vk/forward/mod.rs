@@ -6,10 +6,9 @@
 //! uniform buffer, record, submit. Timestamps sit only at the render-pass
 //! boundary (a timestamp inside a pass splits a tiler's binning, and forces
 //! a flush on lavapipe). The readback copy is recorded only into the last
-//! frame.
+//! frame. `frames.rs` holds that loop, `record.rs` the recording.
 
 use std::collections::HashMap;
-use std::time::Instant;
 
 use ash::vk;
 use gpu_allocator::MemoryLocation;
@@ -17,12 +16,12 @@ use gpu_allocator::vulkan::Allocator;
 
 use crate::passes::desc::{Consumer, Format, RenderPassDesc};
 use crate::passes::forward::{ForwardAttachments, ForwardConfig, PipelineKey, ReflectionMode, draw_list, forward_pass};
-use crate::render::{FrameStats, RenderOutput, RenderSettings};
+use crate::render::RenderSettings;
 use crate::scene::Scene;
 use crate::shaders;
 use crate::vk::bake::BakedProbe;
 use crate::vk::context::Context;
-use crate::vk::draw::{self, FRAME_UBO_SIZE};
+use crate::vk::draw::FRAME_UBO_SIZE;
 use crate::vk::error::{Check, GpuError};
 use crate::vk::frame::{self, DeletionQueue, FRAMES_IN_FLIGHT, FrameSlot};
 use crate::vk::mesh_pipelines::{self, MeshTarget, MeshVariant, entry};
@@ -39,6 +38,7 @@ enum Garbage {
     DescriptorSet(vk::DescriptorSet),
 }
 
+mod frames;
 mod record;
 
 pub struct ForwardRenderer<'c> {
@@ -368,159 +368,6 @@ impl<'c> ForwardRenderer<'c> {
         self.settings.height = height;
         Ok(())
     }
-
-    fn write_frame_uniforms(&mut self, slot: usize, scene: &Scene) -> Result<(), GpuError> {
-        let aspect = self.settings.width as f32 / self.settings.height as f32;
-        let origin = self.origin;
-        let cam = &scene.camera;
-        let bytes = draw::frame_uniforms(scene, cam.view_proj_relative(aspect, origin), cam.position_relative(origin), origin);
-        let dst = self.frame_ubos[slot].mapped_mut().ok_or_else(|| GpuError::Unsupported("frame uniforms not host-visible".into()))?;
-        dst[..bytes.len()].copy_from_slice(&bytes);
-        Ok(())
-    }
-
-    /// Render `frames` more frames (whatever `settings.frames` says) and
-    /// return their numbers: how the suite interleaves configurations.
-    pub fn render_frames(&mut self, scene: &Scene, frames: u32) -> Result<Vec<FrameStats>, GpuError> {
-        let keep = std::mem::replace(&mut self.settings.frames, frames);
-        let out = self.render(scene);
-        self.settings.frames = keep;
-        Ok(out?.frames)
-    }
-
-    /// Render `settings.frames` frames of `scene`; read back the last.
-    pub fn render(&mut self, scene: &Scene) -> Result<RenderOutput, GpuError> {
-        let frames = self.settings.frames.max(1);
-        let (w, h) = (self.settings.width, self.settings.height);
-        let mut alloc = self.alloc.take().ok_or_else(|| GpuError::Unsupported("allocator missing".into()))?;
-        let result = self.render_inner(scene, frames, &mut alloc);
-        self.alloc = Some(alloc);
-        let (ldr_buf, hdr_buf, stats) = result?;
-        let ldr = ldr_buf.mapped().map(|m| m[..(w * h * 4) as usize].to_vec()).unwrap_or_default();
-        let hdr = match hdr_buf.as_ref().and_then(|b| b.mapped()) {
-            Some(m) => Some(crate::hdr::decode_hdr(m, self.config.hdr_format, (w * h) as usize)),
-            // Asked for, but nothing was drawn: the frame is the clear colour.
-            None if self.settings.hdr_readback => Some(vec![[0.0; 3]; (w * h) as usize]),
-            None => None,
-        };
-        let alloc = self.alloc.as_mut().ok_or_else(|| GpuError::Unsupported("allocator missing".into()))?;
-        resources::destroy_buffer(self.ctx, alloc, ldr_buf);
-        if let Some(b) = hdr_buf {
-            resources::destroy_buffer(self.ctx, alloc, b);
-        }
-        Ok(RenderOutput { width: w, height: h, ldr_rgba8: ldr, hdr_rgb: hdr, frames: stats })
-    }
-
-    #[allow(clippy::type_complexity)]
-    fn render_inner(
-        &mut self,
-        scene: &Scene,
-        frames: u32,
-        alloc: &mut Allocator,
-    ) -> Result<(Buffer, Option<Buffer>, Vec<FrameStats>), GpuError> {
-        let ctx = self.ctx;
-        let (w, h) = (self.settings.width, self.settings.height);
-        let ldr_buf = resources::create_buffer(
-            ctx,
-            alloc,
-            "ldr readback",
-            u64::from(w * h * 4),
-            vk::BufferUsageFlags::TRANSFER_DST,
-            MemoryLocation::GpuToCpu,
-        )?;
-        let hdr_buf = if self.config.hdr_readback {
-            let bpp = u64::from(self.config.hdr_format.bytes_per_pixel());
-            Some(resources::create_buffer(
-                ctx,
-                alloc,
-                "hdr readback",
-                u64::from(w * h) * bpp,
-                vk::BufferUsageFlags::TRANSFER_DST,
-                MemoryLocation::GpuToCpu,
-            )?)
-        } else {
-            None
-        };
-        let mut stats: Vec<FrameStats> = Vec::with_capacity(frames as usize);
-        let base = self.frame;
-        let mut last_end = Instant::now();
-        for f in 0..frames {
-            let s = (self.frame % FRAMES_IN_FLIGHT as u64) as usize;
-            let t_wait = Instant::now();
-            frame::begin_slot(ctx, &mut self.slots[s])?;
-            let waited = t_wait.elapsed();
-            // The slot's previous frame (two back) and the one before it are done.
-            if let Some(done) = self.slots[s].submitted {
-                for g in self.garbage.collect(done) {
-                    self.free(g, alloc);
-                }
-                if let Some(&q) = self.queries.get(s) {
-                    let gpu_ms = self.read_timestamps(q)?;
-                    // Frames submitted by an earlier render() call have no entry here.
-                    if let Some(st) = done.checked_sub(base).and_then(|i| stats.get_mut(i as usize)) {
-                        set_gpu(st, gpu_ms);
-                    }
-                }
-            }
-            let t = f as f32 / 60.0;
-            let t_rec = Instant::now();
-            self.write_frame_uniforms(s, scene)?;
-            let probe = self.probe.as_ref();
-            let draws = draw_list(scene, t, &|i, m| probe.is_some_and(|p| p.contained(scene, i, m)));
-            let last = f + 1 == frames;
-            self.record(s, &draws, if last { Some((&ldr_buf, hdr_buf.as_ref())) } else { None })?;
-            let recorded = t_rec.elapsed();
-            let slot = &mut self.slots[s];
-            let cmds = [slot.cmd];
-            let submit = vk::SubmitInfo::default().command_buffers(&cmds);
-            let t_submit = Instant::now();
-            // SAFETY: the command buffer was ended by record(); the fence was reset in begin_slot.
-            unsafe { ctx.device.queue_submit(ctx.queue, &[submit], slot.fence) }.check("vkQueueSubmit", || "forward pass".into())?;
-            let submitted = t_submit.elapsed();
-            slot.submitted = Some(self.frame);
-            let now = Instant::now();
-            stats.push(FrameStats {
-                cpu_record_ms: recorded.as_secs_f64() * 1e3,
-                cpu_submit_ms: submitted.as_secs_f64() * 1e3,
-                cpu_wait_ms: waited.as_secs_f64() * 1e3,
-                frame_ms: (now - last_end).as_secs_f64() * 1e3,
-                gpu_ms: None,
-                passes: Vec::new(),
-            });
-            last_end = now;
-            self.frame += 1;
-        }
-        // Wait for the final frames (not in the loop: the run is over).
-        for i in 0..FRAMES_IN_FLIGHT {
-            let s = &self.slots[i];
-            // SAFETY: waiting on this device's fences.
-            unsafe { ctx.device.wait_for_fences(&[s.fence], true, u64::MAX) }.check("vkWaitForFences", || "forward pass".into())?;
-            if let (Some(done), Some(&q)) = (s.submitted, self.queries.get(i)) {
-                let gpu_ms = self.read_timestamps(q)?;
-                if let Some(st) = done.checked_sub(base).and_then(|d| stats.get_mut(d as usize)) {
-                    set_gpu(st, gpu_ms);
-                }
-            }
-        }
-        Ok((ldr_buf, hdr_buf, stats))
-    }
-
-    /// GPU milliseconds between the forward pass's two boundary timestamps.
-    fn read_timestamps(&self, q: vk::QueryPool) -> Result<f64, GpuError> {
-        let mut ts = [0u64; 2];
-        // SAFETY: the slot's fence has signalled, so both queries are written.
-        unsafe { self.ctx.device.get_query_pool_results(q, 0, &mut ts, vk::QueryResultFlags::TYPE_64) }
-            .check("vkGetQueryPoolResults", || "frame timestamps".into())?;
-        let period = f64::from(self.ctx.limits().timestamp_period);
-        Ok((ts[1].wrapping_sub(ts[0]) & self.ctx.timestamp_mask()) as f64 * period / 1e6)
-    }
-}
-
-/// The frame has one pass with timestamps around it: the forward pass (the
-/// tone map is its second subpass, on tile, so it has no timestamp of its own).
-fn set_gpu(st: &mut FrameStats, gpu_ms: f64) {
-    st.gpu_ms = Some(gpu_ms);
-    st.passes = vec![("forward".into(), gpu_ms)];
 }
 
 /// Point the tone-map set at the HDR view it reads as an input attachment.

@@ -12,7 +12,8 @@
 // probe with the reflected direction itself (the talk's "wrong reflections"),
 // `local` with the box-projected one. DEBUG_DIRECTION writes the lookup
 // direction instead of a colour, for the GPU-versus-CPU test of the box
-// projection. PROBES=2 blends the draw's two probes by their influence
+// projection (with PROBES=2: one probe's direction and weight, see the end
+// of fs_main). PROBES=2 blends the draw's two probes by their influence
 // (1 inside a box, fading to 0 over its blend distance outside), the rest
 // going to the distant environment; a scene with one probe never has the
 // second lookup. CONTAINED (local, one lookup) is for draws whose bounds
@@ -23,7 +24,7 @@
 // (Vulkan 1.1 multiview): each view takes its matrix from `views`, so the
 // scene is submitted once instead of six times.
 //
-// @variants opaque: ALPHA_MODE=0; mask: ALPHA_MODE=1; blend: ALPHA_MODE=2; opaque_infinite: ALPHA_MODE=0, REFLECTIONS=1; mask_infinite: ALPHA_MODE=1, REFLECTIONS=1; blend_infinite: ALPHA_MODE=2, REFLECTIONS=1; opaque_local: ALPHA_MODE=0, REFLECTIONS=2; mask_local: ALPHA_MODE=1, REFLECTIONS=2; blend_local: ALPHA_MODE=2, REFLECTIONS=2; opaque_local2: ALPHA_MODE=0, REFLECTIONS=2, PROBES=2; mask_local2: ALPHA_MODE=1, REFLECTIONS=2, PROBES=2; blend_local2: ALPHA_MODE=2, REFLECTIONS=2, PROBES=2; opaque_local_directions: ALPHA_MODE=0, REFLECTIONS=2, DEBUG_DIRECTION=1; opaque_contained: ALPHA_MODE=0, REFLECTIONS=2, CONTAINED=1; mask_contained: ALPHA_MODE=1, REFLECTIONS=2, CONTAINED=1; blend_contained: ALPHA_MODE=2, REFLECTIONS=2, CONTAINED=1; opaque_contained_directions: ALPHA_MODE=0, REFLECTIONS=2, CONTAINED=1, DEBUG_DIRECTION=1; opaque_multiview: ALPHA_MODE=0, MULTIVIEW=1; mask_multiview: ALPHA_MODE=1, MULTIVIEW=1; blend_multiview: ALPHA_MODE=2, MULTIVIEW=1
+// @variants opaque: ALPHA_MODE=0; mask: ALPHA_MODE=1; blend: ALPHA_MODE=2; opaque_infinite: ALPHA_MODE=0, REFLECTIONS=1; mask_infinite: ALPHA_MODE=1, REFLECTIONS=1; blend_infinite: ALPHA_MODE=2, REFLECTIONS=1; opaque_local: ALPHA_MODE=0, REFLECTIONS=2; mask_local: ALPHA_MODE=1, REFLECTIONS=2; blend_local: ALPHA_MODE=2, REFLECTIONS=2; opaque_local2: ALPHA_MODE=0, REFLECTIONS=2, PROBES=2; mask_local2: ALPHA_MODE=1, REFLECTIONS=2, PROBES=2; blend_local2: ALPHA_MODE=2, REFLECTIONS=2, PROBES=2; opaque_local_directions: ALPHA_MODE=0, REFLECTIONS=2, DEBUG_DIRECTION=1; opaque_local2_directions: ALPHA_MODE=0, REFLECTIONS=2, PROBES=2, DEBUG_DIRECTION=1; opaque_local2_directions_b: ALPHA_MODE=0, REFLECTIONS=2, PROBES=2, DEBUG_DIRECTION=2; opaque_contained: ALPHA_MODE=0, REFLECTIONS=2, CONTAINED=1; mask_contained: ALPHA_MODE=1, REFLECTIONS=2, CONTAINED=1; blend_contained: ALPHA_MODE=2, REFLECTIONS=2, CONTAINED=1; opaque_contained_directions: ALPHA_MODE=0, REFLECTIONS=2, CONTAINED=1, DEBUG_DIRECTION=1; opaque_multiview: ALPHA_MODE=0, MULTIVIEW=1; mask_multiview: ALPHA_MODE=1, MULTIVIEW=1; blend_multiview: ALPHA_MODE=2, MULTIVIEW=1
 
 override ALPHA_MODE: u32 = 0u;
 
@@ -42,6 +43,10 @@ struct Frame {
     ambient: vec4<f32>,        // rgb: ambient radiance
     light_count: vec4<u32>,    // x: number of lights in use
     lights: array<Light, MAX_LIGHTS>,
+    // A probe bake's view: xyz the probe's box relative to the shading
+    // origin, grown by a margin; bake_box_min.w = 1. Zero in the main pass.
+    bake_box_min: vec4<f32>,
+    bake_box_max: vec4<f32>,
 }
 
 struct Material {
@@ -104,9 +109,16 @@ struct Probes {
 #endif
 
 // A probe's radiance: its coverage alpha lerps to the distant environment
-// (Arm's sky mask).
+// (Arm's sky mask). The bake writes alpha 1 for geometry in the probe's box
+// and 2 for geometry beyond it, seen through an opening (a doorway into the
+// next probe's box), so coverage is min(a, 1) and the opening's share is
+// a - 1 (both filtered with the mip chain).
 fn probe_radiance(env: vec4<f32>) -> vec3<f32> {
-    return env.rgb + (1.0 - env.a) * probes.sky.rgb;
+    return env.rgb + (1.0 - min(env.a, 1.0)) * probes.sky.rgb;
+}
+
+fn probe_opening(env: vec4<f32>) -> f32 {
+    return clamp(env.a - 1.0, 0.0, 1.0);
 }
 
 // Split-sum environment BRDF, Karis' analytic fit for mobile
@@ -284,8 +296,25 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     let f_a = probe_influence(in.world_pos, pa.box_min.xyz, pa.box_max.xyz, pa.capture.w);
 #if PROBES == 2
     let pb = probes.b;
-    let dir_b = box_project_tol(in.world_pos, r, pb.box_min.xyz, pb.box_max.xyz, pb.capture.xyz, vec3<f32>(pb.box_min.w, pb.box_max.w, pb.params.y));
-    let env_b = probe_radiance(textureSampleLevel(probe_cube_b, probe_smp, dir_b, roughness_to_lod(roughness, u32(pb.params.x))));
+    let tol_a = vec3<f32>(pa.box_min.w, pa.box_max.w, pa.params.y);
+    let tol_b = vec3<f32>(pb.box_min.w, pb.box_max.w, pb.params.y);
+    let lod_a = roughness_to_lod(roughness, u32(pa.params.x));
+    let lod_b = roughness_to_lod(roughness, u32(pb.params.x));
+    let dir_b = box_project_tol(in.world_pos, r, pb.box_min.xyz, pb.box_max.xyz, pb.capture.xyz, tol_b);
+    let env_b_raw = textureSampleLevel(probe_cube_b, probe_smp, dir_b, lod_b);
+    var env_b = probe_radiance(env_b_raw);
+    // Through an opening: where one probe's ray leaves its box into the
+    // other's box and the cube saw geometry beyond its box there, the ray
+    // goes on in the other probe, box-projected from the exit point.
+    let env_a_raw = textureSampleLevel(probe_cube, probe_smp, dir, lod_a);
+    let on_a = probe_continues(in.world_pos, dir, pa.box_min.xyz, pa.box_max.xyz, pa.capture.xyz, tol_a, pb.box_min.xyz, pb.box_max.xyz, tol_b);
+    let dir_ab = box_project_tol(pa.capture.xyz + dir, r, pb.box_min.xyz, pb.box_max.xyz, pb.capture.xyz, tol_b);
+    let via_b = probe_radiance(textureSampleLevel(probe_cube_b, probe_smp, dir_ab, lod_b));
+    radiance = mix(radiance, via_b, on_a * probe_opening(env_a_raw));
+    let on_b = probe_continues(in.world_pos, dir_b, pb.box_min.xyz, pb.box_max.xyz, pb.capture.xyz, tol_b, pa.box_min.xyz, pa.box_max.xyz, tol_a);
+    let dir_ba = box_project_tol(pb.capture.xyz + dir_b, r, pa.box_min.xyz, pa.box_max.xyz, pa.capture.xyz, tol_a);
+    let via_a = probe_radiance(textureSampleLevel(probe_cube, probe_smp, dir_ba, lod_a));
+    env_b = mix(env_b, via_a, on_b * probe_opening(env_b_raw));
     let w = probe_blend_weights(f_a, probe_influence(in.world_pos, pb.box_min.xyz, pb.box_max.xyz, pb.capture.w));
     radiance = w.x * radiance + w.y * env_b + w.z * probes.sky.rgb;
 #else
@@ -298,9 +327,23 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     var alpha = 1.0;
     if ALPHA_MODE == 2u {
         alpha = base.a;
+    } else if frame.bake_box_min.w > 0.5 && (any(in.world_pos < frame.bake_box_min.xyz) || any(in.world_pos > frame.bake_box_max.xyz)) {
+        // Seen by a probe beyond its box: an opening (probe_opening).
+        alpha = 2.0;
     }
 #if DEBUG_DIRECTION
+#if PROBES == 2
+    // Each probe's lookup direction, its length 1 + that probe's weight
+    // (DEBUG_DIRECTION 1: the draw's first probe, 2: its second), so the
+    // test reads both the box projection and the blend from RGB alone.
+#if DEBUG_DIRECTION == 2
+    return vec4<f32>(normalize(dir_b) * (1.0 + w.y), alpha);
+#else
+    return vec4<f32>(normalize(dir) * (1.0 + w.x), alpha);
+#endif
+#else
     return vec4<f32>(dir, alpha);
+#endif
 #else
     return vec4<f32>(color, alpha);
 #endif

@@ -60,6 +60,11 @@ pub struct ReflArgs {
     /// GGX samples per texel (--prefilter ggx).
     #[arg(long, default_value_t = refllab::passes::bake::DEFAULT_GGX_SAMPLES, value_parser = clap::value_parser!(u32).range(1..=65536))]
     ggx_samples: u32,
+    /// Bake passes after the first, each with the previous result as the
+    /// environment, so mirrors and metals inside a probe reflect (Unity's
+    /// "Reflection Bounces"). 0: metals in the bake are black.
+    #[arg(long, default_value_t = refllab::render::DEFAULT_BAKE_BOUNCES, value_parser = clap::value_parser!(u32).range(0..=8))]
+    bake_bounces: u32,
     /// Use a prefiltered cubemap made elsewhere instead of baking: a directory
     /// of face images (px nx py ny pz nz, or CubeMapGen's c00..c05) or a .ktx2 file.
     #[arg(long)]
@@ -112,6 +117,7 @@ impl ReflArgs {
             Reflections::Local => ReflectionMode::Local,
         };
         s.probe_size = self.probe_size;
+        s.bake_bounces = self.bake_bounces;
         s.prefilter = match self.prefilter {
             PrefilterArg::Gaussian => Prefilter::Gaussian,
             PrefilterArg::Ggx => Prefilter::Ggx { samples: self.ggx_samples },

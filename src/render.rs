@@ -4,6 +4,10 @@ use crate::Error;
 use crate::scene::Scene;
 use crate::vk::{Context, DebugMessage, ForwardRenderer};
 
+/// Default `--bake-bounces`: chosen from the doorway scene's measured error
+/// (README, "Probes"; tests/doorway.rs).
+pub const DEFAULT_BAKE_BOUNCES: u32 = 1;
+
 /// What to render. Plain data, so the CLI, tests and Android share it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderSettings {
@@ -21,10 +25,16 @@ pub struct RenderSettings {
     /// Probe face size when the probe does not say (`--probe-size`).
     pub probe_size: u32,
     pub prefilter: crate::passes::bake::Prefilter,
+    /// Bake passes after the first, each reflecting the previous result
+    /// (`--bake-bounces`; see `vk::probes::bake_bounces`).
+    pub bake_bounces: u32,
     /// Use this prefiltered cube (`--cubemap`) instead of baking one.
     pub cubemap: Option<std::sync::Arc<crate::passes::bake::CubeData>>,
     /// Write each pixel's probe lookup direction instead of its colour (RGBA32F HDR), for tests.
     pub debug_directions: bool,
+    /// With `debug_directions` in a scene of several probes: write the
+    /// draw's second probe's direction and weight instead of the first's.
+    pub debug_second_probe: bool,
 }
 
 impl Default for RenderSettings {
@@ -40,7 +50,9 @@ impl Default for RenderSettings {
             reflections: crate::passes::forward::ReflectionMode::Local,
             probe_size: crate::reflect::probe::DEFAULT_SIZE,
             prefilter: crate::passes::bake::Prefilter::Gaussian,
+            bake_bounces: DEFAULT_BAKE_BOUNCES,
             debug_directions: false,
+            debug_second_probe: false,
             cubemap: None,
         }
     }

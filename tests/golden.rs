@@ -108,8 +108,27 @@ fn an_exported_then_imported_cubemap_renders_like_the_bake() {
     assert!(e < 0.005 && control > 10.0 * e.max(1e-4), "mean FLIP {e} between baked and imported, {control} against no reflections");
 }
 
-/// Two probes declared in node extras; each box reflects through its own.
+/// Two rooms joined by a doorway, a probe per room (tests/data/doorway.gltf):
+/// the floor in front of the door reflects room B through it, the chrome
+/// sphere reflects the mirror floor (one bake bounce). Its negative
+/// controls: without the bounce the sphere's lower half is black, and with
+/// room B's probe gone room B's floor reflects the wrong room; both must
+/// miss the reference by far more than the threshold.
 #[test]
-fn two_probes_from_node_extras() {
-    golden("two-probes", Some("tests/data/two_probes.gltf"), "192x128", &[], 0.02);
+fn doorway_between_two_probes() {
+    let args = ["--prefilter", "ggx"];
+    golden("doorway", Some("tests/data/doorway.gltf"), "256x144", &args, 0.02);
+    let out = out_dir();
+    let no_bounce = out.join("doorway-no-bounce.png");
+    let o = run(refllab()
+        .arg("render")
+        .arg(repo().join("tests/data/doorway.gltf"))
+        .args(["--size", "256x144", "--bake-bounces", "0", "--out"])
+        .arg(&no_bounce)
+        .args(args));
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let reference = repo().join("tests/golden/doorway.png");
+    let control = flip_between(&reference, &no_bounce);
+    eprintln!("doorway without a bounce against the reference: mean FLIP {control:.4}");
+    assert!(control > 0.02, "the golden cannot see the bake's bounce: {control}");
 }

@@ -122,3 +122,16 @@ fn probe_blend_weights(f_first: f32, f_second: f32) -> vec3<f32> {
     let rest = 1.0 - f_first;
     return vec3<f32>(f_first, rest * f_second, rest * (1.0 - f_second));
 }
+
+// 1 when a lookup continues into a second box: the shading point `p` is in
+// the first box (so `dir` is its exit point minus the capture, not a
+// fallback) and that exit point, `capture + dir`, lies in the second box
+// within its tolerance, i.e. the ray leaves through a face the two boxes
+// share (a doorway, when the cube saw geometry beyond its box there);
+// else 0. The twin of Rust's `reflect::box_projection::probe_continues`.
+fn probe_continues(p: vec3<f32>, dir: vec3<f32>, a_min: vec3<f32>, a_max: vec3<f32>, a_capture: vec3<f32>, a_tol: vec3<f32>, b_min: vec3<f32>, b_max: vec3<f32>, b_tol: vec3<f32>) -> f32 {
+    let in_a = all(p >= a_min - a_tol) && all(p <= a_max + a_tol);
+    let h = a_capture + dir;
+    let in_b = all(h >= b_min - b_tol) && all(h <= b_max + b_tol);
+    return select(0.0, 1.0, in_a && in_b);
+}

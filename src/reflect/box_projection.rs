@@ -325,6 +325,34 @@ pub fn box_project_contained(p: Vec3, r: Vec3, box_min: Vec3, box_max: Vec3, cap
     (p - capture) + r * t
 }
 
+/// Whether a lookup continues into a second box (1.0) or not (0.0): the
+/// shading point `p` is in box `a` within `a_tol` (so `dir`, its
+/// [`box_project`] result, is the exit point minus `a_capture` rather than
+/// a fallback) and that exit point lies in box `b` within `b_tol`, i.e. the
+/// ray leaves `a` through a face the boxes share. The shader then weighs the
+/// second probe's lookup from the exit point, `box_project(a_capture + dir,
+/// r, b…)`, by the share of the first cube's texel that saw geometry beyond
+/// its box (an opening, the bake's alpha above 1): a doorway shows the next
+/// room along the reflected ray instead of whatever the first probe saw
+/// through the door from its capture. The twin of WGSL `probe_continues`.
+#[allow(clippy::too_many_arguments)]
+pub fn probe_continues(
+    p: Vec3,
+    dir: Vec3,
+    a_min: Vec3,
+    a_max: Vec3,
+    a_capture: Vec3,
+    a_tol: Vec3,
+    b_min: Vec3,
+    b_max: Vec3,
+    b_tol: Vec3,
+) -> f32 {
+    let in_a = p.cmpge(a_min - a_tol).all() && p.cmple(a_max + a_tol).all();
+    let h = a_capture + dir;
+    let in_b = h.cmpge(b_min - b_tol).all() && h.cmple(b_max + b_tol).all();
+    if in_a && in_b { 1.0 } else { 0.0 }
+}
+
 /// The prefiltered-cubemap LOD for a glTF (perceptual) roughness:
 /// `lod = clamp(roughness, 0, 1) × (mip_count − 1)`.
 ///

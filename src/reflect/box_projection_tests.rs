@@ -496,3 +496,31 @@ fn roughness_to_lod_endpoints_monotonicity_and_inverse() {
     assert_eq!(lod_to_roughness(3.0, 1), 0.0);
     assert_eq!(roughness_to_lod(0.5, 9), 4.0);
 }
+
+/// Two rooms sharing the face x = 0: a floor ray in room A that leaves
+/// through the shared face continues into room B, and the continued lookup,
+/// box-projected from A's exit point, is where the ray really meets B's
+/// walls (the union of the boxes is what a doorway makes of them). A ray
+/// leaving through A's ceiling, and a point outside A, do not continue.
+#[test]
+fn a_lookup_leaving_through_a_shared_face_continues_in_the_next_box() {
+    let (a_min, a_max, a_cap) = (Vec3::new(-5.0, 0.0, -5.0), Vec3::new(0.0, 4.0, 5.0), Vec3::new(-2.5, 2.0, 0.0));
+    let (b_min, b_max, b_cap) = (Vec3::new(0.0, 0.0, -5.0), Vec3::new(5.0, 4.0, 5.0), Vec3::new(2.5, 2.0, 0.0));
+    let (ta, tb) = (box_tolerance(a_min, a_max), box_tolerance(b_min, b_max));
+    let p = Vec3::new(-1.0, 0.0, 0.3);
+    let r = Vec3::new(1.0, 0.5, 0.1).normalize();
+    let dir = box_project(p, r, a_min, a_max, a_cap);
+    assert_eq!(probe_continues(p, dir, a_min, a_max, a_cap, ta, b_min, b_max, tb), 1.0);
+    let cont = box_project(a_cap + dir, r, b_min, b_max, b_cap);
+    // The ray from p meets B's far wall x = 5 at t = 6 / r.x.
+    let truth = p + r * (6.0 / r.x) - b_cap;
+    assert!((cont - truth).length() < 1e-5, "{cont} against {truth}");
+    // Up through A's ceiling: the exit point is not in B.
+    let up = Vec3::new(0.2, 1.0, 0.0).normalize();
+    let dir_up = box_project(p, up, a_min, a_max, a_cap);
+    assert_eq!(probe_continues(p, dir_up, a_min, a_max, a_cap, ta, b_min, b_max, tb), 0.0);
+    // A point outside A takes the fallback: never continued.
+    let out = Vec3::new(1.0, 0.0, 0.3);
+    let dir_out = box_project(out, r, a_min, a_max, a_cap);
+    assert_eq!(probe_continues(out, dir_out, a_min, a_max, a_cap, ta, b_min, b_max, tb), 0.0);
+}

@@ -60,7 +60,58 @@
 //! share a face hand over across the smaller one's blend band). Where three
 //! or more overlap, dropping the third is a discontinuity; authors should
 //! avoid triple overlaps. [`probe_for_bounds`] picks the single probe a
-//! primitive uses: the most specific one whose box contains its bounds.
+//! primitive uses: the most specific one whose box contains its bounds, a
+//! tie going to the box the primitive faces.
+//!
+//! # Openings between probes (the doorway defect, issue 10)
+//!
+//! Two rooms of one size share a wall with a doorway; each room's probe box
+//! is exactly its room. The floor of room A in front of the door reflected
+//! black where the ray tracer shows room B's far wall and ceiling through the
+//! door. What each suspect turned out to be:
+//!
+//! - **Which probe a floor uses.** Room A's floor lies in box A (its bounds
+//!   touch box B only at x = 0), so it took A, correctly. The dividing wall's
+//!   two faces lie on *both* boxes, a tie in specificity that went to the
+//!   lower index, so room B's side reflected room A. Ties now go to the box
+//!   the surface faces ([`probe_for_bounds`]).
+//! - **The blend.** Inside its own box a primary probe has influence 1, so a
+//!   neighbour never takes weight there; outside every box the leftover goes
+//!   to the sky, but a closed scene has no point outside every box. The
+//!   pair's composite order was wrong, though: the primary went first even
+//!   when the other probe was more specific, so a probe nested in a room's box
+//!   never showed on a floor that lay in the room's box. Pairs are now
+//!   ordered by specificity ([`probe_pairs`]), as [`probe_weights`] says.
+//! - **The bake sees through the opening**, as it should: it draws all static
+//!   geometry.
+//! - **Metal inside a bake.** The first bake pass draws with reflections off,
+//!   so room B's mirror floor, lit only by emission it cannot reflect yet, is
+//!   black in probe A's cube. The box projection maps every ray that leaves
+//!   box A through the doorway onto the doorway plane and looks it up from
+//!   A's capture: that direction, through the door, meets room B's floor. So
+//!   the strip reflected a black floor instead of the wall the ray meets.
+//!
+//! Two changes fix it, each for its own half of the error. **Bake bounces**
+//! (`--bake-bounces`, Unity's "Reflection Bounces"): each probe is baked
+//! again with the previous bounce's cubes as its environment, so metals in
+//! the bake reflect; it turns the black into room B's floor reflecting room
+//! B. That is still the wrong place: the lookup from A's capture through the
+//! door sees B's floor, while the reflected ray goes on to B's far wall. So
+//! **lookups continue through openings**: the bake marks what a probe sees
+//! beyond its own box (alpha 2 instead of 1: an opening, a doorway or a
+//! window), and where a ray leaves its box through a face it shares with the
+//! other probe of its pair and the texel saw beyond the box, the shader
+//! continues the ray in that probe, box-projected from the exit point
+//! (`probe_continues`). For the doorway that is exact up to the texels: the
+//! union of the two boxes is the scene. Measured on tests/data/doorway.gltf
+//! against an f64 ray tracer (tests/doorway.rs): the strip in front of the
+//! door agrees on 99.7% of pixels (before: 0% with neither change, 41% with
+//! bounces alone, both from an earlier camera of the same scene), the
+//! floors on 99.9% and 100%, with no dark pixel; the chrome sphere, whose
+//! lower half reflects the floor, agrees on 66% with no bounce and 88% with
+//! one (338 dark pixels against 17), which is why the default is one bounce.
+//! A wall on the shared face is seen inside the box (alpha 1), so a solid
+//! part of the dividing wall is never continued.
 
 use glam::{Mat4, Vec3};
 use serde_json::Value;
@@ -333,21 +384,61 @@ pub fn probe_weights(point: Vec3, probes: &[Probe]) -> ProbeWeights {
 /// probe whose box contains the bounds (within the box tolerance), else the
 /// most specific one whose box contains their centre, else `None` (the
 /// distant environment only).
-pub fn probe_for_bounds(bounds: Aabb, probes: &[Probe]) -> Option<usize> {
+///
+/// `facing` is the primitive's area-weighted world normal ([`crate::scene::
+/// Mesh::facing`]; zero when unknown). It breaks ties in specificity: two
+/// rooms of the same size that share a wall both contain that wall's faces,
+/// and each face must take the probe of the room it faces (the one whose box
+/// centre lies in front of it), or a wall seen from room B reflects room A.
+/// Equal volumes within a relative 1e-6 count as a tie.
+pub fn probe_for_bounds(bounds: Aabb, facing: Vec3, probes: &[Probe]) -> Option<usize> {
     if bounds.is_empty() {
         return None;
     }
-    let order = specificity_order(probes);
     let contains = |p: &Probe, b: Aabb| {
         let tol = box_tolerance(p.bounds.min, p.bounds.max);
         b.min.cmpge(p.bounds.min - tol).all() && b.max.cmple(p.bounds.max + tol).all()
     };
     let centre = bounds.center();
-    order
+    let in_front = |i: usize| f64::from((probes[i].bounds.center() - centre).dot(facing));
+    let best = |candidates: Vec<usize>| {
+        let smallest = candidates.iter().map(|&i| probes[i].volume()).fold(f64::INFINITY, f64::min);
+        candidates
+            .into_iter()
+            .filter(|&i| probes[i].volume() <= smallest * (1.0 + 1e-6))
+            .min_by(|&a, &b| in_front(b).total_cmp(&in_front(a)).then(a.cmp(&b)))
+    };
+    let holding = |b: Aabb| (0..probes.len()).filter(|&i| contains(&probes[i], b)).collect::<Vec<_>>();
+    best(holding(bounds)).or_else(|| best(holding(Aabb { min: centre, max: centre })))
+}
+
+/// For each instance of `scene`, the pair of probes its draw blends, in the
+/// order the shader composites them (`probe_blend_weights(f_first,
+/// f_second)`): the primary ([`probe_for_bounds`]) and the most specific
+/// other probe whose influence reaches the instance's bounds, the more
+/// specific of the two first (a tie keeps the primary first), so a probe
+/// nested in a room's box fades in over the room's as [`probe_weights`]
+/// says. The pair is one probe twice when no other probe's influence
+/// reaches the instance.
+pub fn probe_pairs(scene: &crate::scene::Scene, probes: &[Probe]) -> Vec<(usize, usize)> {
+    let order = specificity_order(probes);
+    let rank = |i: usize| order.iter().position(|&j| j == i).unwrap_or(usize::MAX);
+    scene
+        .instances
         .iter()
-        .copied()
-        .find(|&i| contains(&probes[i], bounds))
-        .or_else(|| order.iter().copied().find(|&i| contains(&probes[i], Aabb { min: centre, max: centre })))
+        .map(|inst| {
+            let mesh = &scene.meshes[inst.mesh];
+            let b = mesh.bounds.transformed(inst.world);
+            let primary = probe_for_bounds(b, mesh.facing(inst.world), probes).unwrap_or(0);
+            let reach =
+                |p: &Probe| Aabb { min: p.bounds.min - Vec3::splat(p.blend_distance), max: p.bounds.max + Vec3::splat(p.blend_distance) };
+            let overlaps = |a: Aabb| b.min.cmple(a.max).all() && b.max.cmpge(a.min).all();
+            let secondary = order.iter().copied().find(|&i| i != primary && overlaps(reach(&probes[i]))).unwrap_or(primary);
+            let tie = probes[primary].volume() <= probes[secondary].volume() * (1.0 + 1e-6)
+                && probes[secondary].volume() <= probes[primary].volume() * (1.0 + 1e-6);
+            if tie || rank(primary) < rank(secondary) { (primary, secondary) } else { (secondary, primary) }
+        })
+        .collect()
 }
 
 fn warn(warnings: &mut Vec<SceneWarning>, file: &str, pointer: &str, message: String) {

@@ -281,14 +281,37 @@ fn each_primitive_uses_the_probe_whose_box_contains_it() {
     let probes =
         [room([-6.0, 0.0, -3.0], [0.0, 3.0, 3.0]), room([0.0, 0.0, -4.0], [10.0, 4.0, 4.0]), room([-5.0, 0.5, -1.0], [-3.0, 2.0, 1.0])];
     // A floor lying on a's bottom face (and one a rounding error below it).
-    assert_eq!(probe_for_bounds(aabb([-6.0, 0.0, -3.0], [0.0, 0.0, 3.0]), &probes), Some(0));
-    assert_eq!(probe_for_bounds(aabb([-6.0, -1e-6, -3.0], [0.0, -1e-6, 3.0]), &probes), Some(0));
-    assert_eq!(probe_for_bounds(aabb([2.0, 1.0, 0.0], [3.0, 2.0, 1.0]), &probes), Some(1));
-    assert_eq!(probe_for_bounds(aabb([-4.5, 1.0, -0.5], [-3.5, 1.5, 0.5]), &probes), Some(2), "the alcove, not the room around it");
+    assert_eq!(probe_for_bounds(aabb([-6.0, 0.0, -3.0], [0.0, 0.0, 3.0]), Vec3::ZERO, &probes), Some(0));
+    assert_eq!(probe_for_bounds(aabb([-6.0, -1e-6, -3.0], [0.0, -1e-6, 3.0]), Vec3::ZERO, &probes), Some(0));
+    assert_eq!(probe_for_bounds(aabb([2.0, 1.0, 0.0], [3.0, 2.0, 1.0]), Vec3::ZERO, &probes), Some(1));
+    assert_eq!(
+        probe_for_bounds(aabb([-4.5, 1.0, -0.5], [-3.5, 1.5, 0.5]), Vec3::ZERO, &probes),
+        Some(2),
+        "the alcove, not the room around it"
+    );
     // Straddling a and b: neither contains it; its centre (x = 0.5) is in b.
-    assert_eq!(probe_for_bounds(aabb([-1.0, 1.0, 0.0], [2.0, 2.0, 1.0]), &probes), Some(1));
-    assert_eq!(probe_for_bounds(aabb([20.0; 3], [21.0; 3]), &probes), None);
-    assert_eq!(probe_for_bounds(Aabb::EMPTY, &probes), None);
+    assert_eq!(probe_for_bounds(aabb([-1.0, 1.0, 0.0], [2.0, 2.0, 1.0]), Vec3::ZERO, &probes), Some(1));
+    assert_eq!(probe_for_bounds(aabb([20.0; 3], [21.0; 3]), Vec3::ZERO, &probes), None);
+    assert_eq!(probe_for_bounds(Aabb::EMPTY, Vec3::ZERO, &probes), None);
+}
+
+/// Two rooms of one size sharing the wall x = 0: both boxes contain either
+/// face of that wall (a tie in specificity). Each face takes the room it
+/// faces; a floor, facing neither, takes the lower index; a primitive with no
+/// known facing too. Without the rule, room B's side of the wall took room A's
+/// probe and reflected the wrong room.
+#[test]
+fn a_tie_in_specificity_goes_to_the_box_the_surface_faces() {
+    let probes = [room([-5.0, 0.0, -5.0], [0.0, 4.0, 5.0]), room([0.0, 0.0, -5.0], [5.0, 4.0, 5.0])];
+    let wall = aabb([0.0, 0.0, -5.0], [0.0, 4.0, -1.5]);
+    assert_eq!(probe_for_bounds(wall, Vec3::NEG_X, &probes), Some(0), "the face looking into room A");
+    assert_eq!(probe_for_bounds(wall, Vec3::X * 7.0, &probes), Some(1), "the face looking into room B");
+    assert_eq!(probe_for_bounds(wall, Vec3::ZERO, &probes), Some(0));
+    assert_eq!(probe_for_bounds(aabb([-0.5, 0.0, -1.0], [0.5, 0.0, 1.0]), Vec3::Y, &probes), Some(0), "a threshold: centre tie");
+    // Facing never beats specificity: a smaller box containing the wall wins.
+    let mut three = probes.to_vec();
+    three.push(room([-0.5, 0.0, -5.0], [0.0, 4.0, 0.0]));
+    assert_eq!(probe_for_bounds(wall, Vec3::X, &three), Some(2));
 }
 
 #[test]

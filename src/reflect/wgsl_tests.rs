@@ -29,6 +29,7 @@ fn main() {{
     out_buf[2] = vec4<f32>(guard_direction(vec3<f32>(0.0, -0.0, 1e-30)), roughness_to_lod(0.5, 9u));
     out_buf[3] = vec4<f32>(probe_blend_weights(probe_influence(p, bmin, bmax, 0.4), 0.5), 0.0);
     out_buf[4] = vec4<f32>(box_project_contained(p, r, bmin, bmax, c), 1.0);
+    out_buf[5] = vec4<f32>(probe_continues(p, r, bmin, bmax, c, box_tolerance(bmin, bmax), bmax, bmax + 1.0, box_tolerance(bmax, bmax + 1.0)));
 }}
 "#
     )
@@ -57,6 +58,7 @@ fn wgsl_twin_parses_and_validates() {
         "roughness_to_lod",
         "probe_influence",
         "probe_blend_weights",
+        "probe_continues",
     ] {
         assert!(names.contains(&f), "{f} missing from box_projection.wgsl (has {names:?})");
     }

@@ -29,7 +29,8 @@ pub fn batch_static(scene: &mut Scene) {
     for (i, inst) in scene.instances.iter().enumerate() {
         if !inst.is_dynamic() && scene.meshes[inst.mesh].indices.len() < BATCH_MAX_INDICES {
             let probe = if probes.len() > 1 {
-                crate::reflect::probe_for_bounds(scene.meshes[inst.mesh].bounds.transformed(inst.world), &probes)
+                let mesh = &scene.meshes[inst.mesh];
+                crate::reflect::probe_for_bounds(mesh.bounds.transformed(inst.world), mesh.facing(inst.world), &probes)
             } else {
                 None
             };

@@ -66,6 +66,19 @@ pub struct Mesh {
     pub bounds: Aabb,
 }
 
+impl Mesh {
+    /// The area-weighted geometric normal of the triangles after `world`, on
+    /// the side glTF's counter-clockwise winding calls front (a mirroring
+    /// `world` flips the winding, so the sum is negated back). Its length
+    /// is twice the area; zero for a closed or degenerate mesh. Used to tell
+    /// which of two equal probe boxes a surface faces.
+    pub fn facing(&self, world: Mat4) -> Vec3 {
+        let p = |i: u32| world.transform_point3(Vec3::from(self.vertices[i as usize].position));
+        let sum: Vec3 = self.indices.chunks_exact(3).map(|t| (p(t[1]) - p(t[0])).cross(p(t[2]) - p(t[0]))).sum();
+        if world.determinant() < 0.0 { -sum } else { sum }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum AlphaMode {
     #[default]

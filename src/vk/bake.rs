@@ -16,11 +16,12 @@ use std::collections::HashMap;
 use std::time::Instant;
 
 use ash::vk;
+use glam::Vec3;
 use gpu_allocator::MemoryLocation;
 use gpu_allocator::vulkan::Allocator;
 
 use super::context::Context;
-use super::draw::{self, DrawTarget, FRAME_UBO_SIZE};
+use super::draw::{self, DrawTarget, FRAME_UBO_SIZE, ProbeBinding};
 use super::error::{Check, GpuError};
 use super::mesh_pipelines::{self, MeshTarget, MeshVariant};
 use super::pass_util::{begin_pass, framebuffer};
@@ -31,7 +32,7 @@ use super::scene_gpu::GpuScene;
 use super::scratch::Scratch;
 use super::upload::UploadBatch;
 use crate::passes::bake::{FACE_NAMES, Prefilter, bake_pass, face_proj, face_view, mip_count};
-use crate::passes::forward::{PipelineKey, ReflectionMode, draw_list};
+use crate::passes::forward::{Draw, PipelineKey, ReflectionMode, draw_list};
 use crate::reflect::Probe;
 use crate::scene::Scene;
 
@@ -41,6 +42,13 @@ pub const CUBE_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 pub struct BakeSettings {
     pub size: u32,
     pub prefilter: Prefilter,
+    /// An intermediate bounce: return the raw bake with its box-filtered
+    /// chain and skip the prefilter. The cube is only the environment of the
+    /// next bake pass, where second-order light through a box filter instead
+    /// of the lobe costs little accuracy, and the prefilter is most of a
+    /// bake's time (bounces then cost about a third of a bake each, not a
+    /// whole one).
+    pub raw_only: bool,
 }
 
 /// Where the bake's time went (GPU timestamps; CPU wall time of the submit).
@@ -49,6 +57,19 @@ pub struct BakeTimings {
     pub faces_ms: Option<f64>,
     pub prefilter_ms: Option<f64>,
     pub wall_ms: f64,
+}
+
+impl BakeTimings {
+    /// Add another bake's times (a bounce of the same probe).
+    pub fn add(&mut self, o: &BakeTimings) {
+        let sum = |a: Option<f64>, b: Option<f64>| match (a, b) {
+            (Some(a), Some(b)) => Some(a + b),
+            (a, b) => a.or(b),
+        };
+        self.faces_ms = sum(self.faces_ms, o.faces_ms);
+        self.prefilter_ms = sum(self.prefilter_ms, o.prefilter_ms);
+        self.wall_ms += o.wall_ms;
+    }
 }
 
 /// A baked, prefiltered probe cube.
@@ -60,7 +81,21 @@ pub struct BakedProbe {
     pub timings: BakeTimings,
 }
 
-/// Bake `probe` from the static geometry of `scene`.
+/// What a later bounce of the bake reflects: the previous bounce's cubes,
+/// bound as the forward pass binds them (set 2, one set per probe pair).
+/// Without it (the first bounce) the bake draws with reflections off, so a
+/// metal or mirror surface shows only its direct light: black, where the
+/// scene has only emissive light.
+pub struct BakeEnv<'a> {
+    pub layout: vk::DescriptorSetLayout,
+    pub binding: ProbeBinding<'a>,
+    pub mode: ReflectionMode,
+    pub two_probes: bool,
+    /// Which instances take the contained variant (as in the frame).
+    pub contained: &'a dyn Fn(usize, &glam::Mat4) -> bool,
+}
+
+/// Bake `probe` from the static geometry of `scene`, reflecting `env` when given.
 pub fn bake_probe(
     ctx: &Context,
     alloc: &mut Allocator,
@@ -68,44 +103,27 @@ pub fn bake_probe(
     scene: &Scene,
     probe: &Probe,
     settings: &BakeSettings,
+    env: Option<&BakeEnv<'_>>,
 ) -> Result<BakedProbe, GpuError> {
     let max = ctx.limits().max_image_dimension_cube;
     if settings.size > max {
         return Err(GpuError::Unsupported(format!("probe size {} exceeds this device's maxImageDimensionCube {max}", settings.size)));
     }
     let mut scratch = Scratch::default();
-    let result = record_and_run(ctx, alloc, gpu, scene, probe, settings, &mut scratch);
+    let result = record_and_run(ctx, alloc, gpu, scene, probe, settings, env, &mut scratch);
     scratch.destroy(ctx, alloc);
     result
 }
 
-fn record_and_run(
-    ctx: &Context,
-    alloc: &mut Allocator,
-    gpu: &GpuScene,
-    scene: &Scene,
-    probe: &Probe,
-    settings: &BakeSettings,
-    sc: &mut Scratch,
-) -> Result<BakedProbe, GpuError> {
-    let started = Instant::now();
-    let size = settings.size;
-    let mips = mip_count(size);
-    let d = &ctx.device;
+/// The cubes and depth of one bake, parked in `sc` (prefiltered output at
+/// index 0, raw bake at 1, depth at 2) so a failure frees them too.
+fn bake_images(ctx: &Context, alloc: &mut Allocator, size: u32, mips: u32, layers: u32, sc: &mut Scratch) -> Result<(), GpuError> {
     let cube_usage = vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_SRC;
     let out = resources::create_cube(ctx, alloc, "probe cube (prefiltered)", CUBE_FORMAT, size, mips, cube_usage)?;
-    // From here on `out` must be freed on failure too: park it until success.
     sc.images.push(out);
-    let raw = resources::create_cube(
-        ctx,
-        alloc,
-        "probe cube (raw bake)",
-        CUBE_FORMAT,
-        size,
-        mips,
-        // Only rendered and sampled (no transfers): Mali keeps it compressed.
-        vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::SAMPLED,
-    )?;
+    // Only rendered and sampled (no transfers): Mali keeps it compressed.
+    let raw_usage = vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::SAMPLED;
+    let raw = resources::create_cube(ctx, alloc, "probe cube (raw bake)", CUBE_FORMAT, size, mips, raw_usage)?;
     sc.images.push(raw);
     let depth = resources::create_image(
         ctx,
@@ -119,21 +137,18 @@ fn record_and_run(
             usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
             aspect: vk::ImageAspectFlags::DEPTH,
             lazy: true,
-            layers: if ctx.multiview_bake() { 6 } else { 1 },
+            layers,
         },
     )?;
     sc.images.push(depth);
-    let (out_raw, raw_img, depth_view) = (sc.images[0].raw, sc.images[1].raw, sc.images[2].view);
-    let raw_cube_view = sc.images[1].view;
+    Ok(())
+}
 
-    // Multiview where it works (see Context::multiview_bake); otherwise one
-    // pass per face, each in its own command buffer.
-    let multiview = ctx.multiview_bake();
-    let bake_rp = create_render_pass(ctx, &bake_pass(if multiview { 6 } else { 1 }))?;
-    sc.render_passes.push(bake_rp);
-
-    // View uniforms: one `Frame` per face (eye = capture, lights, that face's
-    // matrix), then the six face matrices the multiview shader indexes by view.
+/// View uniforms of the six faces (eye = capture, lights, that face's
+/// matrix), then the six face matrices the multiview shader indexes by view,
+/// and one view set per face over them.
+fn face_sets(ctx: &Context, alloc: &mut Allocator, scene: &Scene, probe: &Probe, sc: &mut Scratch) -> Result<FaceSets, GpuError> {
+    let d = &ctx.device;
     let align = ctx.limits().min_uniform_buffer_offset_alignment.max(16);
     let frame_stride = FRAME_UBO_SIZE.div_ceil(align) * align;
     let views_offset = frame_stride * 6;
@@ -152,9 +167,13 @@ fn record_and_run(
         let dst = ubo.mapped_mut().ok_or_else(|| GpuError::Unsupported("uniforms not host-visible".into()))?;
         let origin = scene.shading_origin();
         let capture = (probe.capture.as_dvec3() - origin.as_dvec3()).as_vec3();
+        // Geometry on the box's faces is inside: a margin of 1/1000 of the box.
+        let margin = Vec3::splat(probe.bounds.extent().max_element() * 1e-3);
+        let rel = |v: Vec3| (v.as_dvec3() - origin.as_dvec3()).as_vec3();
+        let bake_box = Some((rel(probe.bounds.min) - margin, rel(probe.bounds.max) + margin));
         for face in 0..6 {
             let m = face_proj(znear) * face_view(face, capture);
-            let frame = draw::frame_uniforms(scene, m, capture, origin);
+            let frame = draw::frame_uniforms(scene, m, capture, origin, bake_box);
             let at = face * frame_stride as usize;
             dst[at..at + frame.len()].copy_from_slice(&frame);
             for (i, f) in m.to_cols_array().iter().enumerate() {
@@ -165,22 +184,20 @@ fn record_and_run(
     }
     let ubo_raw = ubo.raw;
     sc.buffers.push(ubo);
-
-    // Descriptor sets: one view set per face.
     let vf = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
-    let frame_layout = pipeline::set_layout(
+    let layout = pipeline::set_layout(
         ctx,
         "probe view set layout",
         &[binding(0, vk::DescriptorType::UNIFORM_BUFFER, vf), binding(1, vk::DescriptorType::UNIFORM_BUFFER, vk::ShaderStageFlags::VERTEX)],
     )?;
-    sc.set_layouts.push(frame_layout);
+    sc.set_layouts.push(layout);
     let sizes = [vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 12 }];
     let pi = vk::DescriptorPoolCreateInfo::default().max_sets(6).pool_sizes(&sizes);
     // SAFETY: valid device.
     let pool = unsafe { d.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "probe bake".into())?;
     sc.pools.push(pool);
     ctx.set_name(pool, "probe bake descriptor pool");
-    let layouts = vec![frame_layout; 6];
+    let layouts = vec![layout; 6];
     let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
     // SAFETY: the pool was sized for exactly these sets.
     let sets = unsafe { d.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "probe bake".into())?;
@@ -203,28 +220,88 @@ fn record_and_run(
         unsafe { d.update_descriptor_sets(&w, &[]) };
         ctx.set_name(set, &format!("probe view set {}", FACE_NAMES[face]));
     }
+    Ok(FaceSets { layout, sets })
+}
 
-    // Pipelines: the scene's shading without reflections, mirrored (cube
-    // face views are left-handed, see passes::bake), and the filter.
-    let mesh_pl = pipeline::pipeline_layout(
-        ctx,
-        "probe bake pipeline layout",
-        &[frame_layout, gpu.material_layout],
-        128,
-        vk::ShaderStageFlags::VERTEX,
-    )?;
+struct FaceSets {
+    layout: vk::DescriptorSetLayout,
+    sets: Vec<vk::DescriptorSet>,
+}
+
+/// The bake's draws and pipelines: the scene's static geometry with its own
+/// shading, mirrored (cube face views are left-handed, see passes::bake);
+/// without reflections on the first bounce, with `env`'s on later ones.
+/// Draws keep their scene instance index, which the probe sets are keyed by.
+fn bake_pipelines(
+    ctx: &Context,
+    gpu: &GpuScene,
+    scene: &Scene,
+    (frame_layout, bake_rp, multiview): (vk::DescriptorSetLayout, vk::RenderPass, bool),
+    env: Option<&BakeEnv<'_>>,
+    sc: &mut Scratch,
+) -> Result<BakeDraws, GpuError> {
+    let mut sets = vec![frame_layout, gpu.material_layout];
+    sets.extend(env.map(|e| e.layout));
+    let mesh_pl = pipeline::pipeline_layout(ctx, "probe bake pipeline layout", &sets, 128, vk::ShaderStageFlags::VERTEX)?;
     sc.pipeline_layouts.push(mesh_pl);
-    let static_scene = Scene { instances: scene.instances.iter().filter(|i| !i.is_dynamic()).cloned().collect(), ..scene.clone() };
-    let mut draws = draw_list(&static_scene, 0.0, &|_, _| false);
+    let no_contained = |_: usize, _: &glam::Mat4| false;
+    let contained: &dyn Fn(usize, &glam::Mat4) -> bool = match env {
+        Some(e) => e.contained,
+        None => &no_contained,
+    };
+    let mut draws = draw_list(scene, 0.0, contained);
+    draws.retain(|d| !scene.instances[d.instance].is_dynamic());
     for dr in &mut draws {
         dr.key.mirrored = !dr.key.mirrored;
     }
     let mut pipelines: HashMap<PipelineKey, vk::Pipeline> = HashMap::new();
-    let variant = MeshVariant { reflections: ReflectionMode::Off, two_probes: false, debug_directions: false, multiview };
+    let variant = MeshVariant {
+        reflections: env.map_or(ReflectionMode::Off, |e| e.mode),
+        two_probes: env.is_some_and(|e| e.two_probes),
+        debug_directions: false,
+        debug_second_probe: false,
+        multiview,
+    };
     let target = MeshTarget { name: "probe bake", layout: mesh_pl, render_pass: bake_rp, samples: 1, variant };
     let made = mesh_pipelines::create(ctx, draws.iter().map(|d| d.key), &target, &mut sc.modules, &mut pipelines);
     sc.pipelines.extend(pipelines.values().copied());
     made?;
+    Ok(BakeDraws { layout: mesh_pl, draws, pipelines })
+}
+
+struct BakeDraws {
+    layout: vk::PipelineLayout,
+    draws: Vec<Draw>,
+    pipelines: HashMap<PipelineKey, vk::Pipeline>,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn record_and_run(
+    ctx: &Context,
+    alloc: &mut Allocator,
+    gpu: &GpuScene,
+    scene: &Scene,
+    probe: &Probe,
+    settings: &BakeSettings,
+    env: Option<&BakeEnv<'_>>,
+    sc: &mut Scratch,
+) -> Result<BakedProbe, GpuError> {
+    let started = Instant::now();
+    let size = settings.size;
+    let mips = mip_count(size);
+    let d = &ctx.device;
+    // Multiview where it works (see Context::multiview_bake); otherwise one
+    // pass per face, each in its own command buffer. Bounces after the first
+    // reflect, and the reflection variants have no multiview twin: per face.
+    let multiview = ctx.multiview_bake() && env.is_none();
+    bake_images(ctx, alloc, size, mips, if multiview { 6 } else { 1 }, sc)?;
+    let (out_raw, raw_img, depth_view) = (sc.images[0].raw, sc.images[1].raw, sc.images[2].view);
+    let raw_cube_view = sc.images[1].view;
+    let bake_rp = create_render_pass(ctx, &bake_pass(if multiview { 6 } else { 1 }))?;
+    sc.render_passes.push(bake_rp);
+    let FaceSets { layout: frame_layout, sets } = face_sets(ctx, alloc, scene, probe, sc)?;
+    let BakeDraws { layout: mesh_pl, draws, pipelines } = bake_pipelines(ctx, gpu, scene, (frame_layout, bake_rp, multiview), env, sc)?;
+    let probes = env.map(|e| e.binding);
     let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(3);
     // SAFETY: valid device.
     let queries = unsafe { d.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || "probe bake timestamps".into())?;
@@ -255,7 +332,7 @@ fn record_and_run(
             ctx.begin_label(fbatch.cmd, &format!("bake face {name}"));
             begin_pass(ctx, fbatch.cmd, bake_rp, fb, face_extent, &clears);
             let target =
-                DrawTarget { layout: mesh_pl, pipelines: &pipelines, frame_set: sets[face], origin: scene.shading_origin(), probes: None };
+                DrawTarget { layout: mesh_pl, pipelines: &pipelines, frame_set: sets[face], origin: scene.shading_origin(), probes };
             draw::record_draws(ctx, fbatch.cmd, gpu, &draws, &target);
             // SAFETY: inside the pass begun above on this recording command buffer.
             unsafe { d.cmd_end_render_pass(fbatch.cmd) };
@@ -291,8 +368,7 @@ fn record_and_run(
             sc.framebuffers.push(fb);
             ctx.begin_label(cmd, &format!("bake faces {}", FACE_NAMES.join(" ")));
             begin_pass(ctx, cmd, bake_rp, fb, face_extent, &clears);
-            let target =
-                DrawTarget { layout: mesh_pl, pipelines: &pipelines, frame_set: sets[0], origin: scene.shading_origin(), probes: None };
+            let target = DrawTarget { layout: mesh_pl, pipelines: &pipelines, frame_set: sets[0], origin: scene.shading_origin(), probes };
             draw::record_draws(ctx, cmd, gpu, &draws, &target);
             d.cmd_end_render_pass(cmd);
             ctx.end_label(cmd);
@@ -308,19 +384,21 @@ fn record_and_run(
         // SAFETY: recording, outside a render pass.
         unsafe { d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, queries, 1) };
     }
-    super::prefilter::record(
-        ctx,
-        alloc,
-        cmd,
-        sc,
-        &filters,
-        raw_cube_view,
-        out_raw,
-        size,
-        mips,
-        settings.prefilter,
-        super::prefilter::gaussian_half_res(size),
-    )?;
+    if !settings.raw_only {
+        super::prefilter::record(
+            ctx,
+            alloc,
+            cmd,
+            sc,
+            &filters,
+            raw_cube_view,
+            out_raw,
+            size,
+            mips,
+            settings.prefilter,
+            super::prefilter::gaussian_half_res(size),
+        )?;
+    }
     if ts {
         // SAFETY: as above.
         unsafe { d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, queries, 2) };
@@ -349,6 +427,8 @@ fn record_and_run(
         timings.prefilter_ms.map(|v| format!("{v:.2}")).unwrap_or("n/a".into()),
         timings.wall_ms
     );
-    let cube = sc.images.remove(0);
+    // The prefiltered cube, or for an intermediate bounce the raw one (its
+    // whole chain is SHADER_READ_ONLY after record_raw_chain).
+    let cube = sc.images.remove(if settings.raw_only { 1 } else { 0 });
     Ok(BakedProbe { cube, size, mips, probe: probe.clone(), timings })
 }

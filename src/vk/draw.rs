@@ -12,12 +12,16 @@ use super::scene_gpu::GpuScene;
 use crate::passes::forward::{Draw, PipelineKey};
 use crate::scene::{LightKind, Scene};
 
-/// std140 `Frame` of mesh.wgsl: view_proj, camera, ambient, light count, 4 lights.
-pub const FRAME_UBO_SIZE: u64 = 64 + 16 + 16 + 16 + 4 * 32;
+/// std140 `Frame` of mesh.wgsl: view_proj, camera, ambient, light count, 4
+/// lights, and the probe box of a bake view.
+pub const FRAME_UBO_SIZE: u64 = 64 + 16 + 16 + 16 + 4 * 32 + 32;
 const MAX_LIGHTS: usize = 4;
 
-/// The `Frame` uniform block for a view, as bytes.
-pub fn frame_uniforms(scene: &Scene, view_proj: Mat4, eye: Vec3, origin: Vec3) -> Vec<u8> {
+/// The `Frame` uniform block for a view, as bytes. `bake_box` (relative to
+/// the shading origin, already grown by its margin) marks a probe bake's
+/// view: fragments outside it write coverage alpha 2 instead of 1 (an
+/// opening, see mesh.wgsl `probe_opening`).
+pub fn frame_uniforms(scene: &Scene, view_proj: Mat4, eye: Vec3, origin: Vec3, bake_box: Option<(Vec3, Vec3)>) -> Vec<u8> {
     let mut floats: Vec<f32> = view_proj.to_cols_array().to_vec();
     floats.extend_from_slice(&[eye.x, eye.y, eye.z, 1.0]);
     let (lights, ambient) = if scene.lights.is_empty() {
@@ -45,6 +49,9 @@ pub fn frame_uniforms(scene: &Scene, view_proj: Mat4, eye: Vec3, origin: Vec3) -
         floats.extend_from_slice(&p.to_array());
         floats.extend_from_slice(&c.to_array());
     }
+    let (bmin, bmax, on) = bake_box.map_or((Vec3::ZERO, Vec3::ZERO, 0.0), |(a, b)| (a, b, 1.0));
+    floats.extend_from_slice(&bmin.extend(on).to_array());
+    floats.extend_from_slice(&bmax.extend(0.0).to_array());
     floats.iter().flat_map(|f| f.to_le_bytes()).collect()
 }
 

@@ -20,6 +20,8 @@ pub struct MeshVariant {
     pub reflections: ReflectionMode,
     pub two_probes: bool,
     pub debug_directions: bool,
+    /// With `debug_directions` and `two_probes`: the second probe's lookup.
+    pub debug_second_probe: bool,
     /// The probe bake's six-view pass.
     pub multiview: bool,
 }
@@ -34,6 +36,8 @@ pub fn mesh_variant(alpha: AlphaKey, contained: bool, v: &MeshVariant) -> Shader
     let contained = contained && v.reflections == Local && !v.multiview;
     match (alpha, v.reflections) {
         _ if v.debug_directions && contained => shaders::MESH_OPAQUE_CONTAINED_DIRECTIONS,
+        _ if v.debug_directions && v.two_probes && v.debug_second_probe => shaders::MESH_OPAQUE_LOCAL2_DIRECTIONS_B,
+        _ if v.debug_directions && v.two_probes => shaders::MESH_OPAQUE_LOCAL2_DIRECTIONS,
         _ if v.debug_directions => shaders::MESH_OPAQUE_LOCAL_DIRECTIONS,
         (Opaque, Local) if contained => shaders::MESH_OPAQUE_CONTAINED,
         (Mask, Local) if contained => shaders::MESH_MASK_CONTAINED,

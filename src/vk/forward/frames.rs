@@ -23,7 +23,7 @@ impl ForwardRenderer<'_> {
         let aspect = self.settings.width as f32 / self.settings.height as f32;
         let origin = self.origin;
         let cam = &scene.camera;
-        let bytes = draw::frame_uniforms(scene, cam.view_proj_relative(aspect, origin), cam.position_relative(origin), origin);
+        let bytes = draw::frame_uniforms(scene, cam.view_proj_relative(aspect, origin), cam.position_relative(origin), origin, None);
         let dst = self.frame_ubos[slot].mapped_mut().ok_or_else(|| GpuError::Unsupported("frame uniforms not host-visible".into()))?;
         dst[..bytes.len()].copy_from_slice(&bytes);
         Ok(())

@@ -74,6 +74,8 @@ pub struct ForwardRenderer<'c> {
     frame: u64,
     settings: RenderSettings,
     probe: Option<ProbeResources>,
+    /// The shader family the mesh pipelines were made from.
+    mesh_variant: MeshVariant,
     /// `Scene::shading_origin` of the scene this renderer was made for.
     origin: glam::Vec3,
 }
@@ -157,6 +159,7 @@ impl<'c> ForwardRenderer<'c> {
             reflections: settings.reflections,
             two_probes: probe.as_ref().is_some_and(|p| p.two_probes),
             debug_directions: settings.debug_directions,
+            debug_second_probe: settings.debug_second_probe,
             multiview: false,
         };
         let target = MeshTarget { name: "mesh", layout: mesh_pl, render_pass, samples: settings.msaa, variant };
@@ -283,6 +286,7 @@ impl<'c> ForwardRenderer<'c> {
             frame: 0,
             settings: settings.clone(),
             probe,
+            mesh_variant: variant,
             origin: scene.shading_origin(),
         })
     }
@@ -313,6 +317,17 @@ impl<'c> ForwardRenderer<'c> {
     /// How many mesh pipelines the pass made (one per distinct `PipelineKey`).
     pub fn pipeline_count(&self) -> usize {
         self.pipelines.len()
+    }
+
+    /// The shader modules the mesh pipelines use, by name (`mesh_opaque_local2`,
+    /// ...): what tests assert to know which variant ran.
+    pub fn mesh_modules(&self) -> std::collections::BTreeSet<&'static str> {
+        self.pipelines.keys().map(|k| mesh_pipelines::mesh_variant(k.alpha, k.contained, &self.mesh_variant).name).collect()
+    }
+
+    /// Bake passes each probe went through (1 + bounces; 0 without probes).
+    pub fn bake_passes(&self) -> u32 {
+        self.probe.as_ref().map_or(0, |p| p.bounces_baked)
     }
 
     /// How many of `scene`'s draws take the contained variant at time `t`.

@@ -26,9 +26,14 @@ use std::path::Path;
 /// The built-in room, or the glTF file at `path`, ready to render (small
 /// static pieces batched, see [`scene::batch`]).
 pub fn load_scene(path: Option<&Path>) -> Result<scene::Scene, scene::SceneError> {
+    load_scene_with(path, scene::gltf_load::LoadOptions::default())
+}
+
+/// [`load_scene`] with loader options (`--allow-outside-uris`).
+pub fn load_scene_with(path: Option<&Path>, options: scene::gltf_load::LoadOptions) -> Result<scene::Scene, scene::SceneError> {
     let mut s = match path {
         None => scene::builtin::room(),
-        Some(p) => scene::gltf_load::load(p)?,
+        Some(p) => scene::gltf_load::load_with(p, options)?,
     };
     scene::batch::batch_static(&mut s);
     Ok(s)

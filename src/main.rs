@@ -46,6 +46,26 @@ impl GpuArgs {
 }
 
 #[derive(clap::Args, Clone)]
+pub struct SceneArgs {
+    /// Let the scene's buffer and image URIs name files outside its folder
+    /// (absolute paths, '..' above it, symlinks out of it). Refused by
+    /// default with exit 3, naming the URI's JSON pointer.
+    #[arg(long)]
+    pub allow_outside_uris: bool,
+}
+
+impl SceneArgs {
+    /// The scene at `path` (the built-in room when `None`), checked to exist.
+    pub fn load(&self, path: Option<&std::path::Path>) -> Result<refllab::scene::Scene, Error> {
+        if let Some(path) = path.filter(|p| !p.exists()) {
+            return Err(Error::Usage(format!("scene file {} does not exist", path.display())));
+        }
+        let options = refllab::scene::gltf_load::LoadOptions { allow_outside_uris: self.allow_outside_uris };
+        Ok(refllab::load_scene_with(path, options)?)
+    }
+}
+
+#[derive(clap::Args, Clone)]
 pub struct ReflArgs {
     /// off: no probe, no bake, no reflection code; infinite: the uncorrected
     /// cubemap lookup (Arm's "wrong reflections"); local: box-projected.
@@ -165,6 +185,8 @@ enum Command {
         #[command(flatten)]
         refl: ReflArgs,
         #[command(flatten)]
+        load: SceneArgs,
+        #[command(flatten)]
         gpu: GpuArgs,
     },
     /// Bake the scene's probe at load and write the six faces of every mip
@@ -177,6 +199,8 @@ enum Command {
         out: PathBuf,
         #[command(flatten)]
         refl: ReflArgs,
+        #[command(flatten)]
+        load: SceneArgs,
         #[command(flatten)]
         gpu: GpuArgs,
     },
@@ -308,14 +332,11 @@ fn run(cli: Cli) -> Result<u8, Error> {
             }
             Ok(0)
         }
-        Command::Bake { scene, out, refl, gpu } => {
-            if let Some(path) = scene.as_deref().filter(|p| !p.exists()) {
-                return Err(Error::Usage(format!("scene file {} does not exist", path.display())));
-            }
+        Command::Bake { scene, out, refl, load, gpu } => {
             if refl.reflections == Reflections::Off {
                 return Err(Error::Usage("bake needs --reflections infinite or local".into()));
             }
-            let loaded = refllab::load_scene(scene.as_deref())?;
+            let loaded = load.load(scene.as_deref())?;
             let ctx = Context::new(&gpu.context_options())?;
             let mut settings = RenderSettings { width: 16, height: 16, ..RenderSettings::default() };
             refl.apply(&mut settings)?;
@@ -337,11 +358,8 @@ fn run(cli: Cli) -> Result<u8, Error> {
             );
             Ok(if gpu.validate { layer_verdict(&ctx) } else { 0 })
         }
-        Command::Render { scene, size, frames, out, hdr_out, msaa, exposure, hdr_format, refl, gpu } => {
-            if let Some(path) = scene.as_deref().filter(|p| !p.exists()) {
-                return Err(Error::Usage(format!("scene file {} does not exist", path.display())));
-            }
-            let loaded = refllab::load_scene(scene.as_deref())?;
+        Command::Render { scene, size, frames, out, hdr_out, msaa, exposure, hdr_format, refl, load, gpu } => {
+            let loaded = load.load(scene.as_deref())?;
             let ctx = Context::new(&gpu.context_options())?;
             let mut settings = RenderSettings {
                 width: size.0,

@@ -45,6 +45,8 @@ pub struct ProfileArgs {
     pub compare: Option<Vec<PathBuf>>,
     #[command(flatten)]
     pub refl: crate::ReflArgs,
+    #[command(flatten)]
+    pub load: crate::SceneArgs,
     /// MSAA sample count, resolved inside the render pass.
     #[arg(long, default_value_t = 1, value_parser = crate::parse_msaa)]
     pub msaa: u32,
@@ -74,10 +76,7 @@ pub fn run(a: ProfileArgs) -> Result<u8, Error> {
         print!("{}", report::compare(&x, &y));
         return Ok(0);
     }
-    if let Some(path) = a.scene.as_deref().filter(|p| !p.exists()) {
-        return Err(Error::Usage(format!("scene file {} does not exist", path.display())));
-    }
-    let scene = refllab::load_scene(a.scene.as_deref())?;
+    let scene = a.load.load(a.scene.as_deref())?;
     let ctx = Context::new(&a.gpu.context_options())?;
     if a.suite {
         let sizes = match a.size.or(a.preset) {

@@ -14,7 +14,7 @@
 //! camera without `orthographic`, an image view without `mimeType`).
 //!
 //! Stages: [`source`] (bytes → validated `json::Root`; buffers and images on
-//! demand), [`nodes`] (the hierarchy: instances, camera, lights, converting
+//! demand, their URIs through [`uri`]), [`nodes`] (the hierarchy: instances, camera, lights, converting
 //! meshes through [`mesh`] and [`accessor`] as nodes use them), [`material`]
 //! (materials, textures, samplers, images on first use). Pure checks on
 //! decoded numbers live in [`super::validate`].
@@ -42,6 +42,8 @@ mod source;
 #[cfg(test)]
 #[path = "gltf/tests.rs"]
 mod tests;
+#[path = "gltf/uri.rs"]
+mod uri;
 
 use std::path::Path;
 
@@ -50,11 +52,25 @@ use super::{Camera, Scene, SceneError, SceneWarning};
 /// Extensions the loader understands.
 pub const SUPPORTED_EXTENSIONS: &[&str] = &["KHR_lights_punctual", "KHR_materials_emissive_strength"];
 
-/// Load a `.gltf` or `.glb` file into a [`Scene`].
+/// How a file may be loaded.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LoadOptions {
+    /// Let buffer and image URIs name files outside the scene's folder
+    /// (absolute paths, `..` above it, symlinks out of it); refused by
+    /// default (see `gltf/uri.rs`).
+    pub allow_outside_uris: bool,
+}
+
+/// Load a `.gltf` or `.glb` file into a [`Scene`], URIs confined to its folder.
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
+    load_with(path, LoadOptions::default())
+}
+
+/// [`load`] with options.
+pub fn load_with(path: &Path, options: LoadOptions) -> Result<Scene, SceneError> {
     let file = path.display().to_string();
     let mut warnings = Vec::new();
-    let mut src = source::Source::open(path, &file, &mut warnings)?;
+    let mut src = source::Source::open(path, &file, options.allow_outside_uris, &mut warnings)?;
     check_asset(&src)?;
     check_extensions(&src, &mut warnings)?;
     source::validate(&src.root, &file)?;

@@ -82,7 +82,7 @@ fn validator_corpus_never_panics_and_valid_assets_load() {
     assert!(assets.len() > 100, "only {} assets under {}: wrong directory?", assets.len(), root.display());
 
     let (mut loaded, mut refused, mut panicked) = (0, 0, Vec::new());
-    let (mut valid_refused, mut documented) = (Vec::new(), Vec::new());
+    let (mut valid_refused, mut documented, mut no_report) = (Vec::new(), Vec::new(), Vec::new());
     let verbose = std::env::var_os("REFLLAB_GLTF_CORPUS_VERBOSE").is_some();
     let hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {})); // reported below, per file
@@ -90,6 +90,10 @@ fn validator_corpus_never_panics_and_valid_assets_load() {
         let rel = asset.strip_prefix(&root).unwrap_or(asset).display().to_string();
         let result = std::panic::catch_unwind(|| load(asset));
         let (errors, required) = expectations(asset);
+        if errors.is_none() {
+            // Without the report the asset cannot be judged valid or not.
+            no_report.push(rel.clone());
+        }
         let valid = errors == Some(0) && required.iter().all(|e| SUPPORTED_EXTENSIONS.contains(&e.as_str()));
         match result {
             Err(p) => {
@@ -124,5 +128,6 @@ fn validator_corpus_never_panics_and_valid_assets_load() {
     println!("valid assets refused without a documented reason ({}):", valid_refused.len());
     valid_refused.iter().for_each(|d| println!("  {d}"));
     assert!(panicked.is_empty(), "load panicked on:\n  {}", panicked.join("\n  "));
+    assert!(no_report.is_empty(), "assets without a readable report.json: {no_report:?}");
     assert!(valid_refused.is_empty(), "valid assets refused:\n  {}", valid_refused.join("\n  "));
 }

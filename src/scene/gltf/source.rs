@@ -17,6 +17,7 @@ use std::path::{Path, PathBuf};
 use gltf::json;
 use json::validation::{Checked, Validate};
 
+use super::uri::read_uri;
 use crate::scene::{Image, SceneError, SceneWarning, validate};
 
 /// A parsed, validated document and what is needed to resolve its resources.
@@ -24,6 +25,8 @@ pub struct Source {
     pub root: json::Root,
     pub file: String,
     base: PathBuf,
+    /// Whether URIs may name files outside `base` (`--allow-outside-uris`).
+    allow_outside: bool,
     blob: Option<Vec<u8>>,
     buffers: Vec<Option<Vec<u8>>>,
 }
@@ -45,8 +48,9 @@ const MAX_IMAGE_SIDE: u32 = 16384;
 const MAX_IMAGE_FILE: u64 = 1 << 30;
 
 impl Source {
-    /// Read and parse `path`; `file` is how errors name it.
-    pub fn open(path: &Path, file: &str, warnings: &mut Vec<SceneWarning>) -> Result<Source, SceneError> {
+    /// Read and parse `path`; `file` is how errors name it. Unless
+    /// `allow_outside`, URIs are confined to the file's folder.
+    pub fn open(path: &Path, file: &str, allow_outside: bool, warnings: &mut Vec<SceneWarning>) -> Result<Source, SceneError> {
         let bytes = std::fs::read(path).map_err(|source| SceneError::Io { file: file.into(), source })?;
         let is_glb_name = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("glb"));
         if is_glb_name && !bytes.starts_with(b"glTF") {
@@ -68,7 +72,7 @@ impl Source {
         }
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let buffers = vec![None; root.buffers.len()];
-        Ok(Source { root, file: file.into(), base, blob, buffers })
+        Ok(Source { root, file: file.into(), base, allow_outside, blob, buffers })
     }
 
     pub fn err(&self, pointer: impl Into<String>, problem: impl Into<String>) -> SceneError {
@@ -85,7 +89,9 @@ impl Source {
             let declared = usize::try_from(json.byte_length.0).map_err(|_| self.err(&ptr, "byteLength too large"))?;
             let mut data = match json.uri.as_deref() {
                 // Only byteLength bytes are used, so no more are read.
-                Some(uri) => read_uri(&self.base, uri, json.byte_length.0).map_err(|p| self.err(format!("{ptr}/uri"), p))?,
+                Some(uri) => {
+                    read_uri(&self.base, uri, json.byte_length.0, self.allow_outside).map_err(|p| self.err(format!("{ptr}/uri"), p))?
+                }
                 None if index == 0 => match self.blob.take() {
                     Some(blob) => blob,
                     None => return Err(self.err(ptr, "buffer has no uri and the file has no GLB BIN chunk")),
@@ -137,7 +143,8 @@ impl Source {
         let name = img.name.clone().or_else(|| img.uri.clone().filter(|u| !u.starts_with("data:"))).unwrap_or_else(|| ptr.clone());
         let bytes = match (img.uri.clone(), img.buffer_view) {
             (Some(uri), _) => {
-                let bytes = read_uri(&self.base, &uri, MAX_IMAGE_FILE + 1).map_err(|p| self.err(format!("{ptr}/uri"), p))?;
+                let bytes =
+                    read_uri(&self.base, &uri, MAX_IMAGE_FILE + 1, self.allow_outside).map_err(|p| self.err(format!("{ptr}/uri"), p))?;
                 if bytes.len() as u64 > MAX_IMAGE_FILE {
                     return Err(self.err(format!("{ptr}/uri"), format!("image file is larger than {} MiB", MAX_IMAGE_FILE >> 20)));
                 }
@@ -444,88 +451,6 @@ pub fn pointer(path: &str) -> String {
         }
     }
     if out.is_empty() { "/".into() } else { out }
-}
-
-/// The bytes a buffer or image URI names: a `data:` URI or a path relative
-/// to the glTF file, at most `limit` bytes of it. Other schemes (http...) are
-/// refused, and so is anything but a regular file: a URI naming a FIFO,
-/// `/dev/zero` or a terminal would otherwise block or read without end.
-fn read_uri(base: &Path, uri: &str, limit: u64) -> Result<Vec<u8>, String> {
-    if let Some(rest) = uri.strip_prefix("data:") {
-        let (meta, data) = rest.split_once(',').ok_or("data URI has no ','")?;
-        return if meta.ends_with(";base64") {
-            base64_decode(data).map_err(|e| format!("data URI: {e}"))
-        } else {
-            percent_decode(data).ok_or_else(|| "data URI has a bad %-escape".into())
-        };
-    }
-    let scheme_end = uri.find(':');
-    if scheme_end.is_some_and(|i| i > 1 && uri[..i].chars().all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c))) {
-        return Err(format!("URI scheme of {uri:?} is not supported (only data: and relative paths)"));
-    }
-    let decoded = percent_decode(uri).ok_or_else(|| format!("URI {uri:?} has a bad %-escape"))?;
-    let rel = String::from_utf8(decoded).map_err(|_| format!("URI {uri:?} is not UTF-8 after %-decoding"))?;
-    let path = base.join(rel);
-    read_regular_file(&path, limit).map_err(|e| format!("cannot read {}: {e}", path.display()))
-}
-
-/// Up to `limit` bytes of the regular file at `path`.
-fn read_regular_file(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
-    use std::io::Read;
-    // Check the type before opening: opening a FIFO for reading blocks.
-    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
-    if !meta.is_file() {
-        return Err("not a regular file".into());
-    }
-    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
-    let mut data = Vec::with_capacity(usize::try_from(meta.len().min(limit)).unwrap_or(0));
-    file.take(limit).read_to_end(&mut data).map_err(|e| e.to_string())?;
-    Ok(data)
-}
-
-fn percent_decode(s: &str) -> Option<Vec<u8>> {
-    let b = s.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
-    while i < b.len() {
-        if b[i] == b'%' {
-            let hex = std::str::from_utf8(b.get(i + 1..i + 3)?).ok()?;
-            out.push(u8::from_str_radix(hex, 16).ok()?);
-            i += 3;
-        } else {
-            out.push(b[i]);
-            i += 1;
-        }
-    }
-    Some(out)
-}
-
-/// Standard base64 (RFC 4648 §4), padding optional, no whitespace.
-pub(super) fn base64_decode(s: &str) -> Result<Vec<u8>, String> {
-    let s = s.trim_end_matches('=');
-    let mut out = Vec::with_capacity(s.len() * 3 / 4);
-    let (mut acc, mut bits) = (0u32, 0u32);
-    for (i, c) in s.bytes().enumerate() {
-        let v = match c {
-            b'A'..=b'Z' => c - b'A',
-            b'a'..=b'z' => c - b'a' + 26,
-            b'0'..=b'9' => c - b'0' + 52,
-            b'+' | b'-' => 62,
-            b'/' | b'_' => 63,
-            _ => return Err(format!("invalid base64 character {:?} at {i}", c as char)),
-        };
-        acc = (acc << 6) | u32::from(v);
-        bits += 6;
-        if bits >= 8 {
-            bits -= 8;
-            out.push((acc >> bits) as u8);
-            acc &= (1 << bits) - 1;
-        }
-    }
-    if bits >= 6 {
-        return Err("truncated base64".into());
-    }
-    Ok(out)
 }
 
 #[cfg(test)]

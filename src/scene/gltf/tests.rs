@@ -119,7 +119,7 @@ fn box_textured_image_and_sampler() {
     let img = &s.images[0];
     // The embedded CesiumLogoFlat.png is 211×211: compare with its IHDR.
     let uri = khronos_json("BoxTextured.gltf")["images"][0]["uri"].as_str().unwrap().to_string();
-    let png = super::source::base64_decode(uri.split_once(',').unwrap().1).unwrap();
+    let png = super::uri::base64_decode(uri.split_once(',').unwrap().1).unwrap();
     let ihdr = |at: usize| u32::from_be_bytes(png[at..at + 4].try_into().unwrap());
     assert_eq!((img.width, img.height), (ihdr(16), ihdr(20)));
     assert_eq!((img.width, img.height), (211, 211));
@@ -143,7 +143,7 @@ fn texture_coordinate_test_u8_indices_and_double_sided() {
     let j = khronos_json("TextureCoordinateTest.gltf");
     // Decode accessor 0 (u8 SCALAR indices of mesh 0) by hand and compare.
     let uri = j["buffers"][0]["uri"].as_str().unwrap();
-    let bytes = super::source::base64_decode(uri.split_once(',').unwrap().1).unwrap();
+    let bytes = super::uri::base64_decode(uri.split_once(',').unwrap().1).unwrap();
     let view = &j["bufferViews"][0];
     let off = view["byteOffset"].as_u64().unwrap() as usize;
     let want: Vec<u32> = bytes[off..off + 6].iter().map(|&b| u32::from(b)).collect();

@@ -44,16 +44,23 @@ fn samples(stats: &[FrameStats], warmup: u32) -> Vec<FrameSample> {
         .collect()
 }
 
-/// What the run kept after pruning, for the metadata and `-v`.
+/// What the run kept after pruning, for the metadata and `-v`. The counts
+/// (`probes`, `probe_sets`, `set_layouts`, `pipelines`, `descriptor_sets`)
+/// come from the renderer's objects, not from the settings.
 fn features(scene: &Scene, settings: &RenderSettings, r: &ForwardRenderer<'_>) -> Vec<String> {
+    let c = r.resource_counts();
     let mut f = vec![
         format!("reflections:{:?}", settings.reflections).to_lowercase(),
         format!("msaa:{}", settings.msaa),
         format!("hdr:{:?}", r.config().hdr_format).to_lowercase(),
         format!("passes:{}", r.desc.name),
+        format!("probes:{}", c.probe_cubes),
+        format!("probe_sets:{}", c.probe_sets),
+        format!("set_layouts:{}", c.mesh_set_layouts),
+        format!("pipelines:{}", c.mesh_pipelines),
+        format!("descriptor_sets:{}", c.descriptor_sets),
     ];
-    if settings.reflections != ReflectionMode::Off {
-        f.push(format!("probes:{}", r.probe_count()));
+    if c.probe_cubes > 0 {
         f.push(format!("prefilter:{:?}", settings.prefilter).to_lowercase());
     }
     if settings.reflections == ReflectionMode::Local {

@@ -81,6 +81,28 @@ pub fn decode_hdr(bytes: &[u8], format: crate::passes::desc::Format, pixels: usi
     }
 }
 
+/// The tone map of `shaders/tonemap.wgsl` on the CPU: its `fs_tonemap`
+/// (exposure, then `aces`, Narkowicz's fit), then the sRGB encode the
+/// output attachment's format does, to 8 bits. The one CPU twin of that
+/// shader: a test compares every read-back HDR pixel through it with the
+/// LDR output, so a change of the curve must be made in both places.
+pub fn tone_map_to_srgb8(hdr: [f32; 3], exposure: f32) -> [u8; 3] {
+    // Mirrors `aces` in shaders/tonemap.wgsl.
+    let aces = |x: f32| {
+        let (a, b, c, d, e) = (2.51, 0.03, 2.43, 0.59, 0.14);
+        ((x * (a * x + b)) / (x * (c * x + d) + e)).clamp(0.0, 1.0)
+    };
+    hdr.map(|v| linear_to_srgb8(aces(v * exposure)))
+}
+
+/// A linear value in [0, 1] encoded as 8-bit sRGB (IEC 61966-2-1), rounded
+/// to nearest as Vulkan's sRGB attachments do.
+pub fn linear_to_srgb8(v: f32) -> u8 {
+    let v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
+    let s = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
+    (s * 255.0).round() as u8
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -117,5 +139,15 @@ mod tests {
         assert_eq!(half_to_f32(0x7bff), 65504.0);
         assert!(half_to_f32(0x7c00).is_infinite());
         assert!(half_to_f32(0x7e00).is_nan());
+    }
+
+    #[test]
+    fn tone_map_is_aces_then_srgb() {
+        assert_eq!(tone_map_to_srgb8([0.0; 3], 1.0), [0; 3]);
+        assert_eq!(tone_map_to_srgb8([100.0; 3], 1.0), [255; 3]);
+        // aces(0.18) = 0.2669..., sRGB 0.5527 -> 141.
+        assert_eq!(tone_map_to_srgb8([0.18, 0.09, 0.36], 1.0)[0], 141);
+        assert_eq!(tone_map_to_srgb8([0.09, 0.0, 0.0], 2.0)[0], 141, "exposure scales before the curve");
+        assert_eq!(linear_to_srgb8(0.5), 188);
     }
 }

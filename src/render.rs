@@ -61,6 +61,9 @@ pub struct FrameStats {
     pub gpu_ms: Option<f64>,
     /// GPU time of each pass, in submission order (empty without timestamps).
     pub passes: Vec<(String, f64)>,
+    /// Draws recorded with the contained (single-box, no fallback) variant
+    /// this frame: what was bound, for tests of per-frame variant choice.
+    pub contained_draws: usize,
 }
 
 #[derive(Clone, Debug)]

@@ -272,6 +272,52 @@ fn judge(asset: &Asset, outcome: Outcome, secs: f64) -> Judged {
     j
 }
 
+/// The assets under `root` whose path contains `filter`, each with its
+/// validator report read. Refused when nothing would be checked: a filter
+/// that matches no asset (a typo would otherwise pass on zero assets), an
+/// unfiltered corpus too small to be the real one, or an asset without a
+/// readable `report.json` (it could not be judged).
+fn select(root: &Path, filter: Option<&str>) -> Result<Vec<Asset>, String> {
+    let mut paths = Vec::new();
+    walk(root, &mut paths);
+    if filter.is_none() && paths.len() <= 300 {
+        return Err(format!("only {} assets under {}: wrong directory?", paths.len(), root.display()));
+    }
+    let assets: Vec<Asset> = paths
+        .into_iter()
+        .map(|path| {
+            let rel = path.strip_prefix(root).unwrap_or(&path).display().to_string();
+            Asset { num_errors: num_errors(&path), path, rel }
+        })
+        .filter(|a| filter.is_none_or(|f| a.rel.contains(f)))
+        .collect();
+    if assets.is_empty() {
+        return Err(format!("REFLLAB_CORPUS_FILTER {filter:?} matches no asset under {}", root.display()));
+    }
+    let missing_reports: Vec<&str> = assets.iter().filter(|a| a.num_errors.is_none()).map(|a| a.rel.as_str()).collect();
+    if !missing_reports.is_empty() {
+        return Err(format!("assets without a readable report.json: {missing_reports:?}"));
+    }
+    Ok(assets)
+}
+
+/// The controls of [`select`]: a filter that matches nothing, and an asset
+/// whose report is missing, are errors, while a filter that matches is not.
+#[test]
+fn a_filter_matching_nothing_or_a_missing_report_is_an_error() {
+    let root = Path::new(DEFAULT_CORPUS);
+    let err = select(root, Some("no/such/asset")).err().expect("a filter matching nothing must fail");
+    assert!(err.contains("matches no asset"), "{err}");
+    let some = select(root, Some("min_version_valid")).expect("this filter matches");
+    assert_eq!(some.len(), 1);
+    let dir = std::env::temp_dir().join(format!("refllab-corpus-select-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    std::fs::write(dir.join("lonely.gltf"), r#"{"asset":{"version":"2.0"}}"#).expect("write");
+    let err = select(&dir, Some("lonely")).err().expect("an asset without a report must fail");
+    assert!(err.contains("without a readable report.json") && err.contains("lonely.gltf"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn every_validator_corpus_asset_renders_or_is_refused_with_a_pointer() {
     let root = PathBuf::from(std::env::var("REFLLAB_GLTF_CORPUS").unwrap_or_else(|_| DEFAULT_CORPUS.into()));
@@ -280,21 +326,7 @@ fn every_validator_corpus_asset_renders_or_is_refused_with_a_pointer() {
     let verbose = std::env::var_os("REFLLAB_CORPUS_VERBOSE").is_some();
     let cores = std::thread::available_parallelism().map_or(2, |n| n.get()).clamp(2, 4);
     let jobs: usize = std::env::var("REFLLAB_CORPUS_JOBS").ok().and_then(|j| j.parse().ok()).unwrap_or(cores).clamp(1, 16);
-    let mut paths = Vec::new();
-    walk(&root, &mut paths);
-    if filter.is_none() {
-        assert!(paths.len() > 300, "only {} assets under {}: wrong directory?", paths.len(), root.display());
-    }
-    let assets: Vec<Asset> = paths
-        .into_iter()
-        .map(|path| {
-            let rel = path.strip_prefix(&root).unwrap_or(&path).display().to_string();
-            Asset { num_errors: num_errors(&path), path, rel }
-        })
-        .filter(|a| filter.as_ref().is_none_or(|f| a.rel.contains(f.as_str())))
-        .collect();
-    let missing_reports: Vec<&str> = assets.iter().filter(|a| a.num_errors.is_none()).map(|a| a.rel.as_str()).collect();
-    assert!(missing_reports.is_empty(), "assets without a readable report.json: {missing_reports:?}");
+    let assets = select(&root, filter.as_deref()).unwrap_or_else(|e| panic!("{e}"));
 
     let scratch = std::env::temp_dir().join(format!("refllab-corpus-{}", std::process::id()));
     std::fs::create_dir_all(&scratch).expect("scratch dir");

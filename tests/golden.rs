@@ -6,7 +6,13 @@ mod common;
 use common::*;
 
 fn golden(name: &str, scene: Option<&str>, size: &str, extra: &[&str], threshold: f32) {
-    let out = out_dir().join(format!("{name}.png"));
+    golden_in(name, scene, size, extra, Region::All, threshold);
+}
+
+/// Render `scene` (the room when `None`) with `--validate` to
+/// target/test-out/FILE.png and return the path.
+fn render(file: &str, scene: Option<&str>, size: &str, extra: &[&str]) -> std::path::PathBuf {
+    let out = out_dir().join(format!("{file}.png"));
     let mut cmd = refllab();
     cmd.arg("render");
     if let Some(s) = scene {
@@ -14,72 +20,159 @@ fn golden(name: &str, scene: Option<&str>, size: &str, extra: &[&str], threshold
     }
     cmd.args(["--size", size, "--validate", "--out"]).arg(&out).args(extra);
     let o = run(&mut cmd);
-    assert_eq!(o.status.code(), Some(0), "{name}: {}", text(&o));
+    assert_eq!(o.status.code(), Some(0), "{file}: {}", text(&o));
     assert!(String::from_utf8_lossy(&o.stdout).contains("validation: 0 error(s), 0 disallowed warning(s), 0 non-finite"), "{}", text(&o));
-    let mean = compare_golden(name, &out, threshold);
-    eprintln!("{name}: mean FLIP {mean:.5}");
+    out
+}
+
+fn golden_in(name: &str, scene: Option<&str>, size: &str, extra: &[&str], region: Region, threshold: f32) {
+    let out = render(name, scene, size, extra);
+    let mean = compare_golden_in(name, &out, region, threshold);
+    eprintln!("{name}: mean FLIP {mean:.5} ({region:?})");
+}
+
+/// The negative control of a golden test: a render with `extra` (a broken
+/// setting) must fail the same comparison. Returns its error.
+fn control_fails(name: &str, file: &str, scene: Option<&str>, size: &str, extra: &[&str], region: Region, threshold: f32) -> f32 {
+    if blessing() {
+        return f32::INFINITY;
+    }
+    let out = render(file, scene, size, extra);
+    let (mean, selected, _) = golden_flip(name, &out, region);
+    eprintln!("{name}: control {file}: mean FLIP {mean:.5} over {selected} pixels");
+    assert!(mean > threshold, "{name}: the control {file} ({extra:?}) passes: mean FLIP {mean} <= {threshold}");
+    mean
 }
 
 #[test]
+fn only_refllab_bless_1_blesses() {
+    use std::ffi::OsStr;
+    assert!(bless_requested(Some(OsStr::new("1"))));
+    // The control: "0" used to bless (any value did).
+    for v in ["0", "", "true", "yes", "01"] {
+        assert!(!bless_requested(Some(OsStr::new(v))), "REFLLAB_BLESS={v:?} must not bless");
+    }
+    assert!(!bless_requested(None));
+}
+
+/// A golden test and its negative control: the same scene with a setting
+/// the feature under test must notice (`control`), or another scene.
+fn golden_with_control(name: &str, scene: Option<&str>, size: &str, extra: &[&str], control_scene: Option<&str>, control: &[&str]) {
+    golden(name, scene, size, extra, 0.02);
+    control_fails(name, &format!("{name}-control"), control_scene, size, control, Region::All, 0.02);
+}
+
+// Each test's measured mean FLIP (real render, control) is next to it; the
+// threshold is 0.02 throughout.
+#[test]
 fn builtin_room() {
-    golden("room", None, "256x144", &[], 0.02);
+    // Control: the uncorrected (infinite) lookup instead of the box
+    // projection (measured: 0.0049, 0.0681).
+    golden_with_control("room", None, "256x144", &[], None, &["--reflections", "infinite"]);
 }
 
 #[test]
 fn builtin_room_without_reflections() {
-    golden("room-reflections-off", None, "256x144", &["--reflections", "off"], 0.02);
+    // Control: reflections left on (measured: 0.0050, 0.1603).
+    golden_with_control("room-reflections-off", None, "256x144", &["--reflections", "off"], None, &[]);
 }
 
 #[test]
 fn builtin_room_with_infinite_reflections() {
-    golden("room-reflections-infinite", None, "256x144", &["--reflections", "infinite"], 0.02);
+    // Control: the box projection, where the infinite lookup was asked for
+    // (measured: 0.0050, 0.0683).
+    golden_with_control("room-reflections-infinite", None, "256x144", &["--reflections", "infinite"], None, &[]);
 }
 
 #[test]
 fn builtin_room_with_ggx_prefilter() {
-    golden("room-ggx", None, "256x144", &["--prefilter", "ggx"], 0.02);
+    // Control: the Gaussian chain where GGX was asked for (measured: 0.0050,
+    // 0.0554).
+    golden_with_control("room-ggx", None, "256x144", &["--prefilter", "ggx"], None, &["--prefilter", "gaussian"]);
 }
 
-/// Also the README's picture.
+/// Also the README's picture. Control: the infinite lookup (measured:
+/// 0.0042, 0.0688).
 #[test]
 fn builtin_room_640x360() {
-    golden("room-640x360", None, "640x360", &[], 0.02);
+    golden_with_control("room-640x360", None, "640x360", &[], None, &["--reflections", "infinite"]);
 }
 
+/// Pooled over the edges MSAA smooths (where the MSAA and plain references
+/// differ): over the whole frame, a plain render read 0.0242 against this
+/// golden, too near the 0.02 limit with a noise floor of about 0.005.
 #[test]
 fn builtin_room_msaa4() {
-    golden("room-msaa4", None, "256x144", &["--msaa", "4"], 0.02);
+    let region = Region::WhereDiffers("room");
+    golden_in("room-msaa4", None, "256x144", &["--msaa", "4"], region, MSAA_THRESHOLD);
+    control_fails("room-msaa4", "room-msaa4-control-plain", None, "256x144", &[], region, MSAA_THRESHOLD);
 }
 
+/// Measured over the edges (1522 pixels at 256×144): the MSAA render 0.0067
+/// (the noise floor), a plain render (the control) 0.1219, 18 times more.
+const MSAA_THRESHOLD: f32 = 0.02;
+
+/// Pooled over the ring's path (where frame 1, the room's golden, and frame
+/// 30 differ): over the whole frame a frozen animation read 0.0172, under the
+/// 0.02 limit.
 #[test]
 fn builtin_room_animated_frame() {
     // Frame 30 of the animation: the dynamic ring has moved since frame 0.
-    golden("room-frame30", None, "256x144", &["--frames", "30"], 0.02);
+    let region = Region::WhereDiffers("room");
+    golden_in("room-frame30", None, "256x144", &["--frames", "30"], region, ANIMATION_THRESHOLD);
+    control_fails("room-frame30", "room-frame30-control-frozen", None, "256x144", &["--frames", "1"], region, ANIMATION_THRESHOLD);
 }
+
+/// Measured over the ring's path (433 pixels at 256×144): frame 30 0.0042,
+/// frame 1 (the control, a frozen animation) 0.6492.
+const ANIMATION_THRESHOLD: f32 = 0.02;
+
+const BOX: &str = "tests/data/khronos/Box.gltf";
+const BOX_TEXTURED: &str = "tests/data/khronos/BoxTextured.gltf";
 
 #[test]
 fn khronos_box() {
-    golden("box", Some("tests/data/khronos/Box.gltf"), "160x160", &[], 0.02);
+    // Control: the same box textured, a material mixed up (measured: 0.0000,
+    // 0.4181).
+    golden_with_control("box", Some(BOX), "160x160", &[], Some(BOX_TEXTURED), &[]);
 }
 
 #[test]
 fn khronos_box_textured() {
-    golden("box-textured", Some("tests/data/khronos/BoxTextured.gltf"), "160x160", &[], 0.02);
+    // Control: the box without its texture, one never bound (measured:
+    // 0.0007, 0.4180).
+    golden_with_control("box-textured", Some(BOX_TEXTURED), "160x160", &[], Some(BOX), &[]);
 }
 
 #[test]
 fn khronos_duck() {
-    golden("duck", Some("tests/data/khronos/Duck.gltf"), "192x192", &[], 0.02);
+    // Control: the exposure off by a stop, lighting or tone map broken
+    // (measured: 0.0004, 0.0621).
+    let duck = Some("tests/data/khronos/Duck.gltf");
+    golden_with_control("duck", duck, "192x192", &[], duck, &["--exposure", "0.5"]);
 }
 
 #[test]
 fn khronos_texture_coordinate_test() {
-    golden("texture-coordinate-test", Some("tests/data/khronos/TextureCoordinateTest.gltf"), "192x192", &[], 0.02);
+    // Control: the exposure off by a stop (measured: 0.0001, 0.2245).
+    let scene = Some("tests/data/khronos/TextureCoordinateTest.gltf");
+    golden_with_control("texture-coordinate-test", scene, "192x192", &[], scene, &["--exposure", "0.5"]);
 }
 
 #[test]
 fn mirrored_boxes_keep_their_outside_faces() {
     golden("mirrored-boxes", Some("tests/data/mirrored_boxes.gltf"), "192x128", &[], 0.02);
+    // Control: the same scene with the right box's mirroring (scale -1 in x)
+    // taken out, so it turns the other way (measured: real 0.00000, control
+    // 0.0552).
+    let mut json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(repo().join("tests/data/mirrored_boxes.gltf")).expect("read")).expect("json");
+    assert_eq!(json["nodes"][1]["name"], "right_mirrored");
+    json["nodes"][1]["scale"] = serde_json::json!([1, 1, 1]);
+    let unmirrored = out_dir().join("mirrored-boxes-unmirrored.gltf");
+    std::fs::write(&unmirrored, json.to_string()).expect("write");
+    let scene = unmirrored.to_str().expect("utf-8");
+    control_fails("mirrored-boxes", "mirrored-boxes-control", Some(scene), "192x128", &[], Region::All, 0.02);
 }
 
 /// The talk's workflow: export the bake, then render with the exported faces

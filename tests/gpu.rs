@@ -33,6 +33,15 @@ fn every_pass_the_renderer_builds_passes_the_tile_audit() {
             // The per-frame pass stores only the output, whatever is read back.
             let stored: Vec<_> = r.desc.attachments.iter().filter(|a| a.store == StoreOp::Store).map(|a| a.name).collect();
             assert_eq!(stored, vec!["ldr output"], "msaa {msaa} hdr {hdr}");
+            // The controls: the same pass with depth stored, or the output
+            // loaded, fails the same audit.
+            let mut stored_depth = r.desc.clone();
+            let depth = stored_depth.attachments.iter_mut().find(|a| a.format.is_depth()).expect("a depth attachment");
+            depth.store = StoreOp::Store;
+            assert!(!stored_depth.audit().is_empty(), "a stored depth attachment must fail the audit");
+            let mut loaded = r.desc.clone();
+            loaded.attachments.iter_mut().for_each(|a| a.load = LoadOp::Load);
+            assert!(!loaded.audit().is_empty(), "loaded attachments must fail the audit");
         }
     }
 }
@@ -67,29 +76,43 @@ fn timestamps_are_read_back_for_every_frame_without_stalls() {
     }
 }
 
+/// Largest per-channel difference between the LDR output and `tone` applied
+/// to the read-back HDR pixel, over every pixel, and how many differ by more
+/// than one 8-bit step.
+fn worst_against(out: &refllab::render::RenderOutput, tone: impl Fn([f32; 3]) -> [u8; 3]) -> (u8, usize) {
+    let hdr = out.hdr_rgb.as_ref().expect("hdr");
+    let (mut worst, mut off) = (0u8, 0);
+    for (c, ldr) in hdr.iter().zip(out.ldr_rgba8.chunks_exact(4)) {
+        let d = tone(*c).iter().zip(ldr).map(|(a, b)| a.abs_diff(*b)).max().unwrap_or(0);
+        worst = worst.max(d);
+        off += usize::from(d > 1);
+    }
+    (worst, off)
+}
+
 #[test]
 fn hdr_readback_matches_the_tone_mapped_output() {
     let ctx = ctx();
     let scene = refllab::load_scene(None).expect("room");
-    let mut r = ForwardRenderer::new(&ctx, &scene, &RenderSettings { hdr_readback: true, ..settings(64, 36, 1) }).expect("renderer");
+    let exposure = 1.3;
+    let s = RenderSettings { hdr_readback: true, exposure, ..settings(64, 36, 1) };
+    let mut r = ForwardRenderer::new(&ctx, &scene, &s).expect("renderer");
     let out = r.render(&scene).expect("render");
-    let hdr = out.hdr_rgb.as_ref().expect("hdr");
-    assert_eq!(hdr.len(), 64 * 36);
+    assert_eq!(out.hdr_rgb.as_ref().map(Vec::len), Some(64 * 36));
     assert_eq!(out.non_finite_count(), Some(0));
-    // ACES is monotonic: the brightest HDR pixel is at least as bright in LDR as the darkest.
-    let lum = |c: &[f32; 3]| 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
-    let (mut lo, mut hi) = (0, 0);
-    for (i, c) in hdr.iter().enumerate() {
-        if lum(c) < lum(&hdr[lo]) {
-            lo = i;
-        }
-        if lum(c) > lum(&hdr[hi]) {
-            hi = i;
-        }
-    }
-    let ldr = |i: usize| out.ldr_rgba8[i * 4..i * 4 + 3].iter().map(|&v| v as u32).sum::<u32>();
-    assert!(lum(&hdr[hi]) > lum(&hdr[lo]));
-    assert!(ldr(hi) > ldr(lo), "tone mapping must preserve order: {} vs {}", ldr(hi), ldr(lo));
+    // Every pixel: the LDR output is the CPU twin of tonemap.wgsl applied to
+    // the HDR attachment's value (one step for the sRGB encode's rounding).
+    // Measured: worst 1, 0 pixels off by more.
+    let (worst, off) = worst_against(&out, |c| refllab::hdr::tone_map_to_srgb8(c, exposure));
+    eprintln!("tone map: worst |Δ| {worst} (8-bit), {off} pixels off by more than 1");
+    assert!(worst <= 1, "worst |Δ| {worst}, {off} pixels off by more than 1");
+    // The controls, rejected by the same bound: HDR stored but never tone
+    // mapped (only clamped and encoded; measured worst 69), and the curve
+    // without the exposure (measured worst 21).
+    let (clamped, _) = worst_against(&out, |c| c.map(refllab::hdr::linear_to_srgb8));
+    let (unexposed, _) = worst_against(&out, |c| refllab::hdr::tone_map_to_srgb8(c, 1.0));
+    eprintln!("controls: no tone map worst {clamped}, no exposure worst {unexposed}");
+    assert!(clamped > 1 && unexposed > 1, "the controls must fail the bound: {clamped}, {unexposed}");
 }
 
 #[test]

@@ -57,6 +57,9 @@ fn refllab() -> Command {
     c
 }
 
+/// Below this mean |Δ| a render is our own bake, not one lit by the peer.
+const PEER_MIN: f64 = 0.05;
+
 fn mean_abs_diff(a: &Path, b: &Path) -> f64 {
     let (a, b) = (image::open(a).expect("png").to_rgb8(), image::open(b).expect("png").to_rgb8());
     assert_eq!(a.dimensions(), b.dimensions());
@@ -82,23 +85,58 @@ fn a_render_lit_by_the_peers_cube_looks_like_one_lit_by_our_bake() {
     let baked = render(&[], "baked.png");
     let peer = render(&["--cubemap", PEER], "peer.png");
     let off = render(&["--reflections", "off"], "off.png");
+    // A second bake: what the peer's render would be if --cubemap were ignored.
+    let ignored = render(&[], "ignored.png");
     let (e, control) = (mean_abs_diff(&baked, &peer), mean_abs_diff(&baked, &off));
-    eprintln!("mean |Δ| (8-bit) baked/peer {e:.3}, baked/no reflections {control:.3}");
-    assert!(e < 1.5 && control > 4.0 * e, "baked/peer {e}, baked/off {control}");
+    let ignored_e = mean_abs_diff(&baked, &ignored);
+    eprintln!("mean |Δ| (8-bit) baked/peer {e:.3}, baked/no reflections {control:.3}, baked/baked again {ignored_e:.3}");
+    // Close to our bake, but not it: the peer's cube is a different filter of
+    // a panorama of the room, so it cannot match exactly (measured: 0.247).
+    let lit_by_the_peer = |e: f64| e > PEER_MIN && e < 1.5 && control > 4.0 * e;
+    assert!(lit_by_the_peer(e), "baked/peer {e}, baked/off {control}");
+    // The control: a render that ignored --cubemap (our own bake again) is
+    // rejected by the same check (measured: 0.000: the render is deterministic).
+    assert!(!lit_by_the_peer(ignored_e), "a render ignoring --cubemap must fail: {ignored_e}");
     let _ = std::fs::remove_dir_all(out);
 }
 
-#[test]
-fn the_prefilter_command_writes_a_chain_and_reports_its_error_against_the_peer() {
-    let out = std::env::temp_dir().join(format!("refllab-prefilter-{}.ktx2", std::process::id()));
+/// `refllab prefilter PANORAMA --reference PEER` with `extra`: its output,
+/// and the mean relative RMSE it reports against the peer.
+fn prefilter_against_peer(out: &Path, extra: &[&str]) -> (String, f64) {
     let o = refllab()
         .args(["prefilter", PANORAMA, "--reference", PEER, "--runs", "1", "--validate", "--out"])
-        .arg(&out)
+        .arg(out)
+        .args(extra)
         .output()
         .expect("run refllab");
     let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     assert_eq!(o.status.code(), Some(0), "{text}");
-    assert!(text.contains("mean rel RMSE over 7 mips") && text.contains("validation: 0 error(s), 0 disallowed warning(s)"), "{text}");
+    assert!(text.contains("validation: 0 error(s), 0 disallowed warning(s)"), "{text}");
+    let value = text
+        .lines()
+        .find_map(|l| l.strip_prefix("mean rel RMSE over 7 mips: "))
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .unwrap_or_else(|| panic!("no mean rel RMSE over 7 mips in:\n{text}"));
+    (text, value)
+}
+
+/// The mean over the 7 mips of our GGX chain against the peer's (measured:
+/// 0.0558; the per-mip bounds are in the face-for-face test above).
+const PEER_RMSE_MAX: f64 = 0.08;
+
+#[test]
+fn the_prefilter_command_writes_a_chain_and_reports_its_error_against_the_peer() {
+    let out = std::env::temp_dir().join(format!("refllab-prefilter-{}.ktx2", std::process::id()));
+    let (_, rmse) = prefilter_against_peer(&out, &[]);
+    eprintln!("prefilter ggx against the peer: mean rel RMSE {rmse:.4}");
+    assert!(rmse > 0.0 && rmse < PEER_RMSE_MAX, "mean rel RMSE {rmse}");
+    // The control: the Gaussian chain, a different filter, reports an error
+    // the same bound rejects (measured: 0.4244).
+    let control = std::env::temp_dir().join(format!("refllab-prefilter-{}-gaussian.ktx2", std::process::id()));
+    let (_, gaussian) = prefilter_against_peer(&control, &["--prefilter", "gaussian"]);
+    eprintln!("control, gaussian against the peer: mean rel RMSE {gaussian:.4}");
+    assert!(gaussian >= PEER_RMSE_MAX, "the Gaussian chain must fail the bound: {gaussian}");
+    let _ = std::fs::remove_file(control);
     let chain = refllab::cubemap::load(&out, Default::default()).expect("written chain loads");
     assert_eq!((chain.size, chain.mips), (64, 7));
     let _ = std::fs::remove_file(out);

@@ -76,20 +76,34 @@ fn floor_scene(offset: Vec3, bounds: Aabb, capture: Vec3) -> Scene {
 /// contained variant (the general twin is the reference for both variants).
 fn worst_angle(scene: &Scene, w: u32, h: u32) -> (f32, f32, usize, usize) {
     let ctx = ctx();
-    let settings = RenderSettings {
-        width: w,
-        height: h,
+    let mut r = ForwardRenderer::new(&ctx, scene, &direction_settings(w, h, 1)).expect("renderer");
+    let contained = r.contained_count(scene, 0.0);
+    let out = r.render(scene).expect("render");
+    let (worst, median, covered) = angles_against_twin(scene, &out);
+    (worst, median, covered, contained)
+}
+
+/// Debug directions read back as HDR, in local mode, `frames` frames.
+fn direction_settings(width: u32, height: u32, frames: u32) -> RenderSettings {
+    RenderSettings {
+        width,
+        height,
+        frames,
         hdr_readback: true,
         debug_directions: true,
         reflections: ReflectionMode::Local,
         probe_size: 16,
         ..RenderSettings::default()
-    };
-    let mut r = ForwardRenderer::new(&ctx, scene, &settings).expect("renderer");
-    let contained = r.contained_count(scene, 0.0);
-    let out = r.render(scene).expect("render");
+    }
+}
+
+/// Largest and median angle between the last frame's lookup directions and
+/// the twin's, for the floor (`scene.meshes[0]`) under the camera, and the
+/// pixels compared (those not background).
+fn angles_against_twin(scene: &Scene, out: &refllab::render::RenderOutput) -> (f32, f32, usize) {
+    let (w, h) = (out.width, out.height);
     assert_eq!(out.non_finite_count(), Some(0), "non-finite lookup directions");
-    let hdr = out.hdr_rgb.expect("directions");
+    let hdr = out.hdr_rgb.as_ref().expect("directions");
     // The reference ray is reconstructed in f64: an f32 inverse of a matrix
     // holding 1e5 translations is itself off by more than what is measured.
     let inv = (scene.camera.proj_matrix(w as f32 / h as f32).as_dmat4() * scene.camera.view.as_dmat4()).inverse();
@@ -122,7 +136,16 @@ fn worst_angle(scene: &Scene, w: u32, h: u32) -> (f32, f32, usize, usize) {
         }
     }
     all.sort_by(f32::total_cmp);
-    (worst, all.get(all.len() / 2).copied().unwrap_or(0.0), covered, contained)
+    (worst, all.get(all.len() / 2).copied().unwrap_or(0.0), covered)
+}
+
+/// The floor must cover more than a third of the view (measured: 948 or
+/// 949 of 48×32 = 62% in every 48×32 case, 1931 of 64×48 = 63%; the camera
+/// turned away, the control: 0). Directions of zero are background, so a
+/// shader writing zeros over most of the floor fails this.
+fn covers_the_view(covered: usize, w: u32, h: u32) -> Result<(), String> {
+    let share = covered as f32 / (w * h) as f32;
+    if share > 1.0 / 3.0 { Ok(()) } else { Err(format!("the floor covers {covered} of {} pixels ({:.0}%)", w * h, share * 100.0)) }
 }
 
 #[test]
@@ -146,7 +169,7 @@ fn assert_floor_matches_twin(name: &str, scene: &Scene, w: u32, h: u32, want_con
     let (worst, median, covered, contained) = worst_angle(scene, w, h);
     eprintln!("{name}: worst angle {worst:.2e} rad, median {median:.2e}, over {covered} pixels");
     assert_eq!(contained, want_contained, "{name}: which variant ran");
-    assert!(covered > (w * h / 3) as usize, "{name}: the floor should cover the view: {covered}");
+    covers_the_view(covered, w, h).unwrap_or_else(|e| panic!("{name}: {e}"));
     assert!(worst < 3e-3 && median < 1e-3, "{name}: worst angle {worst} rad, median {median}");
 }
 
@@ -176,21 +199,30 @@ fn a_dynamic_draw_is_contained_only_while_it_is_in_the_box() {
     let world = Mat4::from_translation(Vec3::new(0.0, 3.4, 0.0));
     s.instances.push(Instance { mesh: 0, world, mirrored: false, motion, node: "bobbing".into() });
     let ctx = ctx();
-    let settings = RenderSettings {
-        width: 48,
-        height: 32,
-        frames: 100,
-        reflections: ReflectionMode::Local,
-        probe_size: 16,
-        ..RenderSettings::default()
-    };
-    let mut r = ForwardRenderer::new(&ctx, &s, &settings).expect("renderer");
+    let mut r = ForwardRenderer::new(&ctx, &s, &direction_settings(48, 32, 100)).expect("renderer");
     assert_eq!([0.0, 0.5, 1.5].map(|t| r.contained_count(&s, t)), [2, 1, 2], "the static floor always, the bobbing quad in the box only");
     // Both states need a pipeline, made at load: the floor's and the quad's
     // contained one are the same, the quad's general one is the second.
     assert_eq!(r.pipeline_count(), 2);
     let out = r.render(&s).expect("render");
     assert_eq!(out.frames.len(), 100);
+    // What each frame bound (frames are 1/60 s apart): frame 30 is t = 0.5.
+    let bound = |out: &refllab::render::RenderOutput| [0, 30, 90].map(|f| out.frames[f].contained_draws);
+    assert_eq!(bound(&out), [2, 1, 2], "contained draws bound at frames 0, 30 and 90");
+    // The image: the last frame's floor still matches the twin pixel by
+    // pixel while the quad's variant switches (measured: worst 6.9e-4 rad).
+    let (worst, median, covered) = angles_against_twin(&s, &out);
+    eprintln!("bobbing, last frame: worst angle {worst:.2e} rad, median {median:.2e}, over {covered} pixels");
+    covers_the_view(covered, 48, 32).unwrap_or_else(|e| panic!("{e}"));
+    assert!(worst < 3e-3 && median < 1e-3, "worst {worst} rad, median {median}");
+    // The control: the same quad frozen at rest (no bob) stays in the box,
+    // and the per-frame assertion rejects it.
+    let mut frozen = s.clone();
+    frozen.instances[1].motion = Some(refllab::scene::Motion::SpinBob { speed: 0.0, amplitude: 0.0, bob_hz: 0.5 });
+    let mut r = ForwardRenderer::new(&ctx, &frozen, &direction_settings(48, 32, 91)).expect("renderer");
+    let frozen_out = r.render(&frozen).expect("render");
+    assert_ne!(bound(&frozen_out), [2, 1, 2], "a frozen quad must not pass the per-frame check");
+    assert_eq!(bound(&frozen_out), [2, 2, 2]);
 }
 
 #[test]
@@ -238,10 +270,18 @@ fn stiff_boxes_stay_finite_and_close_to_the_twin() {
     for (name, offset, bounds, capture, tol, median_tol, want_contained) in cases {
         let (worst, median, covered, contained) = worst_angle(&floor_scene(offset, bounds, capture), 48, 32);
         eprintln!("{name}: worst angle {worst:.2e} rad, median {median:.2e}, over {covered} pixels");
-        assert!(covered > 0, "{name}: nothing drawn");
+        covers_the_view(covered, 48, 32).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(contained, want_contained, "{name}: which variant ran");
         assert!(worst < tol && median < median_tol, "{name}: worst {worst} rad, median {median} rad");
     }
+    // The control: the same floor seen from a camera turned away, which draws
+    // almost nothing (what `covered > 0` let pass), fails the coverage share.
+    let mut away = floor_scene(Vec3::ZERO, cases[0].2, cases[0].3);
+    let eye = Vec3::new(0.3, 1.5, 3.0);
+    away.camera.view = Mat4::look_at_rh(eye, eye + Vec3::new(0.0, 0.3, 1.0), Vec3::Y);
+    let (_, _, covered, _) = worst_angle(&away, 48, 32);
+    eprintln!("control, camera turned away: {covered} pixels");
+    assert!(covers_the_view(covered, 48, 32).is_err(), "a view of almost nothing must fail: {covered}");
 }
 
 /// The Gaussian's mip 0 is filtered at half resolution and upsampled where

@@ -37,13 +37,37 @@ fn every_frame_has_timestamped_passes_and_the_files_are_complete() {
     assert_eq!((img.width(), img.height()), (640, 240));
 }
 
+/// The count `key:N` in a profile's features, which the renderer reports
+/// from its own objects (probe cubes, probe descriptor sets, set layouts,
+/// pipelines, descriptor sets), not from the settings.
+fn count(features: &[String], key: &str) -> usize {
+    let v = features.iter().find_map(|f| f.strip_prefix(key)?.strip_prefix(':')).unwrap_or_else(|| panic!("no {key} in {features:?}"));
+    v.parse().unwrap_or_else(|_| panic!("{key}:{v} is not a count"))
+}
+
+/// Whether the run built nothing for reflections: no probe cube, no probe
+/// set, no probe set layout in the mesh pipelines' layout (frame and
+/// material sets only), and only the two per-frame and the tone map's
+/// descriptor sets.
+fn pruned(features: &[String]) -> bool {
+    let c = |k| count(features, k);
+    c("probes") == 0 && c("probe_sets") == 0 && c("set_layouts") == 2 && c("descriptor_sets") == 3
+}
+
 #[test]
 fn pruned_features_do_not_appear() {
     let off = profile(&["--reflections", "off"], "off");
     assert!(off.meta.features.iter().any(|f| f == "reflections:off"), "{:?}", off.meta.features);
-    assert!(!off.meta.features.iter().any(|f| f.starts_with("probes:")), "{:?}", off.meta.features);
+    assert!(pruned(&off.meta.features), "reflections off built reflection resources: {:?}", off.meta.features);
+    assert!(!off.meta.features.iter().any(|f| f.starts_with("prefilter:")), "{:?}", off.meta.features);
+    // The control: with reflections the same check must fail, on the counts
+    // the renderer reports (measured: probes 1, probe_sets 1, set_layouts 3,
+    // descriptor_sets 4; off: 0, 0, 2, 3).
     let local = profile(&["--reflections", "local"], "local");
-    assert!(local.meta.features.iter().any(|f| f == "probes:1"), "{:?}", local.meta.features);
+    assert!(!pruned(&local.meta.features), "{:?}", local.meta.features);
+    assert_eq!(count(&local.meta.features, "probes"), 1, "{:?}", local.meta.features);
+    assert_eq!(count(&local.meta.features, "set_layouts"), 3, "{:?}", local.meta.features);
+    assert!(count(&local.meta.features, "pipelines") >= 1, "{:?}", local.meta.features);
     // The compare view reads both files back.
     let out = out_dir();
     let o = run(refllab().args(["profile", "--compare"]).arg(out.join("profile-off.json")).arg(out.join("profile-local.json")));

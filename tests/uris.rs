@@ -95,7 +95,8 @@ fn uris_outside_the_scene_folder_are_refused_with_their_pointer() {
             // exist but are no geometry or image, so they fail differently).
             let allowed = load_with(&path, LoadOptions { allow_outside_uris: true });
             if how.contains("system") {
-                let e = allowed.err().expect("/etc/hostname is neither geometry nor PNG").to_string();
+                let Err(e) = allowed else { panic!("{kind} {how}: /etc/hostname is neither geometry nor PNG") };
+                let e = e.to_string();
                 assert!(!e.contains("outside the scene's folder"), "{kind} {how}: {e}");
             } else {
                 let s = allowed.unwrap_or_else(|e| panic!("{kind} {how} with --allow-outside-uris: {e}"));

@@ -271,6 +271,7 @@ fn run(
             frame_ms: (now - last).as_secs_f64() * 1e3,
             gpu_ms: None,
             passes: Vec::new(),
+            contained_draws: 0,
         });
         last = now;
     }

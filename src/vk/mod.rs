@@ -39,6 +39,6 @@ pub use context::{Context, ContextOptions, DeviceInfo};
 pub use debug::{ALLOWED_WARNINGS, DebugLog, DebugMessage, Severity, is_allowed};
 pub use error::GpuError;
 pub use floor::{floor_pass, run_floor};
-pub use forward::ForwardRenderer;
+pub use forward::{ForwardRenderer, ResourceCounts};
 pub use frame::{DeletionQueue, FRAMES_IN_FLIGHT};
 pub use prefilter::{PrefilterOptions, PrefilterTimings, gaussian_half_res, prefilter_cube};

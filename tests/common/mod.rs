@@ -57,34 +57,107 @@ pub fn flip_between(a: &Path, b: &Path) -> f32 {
     nv_flip::FlipPool::from_image(&err).mean()
 }
 
+/// Whether this run (re)writes references: only `REFLLAB_BLESS=1` does. Any
+/// other value (`0`, empty, `yes`) compares, so a stray variable cannot turn
+/// every golden test into one that passes by overwriting its reference.
+pub fn blessing() -> bool {
+    bless_requested(std::env::var_os("REFLLAB_BLESS").as_deref())
+}
+
+/// [`blessing`] on a given value (tested with `0`, which used to bless).
+pub fn bless_requested(value: Option<&std::ffi::OsStr>) -> bool {
+    value.is_some_and(|v| v == "1")
+}
+
 /// Compare `actual` (a PNG just rendered) with `tests/golden/NAME.png` by
 /// mean FLIP error. With REFLLAB_BLESS=1 the reference is (re)written
 /// instead. On a mismatch, NAME-actual.png and NAME-diff.png (FLIP error
 /// map, magma) are written to target/test-out. Returns the mean error.
 pub fn compare_golden(name: &str, actual: &Path, threshold: f32) -> f32 {
-    let golden = repo().join("tests/golden").join(format!("{name}.png"));
-    let act = image::open(actual).unwrap_or_else(|e| panic!("{}: {e}", actual.display())).to_rgb8();
-    if std::env::var_os("REFLLAB_BLESS").is_some() {
-        act.save(&golden).expect("write golden");
-        return 0.0;
-    }
-    let refr = image::open(&golden)
+    compare_golden_in(name, actual, Region::All, threshold)
+}
+
+/// Which pixels a golden comparison pools its FLIP error over.
+#[derive(Clone, Copy, Debug)]
+pub enum Region<'a> {
+    /// The whole image.
+    All,
+    /// Only where this other reference (tests/golden/NAME.png, same size)
+    /// differs visibly (any channel by more than [`REGION_STEP`]) from the
+    /// test's own: where the feature under test changes the picture (the
+    /// ring's path between frame 1 and frame 30, the edges MSAA smooths). A
+    /// whole-image mean dilutes those few pixels in a frame that is the same
+    /// either way, so a broken feature could pass under the threshold.
+    WhereDiffers(&'a str),
+}
+
+/// The 8-bit step above which two references count as different in
+/// [`Region::WhereDiffers`].
+pub const REGION_STEP: u8 = 8;
+
+fn golden_path(name: &str) -> PathBuf {
+    repo().join("tests/golden").join(format!("{name}.png"))
+}
+
+fn read_golden(name: &str) -> image::RgbImage {
+    let golden = golden_path(name);
+    image::open(&golden)
         .unwrap_or_else(|e| {
             panic!("missing reference {} ({e}); run with REFLLAB_BLESS=1 and look at it before committing", golden.display())
         })
-        .to_rgb8();
+        .to_rgb8()
+}
+
+/// The pixels `region` selects, as a mask over an image the size of `refr`.
+fn region_mask(region: Region, refr: &image::RgbImage) -> Vec<bool> {
+    match region {
+        Region::All => vec![true; refr.as_raw().len() / 3],
+        Region::WhereDiffers(other) => {
+            let other = read_golden(other);
+            assert_eq!(other.dimensions(), refr.dimensions(), "{other:?}: the region's reference has another size");
+            refr.as_raw()
+                .chunks_exact(3)
+                .zip(other.as_raw().chunks_exact(3))
+                .map(|(a, b)| a.iter().zip(b).any(|(x, y)| x.abs_diff(*y) > REGION_STEP))
+                .collect()
+        }
+    }
+}
+
+/// Mean FLIP error of the PNG `actual` against `tests/golden/NAME.png`,
+/// pooled over `region`, with the number of pixels pooled and the error map.
+/// Never blesses: the negative controls call this directly.
+pub fn golden_flip(name: &str, actual: &Path, region: Region) -> (f32, usize, nv_flip::FlipImageFloat) {
+    let act = image::open(actual).unwrap_or_else(|e| panic!("{}: {e}", actual.display())).to_rgb8();
+    let refr = read_golden(name);
     assert_eq!(act.dimensions(), refr.dimensions(), "{name}: size differs from the reference");
     let (w, h) = act.dimensions();
     let r = nv_flip::FlipImageRgb8::with_data(w, h, refr.as_raw());
     let t = nv_flip::FlipImageRgb8::with_data(w, h, act.as_raw());
     let err = nv_flip::flip(r, t, nv_flip::DEFAULT_PIXELS_PER_DEGREE);
-    let mean = nv_flip::FlipPool::from_image(&err).mean();
+    let mask = region_mask(region, &refr);
+    let selected = mask.iter().filter(|&&m| m).count();
+    // A region of a few pixels would make any mean meaningless.
+    assert!(selected >= 64, "{name}: the region {region:?} holds only {selected} pixels");
+    let sum: f64 = err.to_vec().iter().zip(&mask).filter(|(_, m)| **m).map(|(v, _)| f64::from(*v)).sum();
+    ((sum / selected as f64) as f32, selected, err)
+}
+
+/// [`compare_golden`], the FLIP error pooled over `region` only.
+pub fn compare_golden_in(name: &str, actual: &Path, region: Region, threshold: f32) -> f32 {
+    if blessing() {
+        let act = image::open(actual).unwrap_or_else(|e| panic!("{}: {e}", actual.display())).to_rgb8();
+        act.save(golden_path(name)).expect("write golden");
+        return 0.0;
+    }
+    let (mean, selected, err) = golden_flip(name, actual, region);
     if mean > threshold {
         let out = out_dir();
-        act.save(out.join(format!("{name}-actual.png"))).expect("write actual");
+        std::fs::copy(actual, out.join(format!("{name}-actual.png"))).expect("write actual");
         let diff = err.apply_color_lut(&nv_flip::magma_lut());
+        let (w, h) = (err.width(), err.height());
         image::RgbImage::from_raw(w, h, diff.to_vec()).expect("diff size").save(out.join(format!("{name}-diff.png"))).expect("write diff");
-        panic!("{name}: mean FLIP {mean:.4} > {threshold}; see {}", out.display());
+        panic!("{name}: mean FLIP {mean:.4} over {selected} pixels ({region:?}) > {threshold}; see {}", out.display());
     }
     mean
 }

@@ -136,6 +136,7 @@ impl ForwardRenderer<'_> {
                 frame_ms: (now - last_end).as_secs_f64() * 1e3,
                 gpu_ms: None,
                 passes: Vec::new(),
+                contained_draws: draws.iter().filter(|d| d.key.contained && self.pipelines.contains_key(&d.key)).count(),
             });
             last_end = now;
             self.frame += 1;

@@ -41,6 +41,24 @@ enum Garbage {
 mod frames;
 mod record;
 
+/// What the renderer holds, counted from its own objects rather than read
+/// from the settings: the profile's metadata reports these, so a test of
+/// pruning ("reflections off makes no probe") checks what was built.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ResourceCounts {
+    /// Probe cubes baked and held.
+    pub probe_cubes: usize,
+    /// Descriptor sets binding those cubes (one per probe pair in use).
+    pub probe_sets: usize,
+    /// Descriptor set layouts in the mesh pipelines' layout (2 without the
+    /// probe set, 3 with it).
+    pub mesh_set_layouts: usize,
+    /// Mesh pipelines made at load (one per distinct variant key).
+    pub mesh_pipelines: usize,
+    /// Descriptor sets allocated: per-frame, tone map and probe sets.
+    pub descriptor_sets: usize,
+}
+
 pub struct ForwardRenderer<'c> {
     ctx: &'c Context,
     alloc: Option<Allocator>,
@@ -74,6 +92,8 @@ pub struct ForwardRenderer<'c> {
     frame: u64,
     settings: RenderSettings,
     probe: Option<ProbeResources>,
+    /// Set layouts in `mesh_pl`, for [`ResourceCounts`].
+    mesh_set_layouts: usize,
     /// `Scene::shading_origin` of the scene this renderer was made for.
     origin: glam::Vec3,
 }
@@ -136,6 +156,7 @@ impl<'c> ForwardRenderer<'c> {
         };
         let mut mesh_sets = vec![frame_layout, gpu_scene.material_layout];
         mesh_sets.extend(probe.as_ref().map(|p| p.layout));
+        let mesh_set_layouts = mesh_sets.len();
         let mesh_pl = pipeline::pipeline_layout(ctx, "mesh pipeline layout", &mesh_sets, 128, vk::ShaderStageFlags::VERTEX)?;
         let tonemap_pl = pipeline::pipeline_layout(ctx, "tonemap pipeline layout", &[tonemap_layout], 4, vk::ShaderStageFlags::FRAGMENT)?;
 
@@ -283,6 +304,7 @@ impl<'c> ForwardRenderer<'c> {
             frame: 0,
             settings: settings.clone(),
             probe,
+            mesh_set_layouts,
             origin: scene.shading_origin(),
         })
     }
@@ -309,7 +331,18 @@ impl<'c> ForwardRenderer<'c> {
         })
     }
 
-    /// How many probes were baked (0 with reflections off).
+    /// What the renderer holds, counted from its objects.
+    pub fn resource_counts(&self) -> ResourceCounts {
+        let probe_sets = self.probe.as_ref().map_or(0, |p| p.binding().sets.len());
+        ResourceCounts {
+            probe_cubes: self.probe_count(),
+            probe_sets,
+            mesh_set_layouts: self.mesh_set_layouts,
+            mesh_pipelines: self.pipelines.len(),
+            descriptor_sets: self.frame_sets.len() + 1 + probe_sets,
+        }
+    }
+
     /// How many mesh pipelines the pass made (one per distinct `PipelineKey`).
     pub fn pipeline_count(&self) -> usize {
         self.pipelines.len()
@@ -321,6 +354,7 @@ impl<'c> ForwardRenderer<'c> {
         draw_list(scene, t, &|i, m| p.contained(scene, i, m)).iter().filter(|d| d.key.contained).count()
     }
 
+    /// How many probes were baked (0 with reflections off).
     pub fn probe_count(&self) -> usize {
         self.probe.as_ref().map_or(0, |p| p.baked.len())
     }

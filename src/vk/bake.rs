@@ -275,6 +275,92 @@ struct BakeDraws {
     pipelines: HashMap<PipelineKey, vk::Pipeline>,
 }
 
+/// What every face's draws bind: the pipelines and draws, one view set per
+/// face, and the probes of a bounce.
+struct BoundDraws<'a> {
+    layout: vk::PipelineLayout,
+    pipelines: &'a HashMap<PipelineKey, vk::Pipeline>,
+    draws: &'a [Draw],
+    sets: &'a [vk::DescriptorSet],
+    probes: Option<ProbeBinding<'a>>,
+}
+
+impl BoundDraws<'_> {
+    fn target(&self, face: usize, scene: &Scene) -> DrawTarget<'_> {
+        DrawTarget {
+            layout: self.layout,
+            pipelines: self.pipelines,
+            frame_set: self.sets[face],
+            origin: scene.shading_origin(),
+            probes: self.probes,
+        }
+    }
+}
+
+/// One pass per face, each in its own command buffer (where multiview
+/// does not work, see `Context::multiview_bake`), into the raw cube (scratch
+/// image 1). Returns the CPU wall time of those GPU-bound submits, in ms.
+#[allow(clippy::too_many_arguments)]
+fn record_faces(
+    ctx: &Context,
+    alloc: &mut Allocator,
+    gpu: &GpuScene,
+    scene: &Scene,
+    (bake_rp, depth_view): (vk::RenderPass, vk::ImageView),
+    bound: &BoundDraws<'_>,
+    size: u32,
+    sc: &mut Scratch,
+) -> Result<f64, GpuError> {
+    let t0 = Instant::now();
+    let face_extent = vk::Extent2D { width: size, height: size };
+    for (face, name) in FACE_NAMES.iter().enumerate() {
+        let v = resources::create_view(
+            ctx,
+            sc.images[1].raw,
+            CUBE_FORMAT,
+            vk::ImageViewType::TYPE_2D,
+            (0, 1),
+            (face as u32, 1),
+            &format!("raw face {name}"),
+        )?;
+        sc.views.push(v);
+        let fb = framebuffer(ctx, bake_rp, &[v, depth_view], face_extent, &format!("probe face {name}"))?;
+        sc.framebuffers.push(fb);
+        let fbatch = UploadBatch::begin(ctx)?;
+        ctx.begin_label(fbatch.cmd, &format!("bake face {name}"));
+        begin_pass(ctx, fbatch.cmd, bake_rp, fb, face_extent, &BAKE_CLEARS);
+        draw::record_draws(ctx, fbatch.cmd, gpu, bound.draws, &bound.target(face, scene));
+        // SAFETY: inside the pass begun above on this recording command buffer.
+        unsafe { ctx.device.cmd_end_render_pass(fbatch.cmd) };
+        ctx.end_label(fbatch.cmd);
+        fbatch.finish(ctx, alloc)?;
+    }
+    Ok(t0.elapsed().as_secs_f64() * 1e3)
+}
+
+/// Colour cleared to 0 (alpha 0: nothing seen, the sky), reverse-Z depth to 0.
+const BAKE_CLEARS: [vk::ClearValue; 2] = [
+    vk::ClearValue { color: vk::ClearColorValue { float32: [0.0; 4] } },
+    vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 0.0, stencil: 0 } },
+];
+
+/// The bake's three timestamps as faces and prefilter time. Without
+/// multiview the faces ran in their own submissions, so their time is the
+/// CPU wall time of those (GPU-bound) submits plus the GPU time up to the raw chain's end.
+fn read_timings(ctx: &Context, queries: vk::QueryPool, faces_wall_ms: Option<f64>, timings: &mut BakeTimings) -> Result<(), GpuError> {
+    let mut t = [0u64; 3];
+    // SAFETY: the batch's fence was waited, so all three queries are written.
+    unsafe { ctx.device.get_query_pool_results(queries, 0, &mut t, vk::QueryResultFlags::TYPE_64) }
+        .check("vkGetQueryPoolResults", || "probe bake".into())?;
+    let period = f64::from(ctx.limits().timestamp_period) / 1e6;
+    let mask = ctx.timestamp_mask();
+    let gpu_faces = (t[1].wrapping_sub(t[0]) & mask) as f64 * period;
+    timings.faces_ms = Some(faces_wall_ms.unwrap_or(0.0) + gpu_faces);
+    log::debug!("probe bake: faces wall {faces_wall_ms:?} ms, then GPU {gpu_faces:.2} ms (multiview faces and the raw chain)");
+    timings.prefilter_ms = Some((t[2].wrapping_sub(t[1]) & mask) as f64 * period);
+    Ok(())
+}
+
 #[allow(clippy::too_many_arguments)]
 fn record_and_run(
     ctx: &Context,
@@ -306,41 +392,9 @@ fn record_and_run(
     // SAFETY: valid device.
     let queries = unsafe { d.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || "probe bake timestamps".into())?;
     sc.queries.push(queries);
-
-    let clears = [
-        vk::ClearValue { color: vk::ClearColorValue { float32: [0.0; 4] } },
-        vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 0.0, stencil: 0 } },
-    ];
     let face_extent = vk::Extent2D { width: size, height: size };
-    let mut faces_wall_ms = None;
-    if !multiview {
-        let t0 = Instant::now();
-        for (face, name) in FACE_NAMES.iter().enumerate() {
-            let v = resources::create_view(
-                ctx,
-                sc.images[1].raw,
-                CUBE_FORMAT,
-                vk::ImageViewType::TYPE_2D,
-                (0, 1),
-                (face as u32, 1),
-                &format!("raw face {name}"),
-            )?;
-            sc.views.push(v);
-            let fb = framebuffer(ctx, bake_rp, &[v, depth_view], face_extent, &format!("probe face {name}"))?;
-            sc.framebuffers.push(fb);
-            let fbatch = UploadBatch::begin(ctx)?;
-            ctx.begin_label(fbatch.cmd, &format!("bake face {name}"));
-            begin_pass(ctx, fbatch.cmd, bake_rp, fb, face_extent, &clears);
-            let target =
-                DrawTarget { layout: mesh_pl, pipelines: &pipelines, frame_set: sets[face], origin: scene.shading_origin(), probes };
-            draw::record_draws(ctx, fbatch.cmd, gpu, &draws, &target);
-            // SAFETY: inside the pass begun above on this recording command buffer.
-            unsafe { d.cmd_end_render_pass(fbatch.cmd) };
-            ctx.end_label(fbatch.cmd);
-            fbatch.finish(ctx, alloc)?;
-        }
-        faces_wall_ms = Some(t0.elapsed().as_secs_f64() * 1e3);
-    }
+    let bound = BoundDraws { layout: mesh_pl, pipelines: &pipelines, draws: &draws, sets: &sets, probes };
+    let faces_wall_ms = if multiview { None } else { Some(record_faces(ctx, alloc, gpu, scene, (bake_rp, depth_view), &bound, size, sc)?) };
     let batch = UploadBatch::begin(ctx)?;
     let cmd = batch.cmd;
     let ts = ctx.timestamps;
@@ -367,9 +421,8 @@ fn record_and_run(
             let fb = framebuffer(ctx, bake_rp, &[v, depth_view], face_extent, "probe faces")?;
             sc.framebuffers.push(fb);
             ctx.begin_label(cmd, &format!("bake faces {}", FACE_NAMES.join(" ")));
-            begin_pass(ctx, cmd, bake_rp, fb, face_extent, &clears);
-            let target = DrawTarget { layout: mesh_pl, pipelines: &pipelines, frame_set: sets[0], origin: scene.shading_origin(), probes };
-            draw::record_draws(ctx, cmd, gpu, &draws, &target);
+            begin_pass(ctx, cmd, bake_rp, fb, face_extent, &BAKE_CLEARS);
+            draw::record_draws(ctx, cmd, gpu, bound.draws, &bound.target(0, scene));
             d.cmd_end_render_pass(cmd);
             ctx.end_label(cmd);
         }
@@ -406,18 +459,7 @@ fn record_and_run(
     batch.finish(ctx, alloc)?;
     let mut timings = BakeTimings { wall_ms: started.elapsed().as_secs_f64() * 1e3, ..Default::default() };
     if ts {
-        let mut t = [0u64; 3];
-        // SAFETY: the batch's fence was waited, so all three queries are written.
-        unsafe { d.get_query_pool_results(queries, 0, &mut t, vk::QueryResultFlags::TYPE_64) }
-            .check("vkGetQueryPoolResults", || "probe bake".into())?;
-        let period = f64::from(ctx.limits().timestamp_period) / 1e6;
-        let mask = ctx.timestamp_mask();
-        // Without multiview the faces ran in their own submissions: their time
-        // is the CPU wall time of those (GPU-bound) submits.
-        let gpu_faces = (t[1].wrapping_sub(t[0]) & mask) as f64 * period;
-        timings.faces_ms = Some(faces_wall_ms.unwrap_or(0.0) + gpu_faces);
-        log::debug!("probe bake: faces wall {faces_wall_ms:?} ms, then GPU {gpu_faces:.2} ms (multiview faces and the raw chain)");
-        timings.prefilter_ms = Some((t[2].wrapping_sub(t[1]) & mask) as f64 * period);
+        read_timings(ctx, queries, faces_wall_ms, &mut timings)?;
     }
     log::info!(
         "probe bake{}: {size}² × 6 faces, {mips} mips, {:?} prefilter: faces {} ms, prefilter {} ms, {:.1} ms wall",

@@ -21,4 +21,6 @@ pub enum Error {
     Image(String),
     #[error("{0}")]
     Usage(String),
+    #[error(transparent)]
+    Truth(#[from] crate::truth::TruthError),
 }

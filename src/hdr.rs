@@ -1,4 +1,21 @@
-//! Decoding of packed HDR texels read back from the GPU.
+//! Decoding of packed HDR texels read back from the GPU, and the CPU twin of
+//! the tone curve (shaders/tonemap.wgsl), so the truth's metrics see what
+//! the display sees.
+
+/// The tone curve of shaders/tonemap.wgsl (`aces`, Narkowicz's ACES fit, per
+/// channel), clamped to [0, 1]. Exposure is applied by the caller, as the
+/// shader multiplies before the curve. Change it with the shader.
+pub fn tone_map(hdr: [f32; 3]) -> [f32; 3] {
+    let (a, b, c, d, e) = (2.51, 0.03, 2.43, 0.59, 0.14);
+    hdr.map(|x| ((x * (a * x + b)) / (x * (c * x + d) + e)).clamp(0.0, 1.0))
+}
+
+/// Linear [0, 1] to an 8-bit sRGB code (what an SRGB attachment stores), NaN as 0.
+pub fn linear_to_srgb8(v: f32) -> u8 {
+    let v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
+    let s = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
+    (s * 255.0).round() as u8
+}
 
 /// One channel of an unsigned small float: `bits` holds a 5-bit exponent
 /// above `mantissa_bits` of mantissa (no sign), bias 15, like half floats.

@@ -17,6 +17,7 @@ pub mod reflect;
 pub mod render;
 pub mod scene;
 pub mod shaders;
+pub mod truth;
 pub mod vk;
 
 pub use error::Error;

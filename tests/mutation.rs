@@ -47,7 +47,7 @@ const MUTATIONS: &[Mutation] = &[
     },
     Mutation {
         name: "animation time frozen",
-        edits: &[("src/vk/forward/frames.rs", "let t = f as f32 / 60.0;", "let t = 0.0 * f as f32;")],
+        edits: &[("src/vk/forward/frames.rs", "let t = scene.clock.at_frame(f);", "let t = 0.0 * scene.clock.at_frame(f);")],
         tests: &["golden", "probe"],
     },
     Mutation {

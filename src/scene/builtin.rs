@@ -260,6 +260,7 @@ pub fn room() -> Scene {
         camera,
         probes: Vec::new(),
         warnings: Vec::new(),
+        clock: super::Clock::default(),
     }
 }
 

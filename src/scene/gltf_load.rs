@@ -14,7 +14,8 @@
 //! camera without `orthographic`, an image view without `mimeType`).
 //!
 //! Stages: [`source`] (bytes → validated `json::Root`; buffers and images on
-//! demand, their URIs through [`uri`]), [`nodes`] (the hierarchy: instances, camera, lights, converting
+//! demand, their URIs through [`uri`]), [`animation`] (channels and samplers
+//! to node tracks, checked), [`nodes`] (the hierarchy: instances, camera, lights, converting
 //! meshes through [`mesh`] and [`accessor`] as nodes use them), [`material`]
 //! (materials, textures, samplers, images on first use). Pure checks on
 //! decoded numbers live in [`super::validate`].
@@ -25,6 +26,11 @@
 
 #[path = "gltf/accessor.rs"]
 mod accessor;
+#[path = "gltf/animation.rs"]
+mod animation;
+#[cfg(test)]
+#[path = "gltf/animation_tests.rs"]
+mod animation_tests;
 #[cfg(test)]
 #[path = "gltf/built_tests.rs"]
 mod built_tests;
@@ -76,7 +82,8 @@ pub fn load_with(path: &Path, options: LoadOptions) -> Result<Scene, SceneError>
     source::validate(&src.root, &file)?;
 
     let mut mats = material::Materials::default();
-    let walk = nodes::walk(&mut src, &mut mats, &mut warnings)?;
+    let anims = animation::read(&mut src, &mut warnings)?;
+    let walk = nodes::walk(&mut src, &mut mats, &anims, &mut warnings)?;
     let mut scene = Scene {
         source: file,
         meshes: walk.meshes,
@@ -88,6 +95,7 @@ pub fn load_with(path: &Path, options: LoadOptions) -> Result<Scene, SceneError>
         camera: Camera::framing(super::Aabb::EMPTY, 16.0 / 9.0),
         probes: walk.probes,
         warnings,
+        clock: super::Clock::default(),
     };
     // Without a camera, frame the scene (the renderer recomputes the aspect).
     scene.camera = match walk.camera {

@@ -11,11 +11,15 @@
 //!   widens u8/u16 and synthesises indices for non-indexed primitives.
 //! - Transforms are flattened to world matrices at load. A negative
 //!   determinant is recorded in [`Instance::mirrored`] so the pipeline can flip
-//!   its front face instead of rewriting shared index buffers.
+//!   its front face instead of rewriting shared index buffers. An animated
+//!   instance also keeps its chain of node tracks ([`Motion::Animated`]), so
+//!   [`Instance::world_at`] is the only per-frame transform the GPU side asks for.
 
+pub mod animation;
 pub mod batch;
 pub mod builtin;
 pub mod camera;
+pub mod clock;
 pub mod error;
 pub mod gltf_load;
 pub mod shapes;
@@ -23,6 +27,7 @@ pub mod textures;
 pub mod validate;
 
 pub use camera::{Camera, Projection};
+pub use clock::Clock;
 pub use error::{SceneError, SceneWarning};
 
 use glam::{Mat4, Vec3};
@@ -205,23 +210,32 @@ pub struct Texture {
     pub sampler: SamplerDesc,
 }
 
-/// Procedural motion for dynamic objects, evaluated at a time in seconds.
+/// How a dynamic object moves, evaluated at a time in seconds.
 /// Deterministic, so golden images of frame N are reproducible.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Motion {
     /// Spin about +Y at `speed` rad/s while bobbing `amplitude` metres at `bob_hz`,
     /// applied before the instance's rest transform.
     SpinBob { speed: f32, amplitude: f32, bob_hz: f32 },
+    /// glTF animation of the node or its ancestors: the chain replaces the
+    /// rest transform (see [`animation`]).
+    Animated(std::sync::Arc<animation::Chain>),
+    /// Marked dynamic by `extras.refllab.dynamic` (or under such a node)
+    /// without animation: drawn at rest, but left out of the bake because
+    /// it is declared to move.
+    Declared,
 }
 
 impl Motion {
-    /// The local animation matrix at time `t` seconds.
-    pub fn at(&self, t: f32) -> Mat4 {
-        match *self {
+    /// Object-to-world at time `t` seconds for an instance at rest at `rest`.
+    pub fn world_at(&self, rest: Mat4, t: f32) -> Mat4 {
+        match self {
             Motion::SpinBob { speed, amplitude, bob_hz } => {
                 let y = amplitude * (t * bob_hz * std::f32::consts::TAU).sin();
-                Mat4::from_translation(Vec3::new(0.0, y, 0.0)) * Mat4::from_rotation_y(speed * t)
+                rest * Mat4::from_translation(Vec3::new(0.0, y, 0.0)) * Mat4::from_rotation_y(speed * t)
             }
+            Motion::Animated(chain) => chain.world_at(t),
+            Motion::Declared => rest,
         }
     }
 }
@@ -245,7 +259,7 @@ impl Instance {
     /// Object-to-world at time `t`.
     pub fn world_at(&self, t: f32) -> Mat4 {
         match &self.motion {
-            Some(m) => self.world * m.at(t),
+            Some(m) => m.world_at(self.world, t),
             None => self.world,
         }
     }
@@ -340,6 +354,8 @@ pub struct Scene {
     pub probes: Vec<crate::reflect::Probe>,
     /// Non-fatal problems found while loading (unknown extensions, unused objects...).
     pub warnings: Vec<SceneWarning>,
+    /// Where the frame loop's animation time comes from (`--fps`).
+    pub clock: Clock,
 }
 
 impl Scene {

@@ -77,6 +77,23 @@ pub fn all_finite<const N: usize>(values: &[[f32; N]], what: &str) -> Result<(),
     }
 }
 
+/// Animation key times (glTF §3.11): at least one key (two for
+/// CUBICSPLINE, whose spline needs an interval), every time finite and
+/// non-negative, strictly increasing. The sampler's key search relies on it.
+pub fn key_times(times: &[f32], cubic: bool) -> Result<(), String> {
+    let least = if cubic { 2 } else { 1 };
+    if times.len() < least {
+        return Err(format!("{} key time(s); {} needs at least {least}", times.len(), if cubic { "CUBICSPLINE" } else { "a sampler" }));
+    }
+    if let Some((k, t)) = times.iter().enumerate().find(|(_, t)| !t.is_finite() || **t < 0.0) {
+        return Err(format!("key time {k} is {t}; times must be finite and non-negative"));
+    }
+    match times.windows(2).position(|w| w[1] <= w[0]) {
+        Some(k) => Err(format!("key times must strictly increase: time {} ({}) follows time {k} ({})", k + 1, times[k + 1], times[k])),
+        None => Ok(()),
+    }
+}
+
 /// Largest world-space coordinate magnitude a scene may reach. Finite is not
 /// enough: framing, box projection and the view transform sum and square
 /// coordinates, and f32 overflows to infinity (then NaN) past about 1.8e19

@@ -9,18 +9,28 @@
 //! with a visited set, so it is bounded by the node count whatever the file
 //! says. Meshes are converted when a node first uses them, so a broken mesh
 //! that no node draws does not stop the scene (it is reported as unused).
+//!
+//! Why dynamic marking happens here: whether a node moves depends on its
+//! ancestors, and the walk is the one place that sees the path from a root.
+//! A node is dynamic when an animation targets it or an ancestor (it gets
+//! the [`Chain`] from the topmost animated ancestor down), or when it or an
+//! ancestor carries `extras.refllab.dynamic: true` (a child moves with its
+//! parent). A skinned node stays static and at rest: skins are not played.
 
 use std::collections::HashMap;
 use std::collections::hash_map::Entry;
+use std::sync::Arc;
 
 use glam::{Mat4, Quat, Vec3};
 use gltf::json;
 use json::validation::Checked;
 
+use super::animation::Animated;
 use super::material::Materials;
 use super::mesh;
 use super::source::Source;
-use crate::scene::{Camera, Instance, Light, LightKind, Mesh, Projection, SceneError, SceneWarning, validate};
+use crate::scene::animation::{Chain, Link};
+use crate::scene::{Camera, Instance, Light, LightKind, Mesh, Motion, Projection, SceneError, SceneWarning, validate};
 
 #[derive(Default)]
 pub struct Walk {
@@ -78,15 +88,26 @@ fn local(src: &Source, n: usize, node: &json::Node) -> Result<Mat4, SceneError> 
     Ok(Mat4::from_scale_rotation_translation(Vec3::from(s), Quat::from_array(r), Vec3::from(t)))
 }
 
-pub fn walk(src: &mut Source, mats: &mut Materials, warnings: &mut Vec<SceneWarning>) -> Result<Walk, SceneError> {
+/// What a node passes down to its children.
+#[derive(Clone)]
+struct Above {
+    world: Mat4,
+    /// The animated chain ending at this node, if it or an ancestor is animated.
+    chain: Option<Chain>,
+    /// It or an ancestor is marked `extras.refllab.dynamic`.
+    declared: bool,
+}
+
+pub fn walk(src: &mut Source, mats: &mut Materials, anims: &Animated, warnings: &mut Vec<SceneWarning>) -> Result<Walk, SceneError> {
     let children: Vec<Vec<usize>> = src.root.nodes.iter().map(|n| n.children.iter().flatten().map(|c| c.value()).collect()).collect();
     let parents = validate::node_parents(&children).map_err(|e| src.err(format!("/nodes/{}", e.node), e.problem))?;
-    let mut stack: Vec<(usize, Mat4)> = roots(src, &parents)?.into_iter().rev().map(|n| (n, Mat4::IDENTITY)).collect();
+    let top = Above { world: Mat4::IDENTITY, chain: None, declared: false };
+    let mut stack: Vec<(usize, Above)> = roots(src, &parents)?.into_iter().rev().map(|n| (n, top.clone())).collect();
     let mut visited = vec![false; parents.len()];
     let mut converted: HashMap<usize, Vec<usize>> = HashMap::new();
     let mut out = Walk::default();
-    let mut warned_skin = false;
-    while let Some((n, parent_world)) = stack.pop() {
+    let (mut warned_skin, mut warned_morph) = (false, false);
+    while let Some((n, above)) = stack.pop() {
         let ptr = format!("/nodes/{n}");
         match visited.get_mut(n) {
             Some(v) if !*v => *v = true,
@@ -96,29 +117,45 @@ pub fn walk(src: &mut Source, mats: &mut Materials, warnings: &mut Vec<SceneWarn
         let Some(node) = src.root.nodes.get(n).cloned() else {
             return Err(src.err(ptr, "node does not exist"));
         };
-        let world = parent_world * local(src, n, &node)?;
+        let local = local(src, n, &node)?;
+        let world = above.world * local;
         if !world.is_finite() {
             return Err(src.err(ptr, "world transform is not finite"));
         }
+        let link = anims.get(&n).map_or(Link::Fixed(local), |t| Link::Animated(Arc::clone(t)));
+        let chain = match (&above.chain, &link) {
+            (Some(c), _) => Some(c.then(link)),
+            (None, Link::Animated(_)) => Some(Chain { base: above.world, links: vec![link] }),
+            (None, Link::Fixed(_)) => None,
+        };
+        let here = Above { world, declared: above.declared || declared_dynamic(src, n, &node, warnings), chain };
         if let Some(m) = node.mesh.map(|m| m.value()) {
             if node.skin.is_some() && !warned_skin {
                 warned_skin = true;
-                super::warn(
-                    warnings,
-                    &src.file,
-                    &format!("{ptr}/skin"),
-                    "skinning is not supported; skinned meshes are drawn in their bind pose",
-                );
+                let why = "skinning is not supported; skinned meshes are drawn at rest, in their bind pose";
+                super::warn(warnings, &src.file, &format!("{ptr}/skin"), why);
+            }
+            let morphs = src.root.meshes.get(m).is_some_and(|j| j.primitives.iter().any(|p| p.targets.as_ref().is_some_and(|t| !t.is_empty())));
+            if morphs && !warned_morph {
+                warned_morph = true;
+                let why = format!("mesh {m} has morph targets, which are not supported; it is drawn in its base shape");
+                super::warn(warnings, &src.file, &ptr, why);
             }
             if let Entry::Vacant(slot) = converted.entry(m) {
                 slot.insert(convert_mesh(src, mats, m, &mut out.meshes, warnings)?);
             }
+            let motion = match (&here.chain, here.declared) {
+                _ if node.skin.is_some() => None,
+                (Some(c), _) => Some(Motion::Animated(Arc::new(c.clone()))),
+                (None, true) => Some(Motion::Declared),
+                (None, false) => None,
+            };
             for &mesh in converted.get(&m).into_iter().flatten() {
                 if let Some(b) = out.meshes.get(mesh).map(|x| x.bounds.transformed(world)).filter(|b| !b.is_empty()) {
                     validate::world_bounds(b.min.to_array(), b.max.to_array())
                         .map_err(|p| src.err(&ptr, format!("mesh {m} as placed by this node: {p}")))?;
                 }
-                out.instances.push(Instance { mesh, world, mirrored: world.determinant() < 0.0, motion: None, node: ptr.clone() });
+                out.instances.push(Instance { mesh, world, mirrored: world.determinant() < 0.0, motion: motion.clone(), node: ptr.clone() });
             }
         }
         if let Some(extras) = node.extras.as_deref() {
@@ -135,7 +172,7 @@ pub fn walk(src: &mut Source, mats: &mut Materials, warnings: &mut Vec<SceneWarn
             }
         }
         for &c in children.get(n).into_iter().flatten().rev() {
-            stack.push((c, world));
+            stack.push((c, here.clone()));
         }
     }
     for m in 0..src.root.meshes.len() {
@@ -144,6 +181,22 @@ pub fn walk(src: &mut Source, mats: &mut Materials, warnings: &mut Vec<SceneWarn
         }
     }
     Ok(out)
+}
+
+/// Whether node `n` carries `extras.refllab.dynamic: true`; any other
+/// value there is warned about and read as false.
+fn declared_dynamic(src: &Source, n: usize, node: &json::Node, warnings: &mut Vec<SceneWarning>) -> bool {
+    let Some(extras) = node.extras.as_deref() else { return false };
+    let value: Option<serde_json::Value> = serde_json::from_str(extras.get()).ok();
+    match value.as_ref().and_then(|v| v.get("refllab")).and_then(|r| r.get("dynamic")) {
+        None => false,
+        Some(serde_json::Value::Bool(b)) => *b,
+        Some(other) => {
+            let why = format!("extras.refllab.dynamic must be true or false, found {other}; the node is static");
+            super::warn(warnings, &src.file, &format!("/nodes/{n}/extras/refllab/dynamic"), why);
+            false
+        }
+    }
 }
 
 /// Every drawable primitive of glTF mesh `m`, as indices into `meshes`.
@@ -158,9 +211,6 @@ fn convert_mesh(
         return Err(src.err(format!("/meshes/{m}"), "mesh does not exist"));
     };
     let materials: Vec<Option<usize>> = json_mesh.primitives.iter().map(|p| p.material.map(|i| i.value())).collect();
-    if json_mesh.primitives.iter().any(|p| p.targets.as_ref().is_some_and(|t| !t.is_empty())) {
-        super::warn(warnings, &src.file, &format!("/meshes/{m}"), "morph targets are not supported; the base shape is drawn");
-    }
     let mut list = Vec::new();
     for (p, material) in materials.into_iter().enumerate() {
         if let Some(mut mesh) = mesh::convert(src, m, p, 0, warnings)? {

@@ -23,6 +23,9 @@ use crate::scene::{Image, SceneError, SceneWarning, validate};
 /// A parsed, validated document and what is needed to resolve its resources.
 pub struct Source {
     pub root: json::Root,
+    /// The document's `animations`, as JSON: read by `gltf/animation.rs`
+    /// rather than gltf-json (see [`parse_json`]).
+    pub animations: Option<serde_json::Value>,
     pub file: String,
     base: PathBuf,
     /// Whether URIs may name files outside `base` (`--allow-outside-uris`).
@@ -67,12 +70,9 @@ impl Source {
             (bytes, None)
         };
         let (root, animations) = parse_json(&json_bytes).map_err(|(ptr, p)| SceneError::invalid(file, ptr, p))?;
-        if animations > 0 {
-            super::warn(warnings, file, "/animations", format!("{animations} animation(s) ignored; the scene is drawn at rest"));
-        }
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let buffers = vec![None; root.buffers.len()];
-        Ok(Source { root, file: file.into(), base, allow_outside, blob, buffers })
+        Ok(Source { root, animations, file: file.into(), base, allow_outside, blob, buffers })
     }
 
     pub fn err(&self, pointer: impl Into<String>, problem: impl Into<String>) -> SceneError {
@@ -237,18 +237,17 @@ fn split_glb(bytes: &[u8]) -> Result<Glb<'_>, String> {
 /// accepted by glTF-Validator) become integers, since serde refuses them for
 /// integer fields (it accepts integers for floats, so nothing else changes);
 /// a scene without `nodes` gets an empty list; and `animations` are taken
-/// out before deserialising (they are not played, and gltf-json refuses
-/// valid ones, e.g. a channel target with no `node`). Returns the root and
-/// how many animations were dropped, or the pointer and problem.
-fn parse_json(bytes: &[u8]) -> Result<(json::Root, usize), (String, String)> {
+/// out before deserialising (gltf-json refuses valid ones, e.g. a
+/// KHR_animation_pointer channel target with no `node`) and returned as
+/// JSON for `gltf/animation.rs`. Returns the root and the animations, or
+/// the pointer and problem.
+fn parse_json(bytes: &[u8]) -> Result<(json::Root, Option<serde_json::Value>), (String, String)> {
     use serde_json::Value;
     let mut value: Value = serde_json::from_slice(bytes).map_err(|e| ("/".to_string(), format!("invalid JSON: {e}")))?;
     integralise(&mut value, 0);
-    let mut animations = 0;
+    let mut animations = None;
     if let Value::Object(root) = &mut value {
-        if let Some(Value::Array(a)) = root.remove("animations") {
-            animations = a.len();
-        }
+        animations = root.remove("animations");
         if let Some(Value::Array(scenes)) = root.get_mut("scenes") {
             for scene in scenes.iter_mut().filter_map(Value::as_object_mut) {
                 scene.entry("nodes").or_insert_with(|| Value::Array(Vec::new()));

@@ -36,7 +36,8 @@ fn glb_container_edge_cases() {
 #[test]
 fn spec_optional_fields_gltf_json_requires() {
     let (root, animations) = parse_json(br#"{"asset":{"version":"2.0"},"scenes":[{}],"animations":[{"channels":[{"sampler":0,"target":{"path":"pointer"}}],"samplers":[]}]}"#).unwrap();
-    assert_eq!((root.scenes[0].nodes.len(), animations), (0, 1));
+    let count = animations.as_ref().and_then(|a| a.as_array()).map(Vec::len);
+    assert_eq!((root.scenes[0].nodes.len(), count), (0, Some(1)));
 }
 
 #[test]

@@ -112,7 +112,7 @@ impl ForwardRenderer<'_> {
                     }
                 }
             }
-            let t = f as f32 / 60.0;
+            let t = scene.clock.at_frame(f);
             let t_rec = Instant::now();
             self.write_frame_uniforms(s, scene)?;
             let probe = self.probe.as_ref();

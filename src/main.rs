@@ -155,6 +155,13 @@ pub fn layer_verdict(ctx: &Context) -> u8 {
     if errors > 0 || !warnings.is_empty() { 4 } else { 0 }
 }
 
+/// `--fps`: frames per second of animation time (frame N is at N / fps
+/// seconds), 1 to 1000.
+pub fn parse_fps(s: &str) -> Result<refllab::scene::Clock, String> {
+    let fps: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
+    refllab::scene::Clock::fixed(fps)
+}
+
 fn parse_probe_size(s: &str) -> Result<u32, String> {
     let n: u32 = s.parse().map_err(|_| format!("--probe-size must be a number, got {s:?}"))?;
     refllab::reflect::probe::check_size(n)?;
@@ -173,6 +180,9 @@ enum Command {
         /// Frames to render (the last one is written).
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
         frames: u32,
+        /// Animation time step: frame N is drawn at N / fps seconds (1 to 1000).
+        #[arg(long, default_value = "60", value_parser = parse_fps)]
+        fps: refllab::scene::Clock,
         /// Tone-mapped output image.
         #[arg(long, default_value = "out/frame.png")]
         out: PathBuf,
@@ -364,8 +374,9 @@ fn run(cli: Cli) -> Result<u8, Error> {
             );
             Ok(if gpu.validate { layer_verdict(&ctx) } else { 0 })
         }
-        Command::Render { scene, size, frames, out, hdr_out, msaa, exposure, hdr_format, refl, load, gpu } => {
-            let loaded = load.load(scene.as_deref())?;
+        Command::Render { scene, size, frames, fps, out, hdr_out, msaa, exposure, hdr_format, refl, load, gpu } => {
+            let mut loaded = load.load(scene.as_deref())?;
+            loaded.clock = fps;
             let ctx = Context::new(&gpu.context_options())?;
             let mut settings = RenderSettings {
                 width: size.0,

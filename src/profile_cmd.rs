@@ -15,6 +15,9 @@ pub struct ProfileArgs {
     /// Frames to measure, after the warm-up.
     #[arg(long, default_value_t = 120, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub frames: u32,
+    /// Animation time step: frame N is drawn at N / fps seconds (1 to 1000).
+    #[arg(long, default_value = "60", value_parser = crate::parse_fps)]
+    pub fps: refllab::scene::Clock,
     /// Frames rendered first and dropped (shader compilation, caches).
     #[arg(long, default_value_t = 30)]
     pub warmup: u32,
@@ -76,7 +79,8 @@ pub fn run(a: ProfileArgs) -> Result<u8, Error> {
         print!("{}", report::compare(&x, &y));
         return Ok(0);
     }
-    let scene = a.load.load(a.scene.as_deref())?;
+    let mut scene = a.load.load(a.scene.as_deref())?;
+    scene.clock = a.fps;
     let ctx = Context::new(&a.gpu.context_options())?;
     if a.suite {
         let sizes = match a.size.or(a.preset) {

@@ -120,15 +120,15 @@ pub fn read(src: &mut Source, warnings: &mut Vec<SceneWarning>) -> Result<Animat
                 continue;
             };
             let node = index(src, Some(node), &format!("{tptr}/node"), src.root.nodes.len(), "node")?;
+            if src.root.nodes[node].matrix.is_some() {
+                let why = format!("node {node} has a matrix; an animated node must use translation/rotation/scale (glTF §3.11)");
+                return Err(src.err(format!("{tptr}/node"), why));
+            }
             let sptr = format!("{ptr}/samplers/{s}");
             let Some(sampler) = sampler(src, &samplers[s], &sptr)? else {
                 no_data.add(&format!("{sptr}/input"));
                 continue;
             };
-            if src.root.nodes[node].matrix.is_some() {
-                let why = format!("node {node} has a matrix; an animated node must use translation/rotation/scale (glTF §3.11)");
-                return Err(src.err(format!("{tptr}/node"), why));
-            }
             let tracks = match nodes.entry(node) {
                 std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
                 std::collections::hash_map::Entry::Vacant(e) => e.insert(rest(src, node)?),
@@ -197,16 +197,20 @@ fn sampler(src: &mut Source, v: &Value, sptr: &str) -> Result<Option<Sampler>, S
     let accessors = src.root.accessors.len();
     let input = index(src, s.get("input"), &format!("{sptr}/input"), accessors, "accessor")?;
     let output = index(src, s.get("output"), &format!("{sptr}/output"), accessors, "accessor")?;
+    let iptr = format!("{sptr}/input");
+    // The declared type is checked even when there is no data to read.
     let acc = &src.root.accessors[input];
+    use gltf::json::validation::Checked::Valid;
+    if let (Valid(ct), Valid(ty)) = (acc.component_type, acc.type_) {
+        if ty != Type::Scalar || ct.0 != ComponentType::F32 {
+            let got = format!("{} {}", accessor::type_name(ty), accessor::component_name(ct.0));
+            return Err(src.err(iptr, format!("input accessor {input} is {got}, expected SCALAR FLOAT")));
+        }
+    }
     if acc.buffer_view.is_none() && acc.sparse.is_none() {
         return Ok(None);
     }
-    let iptr = format!("{sptr}/input");
     let packed = accessor::read(src, input, &iptr)?;
-    if packed.ty != Type::Scalar || packed.component != ComponentType::F32 {
-        let got = format!("{} {}", accessor::type_name(packed.ty), accessor::component_name(packed.component));
-        return Err(src.err(iptr, format!("input accessor {input} is {got}, expected SCALAR FLOAT")));
-    }
     let times: Vec<f32> = packed.floats([0.0]).into_iter().map(|[t]| t).collect();
     validate::key_times(&times, interpolation == Interpolation::CubicSpline)
         .map_err(|p| src.err(iptr, format!("input accessor {input}: {p}")))?;

@@ -26,7 +26,18 @@ fn render(frames: u32, tag: &str) -> PathBuf {
         common::refllab()
             .arg("render")
             .arg(&scene)
-            .args(["--frames", &frames.to_string(), "--fps", FPS, "--size", &format!("{W}x{H}"), "--probe-size", "16", "--validate", "--out"])
+            .args([
+                "--frames",
+                &frames.to_string(),
+                "--fps",
+                FPS,
+                "--size",
+                &format!("{W}x{H}"),
+                "--probe-size",
+                "16",
+                "--validate",
+                "--out",
+            ])
             .arg(&out),
     );
     assert_eq!(o.status.code(), Some(0), "{}", common::text(&o));
@@ -89,7 +100,12 @@ fn box_animated_differs_only_where_the_box_moved() {
         }
     }
     println!("changed {changed} px; box rect at 0: {ra:?}, at 0.3: {rb:?}; {changed_only_b} changed px where only the moved box is");
-    assert!(changed_outside.is_empty(), "{} px changed away from the box, e.g. {:?}", changed_outside.len(), &changed_outside[..changed_outside.len().min(5)]);
+    assert!(
+        changed_outside.is_empty(),
+        "{} px changed away from the box, e.g. {:?}",
+        changed_outside.len(),
+        &changed_outside[..changed_outside.len().min(5)]
+    );
     assert!(changed >= 100, "only {changed} px changed: the box did not visibly move");
     assert!(changed_only_b >= 20, "nothing was drawn where the box moved to ({changed_only_b} px)");
 }

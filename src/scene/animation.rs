@@ -55,7 +55,13 @@ impl Keyed for Quat {
         let len = v.length();
         // A spline through unit keys can pass through zero only with absurd
         // tangents; fall back to the nearer key rather than divide by zero.
-        if len.is_finite() && len > 1e-12 { Quat::from_vec4(v / len) } else if w[0] >= w[2] { v0 } else { v1 }
+        if len.is_finite() && len > 1e-12 {
+            Quat::from_vec4(v / len)
+        } else if w[0] >= w[2] {
+            v0
+        } else {
+            v1
+        }
     }
 }
 

@@ -93,7 +93,8 @@ fn cubic_spline_with_non_uniform_keys() {
         // s = 1/2: (q1 + q2)/2, angle 2·atan2(h + 1, h).
         (2.0 * (H + 1.0).atan2(H)).to_degrees()
     };
-    for (t, x, angle) in [(-1.0, 0.0, 0.0), (0.25, 0.5625, 45.0), (0.5, 1.0, 90.0), (1.0, 35.0 / 27.0, a1), (1.25, 1.8125, a1_25), (3.0, 3.0, 180.0)]
+    for (t, x, angle) in
+        [(-1.0, 0.0, 0.0), (0.25, 0.5625, 45.0), (0.5, 1.0, 90.0), (1.0, 35.0 / 27.0, a1), (1.25, 1.8125, a1_25), (3.0, 3.0, 180.0)]
     {
         let r = angle.to_radians();
         let want = Vec3::new(x + r.cos(), 1.0 + r.sin(), 0.0);
@@ -149,14 +150,34 @@ fn step_translation_loads_and_holds_keys() {
 fn bad_animations_are_refused_with_their_pointer() {
     let v3 = [0.0f32; 9];
     let cases: Vec<(&str, Value, &str, &str)> = vec![
-        ("decreasing", animated(&[0.0, 2.0, 1.0], &v3, "VEC3", "LINEAR", "translation"), "/animations/0/samplers/0/input", "strictly increase"),
-        ("repeated", animated(&[0.0, 1.0, 1.0], &v3, "VEC3", "LINEAR", "translation"), "/animations/0/samplers/0/input", "strictly increase"),
+        (
+            "decreasing",
+            animated(&[0.0, 2.0, 1.0], &v3, "VEC3", "LINEAR", "translation"),
+            "/animations/0/samplers/0/input",
+            "strictly increase",
+        ),
+        (
+            "repeated",
+            animated(&[0.0, 1.0, 1.0], &v3, "VEC3", "LINEAR", "translation"),
+            "/animations/0/samplers/0/input",
+            "strictly increase",
+        ),
         ("negative", animated(&[-1.0, 1.0, 2.0], &v3, "VEC3", "LINEAR", "translation"), "/animations/0/samplers/0/input", "non-negative"),
         ("infinite", animated(&[0.0, f32::INFINITY], &v3[..6], "VEC3", "LINEAR", "scale"), "/animations/0/samplers/0/input", "finite"),
-        ("count", animated(&[0.0, 1.0], &v3, "VEC3", "LINEAR", "translation"), "/animations/0/samplers/0/output", "has 3 elements; 2 keys need 2"),
+        (
+            "count",
+            animated(&[0.0, 1.0], &v3, "VEC3", "LINEAR", "translation"),
+            "/animations/0/samplers/0/output",
+            "has 3 elements; 2 keys need 2",
+        ),
         ("cubic count", animated(&[0.0, 1.0], &v3[..6], "VEC3", "CUBICSPLINE", "translation"), "/animations/0/samplers/0/output", "need 6"),
         ("one cubic key", animated(&[0.0], &v3, "VEC3", "CUBICSPLINE", "translation"), "/animations/0/samplers/0/input", "at least 2"),
-        ("rotation vec3", animated(&[0.0, 1.0], &v3[..6], "VEC3", "LINEAR", "rotation"), "/animations/0/samplers/0/output", "expected VEC4"),
+        (
+            "rotation vec3",
+            animated(&[0.0, 1.0], &v3[..6], "VEC3", "LINEAR", "rotation"),
+            "/animations/0/samplers/0/output",
+            "expected VEC4",
+        ),
         ("zero quaternion", animated(&[0.0], &[0.0; 4], "VEC4", "LINEAR", "rotation"), "/animations/0/samplers/0/output", "zero length"),
         ("interpolation", animated(&[0.0], &v3[..3], "VEC3", "SMOOTH", "scale"), "/animations/0/samplers/0/interpolation", "unknown"),
         ("path", animated(&[0.0], &v3[..3], "VEC3", "LINEAR", "shear"), "/animations/0/channels/0/target/path", "unknown animation path"),

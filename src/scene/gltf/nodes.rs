@@ -135,7 +135,8 @@ pub fn walk(src: &mut Source, mats: &mut Materials, anims: &Animated, warnings: 
                 let why = "skinning is not supported; skinned meshes are drawn at rest, in their bind pose";
                 super::warn(warnings, &src.file, &format!("{ptr}/skin"), why);
             }
-            let morphs = src.root.meshes.get(m).is_some_and(|j| j.primitives.iter().any(|p| p.targets.as_ref().is_some_and(|t| !t.is_empty())));
+            let morphs =
+                src.root.meshes.get(m).is_some_and(|j| j.primitives.iter().any(|p| p.targets.as_ref().is_some_and(|t| !t.is_empty())));
             if morphs && !warned_morph {
                 warned_morph = true;
                 let why = format!("mesh {m} has morph targets, which are not supported; it is drawn in its base shape");
@@ -155,7 +156,13 @@ pub fn walk(src: &mut Source, mats: &mut Materials, anims: &Animated, warnings: 
                     validate::world_bounds(b.min.to_array(), b.max.to_array())
                         .map_err(|p| src.err(&ptr, format!("mesh {m} as placed by this node: {p}")))?;
                 }
-                out.instances.push(Instance { mesh, world, mirrored: world.determinant() < 0.0, motion: motion.clone(), node: ptr.clone() });
+                out.instances.push(Instance {
+                    mesh,
+                    world,
+                    mirrored: world.determinant() < 0.0,
+                    motion: motion.clone(),
+                    node: ptr.clone(),
+                });
             }
         }
         if let Some(extras) = node.extras.as_deref() {

@@ -109,3 +109,14 @@ fn box_animated_differs_only_where_the_box_moved() {
     assert!(changed >= 100, "only {changed} px changed: the box did not visibly move");
     assert!(changed_only_b >= 20, "nothing was drawn where the box moved to ({changed_only_b} px)");
 }
+
+#[test]
+fn fps_outside_its_range_is_a_usage_error() {
+    let scene = common::repo().join("tests/data/khronos/BoxAnimated.gltf");
+    for bad in ["0", "-1", "1001", "nan", "fast"] {
+        let o = common::run(common::refllab().arg("render").arg(&scene).args(["--fps", bad]));
+        assert_eq!(o.status.code(), Some(2), "--fps {bad}: {}", common::text(&o));
+    }
+    let o = common::run(common::refllab().args(["profile", "--fps", "0"]));
+    assert_eq!(o.status.code(), Some(2), "profile --fps 0: {}", common::text(&o));
+}

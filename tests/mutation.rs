@@ -48,7 +48,7 @@ const MUTATIONS: &[Mutation] = &[
     Mutation {
         name: "animation time frozen",
         edits: &[("src/vk/forward/frames.rs", "let t = scene.clock.at_frame(f);", "let t = 0.0 * scene.clock.at_frame(f);")],
-        tests: &["golden", "probe"],
+        tests: &["golden", "probe", "animation"],
     },
     Mutation {
         name: "HDR stored but never tone-mapped",

@@ -99,25 +99,12 @@ pub fn decode_hdr(bytes: &[u8], format: crate::passes::desc::Format, pixels: usi
 }
 
 /// The tone map of `shaders/tonemap.wgsl` on the CPU: its `fs_tonemap`
-/// (exposure, then `aces`, Narkowicz's fit), then the sRGB encode the
+/// (exposure, then the curve, [`tone_map`]), then the sRGB encode the
 /// output attachment's format does, to 8 bits. The one CPU twin of that
 /// shader: a test compares every read-back HDR pixel through it with the
 /// LDR output, so a change of the curve must be made in both places.
 pub fn tone_map_to_srgb8(hdr: [f32; 3], exposure: f32) -> [u8; 3] {
-    // Mirrors `aces` in shaders/tonemap.wgsl.
-    let aces = |x: f32| {
-        let (a, b, c, d, e) = (2.51, 0.03, 2.43, 0.59, 0.14);
-        ((x * (a * x + b)) / (x * (c * x + d) + e)).clamp(0.0, 1.0)
-    };
-    hdr.map(|v| linear_to_srgb8(aces(v * exposure)))
-}
-
-/// A linear value in [0, 1] encoded as 8-bit sRGB (IEC 61966-2-1), rounded
-/// to nearest as Vulkan's sRGB attachments do.
-pub fn linear_to_srgb8(v: f32) -> u8 {
-    let v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
-    let s = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
-    (s * 255.0).round() as u8
+    tone_map(hdr.map(|v| v * exposure)).map(linear_to_srgb8)
 }
 
 #[cfg(test)]

@@ -16,6 +16,11 @@
 //!   bindings and needs no descriptor set for them: features a scene lacks
 //!   are absent, not branched over (Arm: specialisation beats uniform
 //!   branches; naga's SPIR-V writer cannot emit spec constants anyway).
+//! - **Feature keys.** `// @variants keys` compiles one module per key of
+//!   `src/passes/keys.rs` (included below, so the rules the renderer picks
+//!   a draw's key with are the rules the build enumerates), and generates
+//!   `MESH_KEYS`, sorted by key code, for the renderer's lookup. The keys
+//!   compile on every core: there are a couple of thousand.
 //! - **Input attachments.** WGSL and naga have no subpass inputs, but the
 //!   tone-map subpass must read the HDR attachment on tile. A global
 //!   `input_attachment_N: texture_2d<f32>` read with
@@ -28,10 +33,15 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+#[path = "../src/passes/keys.rs"]
+#[allow(dead_code)]
+mod keys;
+
 fn main() {
     let dir = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR")).join("shaders");
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     println!("cargo:rerun-if-changed=shaders");
+    println!("cargo:rerun-if-changed=src/passes/keys.rs");
 
     let mut sources: Vec<PathBuf> = std::fs::read_dir(&dir)
         .expect("shaders/ exists")
@@ -53,18 +63,16 @@ fn main() {
                 continue;
             }
         };
-        let variants = parse_variants(&text);
-        for (variant, constants) in &variants {
-            let name = if variant.is_empty() { stem.clone() } else { format!("{stem}_{variant}") };
-            let text = match preprocess(&text, constants) {
-                Ok(t) => t,
-                Err(e) => {
-                    eprintln!("{}: {e}", path.display());
-                    failed = true;
-                    continue;
-                }
-            };
-            match compile(&text, path, constants) {
+        let keyed = text.lines().any(|l| l.trim() == "// @variants keys");
+        let variants: Vec<(String, BTreeMap<String, f64>)> = if keyed {
+            keys::all().iter().map(|k| (k.name(), k.constants().into_iter().map(|(c, v)| (c.to_string(), v)).collect())).collect()
+        } else {
+            parse_variants(&text).into_iter().map(|(v, c)| (if v.is_empty() { stem.clone() } else { format!("{stem}_{v}") }, c)).collect()
+        };
+        let results = compile_all(&text, path, &variants);
+        let mut table = Vec::new();
+        for ((name, _), result) in variants.iter().zip(results) {
+            match result {
                 Ok((words, entry_points)) => {
                     let file = out.join(format!("{name}.spv"));
                     let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
@@ -75,6 +83,7 @@ fn main() {
                         generated,
                         "pub const {konst}: ShaderSpv = ShaderSpv {{ name: {name:?}, spirv: include_bytes!(concat!(env!(\"OUT_DIR\"), \"/{name}.spv\")), entry_points: &[{eps}] }};"
                     );
+                    table.push(konst.clone());
                     all.push(konst);
                 }
                 Err(msg) => {
@@ -82,6 +91,15 @@ fn main() {
                     failed = true;
                 }
             }
+        }
+        if keyed {
+            let rows: Vec<String> = keys::all().iter().zip(&table).map(|(k, c)| format!("({}, {c})", k.code())).collect();
+            let _ = writeln!(
+                generated,
+                "\n/// Every `{stem}` key's module, as (ShaderKey::code, module), sorted by code.\npub const {}_KEYS: &[(u32, ShaderSpv)] = &[{}];",
+                stem.to_uppercase(),
+                rows.join(", ")
+            );
         }
     }
     if failed {
@@ -174,7 +192,32 @@ fn parse_variants(text: &str) -> Vec<(String, BTreeMap<String, f64>)> {
         .collect()
 }
 
-fn compile(text: &str, path: &Path, constants: &BTreeMap<String, f64>) -> Result<(Vec<u32>, Vec<String>), String> {
+/// A compiled module's words and entry points, or naga's message.
+type Compiled = Result<(Vec<u32>, Vec<String>), String>;
+
+/// Preprocess and compile every variant, spread over the machine's cores.
+fn compile_all(text: &str, path: &Path, variants: &[(String, BTreeMap<String, f64>)]) -> Vec<Compiled> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(variants.len().max(1));
+    let chunk = variants.len().div_ceil(threads).max(1);
+    std::thread::scope(|s| {
+        let handles: Vec<_> = variants
+            .chunks(chunk)
+            .map(|part| {
+                s.spawn(move || {
+                    part.iter()
+                        .map(|(_, constants)| {
+                            let text = preprocess(text, constants).map_err(|e| format!("{}: {e}", path.display()))?;
+                            compile(&text, path, constants)
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles.into_iter().flat_map(|h| h.join().expect("shader compile thread panicked")).collect()
+    })
+}
+
+fn compile(text: &str, path: &Path, constants: &BTreeMap<String, f64>) -> Compiled {
     use naga::valid::{Capabilities, ValidationFlags, Validator};
     let shown = path.display().to_string();
     let module = naga::front::wgsl::parse_str(text).map_err(|e| e.emit_to_string_with_path(text, &shown))?;

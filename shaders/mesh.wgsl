@@ -23,7 +23,16 @@
 // (Vulkan 1.1 multiview): each view takes its matrix from `views`, so the
 // scene is submitted once instead of six times.
 //
-// @variants opaque: ALPHA_MODE=0; mask: ALPHA_MODE=1; blend: ALPHA_MODE=2; opaque_infinite: ALPHA_MODE=0, REFLECTIONS=1; mask_infinite: ALPHA_MODE=1, REFLECTIONS=1; blend_infinite: ALPHA_MODE=2, REFLECTIONS=1; opaque_local: ALPHA_MODE=0, REFLECTIONS=2; mask_local: ALPHA_MODE=1, REFLECTIONS=2; blend_local: ALPHA_MODE=2, REFLECTIONS=2; opaque_local2: ALPHA_MODE=0, REFLECTIONS=2, PROBES=2; mask_local2: ALPHA_MODE=1, REFLECTIONS=2, PROBES=2; blend_local2: ALPHA_MODE=2, REFLECTIONS=2, PROBES=2; opaque_local_directions: ALPHA_MODE=0, REFLECTIONS=2, DEBUG_DIRECTION=1; opaque_contained: ALPHA_MODE=0, REFLECTIONS=2, CONTAINED=1; mask_contained: ALPHA_MODE=1, REFLECTIONS=2, CONTAINED=1; blend_contained: ALPHA_MODE=2, REFLECTIONS=2, CONTAINED=1; opaque_contained_directions: ALPHA_MODE=0, REFLECTIONS=2, CONTAINED=1, DEBUG_DIRECTION=1; opaque_multiview: ALPHA_MODE=0, MULTIVIEW=1; mask_multiview: ALPHA_MODE=1, MULTIVIEW=1; blend_multiview: ALPHA_MODE=2, MULTIVIEW=1
+// Which of these a module contains is its feature key
+// (src/passes/keys.rs), shared with the renderer's per-draw choice: every
+// texture slot (BASE_COLOR_TEX .. EMISSIVE_TEX) is a constant, and a slot the
+// material lacks has no binding and no fetch, its factor coming from the
+// uniform alone; without NORMAL_TEX there is no tangent frame and no
+// derivative code; VERTEX_COLORS multiplies COLOR_0 only where a mesh has
+// colours that are not white; TONEMAP applies exposure and the tone curve
+// here, for the one-subpass frame with no HDR attachment.
+//
+// @variants keys
 
 override ALPHA_MODE: u32 = 0u;
 
@@ -39,7 +48,7 @@ struct Light {
 struct Frame {
     view_proj: mat4x4<f32>,
     camera_pos: vec4<f32>,
-    ambient: vec4<f32>,        // rgb: ambient radiance
+    ambient: vec4<f32>,        // rgb: ambient radiance; w: exposure (TONEMAP)
     light_count: vec4<u32>,    // x: number of lights in use
     lights: array<Light, MAX_LIGHTS>,
 }
@@ -65,17 +74,31 @@ struct Views {
 @group(0) @binding(1) var<uniform> views: Views;
 #endif
 @group(1) @binding(0) var<uniform> material: Material;
+#if BASE_COLOR_TEX
 @group(1) @binding(1) var base_color_tex: texture_2d<f32>;
 @group(1) @binding(2) var base_color_smp: sampler;
+#endif
+#if METAL_ROUGH_TEX
 @group(1) @binding(3) var metal_rough_tex: texture_2d<f32>;
 @group(1) @binding(4) var metal_rough_smp: sampler;
+#endif
+#if NORMAL_TEX
 @group(1) @binding(5) var normal_tex: texture_2d<f32>;
 @group(1) @binding(6) var normal_smp: sampler;
+#endif
+#if OCCLUSION_TEX
 @group(1) @binding(7) var occlusion_tex: texture_2d<f32>;
 @group(1) @binding(8) var occlusion_smp: sampler;
+#endif
+#if EMISSIVE_TEX
 @group(1) @binding(9) var emissive_tex: texture_2d<f32>;
 @group(1) @binding(10) var emissive_smp: sampler;
+#endif
 var<immediate> pc: Immediates;
+
+#if TONEMAP
+#include "common/tonemap.wgsl"
+#endif
 
 #if REFLECTIONS
 #include "common/box_projection.wgsl"
@@ -133,9 +156,15 @@ struct VsOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) world_pos: vec3<f32>,
     @location(1) normal: vec3<f32>,
+#if UVS
     @location(2) uv: vec2<f32>,
+#endif
+#if NORMAL_TEX
     @location(3) tangent: vec4<f32>,
+#endif
+#if VERTEX_COLORS
     @location(4) color: vec4<f32>,
+#endif
 }
 
 @vertex
@@ -155,10 +184,16 @@ fn vs_main(
 #endif
     let nm = mat3x3<f32>(pc.normal_matrix[0].xyz, pc.normal_matrix[1].xyz, pc.normal_matrix[2].xyz);
     o.normal = nm * v.normal;
+#if NORMAL_TEX
     let m3 = mat3x3<f32>(pc.model[0].xyz, pc.model[1].xyz, pc.model[2].xyz);
     o.tangent = vec4<f32>(m3 * v.tangent.xyz, v.tangent.w);
+#endif
+#if UVS
     o.uv = v.uv;
+#endif
+#if VERTEX_COLORS
     o.color = v.color;
+#endif
     return o;
 }
 
@@ -188,6 +223,9 @@ fn shading_normal(in: VsOut, front: bool) -> vec3<f32> {
     if !front {
         n = -n;
     }
+#if !NORMAL_TEX
+    return n;
+#else
     let sample = textureSample(normal_tex, normal_smp, in.uv).xyz * 2.0 - 1.0;
     let scaled = normalize(vec3<f32>(sample.xy * material.emissive.w, sample.z));
     let dp1 = dpdx(in.world_pos);
@@ -216,19 +254,38 @@ fn shading_normal(in: VsOut, front: bool) -> vec3<f32> {
         return n;
     }
     return normalize(mapped);
+#endif
 }
 
 @fragment
 fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    let base = textureSample(base_color_tex, base_color_smp, in.uv) * material.base_color * in.color;
+    var base = material.base_color;
+#if BASE_COLOR_TEX
+    base = textureSample(base_color_tex, base_color_smp, in.uv) * base;
+#endif
+#if VERTEX_COLORS
+    base = base * in.color;
+#endif
     if ALPHA_MODE == 1u && base.a < material.params.z {
         discard;
     }
+    var metallic = material.params.x;
+    var roughness = material.params.y;
+#if METAL_ROUGH_TEX
     let mr = textureSample(metal_rough_tex, metal_rough_smp, in.uv);
-    let metallic = clamp(material.params.x * mr.b, 0.0, 1.0);
-    let roughness = clamp(material.params.y * mr.g, 0.03, 1.0);
-    let ao = 1.0 + material.params.w * (textureSample(occlusion_tex, occlusion_smp, in.uv).r - 1.0);
-    let emissive = textureSample(emissive_tex, emissive_smp, in.uv).rgb * material.emissive.rgb;
+    metallic = metallic * mr.b;
+    roughness = roughness * mr.g;
+#endif
+    metallic = clamp(metallic, 0.0, 1.0);
+    roughness = clamp(roughness, 0.03, 1.0);
+    var ao = 1.0;
+#if OCCLUSION_TEX
+    ao = 1.0 + material.params.w * (textureSample(occlusion_tex, occlusion_smp, in.uv).r - 1.0);
+#endif
+    var emissive = material.emissive.rgb;
+#if EMISSIVE_TEX
+    emissive = textureSample(emissive_tex, emissive_smp, in.uv).rgb * emissive;
+#endif
 
     let n = shading_normal(in, front);
     let v = normalize(frame.camera_pos.xyz - in.world_pos);
@@ -302,6 +359,11 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
 #if DEBUG_DIRECTION
     return vec4<f32>(dir, alpha);
 #else
+#if TONEMAP
+    // The output is sRGB: the hardware encodes, we stay linear.
+    return vec4<f32>(tone_map(color * frame.ambient.w), alpha);
+#else
     return vec4<f32>(color, alpha);
+#endif
 #endif
 }

@@ -19,19 +19,11 @@ fn vs_fullscreen(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> 
     return vec4<f32>(uv * 2.0 - 1.0, 0.0, 1.0);
 }
 
-// ACES filmic curve, Narkowicz's fit: cheap and close to the RRT+ODT shape.
-fn aces(x: vec3<f32>) -> vec3<f32> {
-    let a = 2.51;
-    let b = 0.03;
-    let c = 2.43;
-    let d = 0.59;
-    let e = 0.14;
-    return clamp((x * (a * x + b)) / (x * (c * x + d) + e), vec3<f32>(0.0), vec3<f32>(1.0));
-}
+#include "common/tonemap.wgsl"
 
 @fragment
 fn fs_tonemap() -> @location(0) vec4<f32> {
     let hdr = textureLoad(input_attachment_0, vec2<i32>(0, 0), 0).rgb;
     // The output attachment is sRGB: the hardware encodes, we stay linear.
-    return vec4<f32>(aces(hdr * pc.exposure), 1.0);
+    return vec4<f32>(tone_map(hdr * pc.exposure), 1.0);
 }

@@ -97,9 +97,20 @@ pub fn profile(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup: 
     let mut r = ForwardRenderer::new(ctx, scene, &s)?;
     let out = r.render(scene)?;
     let timed = out.frames.iter().any(|f| f.gpu_ms.is_some());
-    let meta = meta(ctx, scene, &s, &r, warmup, frames, timed);
+    let mut meta = meta(ctx, scene, &s, &r, warmup, frames, timed);
+    meta.features.extend(
+        overdraw(&out.frames[warmup.min(out.frames.len() as u32) as usize..], s.width, s.height).map(|o| format!("overdraw:{o:.2}")),
+    );
     let bake = r.probe().map(|p| p.timings);
     Ok(Profiled { run: ProfileRun::new(meta, samples(&out.frames, warmup)), bake, pass: r.desc.clone() })
+}
+
+/// Fragments shaded per pixel, the median over `frames` (None without
+/// pipeline statistics). 1.0 is every pixel shaded once; the two-subpass
+/// frame adds its tone-map triangle's one per pixel.
+pub fn overdraw(frames: &[FrameStats], width: u32, height: u32) -> Option<f64> {
+    let per_pixel: Vec<f64> = frames.iter().filter_map(|f| f.fragments).map(|n| n as f64 / f64::from(width * height)).collect();
+    crate::render::median(&per_pixel)
 }
 
 /// Median of the floor's frame time at a size.

@@ -1,4 +1,24 @@
-//! Decoding of packed HDR texels read back from the GPU.
+//! Decoding of packed HDR texels read back from the GPU, and the CPU twin of
+//! the tone curve (shaders/common/tonemap.wgsl), so tests can check the GPU's
+//! output against it.
+
+/// The tone curve of shaders/common/tonemap.wgsl, operation for operation:
+/// Narkowicz's ACES fit on the largest channel, the colour scaled by the
+/// curve's ratio, so hue and saturation survive.
+pub fn tone_map(hdr: [f32; 3]) -> [f32; 3] {
+    let c = hdr.map(|v| v.max(0.0));
+    let m = c[0].max(c[1]).max(c[2]);
+    let scale = (2.51 * m + 0.03) / (m * (2.43 * m + 0.59) + 0.14);
+    let s = scale.min(1.0 / m.max(1e-30));
+    c.map(|v| v * s)
+}
+
+/// Linear [0, 1] to an 8-bit sRGB code (what an SRGB attachment stores).
+pub fn linear_to_srgb8(v: f32) -> u8 {
+    let v = v.clamp(0.0, 1.0);
+    let s = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
+    (s * 255.0).round() as u8
+}
 
 /// One channel of an unsigned small float: `bits` holds a 5-bit exponent
 /// above `mantissa_bits` of mantissa (no sign), bias 15, like half floats.
@@ -84,6 +104,50 @@ pub fn decode_hdr(bytes: &[u8], format: crate::passes::desc::Format, pixels: usi
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Hue angle in degrees of a linear RGB colour (HSV hue).
+    fn hue(c: [f32; 3]) -> f32 {
+        let (max, min) = (c[0].max(c[1]).max(c[2]), c[0].min(c[1]).min(c[2]));
+        let d = max - min;
+        let h = if max == c[0] {
+            (c[1] - c[2]) / d
+        } else if max == c[1] {
+            2.0 + (c[2] - c[0]) / d
+        } else {
+            4.0 + (c[0] - c[1]) / d
+        };
+        (h * 60.0).rem_euclid(360.0)
+    }
+
+    #[test]
+    fn a_saturated_orange_stays_orange() {
+        for exposure in [0.25, 1.0, 4.0, 16.0] {
+            let orange = [exposure, 0.5 * exposure, 0.0];
+            let t = tone_map(orange);
+            assert!((hue(t) - 30.0).abs() < 0.01, "exposure {exposure}: {t:?} has hue {}", hue(t));
+            assert!((t[1] / t[0] - 0.5).abs() < 1e-5 && t[2] == 0.0, "{t:?}");
+            assert!(t[0] <= 1.0);
+        }
+        // Negative control: the old per-channel curve turns the same orange yellow.
+        let aces = |x: f32| ((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)).clamp(0.0, 1.0);
+        let per_channel = [aces(4.0), aces(2.0), aces(0.0)];
+        assert!(hue(per_channel) > 40.0, "{}", hue(per_channel));
+    }
+
+    #[test]
+    fn greys_follow_the_aces_fit_and_the_curve_is_bounded_and_monotonic() {
+        let aces = |x: f32| ((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)).clamp(0.0, 1.0);
+        let mut last = 0.0;
+        for i in 0..2000 {
+            let x = i as f32 * 0.01;
+            let g = tone_map([x; 3]);
+            assert!((g[0] - aces(x)).abs() < 1e-5 && g[0] == g[1] && g[1] == g[2], "{x}: {g:?}");
+            assert!(g[0] >= last - 1e-6 && g[0] <= 1.0 + 1e-6, "{x}: {g:?} after {last}");
+            last = g[0];
+        }
+        assert_eq!(tone_map([0.0; 3]), [0.0; 3]);
+        assert_eq!(tone_map([-1.0, 0.0, 0.0]), [0.0; 3]);
+    }
 
     #[test]
     fn b10g11r11_known_values() {

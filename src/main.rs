@@ -54,8 +54,9 @@ pub struct ReflArgs {
     /// Probe cube face size, when the probe does not give one.
     #[arg(long, default_value_t = 256, value_parser = parse_probe_size)]
     probe_size: u32,
-    /// Mip-chain prefilter: gaussian (AMD CubeMapGen's settings from Arm's talk) or ggx.
-    #[arg(long, value_enum, default_value_t = PrefilterArg::Gaussian)]
+    /// Mip-chain prefilter: ggx (glTF materials are GGX: a roughness-0 mirror stays sharp) or
+    /// gaussian (AMD CubeMapGen's 8° base filter from Arm's talk: the talk's softer look).
+    #[arg(long, value_enum, default_value_t = PrefilterArg::Ggx)]
     prefilter: PrefilterArg,
     /// GGX samples per texel (--prefilter ggx).
     #[arg(long, default_value_t = refllab::passes::bake::DEFAULT_GGX_SAMPLES, value_parser = clap::value_parser!(u32).range(1..=65536))]
@@ -67,6 +68,10 @@ pub struct ReflArgs {
     /// Face naming and orientation of --cubemap DIR.
     #[arg(long, value_enum, default_value_t = LayoutArg::Vulkan)]
     cubemap_layout: LayoutArg,
+    /// Keep the separate tone-map subpass where the one-subpass frame (tone
+    /// map in the mesh shader, no HDR attachment) would apply.
+    #[arg(long)]
+    tonemap_subpass: bool,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
@@ -112,6 +117,7 @@ impl ReflArgs {
             Reflections::Local => ReflectionMode::Local,
         };
         s.probe_size = self.probe_size;
+        s.tonemap_subpass = self.tonemap_subpass;
         s.prefilter = match self.prefilter {
             PrefilterArg::Gaussian => Prefilter::Gaussian,
             PrefilterArg::Ggx => Prefilter::Ggx { samples: self.ggx_samples },
@@ -348,7 +354,7 @@ fn run(cli: Cli) -> Result<u8, Error> {
                 height: size.1,
                 frames,
                 msaa,
-                hdr_readback: hdr_out.is_some() || gpu.validate,
+                hdr_readback: hdr_out.is_some(),
                 exposure,
                 hdr_format,
                 ..RenderSettings::default()
@@ -374,7 +380,14 @@ fn run(cli: Cli) -> Result<u8, Error> {
                 fmt(median(&gpu_ms))
             );
             if gpu.validate {
-                let report = ValidationReport::from_run(&ctx, &result);
+                // The layers judged the frames the user gets (above). Where those
+                // had no HDR (the one-subpass frame), one more frame with the
+                // tone-map subpass and the HDR stored gives the NaN/Inf check.
+                let checked = match result.hdr_rgb {
+                    Some(_) => result,
+                    None => refllab::render::render(&ctx, &loaded, &RenderSettings { hdr_readback: true, frames: 1, ..settings })?,
+                };
+                let report = ValidationReport::from_run(&ctx, &checked);
                 for m in report.errors.iter().chain(&report.disallowed_warnings) {
                     eprintln!("validation: {}: {}", m.id, m.text);
                 }

@@ -25,6 +25,9 @@ pub struct RenderSettings {
     pub cubemap: Option<std::sync::Arc<crate::passes::bake::CubeData>>,
     /// Write each pixel's probe lookup direction instead of its colour (RGBA32F HDR), for tests.
     pub debug_directions: bool,
+    /// Keep the separate tone-map subpass even where the one-subpass frame
+    /// applies (`--tonemap-subpass`; for comparing the two).
+    pub tonemap_subpass: bool,
 }
 
 impl Default for RenderSettings {
@@ -39,8 +42,9 @@ impl Default for RenderSettings {
             hdr_format: None,
             reflections: crate::passes::forward::ReflectionMode::Local,
             probe_size: crate::reflect::probe::DEFAULT_SIZE,
-            prefilter: crate::passes::bake::Prefilter::Gaussian,
+            prefilter: crate::passes::bake::Prefilter::GGX,
             debug_directions: false,
+            tonemap_subpass: false,
             cubemap: None,
         }
     }
@@ -61,6 +65,9 @@ pub struct FrameStats {
     pub gpu_ms: Option<f64>,
     /// GPU time of each pass, in submission order (empty without timestamps).
     pub passes: Vec<(String, f64)>,
+    /// Fragment-shader invocations of the forward pass (pipeline statistics,
+    /// where the device has them): divided by the pixel count, the overdraw.
+    pub fragments: Option<u64>,
 }
 
 #[derive(Clone, Debug)]

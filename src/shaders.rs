@@ -12,3 +12,10 @@ pub struct ShaderSpv {
 }
 
 include!(concat!(env!("OUT_DIR"), "/shaders.rs"));
+
+/// The compiled mesh module for a feature key (`build.rs` builds every key
+/// `passes::keys::all` yields, so None means a key outside the rules).
+pub fn mesh_module(key: &crate::passes::keys::ShaderKey) -> Option<ShaderSpv> {
+    let code = key.code();
+    MESH_KEYS.binary_search_by_key(&code, |(c, _)| *c).ok().map(|i| MESH_KEYS[i].1)
+}

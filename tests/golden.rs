@@ -40,6 +40,11 @@ fn builtin_room_with_ggx_prefilter() {
     golden("room-ggx", None, "256x144", &["--prefilter", "ggx"], 0.02);
 }
 
+#[test]
+fn builtin_room_with_the_talks_gaussian_prefilter() {
+    golden("room-gaussian", None, "256x144", &["--prefilter", "gaussian"], 0.02);
+}
+
 /// Also the README's picture.
 #[test]
 fn builtin_room_640x360() {

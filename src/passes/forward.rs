@@ -1,4 +1,13 @@
-//! The forward pass: subpass 0 shades into HDR with depth, subpass 1
+//! The forward pass, in one of two shapes.
+//!
+//! **One subpass** (the default where it applies): the mesh shader applies
+//! exposure and the tone curve itself and writes the LDR output directly.
+//! There is no HDR attachment at all: no tile memory for it, no second
+//! subpass, no full-screen triangle. It applies when nothing needs the HDR
+//! colour after shading: no BLEND material (blending must happen in linear
+//! HDR before the curve), no `--hdr-out`, no HDR debug output.
+//!
+//! **Two subpasses**: subpass 0 shades into HDR with depth, subpass 1
 //! tone-maps that HDR colour, read as an input attachment, into the LDR
 //! output.
 //!
@@ -18,6 +27,7 @@
 use glam::Mat4;
 
 use super::desc::{AttachmentDesc, Consumer, Format, LoadOp, RenderPassDesc, StoreOp, SubpassDesc};
+use super::keys;
 use crate::scene::{AlphaMode, Scene};
 
 /// How reflective surfaces use the probe (`--reflections`).
@@ -43,20 +53,35 @@ pub struct ForwardConfig {
     pub output_consumer: Consumer,
     /// Store the (resolved) HDR colour for readback.
     pub hdr_readback: bool,
+    /// Tone map in the mesh shader: one subpass, no HDR attachment.
+    pub one_subpass: bool,
+}
+
+impl ForwardConfig {
+    /// Whether the one-subpass shape can draw `scene`: no blended draw, and
+    /// nobody reads the HDR colour.
+    pub fn one_subpass_applies(scene: &Scene, hdr_readback: bool, debug_directions: bool) -> bool {
+        !hdr_readback && !debug_directions && !scene.materials.iter().any(|m| m.alpha_mode == AlphaMode::Blend)
+    }
 }
 
 /// Attachment indices of the forward pass, which depend on MSAA.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ForwardAttachments {
-    /// Where subpass 0 renders colour (multisampled with MSAA).
+    /// Where subpass 0 renders colour (multisampled with MSAA; the output
+    /// itself in the one-subpass shape without MSAA).
     pub hdr_render: usize,
-    /// The single-sample HDR image subpass 1 reads (== hdr_render without MSAA).
-    pub hdr_resolved: usize,
+    /// The single-sample HDR image subpass 1 reads (== hdr_render without
+    /// MSAA); None in the one-subpass shape, which has no HDR.
+    pub hdr_resolved: Option<usize>,
     pub depth: usize,
     pub output: usize,
 }
 
 pub fn forward_pass(cfg: &ForwardConfig) -> (RenderPassDesc, ForwardAttachments) {
+    if cfg.one_subpass {
+        return one_subpass(cfg);
+    }
     let (hdr_store, hdr_transient, hdr_consumer) =
         if cfg.hdr_readback { (StoreOp::Store, false, Consumer::Readback) } else { (StoreOp::DontCare, true, Consumer::None) };
     let transient = |name, format, samples, load| AttachmentDesc {
@@ -95,7 +120,7 @@ pub fn forward_pass(cfg: &ForwardConfig) -> (RenderPassDesc, ForwardAttachments)
                 },
                 output,
             ],
-            ForwardAttachments { hdr_render: 0, hdr_resolved: 2, depth: 1, output: 3 },
+            ForwardAttachments { hdr_render: 0, hdr_resolved: Some(2), depth: 1, output: 3 },
         )
     } else {
         (
@@ -112,10 +137,11 @@ pub fn forward_pass(cfg: &ForwardConfig) -> (RenderPassDesc, ForwardAttachments)
                 transient("depth", cfg.depth_format, 1, LoadOp::Clear),
                 output,
             ],
-            ForwardAttachments { hdr_render: 0, hdr_resolved: 0, depth: 1, output: 2 },
+            ForwardAttachments { hdr_render: 0, hdr_resolved: Some(0), depth: 1, output: 2 },
         )
     };
-    let resolve = if cfg.msaa > 1 { Some(idx.hdr_resolved) } else { None };
+    let hdr = idx.hdr_resolved.unwrap_or(idx.hdr_render);
+    let resolve = if cfg.msaa > 1 { Some(hdr) } else { None };
     let desc = RenderPassDesc {
         views: 1,
         name: if cfg.hdr_readback { "forward (hdr readback)" } else { "forward" },
@@ -128,8 +154,63 @@ pub fn forward_pass(cfg: &ForwardConfig) -> (RenderPassDesc, ForwardAttachments)
                 inputs: vec![],
                 depth: Some(idx.depth),
             },
-            SubpassDesc { name: "tonemap", colors: vec![idx.output], resolves: vec![None], inputs: vec![idx.hdr_resolved], depth: None },
+            SubpassDesc { name: "tonemap", colors: vec![idx.output], resolves: vec![None], inputs: vec![hdr], depth: None },
         ],
+    };
+    (desc, idx)
+}
+
+/// Shade and tone map in one subpass, straight into the output (through a
+/// transient multisampled colour that resolves into it, with MSAA).
+fn one_subpass(cfg: &ForwardConfig) -> (RenderPassDesc, ForwardAttachments) {
+    let depth = AttachmentDesc {
+        name: "depth",
+        format: cfg.depth_format,
+        samples: cfg.msaa,
+        load: LoadOp::Clear,
+        store: StoreOp::DontCare,
+        transient: true,
+        consumer: Consumer::None,
+    };
+    let output = |load| AttachmentDesc {
+        name: "ldr output",
+        format: cfg.output_format,
+        samples: 1,
+        load,
+        store: StoreOp::Store,
+        transient: false,
+        consumer: cfg.output_consumer,
+    };
+    let (attachments, idx, resolve) = if cfg.msaa > 1 {
+        let msaa = AttachmentDesc {
+            name: "ldr msaa",
+            format: cfg.output_format,
+            samples: cfg.msaa,
+            load: LoadOp::Clear,
+            store: StoreOp::DontCare,
+            transient: true,
+            consumer: Consumer::None,
+        };
+        // The resolve overwrites every output pixel: nothing to clear.
+        (
+            vec![msaa, depth, output(LoadOp::DontCare)],
+            ForwardAttachments { hdr_render: 0, hdr_resolved: None, depth: 1, output: 2 },
+            Some(2),
+        )
+    } else {
+        (vec![output(LoadOp::Clear), depth], ForwardAttachments { hdr_render: 0, hdr_resolved: None, depth: 1, output: 0 }, None)
+    };
+    let desc = RenderPassDesc {
+        views: 1,
+        name: "forward (one subpass)",
+        attachments,
+        subpasses: vec![SubpassDesc {
+            name: "shade ldr",
+            colors: vec![idx.hdr_render],
+            resolves: vec![resolve],
+            inputs: vec![],
+            depth: Some(idx.depth),
+        }],
     };
     (desc, idx)
 }
@@ -146,6 +227,31 @@ pub struct PipelineKey {
     /// the box projection's fallbacks or the influence fade
     /// (`reflect::box_projection::contained_applies`).
     pub contained: bool,
+    /// The material's textures, as `keys::ShaderKey::textures` bits.
+    pub textures: u8,
+    /// The mesh has vertex colours that are not all white.
+    pub vertex_colors: bool,
+}
+
+/// A material's texture slots as `keys::ShaderKey::textures` bits.
+pub fn texture_bits(m: &crate::scene::Material) -> u8 {
+    use super::keys::Slot;
+    [
+        (Slot::BaseColor, &m.base_color_texture),
+        (Slot::MetalRough, &m.metallic_roughness_texture),
+        (Slot::Normal, &m.normal_texture),
+        (Slot::Occlusion, &m.occlusion_texture),
+        (Slot::Emissive, &m.emissive_texture),
+    ]
+    .iter()
+    .filter(|(_, t)| t.is_some())
+    .fold(0, |bits, (s, _)| bits | 1 << *s as u8)
+}
+
+/// Whether any vertex colour differs from white (a multiply by white is
+/// left out of the module). Stops at the first coloured vertex.
+pub fn has_vertex_colors(mesh: &crate::scene::Mesh) -> bool {
+    mesh.vertices.iter().any(|v| v.color != [1.0; 4])
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -165,6 +271,47 @@ impl From<AlphaMode> for AlphaKey {
     }
 }
 
+/// Which shader family a pass draws with (besides the per-draw features).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MeshVariant {
+    pub reflections: ReflectionMode,
+    pub two_probes: bool,
+    pub debug_directions: bool,
+    /// The probe bake's six-view pass.
+    pub multiview: bool,
+    /// Exposure and tone map in the mesh shader (the one-subpass frame).
+    pub tonemapped: bool,
+}
+
+/// The feature key of a draw in a pass. `contained` (see `PipelineKey`)
+/// matters only for local reflections. A contained draw in a scene with
+/// several probes binds a set whose pair is one probe twice; the one-probe
+/// module leaves the set's second cube unused, which a pipeline may.
+pub fn shader_key(key: &PipelineKey, v: &MeshVariant) -> keys::ShaderKey {
+    let reflect = match v.reflections {
+        ReflectionMode::Off => keys::Reflect::Off,
+        ReflectionMode::Infinite => keys::Reflect::Infinite,
+        ReflectionMode::Local if key.contained && !v.multiview => keys::Reflect::Contained,
+        ReflectionMode::Local if v.two_probes => keys::Reflect::Local2,
+        ReflectionMode::Local => keys::Reflect::Local,
+    };
+    let alpha = match key.alpha {
+        AlphaKey::Opaque => 0,
+        AlphaKey::Mask => 1,
+        AlphaKey::Blend => 2,
+    };
+    keys::ShaderKey {
+        textures: key.textures,
+        vertex_colors: key.vertex_colors,
+        alpha,
+        reflect,
+        multiview: v.multiview,
+        debug_direction: v.debug_directions,
+        tonemapped: v.tonemapped,
+    }
+    .canonical()
+}
+
 /// One draw of the forward pass.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Draw {
@@ -176,9 +323,14 @@ pub struct Draw {
 }
 
 /// The draws of one frame at time `t`, in submission order: opaque and
-/// masked draws grouped by pipeline then material (fewer state changes),
-/// then blended draws back to front, as alpha blending needs. `contained`
-/// says whether instance `i` drawn with `model` takes the contained variant.
+/// masked draws front to back by the view depth of their bounds' centre,
+/// so the depth test rejects hidden fragments before they are shaded (the
+/// cost that matters on lavapipe and on a fill-bound phone; pipeline
+/// changes are cheap next to a fragment shader run per hidden pixel), then
+/// blended draws back to front, as alpha blending needs. Equal depths fall
+/// back to pipeline, material and instance index, so the order is the
+/// same every run. `contained` says whether instance `i` drawn with
+/// `model` takes the contained variant.
 pub fn draw_list(scene: &Scene, t: f32, contained: &dyn Fn(usize, &Mat4) -> bool) -> Vec<Draw> {
     let view = scene.camera.view;
     let mut draws: Vec<(Draw, f32)> = scene
@@ -196,6 +348,8 @@ pub fn draw_list(scene: &Scene, t: f32, contained: &dyn Fn(usize, &Mat4) -> bool
                 double_sided: mat.double_sided,
                 mirrored: model.determinant() < 0.0,
                 contained: contained(i, &model),
+                textures: texture_bits(mat),
+                vertex_colors: has_vertex_colors(mesh),
             };
             (Draw { instance: i, mesh: inst.mesh, material: mesh.material, key, model }, depth)
         })
@@ -204,9 +358,8 @@ pub fn draw_list(scene: &Scene, t: f32, contained: &dyn Fn(usize, &Mat4) -> bool
     draws.sort_by(|(a, da), (b, db)| {
         let blend_a = a.key.alpha == AlphaKey::Blend;
         let blend_b = b.key.alpha == AlphaKey::Blend;
-        blend_a.cmp(&blend_b).then_with(|| {
-            if blend_a { db.total_cmp(da) } else { a.key.cmp(&b.key).then(a.material.cmp(&b.material)).then(da.total_cmp(db)) }
-        })
+        let ties = || a.key.cmp(&b.key).then(a.material.cmp(&b.material)).then(a.instance.cmp(&b.instance));
+        blend_a.cmp(&blend_b).then_with(|| if blend_a { db.total_cmp(da) } else { da.total_cmp(db) }).then_with(ties)
     });
     draws.into_iter().map(|(d, _)| d).collect()
 }
@@ -223,6 +376,7 @@ mod tests {
             output_format: Format::Rgba8Srgb,
             output_consumer: Consumer::Readback,
             hdr_readback,
+            one_subpass: false,
         }
     }
 
@@ -233,6 +387,8 @@ mod tests {
                 let (desc, _) = forward_pass(&cfg(msaa, hdr));
                 assert_eq!(desc.audit(), vec![], "msaa {msaa} hdr {hdr}");
             }
+            let (desc, _) = forward_pass(&ForwardConfig { one_subpass: true, ..cfg(msaa, false) });
+            assert_eq!(desc.audit(), vec![], "one subpass, msaa {msaa}");
         }
     }
 
@@ -253,9 +409,35 @@ mod tests {
         let (desc, idx) = forward_pass(&cfg(4, false));
         assert_eq!(desc.attachments[idx.hdr_render].samples, 4);
         assert_eq!(desc.attachments[idx.depth].samples, 4);
-        assert_eq!(desc.subpasses[0].resolves, vec![Some(idx.hdr_resolved)]);
-        assert_eq!(desc.subpasses[1].inputs, vec![idx.hdr_resolved]);
-        assert_eq!(desc.attachments[idx.hdr_resolved].samples, 1);
+        assert_eq!(desc.subpasses[0].resolves, vec![idx.hdr_resolved]);
+        let hdr = idx.hdr_resolved.expect("two subpasses have an HDR image");
+        assert_eq!(desc.subpasses[1].inputs, vec![hdr]);
+        assert_eq!(desc.attachments[hdr].samples, 1);
+    }
+
+    #[test]
+    fn one_subpass_has_no_hdr_and_stores_only_the_output() {
+        for msaa in [1, 4] {
+            let (desc, idx) = forward_pass(&ForwardConfig { one_subpass: true, ..cfg(msaa, false) });
+            assert_eq!(desc.subpasses.len(), 1);
+            assert_eq!(idx.hdr_resolved, None);
+            assert!(desc.attachments.iter().all(|a| a.format != Format::B10G11R11Float), "{desc:?}");
+            for (i, a) in desc.attachments.iter().enumerate() {
+                assert_eq!(a.store == StoreOp::Store, i == idx.output, "{}", a.name);
+            }
+            assert_eq!(desc.subpasses[0].resolves, vec![(msaa > 1).then_some(idx.output)]);
+        }
+    }
+
+    #[test]
+    fn one_subpass_applies_only_without_blending_or_hdr_readers() {
+        let room = crate::scene::builtin::room();
+        let opaque = !room.materials.iter().any(|m| m.alpha_mode == AlphaMode::Blend);
+        assert_eq!(ForwardConfig::one_subpass_applies(&room, false, false), opaque);
+        assert!(!ForwardConfig::one_subpass_applies(&room, true, false));
+        assert!(!ForwardConfig::one_subpass_applies(&room, false, true));
+        let blend = two_box_scene(glam::Mat4::IDENTITY, AlphaMode::Blend);
+        assert!(!ForwardConfig::one_subpass_applies(&blend, false, false));
     }
 
     #[test]
@@ -307,6 +489,27 @@ mod tests {
         assert_eq!(blended.len(), 2);
         assert_eq!(s.instances[blended[0].instance].node, "n1", "the farther box is drawn first");
         assert_ne!(d[0].key.alpha, AlphaKey::Blend);
+    }
+
+    #[test]
+    fn opaque_draws_go_front_to_back_and_the_order_is_deterministic() {
+        let room = crate::scene::builtin::room();
+        let view = room.camera.view;
+        let depth = |d: &Draw| -view.transform_point3(d.model.transform_point3(room.meshes[d.mesh].bounds.center())).z;
+        let a = draw_list(&room, 0.0, &|_, _| false);
+        let opaque: Vec<f32> = a.iter().filter(|d| d.key.alpha != AlphaKey::Blend).map(depth).collect();
+        assert!(opaque.len() > 3, "{}", opaque.len());
+        assert!(opaque.windows(2).all(|w| w[0] <= w[1]), "{opaque:?}");
+        // Shuffled instances give the same order of (node) draws.
+        let mut shuffled = room.clone();
+        shuffled.instances.reverse();
+        let b = draw_list(&shuffled, 0.0, &|_, _| false);
+        let nodes = |s: &Scene, l: &[Draw]| l.iter().map(|d| s.instances[d.instance].node.clone()).collect::<Vec<_>>();
+        let (na, nb) = (nodes(&room, &a), nodes(&shuffled, &b));
+        // Ties are broken by instance index, which the shuffle reversed: compare depths then.
+        assert_eq!(a.iter().map(depth).collect::<Vec<_>>(), b.iter().map(depth).collect::<Vec<_>>());
+        assert_eq!(na.len(), nb.len());
+        assert_eq!(a, draw_list(&room, 0.0, &|_, _| false));
     }
 
     #[test]

@@ -4,3 +4,4 @@
 pub mod bake;
 pub mod desc;
 pub mod forward;
+pub mod keys;

@@ -175,6 +175,10 @@ mod tests {
     use crate::passes::forward::{ForwardConfig, forward_pass};
 
     fn forward(msaa: u32, hdr_readback: bool) -> RenderPassDesc {
+        forward_shaped(msaa, hdr_readback, false)
+    }
+
+    fn forward_shaped(msaa: u32, hdr_readback: bool, one_subpass: bool) -> RenderPassDesc {
         forward_pass(&ForwardConfig {
             msaa,
             hdr_format: Format::B10G11R11Float,
@@ -182,8 +186,30 @@ mod tests {
             output_format: Format::Rgba8Srgb,
             output_consumer: Consumer::Readback,
             hdr_readback,
+            one_subpass,
         })
         .0
+    }
+
+    #[test]
+    fn the_one_subpass_frame_has_no_hdr_traffic() {
+        for msaa in [1, 4] {
+            let two = estimate_pass(&forward(msaa, false), 1280, 720);
+            let one = estimate_pass(&forward_shaped(msaa, false, true), 1280, 720);
+            // A tiler stores the output alone either way ...
+            assert_eq!(one.tiler_bytes, two.tiler_bytes);
+            // ... while immediate mode loses the HDR clear, write and input read.
+            let px = 1280 * 720;
+            let expected = if msaa == 1 {
+                // Output clear 4 + write 4, depth clear 4 + test 4 + write 4.
+                20 * px
+            } else {
+                // MSAA colour clear 16 + write 16, resolve reads 16 + writes 4, depth ×4: 48.
+                100 * px
+            };
+            assert_eq!(one.immediate_bytes, expected, "msaa {msaa}");
+            assert!(one.immediate_bytes < two.immediate_bytes);
+        }
     }
 
     #[test]

@@ -142,7 +142,7 @@ pub fn room() -> Scene {
     let m_left = b.material(dielectric("wall_left_blue_panels", [0.32, 0.48, 0.85], Some(panels), 0.6));
     let m_right = b.material(dielectric("wall_right_green_panels", [0.38, 0.72, 0.42], Some(panels), 0.6));
     let m_ceiling = b.material(dielectric("ceiling_tiles", [1.0; 3], Some(ceiling_tex), 0.9));
-    let m_floor = b.material(Material { reflection: Some(0.6), ..dielectric("floor_polished_tiles", [1.0; 3], Some(floor_tex), 0.15) });
+    let m_floor = b.material(Material { reflection: Some(1.0), ..dielectric("floor_polished_tiles", [1.0; 3], Some(floor_tex), 0.04) });
     let m_rail = b.material(dielectric("dado_rail_cream", [0.85, 0.8, 0.65], None, 0.4));
     let m_door = b.material(dielectric("door_stained_wood", [1.0; 3], Some(door_tex), 0.5));
     let m_window = b.material(glowing("window_daylight", Some(window_tex), [2.5; 3]));

@@ -174,24 +174,26 @@ pub fn panels(size: u32) -> Image {
     })
 }
 
-/// Polished marble-like floor tiles, 2 × 2 per repeat in a checker of cream
-/// and slate, with grout lines: high contrast so the floor's reflection of
-/// props can be compared edge by edge.
+/// Polished dark stone tiles, 2 × 2 per repeat, two close shades with faint
+/// veins and thin grout lines: low contrast and dark, so the floor's
+/// reflection (walls, pillars, door) reads clearly and the difference between
+/// infinite and local reflections shows at a glance, while the grout still
+/// gives the eye a plane to judge the reflection's placement by.
 pub fn floor_tiles(size: u32) -> Image {
     build("builtin:floor_tiles", size, |u, v| {
         let (tx, ty) = ((u * 2.0).floor(), (v * 2.0).floor());
         let (lx, ly) = (u * 2.0 - tx, v * 2.0 - ty);
-        if lx.min(1.0 - lx).min(ly).min(1.0 - ly) < 0.012 {
-            return [0.32, 0.31, 0.3];
+        if lx.min(1.0 - lx).min(ly).min(1.0 - ly) < 0.008 {
+            return [0.2, 0.19, 0.18];
         }
         let (ix, iy) = (tx as u32 % 2, ty as u32 % 2);
         let jitter = 0.96 + 0.08 * rand(ix, iy, 31);
         let swirl = fbm(u, v, 4, 4, 3, 33);
         let vein = (1.0 - ((lx + 0.6 * ly) * 9.0 + swirl * 10.0).sin().abs()).powi(12);
         if (ix + iy) % 2 == 0 {
-            scale(mix([0.92, 0.9, 0.86], [0.55, 0.53, 0.52], vein), jitter)
+            scale(mix([0.06, 0.06, 0.065], [0.14, 0.135, 0.13], vein * 0.5), jitter)
         } else {
-            scale(mix([0.15, 0.17, 0.21], [0.55, 0.57, 0.6], vein * 0.7), jitter)
+            scale(mix([0.08, 0.075, 0.07], [0.15, 0.14, 0.13], vein * 0.5), jitter)
         }
     })
 }

@@ -22,7 +22,7 @@ use gpu_allocator::vulkan::Allocator;
 use super::context::Context;
 use super::draw::{self, DrawTarget, FRAME_UBO_SIZE};
 use super::error::{Check, GpuError};
-use super::mesh_pipelines::{self, MeshTarget, MeshVariant};
+use super::mesh_pipelines::{self, MeshTarget};
 use super::pass_util::{begin_pass, framebuffer};
 use super::pipeline::{self, binding};
 use super::renderpass::create_render_pass;
@@ -31,7 +31,7 @@ use super::scene_gpu::GpuScene;
 use super::scratch::Scratch;
 use super::upload::UploadBatch;
 use crate::passes::bake::{FACE_NAMES, Prefilter, bake_pass, face_proj, face_view, mip_count};
-use crate::passes::forward::{PipelineKey, ReflectionMode, draw_list};
+use crate::passes::forward::{MeshVariant, PipelineKey, ReflectionMode, draw_list};
 use crate::reflect::Probe;
 use crate::scene::Scene;
 
@@ -220,7 +220,8 @@ fn record_and_run(
         dr.key.mirrored = !dr.key.mirrored;
     }
     let mut pipelines: HashMap<PipelineKey, vk::Pipeline> = HashMap::new();
-    let variant = MeshVariant { reflections: ReflectionMode::Off, two_probes: false, debug_directions: false, multiview };
+    let variant =
+        MeshVariant { reflections: ReflectionMode::Off, two_probes: false, debug_directions: false, multiview, tonemapped: false };
     let target = MeshTarget { name: "probe bake", layout: mesh_pl, render_pass: bake_rp, samples: 1, variant };
     let made = mesh_pipelines::create(ctx, draws.iter().map(|d| d.key), &target, &mut sc.modules, &mut pipelines);
     sc.pipelines.extend(pipelines.values().copied());

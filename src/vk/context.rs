@@ -72,6 +72,11 @@ pub struct Context {
     pub(crate) memory_limit: Option<u64>,
     /// Bytes currently allocated through `resources` (for `memory_limit`).
     pub(crate) allocated: std::sync::atomic::AtomicU64,
+    /// Every pipeline is made through this cache, loaded from and saved to
+    /// disk (`pipeline_cache`).
+    pub(crate) pipeline_cache: vk::PipelineCache,
+    /// pipelineStatisticsQuery is on (the overdraw count of `profile -v`).
+    pub(crate) pipeline_statistics: bool,
 }
 
 fn load_entry() -> Result<ash::Entry, GpuError> {
@@ -244,10 +249,22 @@ impl Context {
         }
         let result = Self::with_instance(&instance, opts);
         match result {
-            Ok((physical, device, queue_family, info, props, memory_props, timestamps, timestamp_bits, multiview)) => {
+            Ok((physical, device, queue_family, info, props, memory_props, timestamps, timestamp_bits, (multiview, stats))) => {
                 let debug_device = debug_utils.as_ref().map(|_| ash::ext::debug_utils::Device::new(&instance, &device));
                 // SAFETY: queue family and index 0 were requested at device creation.
                 let queue = unsafe { device.get_device_queue(queue_family, 0) };
+                let initial = super::pipeline_cache::load(&props);
+                let ci = vk::PipelineCacheCreateInfo::default().initial_data(&initial);
+                // SAFETY: valid device; the initial data was checked against this
+                // device's header. A driver that still refuses it gets an empty cache.
+                let pipeline_cache = unsafe { device.create_pipeline_cache(&ci, None) }
+                    .or_else(|e| {
+                        log::warn!("pipeline cache data refused by the driver ({e}): starting empty");
+                        // SAFETY: as above, without initial data.
+                        unsafe { device.create_pipeline_cache(&vk::PipelineCacheCreateInfo::default(), None) }
+                    })
+                    .unwrap_or_else(|_| vk::PipelineCache::null());
+                let pipeline_statistics = stats;
                 let ctx = Context {
                     _entry: entry,
                     instance,
@@ -266,6 +283,8 @@ impl Context {
                     log,
                     memory_limit: opts.memory_limit,
                     allocated: std::sync::atomic::AtomicU64::new(0),
+                    pipeline_cache,
+                    pipeline_statistics,
                 };
                 ctx.set_name(ctx.queue, "graphics queue");
                 Ok(ctx)
@@ -297,7 +316,7 @@ impl Context {
             vk::PhysicalDeviceMemoryProperties,
             bool,
             u32,
-            bool,
+            (bool, bool),
         ),
         GpuError,
     > {
@@ -335,7 +354,8 @@ impl Context {
             available.robust_buffer_access,
             available.sampler_anisotropy
         );
-        let features = vk::PhysicalDeviceFeatures::default();
+        // Pipeline statistics count fragment-shader invocations: the overdraw.
+        let features = vk::PhysicalDeviceFeatures::default().pipeline_statistics_query(available.pipeline_statistics_query == vk::TRUE);
         let mut mv_query = vk::PhysicalDeviceMultiviewFeatures::default();
         let mut f2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut mv_query);
         // SAFETY: a 1.1 instance on a 1.1+ device: Features2 is core.
@@ -346,7 +366,8 @@ impl Context {
         // SAFETY: the create info points at locals alive for the call.
         let device = unsafe { instance.create_device(physical, &info_ci, None) }.check("vkCreateDevice", || info.name.clone())?;
         log::info!("device: {} ({}, Vulkan {}, driver {})", info.name, info.kind, info.api_version, info.driver_version);
-        Ok((physical, device, queue_family, info, props, memory_props, timestamps, timestamp_bits, multiview))
+        let stats = available.pipeline_statistics_query == vk::TRUE;
+        Ok((physical, device, queue_family, info, props, memory_props, timestamps, timestamp_bits, (multiview, stats)))
     }
 
     /// The messages the validation layer and driver reported.
@@ -429,6 +450,12 @@ impl Drop for Context {
         // destroy in reverse creation order. Not in the frame loop.
         unsafe {
             let _ = self.device.device_wait_idle();
+            if self.pipeline_cache != vk::PipelineCache::null() {
+                if let Ok(data) = self.device.get_pipeline_cache_data(self.pipeline_cache) {
+                    super::pipeline_cache::save(&self.props, &data);
+                }
+                self.device.destroy_pipeline_cache(self.pipeline_cache, None);
+            }
             self.device.destroy_device(None);
             if let Some((loader, m)) = self.debug_utils.take() {
                 loader.destroy_debug_utils_messenger(m, None);

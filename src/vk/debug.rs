@@ -27,6 +27,11 @@ pub const ALLOWED_WARNINGS: &[(&str, &str)] = &[
         "glTF samplers may wrap U and V differently; we keep the file's choice (W always equals U)",
     ),
     ("CreateDevice-API-version-mismatch", "we ask for Vulkan 1.1 (the Mali-G52/G76 baseline) on devices that offer more"),
+    (
+        "RenderPass-redundant-store",
+        "the one-subpass frame clears its output (draws need not cover every pixel) and stores it, as a presented frame \
+         must; headless, the same image is the next frame's target, which the check reads as a store nobody used",
+    ),
 ];
 
 /// One message the layer or driver sent.

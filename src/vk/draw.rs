@@ -48,6 +48,15 @@ pub fn frame_uniforms(scene: &Scene, view_proj: Mat4, eye: Vec3, origin: Vec3) -
     floats.iter().flat_map(|f| f.to_le_bytes()).collect()
 }
 
+/// Where `Frame.ambient.w` (the exposure a TONEMAP module applies) sits.
+const EXPOSURE_OFFSET: usize = 64 + 16 + 12;
+
+/// Set the exposure in `Frame` bytes made by [`frame_uniforms`] (which
+/// leaves it 0: only the forward pass tone-maps).
+pub fn set_exposure(frame: &mut [u8], exposure: f32) {
+    frame[EXPOSURE_OFFSET..EXPOSURE_OFFSET + 4].copy_from_slice(&exposure.to_le_bytes());
+}
+
 /// Bound state for [`record_draws`].
 pub struct DrawTarget<'a> {
     pub layout: vk::PipelineLayout,

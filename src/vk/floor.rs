@@ -265,6 +265,7 @@ fn run(
         let submitted = ts.elapsed().as_secs_f64() * 1e3;
         let now = Instant::now();
         stats.push(FrameStats {
+            fragments: None,
             cpu_record_ms: recorded,
             cpu_submit_ms: submitted,
             cpu_wait_ms: waited,

@@ -1,7 +1,8 @@
 //! The mesh pipelines a pass needs: one per distinct [`PipelineKey`] among
-//! its draws, each from the shader variant for its alpha mode and the pass's
-//! reflection setup. Shared by the forward pass and the probe bake, so both
-//! choose variants the same way.
+//! its draws, each from the module for the draw's feature key
+//! (`passes::keys`): the material's textures and vertex colours, its alpha
+//! mode, and the pass's reflection and output setup. Shared by the forward
+//! pass and the probe bake, so both choose modules the same way.
 
 use std::collections::HashMap;
 use std::ffi::CStr;
@@ -11,50 +12,8 @@ use ash::vk;
 use super::context::Context;
 use super::error::GpuError;
 use super::pipeline::{self, PipelineDesc};
-use crate::passes::forward::{AlphaKey, PipelineKey, ReflectionMode};
-use crate::shaders::{self, ShaderSpv};
-
-/// Which shader family a pass draws with (besides the alpha mode).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct MeshVariant {
-    pub reflections: ReflectionMode,
-    pub two_probes: bool,
-    pub debug_directions: bool,
-    /// The probe bake's six-view pass.
-    pub multiview: bool,
-}
-
-/// The module for a draw: `contained` (see `PipelineKey`) matters only for
-/// local reflections. A contained draw in a scene with several probes binds a
-/// set whose pair is one probe twice; the one-probe module leaves the set's
-/// second cube unused, which a pipeline may.
-pub fn mesh_variant(alpha: AlphaKey, contained: bool, v: &MeshVariant) -> ShaderSpv {
-    use AlphaKey::*;
-    use ReflectionMode::*;
-    let contained = contained && v.reflections == Local && !v.multiview;
-    match (alpha, v.reflections) {
-        _ if v.debug_directions && contained => shaders::MESH_OPAQUE_CONTAINED_DIRECTIONS,
-        _ if v.debug_directions => shaders::MESH_OPAQUE_LOCAL_DIRECTIONS,
-        (Opaque, Local) if contained => shaders::MESH_OPAQUE_CONTAINED,
-        (Mask, Local) if contained => shaders::MESH_MASK_CONTAINED,
-        (Blend, Local) if contained => shaders::MESH_BLEND_CONTAINED,
-        (Opaque, _) if v.multiview => shaders::MESH_OPAQUE_MULTIVIEW,
-        (Mask, _) if v.multiview => shaders::MESH_MASK_MULTIVIEW,
-        (Blend, _) if v.multiview => shaders::MESH_BLEND_MULTIVIEW,
-        (Opaque, Local) if v.two_probes => shaders::MESH_OPAQUE_LOCAL2,
-        (Mask, Local) if v.two_probes => shaders::MESH_MASK_LOCAL2,
-        (Blend, Local) if v.two_probes => shaders::MESH_BLEND_LOCAL2,
-        (Opaque, Off) => shaders::MESH_OPAQUE,
-        (Mask, Off) => shaders::MESH_MASK,
-        (Blend, Off) => shaders::MESH_BLEND,
-        (Opaque, Infinite) => shaders::MESH_OPAQUE_INFINITE,
-        (Mask, Infinite) => shaders::MESH_MASK_INFINITE,
-        (Blend, Infinite) => shaders::MESH_BLEND_INFINITE,
-        (Opaque, Local) => shaders::MESH_OPAQUE_LOCAL,
-        (Mask, Local) => shaders::MESH_MASK_LOCAL,
-        (Blend, Local) => shaders::MESH_BLEND_LOCAL,
-    }
-}
+use crate::passes::forward::{MeshVariant, PipelineKey, shader_key};
+use crate::shaders;
 
 /// Entry-point names as C strings.
 pub fn entry(name: &str) -> Result<&'static CStr, GpuError> {
@@ -95,7 +54,8 @@ pub fn create(
         if pipelines.contains_key(&key) {
             continue;
         }
-        let spv = mesh_variant(key.alpha, key.contained, &t.variant);
+        let sk = shader_key(&key, &t.variant);
+        let spv = shaders::mesh_module(&sk).ok_or_else(|| GpuError::Unsupported(format!("no mesh module was built for {}", sk.name())))?;
         let module = match by_module.get(spv.name) {
             Some(m) => *m,
             None => {

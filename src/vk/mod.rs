@@ -24,6 +24,7 @@ mod frame;
 mod mesh_pipelines;
 mod pass_util;
 mod pipeline;
+mod pipeline_cache;
 mod prefilter;
 mod probes;
 mod renderpass;

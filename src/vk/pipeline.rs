@@ -148,7 +148,7 @@ pub fn graphics_pipeline(ctx: &Context, d: &PipelineDesc<'_>) -> Result<vk::Pipe
         info = info.depth_stencil_state(&ds);
     }
     // SAFETY: every state struct referenced by `info` is a local alive for the call.
-    let p = unsafe { ctx.device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) }
+    let p = unsafe { ctx.device.create_graphics_pipelines(ctx.pipeline_cache, &[info], None) }
         .map_err(|(_, r)| GpuError::from_vk("vkCreateGraphicsPipelines", d.name, r))?[0];
     ctx.set_name(p, d.name);
     Ok(p)

@@ -23,7 +23,8 @@ impl ForwardRenderer<'_> {
         let aspect = self.settings.width as f32 / self.settings.height as f32;
         let origin = self.origin;
         let cam = &scene.camera;
-        let bytes = draw::frame_uniforms(scene, cam.view_proj_relative(aspect, origin), cam.position_relative(origin), origin);
+        let mut bytes = draw::frame_uniforms(scene, cam.view_proj_relative(aspect, origin), cam.position_relative(origin), origin);
+        draw::set_exposure(&mut bytes, self.settings.exposure);
         let dst = self.frame_ubos[slot].mapped_mut().ok_or_else(|| GpuError::Unsupported("frame uniforms not host-visible".into()))?;
         dst[..bytes.len()].copy_from_slice(&bytes);
         Ok(())
@@ -111,6 +112,10 @@ impl ForwardRenderer<'_> {
                         set_gpu(st, gpu_ms);
                     }
                 }
+                let fragments = self.read_fragments(s)?;
+                if let Some(st) = done.checked_sub(base).and_then(|i| stats.get_mut(i as usize)) {
+                    st.fragments = fragments;
+                }
             }
             let t = f as f32 / 60.0;
             let t_rec = Instant::now();
@@ -136,6 +141,7 @@ impl ForwardRenderer<'_> {
                 frame_ms: (now - last_end).as_secs_f64() * 1e3,
                 gpu_ms: None,
                 passes: Vec::new(),
+                fragments: None,
             });
             last_end = now;
             self.frame += 1;
@@ -151,8 +157,25 @@ impl ForwardRenderer<'_> {
                     set_gpu(st, gpu_ms);
                 }
             }
+            if let Some(done) = s.submitted {
+                let fragments = self.read_fragments(i)?;
+                if let Some(st) = done.checked_sub(base).and_then(|d| stats.get_mut(d as usize)) {
+                    st.fragments = fragments;
+                }
+            }
         }
         Ok((ldr_buf, hdr_buf, stats))
+    }
+
+    /// Fragment-shader invocations of slot `s`'s last frame (None without
+    /// pipeline statistics).
+    fn read_fragments(&self, s: usize) -> Result<Option<u64>, GpuError> {
+        let Some(&q) = self.stats_queries.get(s) else { return Ok(None) };
+        let mut n = [0u64; 1];
+        // SAFETY: the slot's fence has signalled, so the query was written.
+        unsafe { self.ctx.device.get_query_pool_results(q, 0, &mut n, vk::QueryResultFlags::TYPE_64) }
+            .check("vkGetQueryPoolResults", || "fragment statistics".into())?;
+        Ok(Some(n[0]))
     }
 
     /// GPU milliseconds between the forward pass's two boundary timestamps.

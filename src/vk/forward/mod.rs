@@ -15,7 +15,7 @@ use gpu_allocator::MemoryLocation;
 use gpu_allocator::vulkan::Allocator;
 
 use crate::passes::desc::{Consumer, Format, RenderPassDesc};
-use crate::passes::forward::{ForwardAttachments, ForwardConfig, PipelineKey, ReflectionMode, draw_list, forward_pass};
+use crate::passes::forward::{ForwardAttachments, ForwardConfig, MeshVariant, PipelineKey, ReflectionMode, draw_list, forward_pass};
 use crate::render::RenderSettings;
 use crate::scene::Scene;
 use crate::shaders;
@@ -24,13 +24,14 @@ use crate::vk::context::Context;
 use crate::vk::draw::FRAME_UBO_SIZE;
 use crate::vk::error::{Check, GpuError};
 use crate::vk::frame::{self, DeletionQueue, FRAMES_IN_FLIGHT, FrameSlot};
-use crate::vk::mesh_pipelines::{self, MeshTarget, MeshVariant, entry};
-use crate::vk::pipeline::{self, PipelineDesc};
+use crate::vk::mesh_pipelines::{self, MeshTarget};
+use crate::vk::pipeline;
 use crate::vk::probes::ProbeResources;
 use crate::vk::renderpass::create_render_pass;
 use crate::vk::resources::{self, Buffer};
 use crate::vk::scene_gpu::GpuScene;
 use crate::vk::targets::{self, Targets, pick_format};
+use tonemap::write_input_set;
 
 /// What the deletion queue holds until the frames that used it are done.
 enum Garbage {
@@ -40,6 +41,7 @@ enum Garbage {
 
 mod frames;
 mod record;
+mod tonemap;
 
 pub struct ForwardRenderer<'c> {
     ctx: &'c Context,
@@ -63,13 +65,16 @@ pub struct ForwardRenderer<'c> {
     mesh_pl: vk::PipelineLayout,
     tonemap_pl: vk::PipelineLayout,
     pipelines: HashMap<PipelineKey, vk::Pipeline>,
-    tonemap_pipeline: vk::Pipeline,
+    /// The tone-map subpass's pipeline and input set (None in one subpass).
+    tonemap_pipeline: Option<vk::Pipeline>,
     pool: vk::DescriptorPool,
     frame_sets: Vec<vk::DescriptorSet>,
-    tonemap_set: vk::DescriptorSet,
+    tonemap_set: Option<vk::DescriptorSet>,
     frame_ubos: Vec<Buffer>,
     slots: Vec<FrameSlot>,
     queries: Vec<vk::QueryPool>,
+    /// Per slot: fragment-shader invocations (the overdraw), where supported.
+    stats_queries: Vec<vk::QueryPool>,
     garbage: DeletionQueue<Garbage>,
     frame: u64,
     settings: RenderSettings,
@@ -100,6 +105,8 @@ impl<'c> ForwardRenderer<'c> {
             output_format: Format::Rgba8Srgb,
             output_consumer: Consumer::Readback,
             hdr_readback: settings.hdr_readback,
+            one_subpass: !settings.tonemap_subpass
+                && ForwardConfig::one_subpass_applies(scene, settings.hdr_readback, settings.debug_directions),
         };
         // With nothing to draw the HDR frame is the clear colour: no stored
         // variant (it would store an attachment no pipeline touched).
@@ -158,24 +165,24 @@ impl<'c> ForwardRenderer<'c> {
             two_probes: probe.as_ref().is_some_and(|p| p.two_probes),
             debug_directions: settings.debug_directions,
             multiview: false,
+            tonemapped: config.one_subpass,
         };
         let target = MeshTarget { name: "mesh", layout: mesh_pl, render_pass, samples: settings.msaa, variant };
         mesh_pipelines::create(ctx, keys, &target, &mut modules, &mut pipelines)?;
-        let tm = pipeline::shader_module(ctx, &shaders::TONEMAP)?;
-        modules.push(tm);
-        let tonemap_pipeline = pipeline::graphics_pipeline(
-            ctx,
-            &PipelineDesc {
-                name: "tonemap",
-                layout: tonemap_pl,
-                render_pass,
-                subpass: 1,
-                vertex: (tm, entry("vs_fullscreen")?),
-                fragment: (tm, entry("fs_tonemap")?),
-                samples: 1,
-                mesh: None,
-            },
-        )?;
+        let tonemap_pipeline = if config.one_subpass {
+            None
+        } else {
+            let tm = pipeline::shader_module(ctx, &shaders::TONEMAP)?;
+            modules.push(tm);
+            Some(tonemap::pipeline(ctx, tm, tonemap_pl, render_pass)?)
+        };
+        log::info!(
+            "mesh modules: {} for {} pipeline(s) (of {} built); {}",
+            modules.len() - usize::from(tonemap_pipeline.is_some()),
+            pipelines.len(),
+            shaders::MESH_KEYS.len(),
+            if config.one_subpass { "tone map in the mesh shader, one subpass" } else { "tone map subpass" }
+        );
 
         // Descriptors: one frame set per slot, one tonemap set.
         let sizes = [
@@ -196,6 +203,13 @@ impl<'c> ForwardRenderer<'c> {
         // SAFETY: the pool has room for exactly these sets.
         let mut sets = unsafe { ctx.device.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "frame".into())?;
         let tonemap_set = sets.pop().ok_or_else(|| GpuError::Unsupported("descriptor allocation returned too few sets".into()))?;
+        let tonemap_set = match idx.hdr_resolved {
+            Some(hdr) => {
+                write_input_set(ctx, tonemap_set, targets.images[hdr].view);
+                Some(tonemap_set)
+            }
+            None => None,
+        };
         let frame_sets = sets;
         let mut frame_ubos = Vec::new();
         for (i, set) in frame_sets.iter().enumerate() {
@@ -218,19 +232,6 @@ impl<'c> ForwardRenderer<'c> {
             ctx.set_name(*set, &format!("frame {i} set"));
             frame_ubos.push(b);
         }
-        let input = [vk::DescriptorImageInfo {
-            sampler: vk::Sampler::null(),
-            image_view: targets.images[idx.hdr_resolved].view,
-            image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-        }];
-        let w = vk::WriteDescriptorSet::default()
-            .dst_set(tonemap_set)
-            .dst_binding(0)
-            .descriptor_type(vk::DescriptorType::INPUT_ATTACHMENT)
-            .image_info(&input);
-        // SAFETY: as above.
-        unsafe { ctx.device.update_descriptor_sets(&[w], &[]) };
-        ctx.set_name(tonemap_set, "tonemap input set");
 
         let slots = frame::create_slots(ctx)?;
         let mut queries = Vec::new();
@@ -246,6 +247,7 @@ impl<'c> ForwardRenderer<'c> {
         } else {
             log::warn!("the graphics queue has no timestamps: reporting CPU times only");
         }
+        let stats_queries = tonemap::fragment_queries(ctx)?;
         log::info!(
             "forward pass: {}×{} msaa {} hdr {:?} depth {:?}, {} pipeline variant(s)",
             extent.width,
@@ -279,6 +281,7 @@ impl<'c> ForwardRenderer<'c> {
             frame_ubos,
             slots,
             queries,
+            stats_queries,
             garbage: DeletionQueue::default(),
             frame: 0,
             settings: settings.clone(),
@@ -353,38 +356,30 @@ impl<'c> ForwardRenderer<'c> {
         let extent = vk::Extent2D { width, height };
         let target_desc = self.readback_desc.as_ref().unwrap_or(&self.desc);
         let new = targets::create_targets(ctx, alloc, target_desc, self.readback_pass.unwrap_or(self.render_pass), extent)?;
-        let layouts = [self.tonemap_layout];
-        let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&layouts);
-        // SAFETY: the pool keeps a spare set for exactly this.
-        let set = unsafe { ctx.device.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "tonemap (resize)".into())?[0];
-        write_input_set(ctx, set, new.images[self.idx.hdr_resolved].view);
+        let set = match self.idx.hdr_resolved {
+            Some(hdr) => {
+                let layouts = [self.tonemap_layout];
+                let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&layouts);
+                // SAFETY: the pool keeps a spare set for exactly this.
+                let set =
+                    unsafe { ctx.device.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "tonemap (resize)".into())?[0];
+                write_input_set(ctx, set, new.images[hdr].view);
+                Some(set)
+            }
+            None => None,
+        };
         // The last frame recorded used the old objects.
         let last = self.frame.saturating_sub(1);
         if let Some(old) = self.targets.replace(new) {
             self.garbage.defer(last, Garbage::Targets(old));
         }
-        self.garbage.defer(last, Garbage::DescriptorSet(std::mem::replace(&mut self.tonemap_set, set)));
+        if let Some(old) = std::mem::replace(&mut self.tonemap_set, set) {
+            self.garbage.defer(last, Garbage::DescriptorSet(old));
+        }
         self.settings.width = width;
         self.settings.height = height;
         Ok(())
     }
-}
-
-/// Point the tone-map set at the HDR view it reads as an input attachment.
-fn write_input_set(ctx: &Context, set: vk::DescriptorSet, view: vk::ImageView) {
-    let input = [vk::DescriptorImageInfo {
-        sampler: vk::Sampler::null(),
-        image_view: view,
-        image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-    }];
-    let w = vk::WriteDescriptorSet::default()
-        .dst_set(set)
-        .dst_binding(0)
-        .descriptor_type(vk::DescriptorType::INPUT_ATTACHMENT)
-        .image_info(&input);
-    // SAFETY: callers pass a set no pending command buffer uses (a new one).
-    unsafe { ctx.device.update_descriptor_sets(&[w], &[]) };
-    ctx.set_name(set, "tonemap input set");
 }
 
 impl Drop for ForwardRenderer<'_> {
@@ -401,13 +396,15 @@ impl Drop for ForwardRenderer<'_> {
         frame::destroy_slots(ctx, std::mem::take(&mut self.slots));
         // SAFETY: every submission has completed (fences above), so nothing below is in use.
         unsafe {
-            for q in self.queries.drain(..) {
+            for q in self.queries.drain(..).chain(self.stats_queries.drain(..)) {
                 ctx.device.destroy_query_pool(q, None);
             }
             for p in self.pipelines.values() {
                 ctx.device.destroy_pipeline(*p, None);
             }
-            ctx.device.destroy_pipeline(self.tonemap_pipeline, None);
+            if let Some(p) = self.tonemap_pipeline {
+                ctx.device.destroy_pipeline(p, None);
+            }
             ctx.device.destroy_pipeline_layout(self.mesh_pl, None);
             ctx.device.destroy_pipeline_layout(self.tonemap_pl, None);
             ctx.device.destroy_descriptor_pool(self.pool, None);

@@ -1,6 +1,7 @@
 //! Recording one frame of the forward pass: timestamps at the pass
 //! boundary, the render pass (shade, then tone-map via the input
-//! attachment), and on the last frame the readback copies.
+//! attachment, or both in one subpass), and on the last frame the readback
+//! copies.
 
 use ash::vk;
 
@@ -43,6 +44,11 @@ impl ForwardRenderer<'_> {
                 d.cmd_reset_query_pool(cmd, q, 0, 2);
                 d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, q, 0);
             }
+            let stats = self.stats_queries.get(s).copied();
+            if let Some(q) = stats {
+                d.cmd_reset_query_pool(cmd, q, 0, 1);
+                d.cmd_begin_query(cmd, q, 0, vk::QueryControlFlags::empty());
+            }
             ctx.begin_label(cmd, "forward");
             let pass = match (readback, self.readback_pass) {
                 (Some(_), Some(rp)) => rp,
@@ -54,7 +60,7 @@ impl ForwardRenderer<'_> {
                 .render_area(area)
                 .clear_values(&clears);
             d.cmd_begin_render_pass(cmd, &rp, vk::SubpassContents::INLINE);
-            ctx.begin_label(cmd, "shade hdr");
+            ctx.begin_label(cmd, if self.tonemap_pipeline.is_some() { "shade hdr" } else { "shade ldr" });
             d.cmd_set_viewport(cmd, 0, &[viewport]);
             d.cmd_set_scissor(cmd, 0, &[area]);
             let target = DrawTarget {
@@ -66,14 +72,19 @@ impl ForwardRenderer<'_> {
             };
             draw::record_draws(ctx, cmd, scene, draws, &target);
             ctx.end_label(cmd);
-            d.cmd_next_subpass(cmd, vk::SubpassContents::INLINE);
-            ctx.begin_label(cmd, "tonemap");
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.tonemap_pipeline);
-            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, self.tonemap_pl, 0, &[self.tonemap_set], &[]);
-            d.cmd_push_constants(cmd, self.tonemap_pl, vk::ShaderStageFlags::FRAGMENT, 0, &self.settings.exposure.to_le_bytes());
-            d.cmd_draw(cmd, 3, 1, 0, 0);
-            ctx.end_label(cmd);
+            if let (Some(p), Some(set)) = (self.tonemap_pipeline, self.tonemap_set) {
+                d.cmd_next_subpass(cmd, vk::SubpassContents::INLINE);
+                ctx.begin_label(cmd, "tonemap");
+                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p);
+                d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, self.tonemap_pl, 0, &[set], &[]);
+                d.cmd_push_constants(cmd, self.tonemap_pl, vk::ShaderStageFlags::FRAGMENT, 0, &self.settings.exposure.to_le_bytes());
+                d.cmd_draw(cmd, 3, 1, 0, 0);
+                ctx.end_label(cmd);
+            }
             d.cmd_end_render_pass(cmd);
+            if let Some(q) = stats {
+                d.cmd_end_query(cmd, q, 0);
+            }
             ctx.end_label(cmd);
             if let Some(&q) = self.queries.get(s) {
                 d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, q, 1);
@@ -92,8 +103,8 @@ impl ForwardRenderer<'_> {
                     d.cmd_copy_image_to_buffer(cmd, img, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, buf.raw, &[region]);
                 };
                 copy(targets.images[self.idx.output].raw, ldr);
-                if let Some(hdr) = hdr {
-                    copy(targets.images[self.idx.hdr_resolved].raw, hdr);
+                if let (Some(hdr), Some(i)) = (hdr, self.idx.hdr_resolved) {
+                    copy(targets.images[i].raw, hdr);
                 }
                 let mb = vk::MemoryBarrier::default()
                     .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)

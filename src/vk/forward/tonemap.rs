@@ -1,0 +1,72 @@
+//! The tone-map subpass of the two-subpass frame: its pipeline and the
+//! input-attachment set it reads the HDR colour through. The one-subpass
+//! frame makes neither (the mesh shader tone-maps). Also the fragment
+//! counter that tells the two frames' costs apart: the overdraw.
+
+use ash::vk;
+
+use crate::vk::context::Context;
+use crate::vk::error::{Check, GpuError};
+use crate::vk::frame::FRAMES_IN_FLIGHT;
+use crate::vk::mesh_pipelines::entry;
+use crate::vk::pipeline::{self, PipelineDesc};
+
+/// The full-screen tone-map pipeline for subpass 1 of `render_pass`.
+pub(super) fn pipeline(
+    ctx: &Context,
+    module: vk::ShaderModule,
+    layout: vk::PipelineLayout,
+    render_pass: vk::RenderPass,
+) -> Result<vk::Pipeline, GpuError> {
+    pipeline::graphics_pipeline(
+        ctx,
+        &PipelineDesc {
+            name: "tonemap",
+            layout,
+            render_pass,
+            subpass: 1,
+            vertex: (module, entry("vs_fullscreen")?),
+            fragment: (module, entry("fs_tonemap")?),
+            samples: 1,
+            mesh: None,
+        },
+    )
+}
+
+/// Point the tone-map set at the HDR view it reads as an input attachment.
+pub(super) fn write_input_set(ctx: &Context, set: vk::DescriptorSet, view: vk::ImageView) {
+    let input = [vk::DescriptorImageInfo {
+        sampler: vk::Sampler::null(),
+        image_view: view,
+        image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+    }];
+    let w = vk::WriteDescriptorSet::default()
+        .dst_set(set)
+        .dst_binding(0)
+        .descriptor_type(vk::DescriptorType::INPUT_ATTACHMENT)
+        .image_info(&input);
+    // SAFETY: callers pass a set no pending command buffer uses (a new one).
+    unsafe { ctx.device.update_descriptor_sets(&[w], &[]) };
+    ctx.set_name(set, "tonemap input set");
+}
+
+/// One pipeline-statistics query per frame slot counting fragment-shader
+/// invocations, or none where the device lacks pipelineStatisticsQuery.
+pub(super) fn fragment_queries(ctx: &Context) -> Result<Vec<vk::QueryPool>, GpuError> {
+    if !ctx.pipeline_statistics {
+        log::info!("no pipeline statistics on this device: no overdraw count");
+        return Ok(Vec::new());
+    }
+    let mut v = Vec::new();
+    for i in 0..FRAMES_IN_FLIGHT {
+        let qi = vk::QueryPoolCreateInfo::default()
+            .query_type(vk::QueryType::PIPELINE_STATISTICS)
+            .query_count(1)
+            .pipeline_statistics(vk::QueryPipelineStatisticFlags::FRAGMENT_SHADER_INVOCATIONS);
+        // SAFETY: valid device with pipelineStatisticsQuery enabled.
+        let q = unsafe { ctx.device.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || format!("frame {i} statistics"))?;
+        ctx.set_name(q, &format!("frame {i} fragment statistics"));
+        v.push(q);
+    }
+    Ok(v)
+}

@@ -1,0 +1,87 @@
+//! The two shapes of the forward frame on lavapipe: one subpass (tone map in
+//! the mesh shader, no HDR attachment) and two (shade HDR, tone-map
+//! subpass). They must agree, both must pass the tile audit, and the GPU's
+//! tone curve must be the CPU twin's (`refllab::hdr::tone_map`).
+
+use refllab::passes::desc::Format;
+use refllab::passes::forward::ReflectionMode;
+use refllab::render::RenderSettings;
+use refllab::vk::{Context, ContextOptions, ForwardRenderer};
+
+fn ctx() -> Context {
+    Context::new(&ContextOptions::default()).expect("lavapipe: apt-get install mesa-vulkan-drivers")
+}
+
+fn rgb8(out: &refllab::render::RenderOutput) -> Vec<u8> {
+    out.ldr_rgba8.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect()
+}
+
+fn flip(w: u32, h: u32, a: &[u8], b: &[u8]) -> f32 {
+    let err = nv_flip::flip(
+        nv_flip::FlipImageRgb8::with_data(w, h, a),
+        nv_flip::FlipImageRgb8::with_data(w, h, b),
+        nv_flip::DEFAULT_PIXELS_PER_DEGREE,
+    );
+    nv_flip::FlipPool::from_image(&err).mean()
+}
+
+#[test]
+fn one_and_two_subpasses_give_the_same_picture_and_pass_the_audit() {
+    let ctx = ctx();
+    let scene = refllab::load_scene(None).expect("room");
+    let (w, h) = (160, 90);
+    for (reflections, msaa) in [(ReflectionMode::Local, 1), (ReflectionMode::Off, 1), (ReflectionMode::Local, 4)] {
+        let base = RenderSettings { width: w, height: h, probe_size: 64, reflections, msaa, ..RenderSettings::default() };
+        let mut one = ForwardRenderer::new(&ctx, &scene, &base).expect("one subpass");
+        // RGBA16F HDR, so the comparison is of the paths, not of B10G11R11's 6-bit mantissas.
+        let two_settings = RenderSettings { tonemap_subpass: true, hdr_format: Some(Format::Rgba16Float), ..base.clone() };
+        let mut two = ForwardRenderer::new(&ctx, &scene, &two_settings).expect("two");
+        assert!(one.config().one_subpass && !two.config().one_subpass);
+        assert_eq!((one.desc.subpasses.len(), two.desc.subpasses.len()), (1, 2));
+        for r in [&one, &two] {
+            assert!(r.desc.audit().is_empty(), "{}: {:?}", r.desc.name, r.desc.audit());
+        }
+        let (a, b) = (one.render(&scene).expect("render"), two.render(&scene).expect("render"));
+        let e = flip(w, h, &rgb8(&a), &rgb8(&b));
+        let out = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/test-out");
+        let _ = std::fs::create_dir_all(&out);
+        for (name, o) in [("one", &a), ("two", &b)] {
+            let _ = image::RgbImage::from_raw(w, h, rgb8(o)).map(|i| i.save(out.join(format!("paths-{reflections:?}-{msaa}-{name}.png"))));
+        }
+        // The two differ only by rounding (RGBA16F before the curve, in one; none in the other).
+        // With MSAA the one-subpass frame tone-maps each sample before the resolve
+        // (the better edge), the other after it: edges differ a little more.
+        let noise = if msaa > 1 { 0.02 } else { 0.01 };
+        assert!(e < noise, "{reflections:?} msaa {msaa}: FLIP {e}");
+        // Negative control: the same picture a stop brighter is far outside that noise.
+        let mut bright = ForwardRenderer::new(&ctx, &scene, &RenderSettings { exposure: 2.0, ..base }).expect("bright");
+        let c = bright.render(&scene).expect("render");
+        let e2 = flip(w, h, &rgb8(&a), &rgb8(&c));
+        assert!(e2 > 5.0 * e.max(0.002), "{reflections:?}: exposure ×2 only moved FLIP to {e2}");
+    }
+}
+
+#[test]
+fn the_gpu_tone_curve_is_the_cpu_twin() {
+    let ctx = ctx();
+    let scene = refllab::load_scene(None).expect("room");
+    let settings = RenderSettings { width: 64, height: 36, hdr_readback: true, exposure: 1.5, probe_size: 64, ..RenderSettings::default() };
+    let mut r = ForwardRenderer::new(&ctx, &scene, &settings).expect("renderer");
+    assert!(!r.config().one_subpass, "HDR readback needs the HDR attachment");
+    let out = r.render(&scene).expect("render");
+    let hdr = out.hdr_rgb.as_ref().expect("hdr");
+    let mut worst = 0;
+    let mut saturated = 0;
+    for (i, c) in hdr.iter().enumerate() {
+        let t = refllab::hdr::tone_map(c.map(|v| v * 1.5));
+        for (ch, v) in t.iter().enumerate() {
+            let want = refllab::hdr::linear_to_srgb8(*v) as i32;
+            worst = worst.max((want - out.ldr_rgba8[i * 4 + ch] as i32).abs());
+        }
+        let max = c[0].max(c[1]).max(c[2]);
+        saturated += usize::from(max > 0.05 && c[0].min(c[1]).min(c[2]) < 0.5 * max);
+    }
+    // One code of rounding in the sRGB encode.
+    assert!(worst <= 1, "LDR differs from the CPU twin by {worst} codes");
+    assert!(saturated > 10, "the room must have saturated pixels for this to test hue: {saturated}");
+}

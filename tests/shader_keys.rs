@@ -1,0 +1,167 @@
+//! Per-draw shader keys against the materials they are chosen for: for every
+//! draw of the test scenes and the Khronos models, in every pass setup, the
+//! key names exactly the material's textures, and the compiled SPIR-V binds
+//! a texture in the material set only where the material has one. The
+//! bindings are read from the SPIR-V itself (its decorations), not from the
+//! key, so a key that lied about its module would fail here.
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use refllab::passes::forward::{MeshVariant, ReflectionMode, draw_list, has_vertex_colors, shader_key};
+use refllab::passes::keys::{self, Reflect, ShaderKey, Slot};
+use refllab::shaders::mesh_module;
+
+const OP_DECORATE: u32 = 71;
+const DEC_BINDING: u32 = 33;
+const DEC_DESCRIPTOR_SET: u32 = 34;
+
+/// (set, binding) of every decorated resource variable in a module.
+fn bindings(spirv: &[u8]) -> BTreeSet<(u32, u32)> {
+    let w: Vec<u32> = spirv.chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+    let (mut sets, mut binds) = (Vec::new(), Vec::new());
+    let mut at = 5;
+    while at < w.len() {
+        let (n, op) = ((w[at] >> 16) as usize, w[at] & 0xffff);
+        assert!(n > 0, "malformed SPIR-V");
+        if op == OP_DECORATE && n == 4 {
+            match w[at + 2] {
+                DEC_DESCRIPTOR_SET => sets.push((w[at + 1], w[at + 3])),
+                DEC_BINDING => binds.push((w[at + 1], w[at + 3])),
+                _ => {}
+            }
+        }
+        at += n;
+    }
+    sets.iter().filter_map(|&(id, set)| binds.iter().find(|b| b.0 == id).map(|b| (set, b.1))).collect()
+}
+
+fn pass_setups() -> Vec<MeshVariant> {
+    let mut v = vec![MeshVariant {
+        reflections: ReflectionMode::Local,
+        two_probes: false,
+        debug_directions: true,
+        multiview: false,
+        tonemapped: false,
+    }];
+    for reflections in [ReflectionMode::Off, ReflectionMode::Infinite, ReflectionMode::Local] {
+        for two_probes in [false, true] {
+            for tonemapped in [false, true] {
+                v.push(MeshVariant { reflections, two_probes, debug_directions: false, multiview: false, tonemapped });
+            }
+            // The bake reflects only locally (keys::ShaderKey::allowed).
+            if reflections != ReflectionMode::Infinite {
+                v.push(MeshVariant { reflections, two_probes, debug_directions: false, multiview: true, tonemapped: false });
+            }
+        }
+    }
+    v
+}
+
+fn scenes() -> Vec<(String, refllab::scene::Scene)> {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut out = vec![("built-in room".to_string(), refllab::load_scene(None).expect("room"))];
+    for dir in ["tests/data/khronos", "tests/data"] {
+        let mut files: Vec<_> = std::fs::read_dir(repo.join(dir))
+            .expect("test data")
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "gltf"))
+            .collect();
+        files.sort();
+        for f in files {
+            let s = refllab::load_scene(Some(&f)).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+            out.push((f.display().to_string(), s));
+        }
+    }
+    out
+}
+
+#[test]
+fn every_draw_gets_the_module_its_material_needs() {
+    let mut checked = 0;
+    let mut seen_slots = BTreeSet::new();
+    let mut seen_colours = false;
+    for (name, scene) in scenes() {
+        for d in draw_list(&scene, 0.0, &|_, _| false) {
+            let m = &scene.materials[d.material];
+            let has = [
+                (Slot::BaseColor, m.base_color_texture.is_some()),
+                (Slot::MetalRough, m.metallic_roughness_texture.is_some()),
+                (Slot::Normal, m.normal_texture.is_some()),
+                (Slot::Occlusion, m.occlusion_texture.is_some()),
+                (Slot::Emissive, m.emissive_texture.is_some()),
+            ];
+            let coloured = has_vertex_colors(&scene.meshes[d.mesh]);
+            seen_colours |= coloured;
+            assert_eq!(d.key.vertex_colors, coloured, "{name}: {}", m.name);
+            for contained in [false, true] {
+                let key = refllab::passes::forward::PipelineKey { contained, ..d.key };
+                for setup in pass_setups() {
+                    let sk = shader_key(&key, &setup);
+                    let spv = mesh_module(&sk).unwrap_or_else(|| panic!("{name}: no module {}", sk.name()));
+                    assert_eq!(spv.name, sk.name());
+                    let b = bindings(spv.spirv);
+                    for (slot, present) in has {
+                        seen_slots.extend(present.then_some(slot as u8));
+                        // A direction debug module shades only the normal.
+                        let present = present && (!setup.debug_directions || slot == Slot::Normal);
+                        assert_eq!(sk.has(slot), present, "{name}: {} key {}", m.name, sk.name());
+                        assert_eq!(b.contains(&(1, slot.binding())), present, "{name}: {} in {}: {b:?}", m.name, spv.name);
+                        assert_eq!(b.contains(&(1, slot.binding() + 1)), present, "{name}: sampler in {}", spv.name);
+                    }
+                    // Probe bindings exactly when the pass reflects.
+                    assert_eq!(b.contains(&(2, 1)), setup.reflections != ReflectionMode::Off, "{}", spv.name);
+                    checked += 1;
+                }
+            }
+        }
+    }
+    // The scenes must exercise textured and untextured materials and colours,
+    // or the assertions above prove little.
+    assert!(seen_slots.len() >= 3, "texture slots seen: {seen_slots:?}");
+    assert!(seen_colours, "no scene with vertex colours");
+    assert!(checked > 500, "{checked}");
+}
+
+#[test]
+fn the_binding_scan_sees_every_texture_of_a_fully_textured_module() {
+    // Positive control for `bindings`: all five slots present and found.
+    let k = ShaderKey {
+        textures: 31,
+        vertex_colors: true,
+        alpha: 0,
+        reflect: Reflect::Local,
+        multiview: false,
+        debug_direction: false,
+        tonemapped: false,
+    };
+    let b = bindings(mesh_module(&k).expect("module").spirv);
+    for s in Slot::ALL {
+        assert!(b.contains(&(1, s.binding())), "{s:?}: {b:?}");
+    }
+    let bare = bindings(mesh_module(&ShaderKey { textures: 0, ..k }).expect("module").spirv);
+    assert_eq!(bare.iter().filter(|(set, _)| *set == 1).count(), 1, "only the material uniform: {bare:?}");
+}
+
+#[test]
+fn every_canonical_allowed_key_was_compiled_and_the_count_is_bounded() {
+    let all = keys::all();
+    assert_eq!(all.len(), refllab::shaders::MESH_KEYS.len());
+    for (k, (code, spv)) in all.iter().zip(refllab::shaders::MESH_KEYS) {
+        assert_eq!((k.code(), k.name().as_str()), (*code, spv.name));
+        assert_eq!(k.canonical(), *k);
+    }
+    // A debug-direction key canonicalises away what it cannot show.
+    let dbg = ShaderKey {
+        textures: 31,
+        vertex_colors: true,
+        alpha: 1,
+        reflect: Reflect::Local,
+        multiview: false,
+        debug_direction: true,
+        tonemapped: true,
+    };
+    assert_eq!(dbg.canonical().textures, 1 << Slot::Normal as u8);
+    assert!(all.contains(&dbg.canonical()));
+    assert!(all.len() < 2500, "{} modules", all.len());
+}

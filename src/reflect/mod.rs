@@ -12,6 +12,7 @@
 
 pub mod box_projection;
 pub mod probe;
+pub mod visibility;
 
 #[cfg(test)]
 mod box_projection_tests;

@@ -103,16 +103,24 @@ impl ProbeResources {
         let used = if mode == ReflectionMode::Local { probes.len() } else { 1 };
         let mut baked = Vec::with_capacity(used);
         for (i, probe) in probes.iter().take(used).enumerate() {
+            // A probe that can see no geometry gets the smallest cube: the bake draws
+            // nothing into it, so its coverage is 0 and its draws shade with the sky.
+            let blind = !crate::reflect::visibility::probe_sees_geometry(scene, probe.capture);
+            let size = if blind {
+                log::info!(
+                    "probe {i} ({}) sees no geometry from its capture point (every static triangle faces away): \
+                     a {}² sky-only cube instead of a {}² bake, its draws use the sky term",
+                    probe.node.as_deref().unwrap_or("default"),
+                    crate::reflect::probe::MIN_SIZE,
+                    probe.size_or(settings.probe_size)
+                );
+                crate::reflect::probe::MIN_SIZE
+            } else {
+                probe.size_or(settings.probe_size)
+            };
             let b = match (&settings.cubemap, i) {
                 (Some(data), 0) => super::cube_io::upload_cube(ctx, alloc, data, probe),
-                _ => bake::bake_probe(
-                    ctx,
-                    alloc,
-                    gpu,
-                    scene,
-                    probe,
-                    &BakeSettings { size: probe.size_or(settings.probe_size), prefilter: settings.prefilter },
-                ),
+                _ => bake::bake_probe(ctx, alloc, gpu, scene, probe, &BakeSettings { size, prefilter: settings.prefilter }),
             };
             match b {
                 Ok(b) => baked.push(b),

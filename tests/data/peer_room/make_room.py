@@ -123,18 +123,15 @@ def godot():
         return n
 
     def plane(name, c, nrm, u, v, col, metallic, roughness):
+        # A thin axis-aligned box behind the plane: no facing to get wrong.
         nonlocal n
         m = material(col, metallic, roughness)
         n += 1
-        size_u = 2 * max(abs(x) for x in u)
-        size_v = 2 * max(abs(x) for x in v)
-        sub.append(f'[sub_resource type="QuadMesh" id={n}]\nsize = Vector2( {size_u}, {size_v} )\n')
-        # QuadMesh faces +Z: X along u, Z along the normal, Y = Z x X (right-handed).
-        bx = [x / (size_u / 2) for x in u]
-        by = [nrm[1] * bx[2] - nrm[2] * bx[1], nrm[2] * bx[0] - nrm[0] * bx[2], nrm[0] * bx[1] - nrm[1] * bx[0]]
-        basis = [bx, by, list(nrm)]
-        cols = ", ".join(f"{basis[0][i]}, {basis[1][i]}, {basis[2][i]}" for i in range(3))
-        body.append(f'[node name="{name}" type="MeshInstance" parent="."]\ntransform = Transform( {cols}, {c[0]}, {c[1]}, {c[2]} )\nmesh = SubResource( {n} )\nmaterial/0 = SubResource( {m} )\n')
+        t = 0.02
+        size = [2 * abs(u[i]) + 2 * abs(v[i]) + (t if nrm[i] else 0) for i in range(3)]
+        centre = [c[i] - nrm[i] * t / 2 for i in range(3)]
+        sub.append(f'[sub_resource type="CubeMesh" id={n}]\nsize = Vector3( {size[0]}, {size[1]}, {size[2]} )\n')
+        body.append(f'[node name="{name}" type="MeshInstance" parent="."]\ntransform = Transform( 1, 0, 0, 0, 1, 0, 0, 0, 1, {centre[0]}, {centre[1]}, {centre[2]} )\nmesh = SubResource( {n} )\nmaterial/0 = SubResource( {m} )\n')
 
     for name, (c, nrm, u, v, col) in WALLS.items():
         plane(name, c, nrm, u, v, col, 0.0, 0.9)

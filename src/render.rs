@@ -35,6 +35,9 @@ pub struct RenderSettings {
     /// With `debug_directions` in a scene of several probes: write the
     /// draw's second probe's direction and weight instead of the first's.
     pub debug_second_probe: bool,
+    /// Keep the separate tone-map subpass even where the one-subpass frame
+    /// applies (`--tonemap-subpass`; for comparing the two).
+    pub tonemap_subpass: bool,
 }
 
 impl Default for RenderSettings {
@@ -49,10 +52,11 @@ impl Default for RenderSettings {
             hdr_format: None,
             reflections: crate::passes::forward::ReflectionMode::Local,
             probe_size: crate::reflect::probe::DEFAULT_SIZE,
-            prefilter: crate::passes::bake::Prefilter::Gaussian,
+            prefilter: crate::passes::bake::Prefilter::GGX,
             bake_bounces: DEFAULT_BAKE_BOUNCES,
             debug_directions: false,
             debug_second_probe: false,
+            tonemap_subpass: false,
             cubemap: None,
         }
     }
@@ -76,6 +80,9 @@ pub struct FrameStats {
     /// Draws recorded with the contained (single-box, no fallback) variant
     /// this frame: what was bound, for tests of per-frame variant choice.
     pub contained_draws: usize,
+    /// Fragment-shader invocations of the forward pass (pipeline statistics,
+    /// where the device has them): divided by the pixel count, the overdraw.
+    pub fragments: Option<u64>,
 }
 
 #[derive(Clone, Debug)]

@@ -1,7 +1,7 @@
 //! The two-probe shader variant on the GPU against the CPU twins: each
 //! probe's box-projected lookup direction and its blend weight, pixel by
 //! pixel, with the debug output that writes one probe's direction scaled to
-//! length 1 + its weight (`mesh_opaque_local2_directions`, `_b` for the second).
+//! length 1 + its weight (`mesh_opaque_local2_dir`, `_dir_b` for the second).
 
 use glam::{DVec3, Mat4, Vec2, Vec3, Vec4Swizzles};
 use refllab::passes::forward::ReflectionMode;
@@ -117,7 +117,7 @@ fn fit(scene: &Scene, lookups: &[Lookup], pair: (usize, usize), slot: usize, twi
 fn check(name: &str, scene: &Scene, want_pair: (usize, usize)) {
     let pair = probe_pairs(scene, &scene.probes)[0];
     assert_eq!(pair, want_pair, "{name}: the floor's probe pair, most specific first");
-    for (slot, module) in [(0, "mesh_opaque_local2_directions"), (1, "mesh_opaque_local2_directions_b")] {
+    for (slot, module) in [(0, "mesh_opaque_local2_dir"), (1, "mesh_opaque_local2_dir_b")] {
         let (lookups, modules) = gpu_lookups(scene, slot == 1);
         assert_eq!(modules, vec![module], "{name}: which variant ran");
         let own = [pair.0, pair.1][slot];

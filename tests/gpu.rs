@@ -59,8 +59,13 @@ fn resize_retires_old_targets_through_the_deletion_queue() {
     let b = r.render(&scene).expect("render after resize");
     assert_eq!((b.width, b.height, b.ldr_rgba8.len()), (64, 40, 64 * 40 * 4));
     assert_eq!(r.pending_deletions(), 0, "freed once the frames that used them completed");
-    let lit = b.ldr_rgba8.chunks_exact(4).filter(|p| p[0] as u32 + p[1] as u32 + p[2] as u32 > 60).count();
-    assert!(lit > 64 * 40 / 2, "most of the room should be lit, got {lit} pixels");
+    let lit = |ldr: &[u8]| ldr.chunks_exact(4).filter(|p| p[0] as u32 + p[1] as u32 + p[2] as u32 > 60).count();
+    assert!(lit(&b.ldr_rgba8) > 64 * 40 / 2, "most of the room should be lit, got {} pixels", lit(&b.ldr_rgba8));
+    // The control: a frame with exposure 0 (nothing drawn into the output)
+    // fails the same count.
+    let mut dark = ForwardRenderer::new(&ctx, &scene, &RenderSettings { exposure: 0.0, ..settings(64, 40, 1) }).expect("renderer");
+    let d = dark.render(&scene).expect("render");
+    assert!(lit(&d.ldr_rgba8) <= 64 * 40 / 2, "a black frame must fail: {} pixels lit", lit(&d.ldr_rgba8));
 }
 
 #[test]

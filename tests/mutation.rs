@@ -43,7 +43,7 @@ const MUTATIONS: &[Mutation] = &[
     Mutation {
         name: "second probe's weight set to 0 (PROBES == 2 blend)",
         edits: &[("shaders/mesh.wgsl", "w.x * radiance + w.y * env_b + w.z", "w.x * radiance + 0.0 * env_b + w.z")],
-        tests: &["probe", "golden"],
+        tests: &["probe", "probe_blend"],
     },
     Mutation {
         name: "animation time frozen",
@@ -62,7 +62,7 @@ const MUTATIONS: &[Mutation] = &[
     Mutation {
         name: "probe influence fade removed (1 everywhere)",
         edits: &[("shaders/common/box_projection.wgsl", "    return clamp(1.0 - out_dist / blend, 0.0, 1.0);", "    return 1.0;")],
-        tests: &["golden", "probe"],
+        tests: &["probe_blend"],
     },
     Mutation {
         name: "prefilter's roughness-to-LOD ignored (always mip 0)",

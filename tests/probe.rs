@@ -1,17 +1,16 @@
 //! Probe bake and box projection on lavapipe: face conventions, seams,
 //! and the shader's lookup directions against the CPU twin.
 
-use glam::{DVec3, Mat4, Vec2, Vec3, Vec4Swizzles};
+use glam::{DVec3, Mat4, Vec3};
 use refllab::passes::bake::{Prefilter, seam_ratio};
 use refllab::passes::forward::ReflectionMode;
 use refllab::reflect::{Probe, box_project};
 use refllab::render::RenderSettings;
-use refllab::scene::{Aabb, Camera, Instance, Material, Projection, Scene, shapes};
-use refllab::vk::{Context, ContextOptions, ForwardRenderer};
+use refllab::scene::{Aabb, Instance, Scene};
+use refllab::vk::ForwardRenderer;
 
-fn ctx() -> Context {
-    Context::new(&ContextOptions::default()).expect("lavapipe: apt-get install mesa-vulkan-drivers")
-}
+mod common;
+use common::floor::{ctx, floor_scene, pixel_ray};
 
 fn settings(prefilter: Prefilter) -> RenderSettings {
     RenderSettings { width: 16, height: 16, probe_size: 64, prefilter, ..RenderSettings::default() }
@@ -25,50 +24,56 @@ fn faces_follow_vulkan_conventions_and_have_no_seams() {
         let mut r = ForwardRenderer::new(&ctx, &scene, &settings(prefilter)).expect("renderer");
         let cube = r.read_probe().expect("read").expect("a probe");
         assert_eq!((cube.size, cube.mips), (64, 7));
-        // The room is closed: the raw-ish top mip saw geometry everywhere.
-        assert!(cube.face(0, 0).iter().chain(cube.face(0, 3)).all(|p| p[3] > 0.99), "{prefilter:?}: sky seen in a closed room");
-        // Face centres look at the walls, whose colours differ (see scene::builtin).
-        let centre = |f: usize| {
-            let n = cube.size_at(0) as usize;
-            cube.face(0, f)[n / 2 * n + n / 2]
-        };
-        let (px, nx, nz) = (centre(0), centre(1), centre(5));
-        assert!(px[1] > px[0] && px[1] > px[2], "+X should see the green wall: {px:?}");
-        assert!(nx[2] > nx[0], "-X should see the blue wall: {nx:?}");
-        assert!(nz[0] > nz[1] && nz[0] > nz[2], "-Z should see the red brick wall: {nz:?}");
-        // Up is up: the +X face's top row is nearer the lit ceiling than its bottom row (the floor).
-        let n = cube.size_at(0) as usize;
-        let lum = |p: [f32; 4]| p[0] + p[1] + p[2];
-        let top: f32 = cube.face(0, 0)[..n].iter().map(|&p| lum(p)).sum();
-        let bottom: f32 = cube.face(0, 0)[n * (n - 1)..].iter().map(|&p| lum(p)).sum();
-        assert!(top > bottom, "{prefilter:?}: +X top {top} vs bottom {bottom}");
+        face_conventions(&cube).unwrap_or_else(|e| panic!("{prefilter:?}: {e}"));
         for mip in 0..cube.mips {
             if let Some(ratio) = seam_ratio(&cube, mip) {
                 eprintln!("{prefilter:?} mip {mip}: seam ratio {ratio:.2}");
                 assert!(ratio < 2.5, "{prefilter:?} mip {mip}: edges step {ratio:.2}× more than the inside of faces");
             }
         }
+        // The controls: ±X swapped (a face-order bug) or every face upside
+        // down (an orientation bug) fails the same checks.
+        let mut swapped = cube.clone();
+        let mut flipped = cube.clone();
+        for m in 0..cube.mips as usize {
+            swapped.faces.swap(m * 6, m * 6 + 1);
+            let n = cube.size_at(m as u32) as usize;
+            for f in 0..6 {
+                let face = &mut flipped.faces[m * 6 + f];
+                *face = (0..n * n).map(|i| face[(n - 1 - i / n) * n + i % n]).collect();
+            }
+        }
+        assert!(face_conventions(&swapped).is_err(), "{prefilter:?}: ±X swapped must fail");
+        assert!(face_conventions(&flipped).is_err(), "{prefilter:?}: faces upside down must fail");
     }
 }
 
-/// A floor quad under a camera, with one probe: every covered pixel's
-/// lookup direction is known on the CPU from the ray through its centre.
-fn floor_scene(offset: Vec3, bounds: Aabb, capture: Vec3) -> Scene {
-    let mut s = refllab::load_scene(None).expect("room");
-    s.materials = vec![Material { metallic_factor: 1.0, roughness_factor: 0.0, ..Material::default() }];
-    s.textures.clear();
-    s.images.clear();
-    let floor = shapes::quad("floor", offset, Vec3::X * 4.0, Vec3::NEG_Z * 4.0, Vec2::ONE, 0);
-    s.meshes = vec![floor];
-    s.instances = vec![Instance { mesh: 0, world: Mat4::IDENTITY, mirrored: false, motion: None, node: "floor".into() }];
-    let eye = offset + Vec3::new(0.3, 1.5, 3.0);
-    s.camera = Camera {
-        name: "test".into(),
-        view: Mat4::look_at_rh(eye, offset + Vec3::new(0.0, 0.0, -1.0), Vec3::Y),
-        projection: Projection::Perspective { yfov: 1.0, aspect: None, znear: 0.05, zfar: None },
-    };
-    s.probes = vec![Probe::new(Some("/nodes/test".into()), capture, bounds, Some(16))];
-    s
+/// The bake of the closed room saw geometry everywhere, its face centres
+/// look at the walls whose colours differ (see scene::builtin), and up is up.
+fn face_conventions(cube: &refllab::passes::bake::CubeData) -> Result<(), String> {
+    if !cube.face(0, 0).iter().chain(cube.face(0, 3)).all(|p| p[3] > 0.99) {
+        return Err("sky seen in a closed room".into());
+    }
+    let n = cube.size_at(0) as usize;
+    let centre = |f: usize| cube.face(0, f)[n / 2 * n + n / 2];
+    let (px, nx, nz) = (centre(0), centre(1), centre(5));
+    if !(px[1] > px[0] && px[1] > px[2]) {
+        return Err(format!("+X should see the green wall: {px:?}"));
+    }
+    if nx[2] <= nx[0] {
+        return Err(format!("-X should see the blue wall: {nx:?}"));
+    }
+    if !(nz[0] > nz[1] && nz[0] > nz[2]) {
+        return Err(format!("-Z should see the red brick wall: {nz:?}"));
+    }
+    // The +X face's top row is nearer the lit ceiling than its bottom row (the floor).
+    let lum = |p: [f32; 4]| p[0] + p[1] + p[2];
+    let top: f32 = cube.face(0, 0)[..n].iter().map(|&p| lum(p)).sum();
+    let bottom: f32 = cube.face(0, 0)[n * (n - 1)..].iter().map(|&p| lum(p)).sum();
+    if top <= bottom {
+        return Err(format!("+X top {top} vs bottom {bottom}"));
+    }
+    Ok(())
 }
 
 /// Largest and median angle (radians) between the GPU's and the CPU twin's
@@ -104,10 +109,6 @@ fn angles_against_twin(scene: &Scene, out: &refllab::render::RenderOutput) -> (f
     let (w, h) = (out.width, out.height);
     assert_eq!(out.non_finite_count(), Some(0), "non-finite lookup directions");
     let hdr = out.hdr_rgb.as_ref().expect("directions");
-    // The reference ray is reconstructed in f64: an f32 inverse of a matrix
-    // holding 1e5 translations is itself off by more than what is measured.
-    let inv = (scene.camera.proj_matrix(w as f32 / h as f32).as_dmat4() * scene.camera.view.as_dmat4()).inverse();
-    let eye = scene.camera.view.as_dmat4().inverse().w_axis.xyz();
     let p0 = scene.meshes[0].bounds.center();
     let probe = &scene.probes[0];
     // The twin runs on positions relative to the shading origin, as the
@@ -123,9 +124,7 @@ fn angles_against_twin(scene: &Scene, out: &refllab::render::RenderOutput) -> (f
                 continue; // background
             }
             covered += 1;
-            let ndc = DVec3::new((x as f64 + 0.5) / w as f64 * 2.0 - 1.0, 1.0 - (y as f64 + 0.5) / h as f64 * 2.0, 0.5);
-            let far = inv * ndc.extend(1.0);
-            let dir = (far.xyz() / far.w - eye).normalize();
+            let (eye, dir) = pixel_ray(scene, w, h, x, y);
             let t = (f64::from(p0.y) - eye.y) / dir.y;
             let p = (eye + dir * t - origin).as_vec3();
             let r = (dir - 2.0 * dir.dot(DVec3::Y) * DVec3::Y).as_vec3();
@@ -346,15 +345,28 @@ fn the_room_far_from_the_origin_renders_like_the_room_at_it() {
     };
     let (a, b) = (render(&near), render(&far));
     assert_eq!(b.non_finite_count(), Some(0));
-    let diff: u64 = a.ldr_rgba8.iter().zip(&b.ldr_rgba8).map(|(x, y)| u64::from(x.abs_diff(*y))).sum();
-    let mean = diff as f64 / a.ldr_rgba8.len() as f64;
-    let worst = a.ldr_rgba8.iter().zip(&b.ldr_rgba8).map(|(x, y)| x.abs_diff(*y)).max().unwrap_or(0);
-    // Silhouette pixels may flip between two surfaces (a 1e5 translation
-    // rounds vertex positions by up to ulp(1e5) before they become relative):
-    // count the pixels that differ visibly.
-    let pixels =
-        a.ldr_rgba8.chunks(4).zip(b.ldr_rgba8.chunks(4)).filter(|(x, y)| x.iter().zip(y.iter()).any(|(p, q)| p.abs_diff(*q) > 8)).count();
+    let (mean, worst, pixels) = ldr_difference(&a, &b);
     let share = pixels as f64 / (160.0 * 90.0);
     eprintln!("room at 1e5: mean |Δ| {mean:.4} (8-bit), worst {worst}, {pixels} pixels ({:.2}%) off by more than 8", share * 100.0);
     assert!(mean < 0.5 && share < 0.01, "mean |Δ| {mean}, {pixels} pixels off");
+    // The control: the room at the origin seen from 5 cm to the side differs
+    // by more than the same bound allows.
+    let mut nudged = near.clone();
+    nudged.camera.view = Mat4::from_translation(Vec3::new(0.05, 0.0, 0.0)) * near.camera.view;
+    let (c_mean, _, c_pixels) = ldr_difference(&a, &render(&nudged));
+    eprintln!("control, camera 5 cm to the side: mean |Δ| {c_mean:.4}, {c_pixels} pixels off by more than 8");
+    assert!(!(c_mean < 0.5 && (c_pixels as f64 / (160.0 * 90.0)) < 0.01), "a moved camera must fail: {c_mean}, {c_pixels}");
+}
+
+/// Mean and largest 8-bit difference of two LDR frames, and the pixels off by
+/// more than 8 in some channel. Silhouette pixels may flip between two
+/// surfaces (a 1e5 translation rounds vertex positions by up to ulp(1e5)
+/// before they become relative), so visible differences are counted apart.
+fn ldr_difference(a: &refllab::render::RenderOutput, b: &refllab::render::RenderOutput) -> (f64, u8, usize) {
+    let diff: u64 = a.ldr_rgba8.iter().zip(&b.ldr_rgba8).map(|(x, y)| u64::from(x.abs_diff(*y))).sum();
+    let mean = diff as f64 / a.ldr_rgba8.len() as f64;
+    let worst = a.ldr_rgba8.iter().zip(&b.ldr_rgba8).map(|(x, y)| x.abs_diff(*y)).max().unwrap_or(0);
+    let pixels =
+        a.ldr_rgba8.chunks(4).zip(b.ldr_rgba8.chunks(4)).filter(|(x, y)| x.iter().zip(y.iter()).any(|(p, q)| p.abs_diff(*q) > 8)).count();
+    (mean, worst, pixels)
 }

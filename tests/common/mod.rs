@@ -2,6 +2,8 @@
 //! images against references with FLIP.
 #![allow(dead_code)]
 
+pub mod floor;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 

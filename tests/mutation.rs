@@ -43,7 +43,7 @@ const MUTATIONS: &[Mutation] = &[
     Mutation {
         name: "second probe's weight set to 0 (PROBES == 2 blend)",
         edits: &[("shaders/mesh.wgsl", "w.x * radiance + w.y * env_b + w.z", "w.x * radiance + 0.0 * env_b + w.z")],
-        tests: &["probe", "probe_blend"],
+        tests: &["probe_blend", "two_probes"],
     },
     Mutation {
         name: "animation time frozen",

@@ -31,6 +31,11 @@ fn floor_before_wall(ctx: &Context, probes: &[(Aabb, Vec3)]) -> (Scene, Vec<[f32
         hdr_readback: true,
         reflections: ReflectionMode::Local,
         probe_size: 16,
+        // Without bounces each bake sees only the scene, not the other
+        // probe: with one, A's bake of the mirror floor reflects through the
+        // blend, so "as A alone" would hold only to about 1% (measured: worst
+        // 3.1e-2 on the A side with one bounce, against controls of 3.1).
+        bake_bounces: 0,
         ..RenderSettings::default()
     };
     let mut r = ForwardRenderer::new(ctx, &scene, &settings).expect("renderer");

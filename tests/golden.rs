@@ -67,32 +67,32 @@ fn golden_with_control(name: &str, scene: Option<&str>, size: &str, extra: &[&st
 #[test]
 fn builtin_room() {
     // Control: the uncorrected (infinite) lookup instead of the box
-    // projection (measured: 0.0049, 0.0681).
+    // projection (measured: 0.0000, 0.0686).
     golden_with_control("room", None, "256x144", &[], None, &["--reflections", "infinite"]);
 }
 
 #[test]
 fn builtin_room_without_reflections() {
-    // Control: reflections left on (measured: 0.0050, 0.1603).
+    // Control: reflections left on (measured: 0.0050, 0.1646).
     golden_with_control("room-reflections-off", None, "256x144", &["--reflections", "off"], None, &[]);
 }
 
 #[test]
 fn builtin_room_with_infinite_reflections() {
     // Control: the box projection, where the infinite lookup was asked for
-    // (measured: 0.0050, 0.0683).
+    // (measured: 0.0000, 0.0686).
     golden_with_control("room-reflections-infinite", None, "256x144", &["--reflections", "infinite"], None, &[]);
 }
 
 #[test]
 fn builtin_room_with_ggx_prefilter() {
-    // Control: the Gaussian chain where GGX was asked for (measured: 0.0050,
-    // 0.0554).
+    // Control: the Gaussian chain where GGX was asked for (measured: 0.0000,
+    // 0.0559).
     golden_with_control("room-ggx", None, "256x144", &["--prefilter", "ggx"], None, &["--prefilter", "gaussian"]);
 }
 
 /// Also the README's picture. Control: the infinite lookup (measured:
-/// 0.0042, 0.0688).
+/// 0.0000, 0.0693).
 #[test]
 fn builtin_room_640x360() {
     golden_with_control("room-640x360", None, "640x360", &[], None, &["--reflections", "infinite"]);
@@ -108,8 +108,9 @@ fn builtin_room_msaa4() {
     control_fails("room-msaa4", "room-msaa4-control-plain", None, "256x144", &[], region, MSAA_THRESHOLD);
 }
 
-/// Measured over the edges (1522 pixels at 256×144): the MSAA render 0.0067
-/// (the noise floor), a plain render (the control) 0.1219, 18 times more.
+/// Measured over the edges (1517 pixels at 256×144): the MSAA render 0.0000
+/// (0.0067 against the reference before it was re-blessed with bake bounces:
+/// the noise floor), a plain render (the control) 0.1225.
 const MSAA_THRESHOLD: f32 = 0.02;
 
 /// Pooled over the ring's path (where frame 1, the room's golden, and frame
@@ -123,8 +124,9 @@ fn builtin_room_animated_frame() {
     control_fails("room-frame30", "room-frame30-control-frozen", None, "256x144", &["--frames", "1"], region, ANIMATION_THRESHOLD);
 }
 
-/// Measured over the ring's path (433 pixels at 256×144): frame 30 0.0042,
-/// frame 1 (the control, a frozen animation) 0.6492.
+/// Measured over the ring's path (433 pixels at 256×144): frame 30 0.0000
+/// (0.0042 before the re-bless), frame 1 (the control, a frozen animation)
+/// 0.6497.
 const ANIMATION_THRESHOLD: f32 = 0.02;
 
 const BOX: &str = "tests/data/khronos/Box.gltf";
@@ -154,7 +156,7 @@ fn khronos_duck() {
 
 #[test]
 fn khronos_texture_coordinate_test() {
-    // Control: the exposure off by a stop (measured: 0.0001, 0.2245).
+    // Control: the exposure off by a stop (measured: 0.0003, 0.2245).
     let scene = Some("tests/data/khronos/TextureCoordinateTest.gltf");
     golden_with_control("texture-coordinate-test", scene, "192x192", &[], scene, &["--exposure", "0.5"]);
 }
@@ -163,7 +165,7 @@ fn khronos_texture_coordinate_test() {
 fn mirrored_boxes_keep_their_outside_faces() {
     golden("mirrored-boxes", Some("tests/data/mirrored_boxes.gltf"), "192x128", &[], 0.02);
     // Control: the same scene with the right box's mirroring (scale -1 in x)
-    // taken out, so it turns the other way (measured: real 0.00000, control
+    // taken out, so it turns the other way (measured: real 0.0002, control
     // 0.0552).
     let mut json: serde_json::Value =
         serde_json::from_slice(&std::fs::read(repo().join("tests/data/mirrored_boxes.gltf")).expect("read")).expect("json");

@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 
 mod prefilter_cmd;
 mod profile_cmd;
+mod truth_cmd;
 
 use refllab::Error;
 use refllab::passes::bake::Prefilter;
@@ -214,6 +215,8 @@ enum Command {
     Profile(profile_cmd::ProfileArgs),
     /// Prefilter level 0 of a cube made elsewhere with the bake's GPU chain; time it, write KTX2, and compare with a reference chain.
     Prefilter(prefilter_cmd::PrefilterArgs),
+    /// Trace the CPU reference of the reflection term (f64, no GPU) and write it as EXR, with the reflective-pixel mask as PNG.
+    Truth(truth_cmd::TruthArgs),
     /// List Vulkan devices with their type, versions, memory types and timestampPeriod.
     Devices,
 }
@@ -320,6 +323,7 @@ fn run(cli: Cli) -> Result<u8, Error> {
     match cli.command {
         Command::Profile(args) => profile_cmd::run(args),
         Command::Prefilter(args) => prefilter_cmd::run(args),
+        Command::Truth(args) => truth_cmd::run(args),
         Command::Devices => {
             let devices = Context::list_devices()?;
             if devices.is_empty() {

@@ -301,7 +301,7 @@ fn main() -> ExitCode {
         Command::Render { gpu, .. } | Command::Bake { gpu, .. } => gpu.validate,
         Command::Profile(p) => p.gpu.validate,
         Command::Prefilter(p) => p.gpu.validate,
-        Command::Devices => false,
+        Command::Devices | Command::Truth(_) => false,
     };
     if validate && std::env::var_os("VK_LAYER_ENABLES").is_none() {
         // Arm's vendor checks can only be enabled through the environment in

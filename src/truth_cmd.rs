@@ -1,7 +1,8 @@
 //! `refllab truth`: write the CPU reference of the reflection term, for
-//! looking at it (EXR, linear HDR) and for timing the tracer on a scene. The
-//! reflective-pixel mask goes in a PNG beside it, since it decides which
-//! pixels every metric counts.
+//! looking at it (EXR, linear HDR, and a PNG preview through the metrics'
+//! fixed tone map) and for timing the tracer on a scene. The reflective-pixel
+//! mask goes in a PNG beside it, since it decides which pixels every metric
+//! counts.
 
 use std::path::PathBuf;
 
@@ -66,12 +67,22 @@ pub fn run(args: TruthArgs) -> Result<u8, Error> {
     })?;
     let secs = clock.elapsed().as_secs_f64();
     refllab::output::write_exr(&args.out, t.width, t.height, &t.reflection)?;
+    let preview: Vec<u8> = t
+        .reflection
+        .iter()
+        .flat_map(|&p| {
+            let [r, g, b] = refllab::truth::metrics::tone_map_srgb8(p, 1.0);
+            [r, g, b, 255]
+        })
+        .collect();
+    let preview_path = args.out.with_extension("png");
+    refllab::output::write_png(&preview_path, t.width, t.height, &preview)?;
     let mask_path = args.mask_out.unwrap_or_else(|| args.out.with_extension("mask.png"));
     let mask: Vec<u8> = t.mask.iter().flat_map(|&m| if m { [255; 4] } else { [0, 0, 0, 255] }).collect();
     refllab::output::write_png(&mask_path, t.width, t.height, &mask)?;
     println!(
         "{}: truth at {}x{}, t = {} s, in {secs:.2} s on {} threads: {} reflective pixels ({} exact, {} sampled), \
-         {} samples per sampled pixel, noise {:.2e} RMSE (target {:.2e}{}); wrote {} and {}",
+         {} samples per sampled pixel, noise {:.2e} RMSE (target {:.2e}{}); wrote {}, {} and {}",
         scene.source,
         t.width,
         t.height,
@@ -85,6 +96,7 @@ pub fn run(args: TruthArgs) -> Result<u8, Error> {
         t.noise_target,
         if t.converged { "" } else { ", NOT met: raise --max-samples" },
         args.out.display(),
+        preview_path.display(),
         mask_path.display()
     );
     Ok(0)

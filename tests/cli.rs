@@ -135,3 +135,28 @@ fn out_of_device_memory_exits_1_naming_what_was_being_allocated() {
     assert!(err.contains("out of device memory while allocating"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn truth_writes_the_reflection_term_and_its_mask_and_refuses_a_bad_budget() {
+    let dir = out_dir();
+    let exr = dir.join("truth.exr");
+    let o = run(refllab().args(["truth", "--size", "16x9", "--max-samples", "16", "--out"]).arg(&exr));
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = exr::prelude::read_first_rgba_layer_from_file(
+        &exr,
+        |res, _| (res.width(), res.height(), Vec::new()),
+        |(_, _, px): &mut (usize, usize, Vec<f32>), _, (r, g, b, _a): (f32, f32, f32, f32)| px.extend([r, g, b]),
+    )
+    .expect("read the EXR");
+    let (w, h, px) = img.layer_data.channel_data.pixels;
+    assert_eq!((w, h), (16, 9));
+    // The built-in room reflects everywhere: finite, non-negative, and not all black.
+    assert!(px.iter().all(|v| v.is_finite() && *v >= 0.0) && px.iter().any(|&v| v > 0.01));
+    let mask = image::open(dir.join("truth.mask.png")).expect("mask").to_luma8();
+    assert_eq!(mask.dimensions(), (16, 9));
+    assert!(image::open(dir.join("truth.png")).is_ok());
+    // Control: a zero budget is a usage error, not a run that never ends.
+    let (code, err) = code_and_stderr(&["truth", "--size", "16x9", "--error-budget", "0"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("error budget"), "{err}");
+}

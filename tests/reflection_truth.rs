@@ -1,6 +1,6 @@
 //! Local-mode reflections against ray-traced truth: a box room whose walls
 //! are the probe's box, each wall a flat emissive colour, over a mirror
-//! floor. A ray traced on the CPU (f64) from the eye, off the floor, says
+//! floor. The library's ray-traced truth (`refllab::truth`, f64) says
 //! which wall every floor pixel must reflect. Box projection is exact for
 //! this room (the walls are the box), so local mode must agree almost
 //! everywhere, and its reflections of the walls line up with the walls;
@@ -11,6 +11,7 @@ use refllab::passes::bake::Prefilter;
 use refllab::passes::forward::ReflectionMode;
 use refllab::render::RenderSettings;
 use refllab::scene::{Camera, Instance, Material, Projection, Scene, shapes};
+use refllab::truth::TruthSettings;
 use refllab::vk::{Context, ContextOptions, ForwardRenderer};
 
 const MIN: DVec3 = DVec3::new(-5.0, 0.0, -6.0);
@@ -60,43 +61,26 @@ fn room() -> Scene {
     s
 }
 
-/// The face (index into COLOURS) a ray from inside the room leaves through, and where.
-fn exit(o: DVec3, d: DVec3) -> (usize, DVec3) {
-    let mut best = (f64::INFINITY, 0);
-    for a in 0..3 {
-        if d[a].abs() < 1e-12 {
-            continue;
-        }
-        let (bound, face) = if d[a] > 0.0 { (MAX[a], 2 * a) } else { (MIN[a], 2 * a + 1) };
-        let t = (bound - o[a]) / d[a];
-        if t < best.0 {
-            best = (t, face);
-        }
-    }
-    (best.1, o + d * best.0)
-}
-
-/// The wall a floor pixel must reflect, or None when the pixel is not floor
-/// or its four sub-pixel rays disagree (an edge in the reflection).
-fn truth(scene: &Scene, w: u32, h: u32, x: u32, y: u32) -> Option<usize> {
-    let inv = (scene.camera.proj_matrix(w as f32 / h as f32).as_dmat4() * scene.camera.view.as_dmat4()).inverse();
-    let eye = EYE.as_dvec3();
-    let mut seen = None;
-    for (dx, dy) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)] {
-        let ndc = DVec3::new((x as f64 + dx) / w as f64 * 2.0 - 1.0, 1.0 - (y as f64 + dy) / h as f64 * 2.0, 0.5);
-        let far = inv * ndc.extend(1.0);
-        let d = (far.truncate() / far.w - eye).normalize();
-        let (face, p) = exit(eye, d);
-        if face != 3 {
-            return None;
-        }
-        let (wall, _) = exit(p, DVec3::new(d.x, -d.y, d.z));
-        if seen.is_some_and(|s| s != wall) {
-            return None;
-        }
-        seen = Some(wall);
-    }
-    seen
+/// The wall every floor pixel must reflect, from the library's ray-traced
+/// truth at twice the resolution (its 2 × 2 sub-pixels are the pixel's
+/// quarter points): None when the pixel is not all floor or its four
+/// sub-pixels disagree (an edge in the reflection).
+fn truth(scene: &Scene, w: u32, h: u32) -> Vec<Option<usize>> {
+    // Walls (roughness 1) are left out of the mask; the mirror floor is traced exactly.
+    let settings = TruthSettings { width: 2 * w, height: 2 * h, bounces: 0, max_roughness: 0.5, ..TruthSettings::default() };
+    let t = refllab::truth::render(scene, &settings).expect("truth");
+    assert_eq!(t.sampled_pixels, 0, "only the mirror floor should be in the mask");
+    let sub = |x: u32, y: u32| {
+        let i = (y * 2 * w + x) as usize;
+        t.mask[i].then(|| classify(t.reflection[i]))
+    };
+    (0..h)
+        .flat_map(|y| (0..w).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            let walls = [sub(2 * x, 2 * y), sub(2 * x + 1, 2 * y), sub(2 * x, 2 * y + 1), sub(2 * x + 1, 2 * y + 1)];
+            walls.iter().all(|&s| s.is_some() && s == walls[0]).then_some(walls[0]).flatten()
+        })
+        .collect()
 }
 
 /// The wall whose colour is nearest the pixel's chromaticity.
@@ -127,12 +111,10 @@ fn agreement(mode: ReflectionMode) -> (usize, f64) {
     let out = r.render(&scene).expect("render");
     let hdr = out.hdr_rgb.expect("hdr");
     let (mut n, mut agree) = (0usize, 0usize);
-    for y in 0..h {
-        for x in 0..w {
-            if let Some(wall) = truth(&scene, w, h, x, y) {
-                n += 1;
-                agree += usize::from(classify(hdr[(y * w + x) as usize]) == wall);
-            }
+    for (i, wall) in truth(&scene, w, h).into_iter().enumerate() {
+        if let Some(wall) = wall {
+            n += 1;
+            agree += usize::from(classify(hdr[i]) == wall);
         }
     }
     (n, agree as f64 / n.max(1) as f64)

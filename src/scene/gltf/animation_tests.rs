@@ -187,6 +187,10 @@ fn bad_animations_are_refused_with_their_pointer() {
         assert_eq!(pointer(&e), want_ptr, "{tag}: {e}");
         assert!(e.to_string().contains(want_text), "{tag}: {e}");
     }
+    // A finite key that throws the mesh beyond ±1e18 is refused at the node, like a rest transform.
+    let d = animated(&[0.0, 1.0], &[0.0, 0.0, 0.0, 1e30, 0.0, 0.0], "VEC3", "LINEAR", "translation");
+    let e = load_json("anim-bad-far", &d).unwrap_err();
+    assert_eq!((pointer(&e).as_str(), e.to_string().contains("as animated: at t = 1 s")), ("/nodes/0", true), "{e}");
     let mut d = animated(&[0.0], &v3[..3], "VEC3", "LINEAR", "scale");
     set(&mut d, "/accessors/1/type", json!("VEC2"));
     set(&mut d, "/bufferViews/1/byteLength", json!(8));

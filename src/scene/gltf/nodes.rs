@@ -152,9 +152,13 @@ pub fn walk(src: &mut Source, mats: &mut Materials, anims: &Animated, warnings: 
                 (None, false) => None,
             };
             for &mesh in converted.get(&m).into_iter().flatten() {
-                if let Some(b) = out.meshes.get(mesh).map(|x| x.bounds.transformed(world)).filter(|b| !b.is_empty()) {
+                let bounds = out.meshes.get(mesh).map(|x| x.bounds).filter(|b| !b.is_empty());
+                if let Some(b) = bounds.map(|b| b.transformed(world)) {
                     validate::world_bounds(b.min.to_array(), b.max.to_array())
                         .map_err(|p| src.err(&ptr, format!("mesh {m} as placed by this node: {p}")))?;
+                }
+                if let (Some(b), Some(Motion::Animated(chain))) = (bounds, &motion) {
+                    animated_bounds(chain, b).map_err(|p| src.err(&ptr, format!("mesh {m} as animated: {p}")))?;
                 }
                 out.instances.push(Instance {
                     mesh,
@@ -188,6 +192,28 @@ pub fn walk(src: &mut Source, mats: &mut Materials, anims: &Animated, warnings: 
         }
     }
     Ok(out)
+}
+
+/// The world bounds of `bounds` moved by `chain` at every key time of its
+/// tracks, checked like a node's rest bounds (LINEAR and STEP translations
+/// reach their extremes at keys; a spline's overshoot between keys is not
+/// covered).
+fn animated_bounds(chain: &Chain, bounds: crate::scene::Aabb) -> Result<(), String> {
+    let mut times: Vec<f32> = Vec::new();
+    for link in &chain.links {
+        if let Link::Animated(t) = link {
+            times.extend(t.translation.iter().flat_map(|k| &k.times));
+            times.extend(t.rotation.iter().flat_map(|k| &k.times));
+            times.extend(t.scale.iter().flat_map(|k| &k.times));
+        }
+    }
+    times.sort_by(f32::total_cmp);
+    times.dedup();
+    for t in times {
+        let b = bounds.transformed(chain.world_at(t));
+        validate::world_bounds(b.min.to_array(), b.max.to_array()).map_err(|p| format!("at t = {t} s: {p}"))?;
+    }
+    Ok(())
 }
 
 /// Whether node `n` carries `extras.refllab.dynamic: true`; any other

@@ -15,11 +15,13 @@ use glam::Vec3;
 
 const W: u32 = 160;
 const H: u32 = 120;
-const FPS: &str = "10";
-
 /// Render BoxAnimated with `frames` frames at 10 fps (the last, written one
 /// is at (frames − 1) / 10 s).
 fn render(frames: u32, tag: &str) -> PathBuf {
+    render_at(frames, 10, tag)
+}
+
+fn render_at(frames: u32, fps: u32, tag: &str) -> PathBuf {
     let out = common::out_dir().join(format!("animation-{tag}.png"));
     let scene = common::repo().join("tests/data/khronos/BoxAnimated.gltf");
     let o = common::run(
@@ -30,7 +32,7 @@ fn render(frames: u32, tag: &str) -> PathBuf {
                 "--frames",
                 &frames.to_string(),
                 "--fps",
-                FPS,
+                &fps.to_string(),
                 "--size",
                 &format!("{W}x{H}"),
                 "--probe-size",
@@ -119,4 +121,16 @@ fn fps_outside_its_range_is_a_usage_error() {
     }
     let o = common::run(common::refllab().args(["profile", "--fps", "0"]));
     assert_eq!(o.status.code(), Some(2), "profile --fps 0: {}", common::text(&o));
+}
+
+#[test]
+fn fps_sets_the_time_of_frame_n() {
+    // Frame 3 at 10 fps and frame 6 at 20 fps are both t = 0.3 s: the same
+    // image. Frame 3 at 20 fps (0.15 s) is not (the control: --fps matters).
+    let a = pixels(&render_at(4, 10, "fps10-f3"));
+    let b = pixels(&render_at(7, 20, "fps20-f6"));
+    let c = pixels(&render_at(4, 20, "fps20-f3"));
+    assert_eq!(a.as_raw(), b.as_raw(), "t = 0.3 s two ways");
+    let differ = a.pixels().zip(c.pixels()).filter(|(p, q)| p != q).count();
+    assert!(differ >= 100, "0.3 s and 0.15 s differ in only {differ} px");
 }

@@ -112,14 +112,6 @@ pub fn tone_map_to_srgb8(hdr: [f32; 3], exposure: f32) -> [u8; 3] {
     hdr.map(|v| linear_to_srgb8(aces(v * exposure)))
 }
 
-/// A linear value in [0, 1] encoded as 8-bit sRGB (IEC 61966-2-1), rounded
-/// to nearest as Vulkan's sRGB attachments do.
-pub fn linear_to_srgb8(v: f32) -> u8 {
-    let v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
-    let s = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
-    (s * 255.0).round() as u8
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -25,6 +25,7 @@ fn scene(meshes: Vec<crate::scene::Mesh>, materials: Vec<Material>, worlds: Vec<
         camera,
         probes: Vec::new(),
         warnings: Vec::new(),
+        clock: crate::scene::Clock::default(),
     }
 }
 

@@ -35,3 +35,17 @@ fn fs_tonemap() -> @location(0) vec4<f32> {
     // The output attachment is sRGB: the hardware encodes, we stay linear.
     return vec4<f32>(aces(hdr * pc.exposure), 1.0);
 }
+
+// The same for a UNORM output (a swapchain that offers no sRGB format): the
+// shader applies the sRGB curve the hardware would have applied.
+fn srgb_encode(c: vec3<f32>) -> vec3<f32> {
+    let lo = c * 12.92;
+    let hi = 1.055 * pow(c, vec3<f32>(1.0 / 2.4)) - 0.055;
+    return select(hi, lo, c <= vec3<f32>(0.0031308));
+}
+
+@fragment
+fn fs_tonemap_encode() -> @location(0) vec4<f32> {
+    let hdr = textureLoad(input_attachment_0, vec2<i32>(0, 0), 0).rgb;
+    return vec4<f32>(srgb_encode(aces(hdr * pc.exposure)), 1.0);
+}

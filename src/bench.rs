@@ -87,6 +87,37 @@ fn meta(ctx: &Context, scene: &Scene, s: &RenderSettings, r: &ForwardRenderer<'_
         frames,
         timestamp_period_ns: ctx.info.timestamp_period_ns,
         timestamps: timed,
+        os: crate::platform::os_version(),
+    }
+}
+
+/// Where a profile's files go (`--json`, `--csv`, `--plot`).
+pub struct ProfileOutputs {
+    pub json: Option<std::path::PathBuf>,
+    pub csv: Option<std::path::PathBuf>,
+    pub plot: Option<std::path::PathBuf>,
+    pub plot_size: (u32, u32),
+}
+
+impl ProfileOutputs {
+    /// Write each requested file (atomically).
+    pub fn write(&self, run: &ProfileRun) -> Result<(), Error> {
+        let report_err = |e: crate::profile::report::ReportError| Error::Image(e.to_string());
+        if let Some(p) = &self.json {
+            crate::profile::report::save_json(p, run).map_err(report_err)?;
+        }
+        if let Some(p) = &self.csv {
+            crate::profile::report::write_atomic(p, crate::profile::report::to_csv(run).as_bytes())
+                .map_err(|source| Error::Io { path: p.display().to_string(), source })?;
+        }
+        if let Some(p) = &self.plot {
+            crate::profile::plot::plot(run, p, self.plot_size.0, self.plot_size.1).map_err(Error::Image)?;
+        }
+        Ok(())
+    }
+
+    pub fn paths(&self) -> Vec<std::path::PathBuf> {
+        [&self.json, &self.csv, &self.plot].into_iter().flatten().cloned().collect()
     }
 }
 

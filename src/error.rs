@@ -21,4 +21,7 @@ pub enum Error {
     Image(String),
     #[error("{0}")]
     Usage(String),
+    /// The window system or the Android activity failed (no display, no window).
+    #[error("platform: {0}")]
+    Platform(String),
 }

@@ -12,6 +12,7 @@ pub mod error;
 pub mod hdr;
 pub mod output;
 pub mod passes;
+pub mod platform;
 pub mod profile;
 pub mod reflect;
 pub mod render;
@@ -20,6 +21,10 @@ pub mod shaders;
 pub mod vk;
 
 pub use error::Error;
+
+// The no-NDK APK build takes `_Unwind_*` from this crate (android/build-apk.sh).
+#[cfg(all(target_os = "android", feature = "android-unwinding"))]
+use unwinding as _;
 
 use std::path::Path;
 

@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 
 mod prefilter_cmd;
 mod profile_cmd;
+mod window_cmd;
 
 use refllab::Error;
 use refllab::passes::bake::Prefilter;
@@ -41,7 +42,7 @@ impl GpuArgs {
     pub fn context_options(&self) -> ContextOptions {
         // REFLLAB_MEMORY_LIMIT (bytes) is the out-of-memory tests' fault injection.
         let memory_limit = std::env::var("REFLLAB_MEMORY_LIMIT").ok().and_then(|v| v.parse().ok());
-        ContextOptions { validation: self.validate, device: self.device.clone(), memory_limit }
+        ContextOptions { validation: self.validate, device: self.device.clone(), memory_limit, surface: None }
     }
 }
 
@@ -186,6 +187,9 @@ enum Command {
     Prefilter(prefilter_cmd::PrefilterArgs),
     /// List Vulkan devices with their type, versions, memory types and timestampPeriod.
     Devices,
+    /// Open a window (WASD/QE + right-drag fly, left-drag orbit; R reflections,
+    /// T dynamic pass, B probe boxes, P profile summary, Esc quits).
+    Window(window_cmd::WindowArgs),
 }
 
 /// The usage line of the subcommand named on the command line, else the top level's.
@@ -258,6 +262,7 @@ fn main() -> ExitCode {
         Command::Render { gpu, .. } | Command::Bake { gpu, .. } => gpu.validate,
         Command::Profile(p) => p.gpu.validate,
         Command::Prefilter(p) => p.gpu.validate,
+        Command::Window(w) => w.gpu.validate,
         Command::Devices => false,
     };
     if validate && std::env::var_os("VK_LAYER_ENABLES").is_none() {
@@ -290,6 +295,7 @@ fn run(cli: Cli) -> Result<u8, Error> {
     match cli.command {
         Command::Profile(args) => profile_cmd::run(args),
         Command::Prefilter(args) => prefilter_cmd::run(args),
+        Command::Window(args) => window_cmd::run(args),
         Command::Devices => {
             let devices = Context::list_devices()?;
             if devices.is_empty() {

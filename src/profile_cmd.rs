@@ -59,10 +59,6 @@ fn parse_preset(s: &str) -> Result<(u32, u32), String> {
     })
 }
 
-fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
-    move |source| Error::Io { path: path.display().to_string(), source }
-}
-
 fn report_err(e: report::ReportError) -> Error {
     Error::Image(e.to_string())
 }
@@ -113,14 +109,6 @@ pub fn run(a: ProfileArgs) -> Result<u8, Error> {
         est.immediate_mib_per_s(),
         BandwidthEstimate::label()
     );
-    if let Some(p) = &a.json {
-        report::save_json(p, &run).map_err(report_err)?;
-    }
-    if let Some(p) = &a.csv {
-        report::write_atomic(p, report::to_csv(&run).as_bytes()).map_err(io(p))?;
-    }
-    if let Some(p) = &a.plot {
-        refllab::profile::plot::plot(&run, p, a.plot_size.0, a.plot_size.1).map_err(Error::Image)?;
-    }
+    refllab::bench::ProfileOutputs { json: a.json, csv: a.csv, plot: a.plot, plot_size: a.plot_size }.write(&run)?;
     Ok(0)
 }

@@ -23,6 +23,8 @@ pub enum Format {
     Rgba8Srgb,
     Bgra8Srgb,
     Bgra8Unorm,
+    /// A UNORM swapchain (the tone map encodes sRGB itself).
+    Rgba8Unorm,
     Rgba16Float,
     Rgba32Float,
     /// Packed unsigned float (B10G11R11): 32 bits of HDR, half of RGBA16F's
@@ -39,6 +41,7 @@ impl Format {
             Format::Rgba8Srgb
             | Format::Bgra8Srgb
             | Format::Bgra8Unorm
+            | Format::Rgba8Unorm
             | Format::B10G11R11Float
             | Format::Depth32Float
             | Format::Depth24S8 => 4,

@@ -69,6 +69,9 @@ pub struct ProfileMeta {
     pub timestamp_period_ns: f32,
     /// Whether the queue supports timestamps; without them only CPU times exist.
     pub timestamps: bool,
+    /// The operating system where it says more than the driver does (Android's version).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub os: Option<String>,
 }
 
 /// Summaries of a whole run.
@@ -187,6 +190,7 @@ pub(crate) mod tests {
             frames: 4,
             timestamp_period_ns: 1.0,
             timestamps: true,
+            os: None,
         }
     }
 

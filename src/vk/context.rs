@@ -33,6 +33,9 @@ pub struct ContextOptions {
     /// device had run out (the fault-injection hook of the out-of-memory
     /// tests; the CLI reads it from `REFLLAB_MEMORY_LIMIT`).
     pub memory_limit: Option<u64>,
+    /// Present to windows of this display (`refllab window`, Android): enables
+    /// the surface extensions it needs and VK_KHR_swapchain.
+    pub surface: Option<raw_window_handle::RawDisplayHandle>,
 }
 
 /// A physical device as `refllab devices` shows it.
@@ -53,7 +56,7 @@ pub struct DeviceInfo {
 pub struct Context {
     // Field order is not drop order: Drop below destroys explicitly.
     /// Keeps the loader library loaded for as long as anything made from it.
-    _entry: ash::Entry,
+    pub(crate) entry: ash::Entry,
     pub(crate) instance: ash::Instance,
     debug_utils: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     pub(crate) debug_device: Option<ash::ext::debug_utils::Device>,
@@ -160,7 +163,11 @@ pub fn choose_device(infos: &[DeviceInfo], ranks: &[u32], wanted: Option<&str>) 
     usable.iter().copied().min_by_key(|&i| (ranks[i], i)).ok_or(GpuError::NoDevice)
 }
 
-fn create_instance(entry: &ash::Entry, validation: bool) -> Result<(ash::Instance, bool), GpuError> {
+fn create_instance(
+    entry: &ash::Entry,
+    validation: bool,
+    surface: Option<raw_window_handle::RawDisplayHandle>,
+) -> Result<(ash::Instance, bool), GpuError> {
     // SAFETY: plain enumeration calls on a loaded entry.
     let (layers, exts) = unsafe {
         (
@@ -175,6 +182,11 @@ fn create_instance(entry: &ash::Entry, validation: bool) -> Result<(ash::Instanc
     let mut ext_names: Vec<*const c_char> = Vec::new();
     if has_debug {
         ext_names.push(ash::ext::debug_utils::NAME.as_ptr());
+    }
+    if let Some(display) = surface {
+        let needed =
+            ash_window::enumerate_required_extensions(display).check("vkEnumerateInstanceExtensionProperties", || "surface".into())?;
+        ext_names.extend_from_slice(needed);
     }
     let mut layer_names: Vec<*const c_char> = Vec::new();
     if validation {
@@ -204,7 +216,7 @@ impl Context {
     /// Every physical device, for `refllab devices`.
     pub fn list_devices() -> Result<Vec<DeviceInfo>, GpuError> {
         let entry = load_entry()?;
-        let (instance, _) = create_instance(&entry, false)?;
+        let (instance, _) = create_instance(&entry, false, None)?;
         // SAFETY: the instance is valid; it is destroyed below after use.
         let pds = unsafe { instance.enumerate_physical_devices() }.check("vkEnumeratePhysicalDevices", || "devices".into());
         let infos = pds.map(|pds| pds.iter().enumerate().map(|(i, &pd)| describe(&instance, i, pd)).collect());
@@ -215,7 +227,7 @@ impl Context {
 
     pub fn new(opts: &ContextOptions) -> Result<Context, GpuError> {
         let entry = load_entry()?;
-        let (instance, has_debug) = create_instance(&entry, opts.validation)?;
+        let (instance, has_debug) = create_instance(&entry, opts.validation, opts.surface)?;
         // From here on, failures must destroy the instance: do the rest in a
         // closure and clean up on error.
         let log = Arc::new(DebugLog::default());
@@ -249,7 +261,7 @@ impl Context {
                 // SAFETY: queue family and index 0 were requested at device creation.
                 let queue = unsafe { device.get_device_queue(queue_family, 0) };
                 let ctx = Context {
-                    _entry: entry,
+                    entry,
                     instance,
                     debug_utils,
                     debug_device,
@@ -342,7 +354,13 @@ impl Context {
         unsafe { instance.get_physical_device_features2(physical, &mut f2) };
         let multiview = mv_query.multiview == vk::TRUE;
         let mut mv_enable = vk::PhysicalDeviceMultiviewFeatures::default().multiview(multiview);
-        let info_ci = vk::DeviceCreateInfo::default().queue_create_infos(&queues).enabled_features(&features).push_next(&mut mv_enable);
+        let swapchain_ext = [ash::khr::swapchain::NAME.as_ptr()];
+        let exts: &[*const c_char] = if opts.surface.is_some() { &swapchain_ext } else { &[] };
+        let info_ci = vk::DeviceCreateInfo::default()
+            .queue_create_infos(&queues)
+            .enabled_features(&features)
+            .enabled_extension_names(exts)
+            .push_next(&mut mv_enable);
         // SAFETY: the create info points at locals alive for the call.
         let device = unsafe { instance.create_device(physical, &info_ci, None) }.check("vkCreateDevice", || info.name.clone())?;
         log::info!("device: {} ({}, Vulkan {}, driver {})", info.name, info.kind, info.api_version, info.driver_version);
@@ -352,6 +370,12 @@ impl Context {
     /// The messages the validation layer and driver reported.
     pub fn debug_log(&self) -> &DebugLog {
         &self.log
+    }
+
+    /// The same log, kept past the Context: what the layer reports while the
+    /// device is destroyed (objects still alive, i.e. leaks) lands here too.
+    pub fn debug_log_handle(&self) -> Arc<DebugLog> {
+        Arc::clone(&self.log)
     }
 
     pub fn limits(&self) -> &vk::PhysicalDeviceLimits {

@@ -10,6 +10,7 @@ pub fn format(f: Format) -> vk::Format {
         Format::Rgba8Srgb => vk::Format::R8G8B8A8_SRGB,
         Format::Bgra8Srgb => vk::Format::B8G8R8A8_SRGB,
         Format::Bgra8Unorm => vk::Format::B8G8R8A8_UNORM,
+        Format::Rgba8Unorm => vk::Format::R8G8B8A8_UNORM,
         Format::Rgba16Float => vk::Format::R16G16B16A16_SFLOAT,
         Format::Rgba32Float => vk::Format::R32G32B32A32_SFLOAT,
         Format::B10G11R11Float => vk::Format::B10G11R11_UFLOAT_PACK32,

@@ -15,8 +15,11 @@ use super::resources::{self, Image, ImageDesc};
 use crate::passes::desc::{Consumer, RenderPassDesc};
 
 pub struct Targets {
+    /// One per attachment, except `Consumer::Present` ones (the swapchain's).
     pub images: Vec<Image>,
+    /// Null when the pass presents: then `present_framebuffers` has one per swapchain image.
     pub framebuffer: vk::Framebuffer,
+    pub present_framebuffers: Vec<vk::Framebuffer>,
     pub extent: vk::Extent2D,
 }
 
@@ -27,8 +30,25 @@ pub fn create_targets(
     render_pass: vk::RenderPass,
     extent: vk::Extent2D,
 ) -> Result<Targets, GpuError> {
+    create_targets_presenting(ctx, alloc, desc, render_pass, extent, &[])
+}
+
+/// As [`create_targets`], for a pass whose last attachment is presented:
+/// that attachment is each of `present_views` in turn (one framebuffer each).
+pub fn create_targets_presenting(
+    ctx: &Context,
+    alloc: &mut Allocator,
+    desc: &RenderPassDesc,
+    render_pass: vk::RenderPass,
+    extent: vk::Extent2D,
+    present_views: &[vk::ImageView],
+) -> Result<Targets, GpuError> {
+    let presents = desc.attachments.iter().filter(|a| a.consumer == Consumer::Present).count();
+    if presents > 1 || (presents == 1 && desc.attachments.last().map(|a| a.consumer) != Some(Consumer::Present)) {
+        return Err(GpuError::Unsupported(format!("{}: only the last attachment may be presented", desc.name)));
+    }
     let mut images = Vec::new();
-    for (i, a) in desc.attachments.iter().enumerate() {
+    for (i, a) in desc.attachments.iter().enumerate().filter(|(_, a)| a.consumer != Consumer::Present) {
         let depth = a.format.is_depth();
         let mut usage = if depth { vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT } else { vk::ImageUsageFlags::COLOR_ATTACHMENT };
         if a.transient {
@@ -68,22 +88,53 @@ pub fn create_targets(
             }
         }
     }
-    let views: Vec<vk::ImageView> = images.iter().map(|i| i.view).collect();
+    let mut t = Targets { images, framebuffer: vk::Framebuffer::null(), present_framebuffers: Vec::new(), extent };
+    let owned: Vec<vk::ImageView> = t.images.iter().map(|i| i.view).collect();
+    let made = if presents == 0 {
+        framebuffer(ctx, desc, render_pass, extent, &owned).map(|fb| t.framebuffer = fb)
+    } else {
+        present_views.iter().try_for_each(|&v| {
+            let views: Vec<vk::ImageView> = owned.iter().copied().chain([v]).collect();
+            framebuffer(ctx, desc, render_pass, extent, &views).map(|fb| t.present_framebuffers.push(fb))
+        })
+    };
+    match made {
+        Ok(()) => Ok(t),
+        Err(e) => {
+            destroy_targets(ctx, alloc, t);
+            Err(e)
+        }
+    }
+}
+
+fn framebuffer(
+    ctx: &Context,
+    desc: &RenderPassDesc,
+    render_pass: vk::RenderPass,
+    extent: vk::Extent2D,
+    views: &[vk::ImageView],
+) -> Result<vk::Framebuffer, GpuError> {
     let fi = vk::FramebufferCreateInfo::default()
         .render_pass(render_pass)
-        .attachments(&views)
+        .attachments(views)
         .width(extent.width)
         .height(extent.height)
         .layers(1);
     // SAFETY: the views match the render pass's attachments in count, format and samples.
-    let framebuffer = unsafe { ctx.device.create_framebuffer(&fi, None) }.check("vkCreateFramebuffer", || desc.name.into())?;
-    ctx.set_name(framebuffer, &format!("{} framebuffer", desc.name));
-    Ok(Targets { images, framebuffer, extent })
+    let fb = unsafe { ctx.device.create_framebuffer(&fi, None) }.check("vkCreateFramebuffer", || desc.name.into())?;
+    ctx.set_name(fb, &format!("{} framebuffer", desc.name));
+    Ok(fb)
 }
 
 pub fn destroy_targets(ctx: &Context, alloc: &mut Allocator, t: Targets) {
-    // SAFETY: the caller guarantees the framebuffer and images are not in use.
-    unsafe { ctx.device.destroy_framebuffer(t.framebuffer, None) };
+    // SAFETY: the caller guarantees the framebuffers and images are not in
+    // use; destroying a null framebuffer is a no-op.
+    unsafe {
+        ctx.device.destroy_framebuffer(t.framebuffer, None);
+        for fb in t.present_framebuffers {
+            ctx.device.destroy_framebuffer(fb, None);
+        }
+    }
     for i in t.images {
         resources::destroy_image(ctx, alloc, i);
     }

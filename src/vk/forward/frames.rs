@@ -19,11 +19,19 @@ use crate::vk::frame::{self, FRAMES_IN_FLIGHT};
 use crate::vk::resources::{self, Buffer};
 
 impl ForwardRenderer<'_> {
-    fn write_frame_uniforms(&mut self, slot: usize, scene: &Scene) -> Result<(), GpuError> {
-        let aspect = self.settings.width as f32 / self.settings.height as f32;
+    pub(super) fn write_frame_uniforms(&mut self, slot: usize, scene: &Scene) -> Result<(), GpuError> {
+        let (w, h) = (self.settings.width as f32, self.settings.height as f32);
+        // A rotated swapchain (preTransform) is sized in the display's native
+        // orientation: the picture's aspect is the other way round, and clip
+        // space turns back by the transform (negated: naga flips Y after us).
+        let aspect = if self.quarter_turns % 2 == 1 { h / w } else { w / h };
         let origin = self.origin;
         let cam = &scene.camera;
-        let bytes = draw::frame_uniforms(scene, cam.view_proj_relative(aspect, origin), cam.position_relative(origin), origin);
+        let mut view_proj = cam.view_proj_relative(aspect, origin);
+        if self.quarter_turns != 0 {
+            view_proj = glam::Mat4::from_rotation_z(-(self.quarter_turns as f32) * std::f32::consts::FRAC_PI_2) * view_proj;
+        }
+        let bytes = draw::frame_uniforms(scene, view_proj, cam.position_relative(origin), origin);
         let dst = self.frame_ubos[slot].mapped_mut().ok_or_else(|| GpuError::Unsupported("frame uniforms not host-visible".into()))?;
         dst[..bytes.len()].copy_from_slice(&bytes);
         Ok(())
@@ -118,7 +126,7 @@ impl ForwardRenderer<'_> {
             let probe = self.probe.as_ref();
             let draws = draw_list(scene, t, &|i, m| probe.is_some_and(|p| p.contained(scene, i, m)));
             let last = f + 1 == frames;
-            self.record(s, &draws, if last { Some((&ldr_buf, hdr_buf.as_ref())) } else { None })?;
+            self.record(s, &draws, if last { Some((&ldr_buf, hdr_buf.as_ref())) } else { None }, None)?;
             let recorded = t_rec.elapsed();
             let slot = &mut self.slots[s];
             let cmds = [slot.cmd];
@@ -156,7 +164,7 @@ impl ForwardRenderer<'_> {
     }
 
     /// GPU milliseconds between the forward pass's two boundary timestamps.
-    fn read_timestamps(&self, q: vk::QueryPool) -> Result<f64, GpuError> {
+    pub(super) fn read_timestamps(&self, q: vk::QueryPool) -> Result<f64, GpuError> {
         let mut ts = [0u64; 2];
         // SAFETY: the slot's fence has signalled, so both queries are written.
         unsafe { self.ctx.device.get_query_pool_results(q, 0, &mut ts, vk::QueryResultFlags::TYPE_64) }

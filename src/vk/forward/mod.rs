@@ -30,6 +30,7 @@ use crate::vk::probes::ProbeResources;
 use crate::vk::renderpass::create_render_pass;
 use crate::vk::resources::{self, Buffer};
 use crate::vk::scene_gpu::GpuScene;
+use crate::vk::swapchain::Swapchain;
 use crate::vk::targets::{self, Targets, pick_format};
 
 /// What the deletion queue holds until the frames that used it are done.
@@ -39,6 +40,8 @@ enum Garbage {
 }
 
 mod frames;
+mod present;
+pub use present::PresentedFrame;
 mod record;
 
 pub struct ForwardRenderer<'c> {
@@ -76,10 +79,25 @@ pub struct ForwardRenderer<'c> {
     probe: Option<ProbeResources>,
     /// `Scene::shading_origin` of the scene this renderer was made for.
     origin: glam::Vec3,
+    /// The swapchain generation the targets were made for (0: offscreen).
+    present_generation: u64,
+    /// Clip-space rotation for the swapchain's preTransform (0 offscreen).
+    quarter_turns: u32,
 }
 
 impl<'c> ForwardRenderer<'c> {
     pub fn new(ctx: &'c Context, scene: &Scene, settings: &RenderSettings) -> Result<Self, GpuError> {
+        Self::build(ctx, scene, settings, None)
+    }
+
+    /// A renderer whose output attachment is the swapchain's images.
+    pub fn presenting(ctx: &'c Context, scene: &Scene, settings: &RenderSettings, sc: &Swapchain) -> Result<Self, GpuError> {
+        let (width, height) = sc.extent();
+        let settings = RenderSettings { width: width.max(1), height: height.max(1), hdr_readback: false, ..settings.clone() };
+        Self::build(ctx, scene, &settings, Some(sc))
+    }
+
+    fn build(ctx: &'c Context, scene: &Scene, settings: &RenderSettings, present: Option<&Swapchain>) -> Result<Self, GpuError> {
         let mut alloc = resources::new_allocator(ctx)?;
         let hdr_features = vk::FormatFeatureFlags::COLOR_ATTACHMENT | vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND;
         let candidates = match settings.hdr_format {
@@ -97,8 +115,8 @@ impl<'c> ForwardRenderer<'c> {
             msaa: settings.msaa,
             hdr_format,
             depth_format,
-            output_format: Format::Rgba8Srgb,
-            output_consumer: Consumer::Readback,
+            output_format: present.map_or(Format::Rgba8Srgb, |sc| sc.format()),
+            output_consumer: if present.is_some() { Consumer::Present } else { Consumer::Readback },
             hdr_readback: settings.hdr_readback,
         };
         // With nothing to draw the HDR frame is the clear colour: no stored
@@ -114,7 +132,9 @@ impl<'c> ForwardRenderer<'c> {
         // Images are made for the readback variant when there is one: its HDR
         // attachment needs TRANSFER_SRC, which excludes TRANSIENT usage.
         let target_desc = readback_desc.as_ref().unwrap_or(&desc);
-        let targets = targets::create_targets(ctx, &mut alloc, target_desc, readback_pass.unwrap_or(render_pass), extent)?;
+        let views = present.map_or(&[][..], |sc| sc.views());
+        let targets =
+            targets::create_targets_presenting(ctx, &mut alloc, target_desc, readback_pass.unwrap_or(render_pass), extent, views)?;
 
         let vf = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
         let frame_layout = pipeline::set_layout(ctx, "frame set layout", &[pipeline::binding(0, vk::DescriptorType::UNIFORM_BUFFER, vf)])?;
@@ -171,7 +191,7 @@ impl<'c> ForwardRenderer<'c> {
                 render_pass,
                 subpass: 1,
                 vertex: (tm, entry("vs_fullscreen")?),
-                fragment: (tm, entry("fs_tonemap")?),
+                fragment: (tm, if present.is_some_and(|sc| sc.shader_encodes()) { c"fs_tonemap_encode" } else { entry("fs_tonemap")? }),
                 samples: 1,
                 mesh: None,
             },
@@ -284,6 +304,8 @@ impl<'c> ForwardRenderer<'c> {
             settings: settings.clone(),
             probe,
             origin: scene.shading_origin(),
+            present_generation: present.map_or(0, |sc| sc.generation()),
+            quarter_turns: present.map_or(0, |sc| sc.quarter_turns()),
         })
     }
 
@@ -348,11 +370,17 @@ impl<'c> ForwardRenderer<'c> {
     /// be in use by the frames in flight, so they go to the deletion queue
     /// instead of being destroyed; no wait happens here.
     pub fn resize(&mut self, width: u32, height: u32) -> Result<(), GpuError> {
+        self.retarget(width, height, &[])
+    }
+
+    /// [`Self::resize`], with the swapchain's views as the presented output.
+    fn retarget(&mut self, width: u32, height: u32, present_views: &[vk::ImageView]) -> Result<(), GpuError> {
         let ctx = self.ctx;
         let alloc = self.alloc.as_mut().ok_or_else(|| GpuError::Unsupported("allocator missing".into()))?;
         let extent = vk::Extent2D { width, height };
         let target_desc = self.readback_desc.as_ref().unwrap_or(&self.desc);
-        let new = targets::create_targets(ctx, alloc, target_desc, self.readback_pass.unwrap_or(self.render_pass), extent)?;
+        let rp = self.readback_pass.unwrap_or(self.render_pass);
+        let new = targets::create_targets_presenting(ctx, alloc, target_desc, rp, extent, present_views)?;
         let layouts = [self.tonemap_layout];
         let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&layouts);
         // SAFETY: the pool keeps a spare set for exactly this.

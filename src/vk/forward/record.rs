@@ -11,14 +11,28 @@ use crate::vk::error::{Check, GpuError};
 use crate::vk::resources::Buffer;
 
 impl ForwardRenderer<'_> {
-    /// Record frame slot `s`. With `readback`, also copy the output (and HDR) to the host buffers.
-    pub(super) fn record(&self, s: usize, draws: &[Draw], readback: Option<(&Buffer, Option<&Buffer>)>) -> Result<(), GpuError> {
+    /// Record frame slot `s`. With `readback`, also copy the output (and HDR)
+    /// to the host buffers; with `image`, render into that swapchain image.
+    pub(super) fn record(
+        &self,
+        s: usize,
+        draws: &[Draw],
+        readback: Option<(&Buffer, Option<&Buffer>)>,
+        image: Option<u32>,
+    ) -> Result<(), GpuError> {
         let ctx = self.ctx;
         let d = &ctx.device;
         let cmd = self.slots[s].cmd;
         let targets = self.targets.as_ref().ok_or_else(|| GpuError::Unsupported("no render targets".into()))?;
         let scene = self.scene.as_ref().ok_or_else(|| GpuError::Unsupported("no scene".into()))?;
         let extent = targets.extent;
+        let framebuffer = match image {
+            Some(i) => *targets
+                .present_framebuffers
+                .get(i as usize)
+                .ok_or_else(|| GpuError::Unsupported(format!("no framebuffer for image {i}")))?,
+            None => targets.framebuffer,
+        };
         let clears: Vec<vk::ClearValue> = self
             .desc
             .attachments
@@ -48,11 +62,7 @@ impl ForwardRenderer<'_> {
                 (Some(_), Some(rp)) => rp,
                 _ => self.render_pass,
             };
-            let rp = vk::RenderPassBeginInfo::default()
-                .render_pass(pass)
-                .framebuffer(targets.framebuffer)
-                .render_area(area)
-                .clear_values(&clears);
+            let rp = vk::RenderPassBeginInfo::default().render_pass(pass).framebuffer(framebuffer).render_area(area).clear_values(&clears);
             d.cmd_begin_render_pass(cmd, &rp, vk::SubpassContents::INLINE);
             ctx.begin_label(cmd, "shade hdr");
             d.cmd_set_viewport(cmd, 0, &[viewport]);

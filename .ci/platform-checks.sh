@@ -63,5 +63,6 @@ step "desktop window under Xvfb on lavapipe (tests/window.rs)"
 XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 chmod 700 "$XDG_RUNTIME_DIR"
 export XDG_RUNTIME_DIR
-REFLLAB_REQUIRE_WINDOW=1 cargo test --locked --test window -- --nocapture 2>&1 | grep -E "window|FLIP|test result|panicked|FAILED|SKIPPED|validation"
+# --release: .ci/run's soak step has built the release dependencies already.
+REFLLAB_REQUIRE_WINDOW=1 cargo test --locked --release --test window -- --nocapture 2>&1 | grep -E "window|FLIP|test result|panicked|FAILED|SKIPPED|validation"
 step "done"

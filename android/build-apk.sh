@@ -35,7 +35,7 @@ api=26
 out="$root/target/android"
 mkdir -p "$out"
 features=()
-link=(-C link-arg=-Wl,-z,max-page-size=16384 -C link-arg=-Wl,-z,defs -C strip=debuginfo)
+link=(-C link-arg=-Wl,-z,max-page-size=16384 -C link-arg=-Wl,-z,defs -C link-arg=-Wl,--error-limit=0 -C strip=debuginfo)
 if [ -n "${ANDROID_NDK_HOME:-}" ]; then
     linker="$(echo "$ANDROID_NDK_HOME"/toolchains/llvm/prebuilt/*/bin/aarch64-linux-android$api-clang)"
     [ -x "$linker" ] || { echo "build-apk: no $linker" >&2; exit 1; }

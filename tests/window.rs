@@ -59,7 +59,8 @@ fn skip(why: &str) {
 }
 
 const FRAMES: &str = "300";
-const FINAL: (u32, u32) = (800, 450);
+const INITIAL: &str = "640x360";
+const FINAL: (u32, u32) = (480, 270);
 
 #[test]
 fn window_survives_resize_and_minimise_and_matches_the_headless_frame() {
@@ -74,7 +75,7 @@ fn window_survives_resize_and_minimise_and_matches_the_headless_frame() {
     let mut child = refllab()
         .env("DISPLAY", &disp)
         .env("RUST_LOG", "info")
-        .args(["window", "--size", "1280x720", "--frames", FRAMES, "--script", &script, "--hold-ms", "4000", "--validate"])
+        .args(["window", "--size", INITIAL, "--frames", FRAMES, "--script", &script, "--hold-ms", "4000", "--validate"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -129,4 +130,55 @@ fn window_survives_resize_and_minimise_and_matches_the_headless_frame() {
     eprintln!("window vs headless: mean FLIP {same:.5}; against reflections off (negative control): {control:.5}");
     assert!(same < 0.01, "the window shows the headless frame: mean FLIP {same}");
     assert!(control > 5.0 * same.max(0.002), "the control must differ clearly: {control} vs {same}");
+}
+
+/// The window's leak check reads the log after the device is gone: prove
+/// that a leaked object shows up there as an error (and that a clean run has none).
+#[test]
+fn a_leaked_object_is_a_validation_error_at_device_destruction() {
+    use refllab::vk::{Context, ContextOptions, Severity};
+    for leak in [false, true] {
+        let ctx = Context::new(&ContextOptions { validation: true, ..ContextOptions::default() }).expect("lavapipe with validation");
+        let log = ctx.debug_log_handle();
+        if leak {
+            ctx.leak_a_semaphore().expect("semaphore");
+        }
+        let before = log.error_count();
+        drop(ctx);
+        let leaks: Vec<_> = log.messages().into_iter().filter(|m| m.severity == Severity::Error).collect();
+        assert_eq!(before, 0, "no error before teardown");
+        if leak {
+            assert!(leaks.iter().any(|m| m.text.contains("VkSemaphore")), "the leaked semaphore is reported: {leaks:?}");
+        } else {
+            assert!(leaks.is_empty(), "a clean teardown reports nothing: {leaks:?}");
+        }
+    }
+}
+
+/// The probe-box overlay draws lines over the frame when on, and when off it
+/// is gone (no pipeline) and the frame is the plain one again.
+#[test]
+fn probe_boxes_overlay_draws_when_on_and_is_pruned_when_off() {
+    use refllab::render::RenderSettings;
+    use refllab::vk::{Context, ContextOptions, ForwardRenderer};
+    let ctx = Context::new(&ContextOptions { validation: true, ..ContextOptions::default() }).expect("lavapipe");
+    let scene = refllab::load_scene(None).expect("room");
+    let settings = RenderSettings { width: 160, height: 90, ..RenderSettings::default() };
+    let mut r = ForwardRenderer::new(&ctx, &scene, &settings).expect("renderer");
+    // The overlay's colour, (1, 0.75, 0.1) linear, as sRGB bytes.
+    let overlay = |px: &[u8]| px.chunks(4).filter(|p| p[0] >= 250 && (220..=230).contains(&p[1]) && (84..=94).contains(&p[2])).count();
+    let plain = r.render(&scene).expect("render").ldr_rgba8;
+    assert!(!r.probe_boxes());
+    r.set_probe_boxes(&scene, true).expect("boxes on");
+    assert!(r.probe_boxes());
+    let boxed = r.render(&scene).expect("render").ldr_rgba8;
+    r.set_probe_boxes(&scene, false).expect("boxes off");
+    assert!(!r.probe_boxes(), "off means no overlay object");
+    let again = r.render(&scene).expect("render").ldr_rgba8;
+    let (n_plain, n_boxed) = (overlay(&plain), overlay(&boxed));
+    eprintln!("overlay-coloured pixels: {n_plain} without the boxes, {n_boxed} with");
+    assert!(n_boxed > 100 && n_plain < 5, "{n_plain} vs {n_boxed}");
+    assert_eq!(plain, again, "turning the boxes off restores the plain frame");
+    drop(r);
+    assert_eq!(ctx.debug_log().error_count(), 0, "{:?}", ctx.debug_log().messages());
 }

@@ -186,7 +186,9 @@ impl<'c> Viewer<'c> {
             sc.frames_done(self.ctx);
         }
         let settings = RenderSettings { reflections: self.toggles.reflections, ..self.opts.settings.clone() };
-        live.renderer = Some(ForwardRenderer::presenting(self.ctx, &self.scene, &settings, sc)?);
+        let mut r = ForwardRenderer::presenting(self.ctx, &self.scene, &settings, sc)?;
+        r.set_probe_boxes(&self.scene, self.toggles.probe_boxes)?;
+        live.renderer = Some(r);
         self.report.swapchains = self.report.swapchains.max(sc.generation());
         Ok(())
     }
@@ -219,10 +221,12 @@ impl<'c> Viewer<'c> {
             }
             Action::ToggleProbeBoxes => {
                 self.toggles.apply(a);
-                log::info!(
-                    "probe boxes {}: the wireframe debug pass is not built yet, so nothing is drawn",
-                    on_off(self.toggles.probe_boxes)
-                );
+                log::info!("probe boxes {}", on_off(self.toggles.probe_boxes));
+                let on = self.toggles.probe_boxes;
+                let r = self.live.as_mut().and_then(|l| l.renderer.as_mut()).map(|r| r.set_probe_boxes(&self.scene, on));
+                if let Some(Err(e)) = r {
+                    self.fail(el, e);
+                }
             }
         }
     }

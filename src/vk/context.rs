@@ -425,6 +425,16 @@ impl Context {
         Ok(())
     }
 
+    /// Create a semaphore and never destroy it: the negative control of the
+    /// leak check (the layer reports it when the device is destroyed).
+    #[doc(hidden)]
+    pub fn leak_a_semaphore(&self) -> Result<(), GpuError> {
+        // SAFETY: valid device; leaking a semaphore is defined behaviour (only a validation error at teardown).
+        unsafe { self.device.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }
+            .check("vkCreateSemaphore", || "leak control".into())?;
+        Ok(())
+    }
+
     /// Whether the probe bake may render its six faces as one multiview pass.
     ///
     /// Quirk: lavapipe (Mesa 22.3) drops, in views 1..5, triangles that lie

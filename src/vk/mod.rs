@@ -8,7 +8,12 @@
 //!   dependencies, transient attachments.
 //! - `resources`: lazily allocated memory and its fallback.
 //! - `frame`: two frames in flight, fences only, the deletion queue.
-//! - `forward`: the per-frame recording, timestamps at pass boundaries.
+//! - `forward`: the per-frame recording, timestamps at pass boundaries; its
+//!   present path renders into swapchain images through the same loop.
+//! - `swapchain`: surface and swapchain lifecycle, recreated through a
+//!   deletion queue; it takes raw-window-handle handles and so never knows
+//!   which platform made the window.
+//! - `wireframe`: the probe-box debug overlay, which exists only while on.
 //! - `conv`: conversions and nothing else.
 
 mod bake;
@@ -34,6 +39,7 @@ mod swapchain;
 mod sync;
 mod targets;
 mod upload;
+mod wireframe;
 
 pub use bake::{BakeSettings, BakeTimings, BakedProbe};
 pub use context::{Context, ContextOptions, DeviceInfo};

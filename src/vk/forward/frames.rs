@@ -31,6 +31,7 @@ impl ForwardRenderer<'_> {
         if self.quarter_turns != 0 {
             view_proj = glam::Mat4::from_rotation_z(-(self.quarter_turns as f32) * std::f32::consts::FRAC_PI_2) * view_proj;
         }
+        self.view_proj = view_proj;
         let bytes = draw::frame_uniforms(scene, view_proj, cam.position_relative(origin), origin);
         let dst = self.frame_ubos[slot].mapped_mut().ok_or_else(|| GpuError::Unsupported("frame uniforms not host-visible".into()))?;
         dst[..bytes.len()].copy_from_slice(&bytes);

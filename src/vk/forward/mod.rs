@@ -32,11 +32,13 @@ use crate::vk::resources::{self, Buffer};
 use crate::vk::scene_gpu::GpuScene;
 use crate::vk::swapchain::Swapchain;
 use crate::vk::targets::{self, Targets, pick_format};
+use crate::vk::wireframe::Wireframe;
 
 /// What the deletion queue holds until the frames that used it are done.
 enum Garbage {
     Targets(Targets),
     DescriptorSet(vk::DescriptorSet),
+    Wireframe(Wireframe),
 }
 
 mod frames;
@@ -83,6 +85,10 @@ pub struct ForwardRenderer<'c> {
     present_generation: u64,
     /// Clip-space rotation for the swapchain's preTransform (0 offscreen).
     quarter_turns: u32,
+    /// The probe-box overlay; None (no pipeline at all) while it is off.
+    wireframe: Option<Wireframe>,
+    /// The last frame's view-projection (relative to `origin`), for the overlay.
+    view_proj: glam::Mat4,
 }
 
 impl<'c> ForwardRenderer<'c> {
@@ -306,6 +312,8 @@ impl<'c> ForwardRenderer<'c> {
             origin: scene.shading_origin(),
             present_generation: present.map_or(0, |sc| sc.generation()),
             quarter_turns: present.map_or(0, |sc| sc.quarter_turns()),
+            wireframe: None,
+            view_proj: glam::Mat4::IDENTITY,
         })
     }
 
@@ -359,11 +367,32 @@ impl<'c> ForwardRenderer<'c> {
     fn free(&self, g: Garbage, alloc: &mut Allocator) {
         match g {
             Garbage::Targets(t) => targets::destroy_targets(self.ctx, alloc, t),
+            Garbage::Wireframe(w) => w.destroy(self.ctx),
             // SAFETY: the set's last use has completed (deletion-queue contract).
             Garbage::DescriptorSet(set) => unsafe {
                 let _ = self.ctx.device.free_descriptor_sets(self.pool, &[set]);
             },
         }
+    }
+
+    /// Show or hide the probe boxes as lines over the output. Off retires the
+    /// overlay's pipeline through the deletion queue (no wait); on makes it.
+    pub fn set_probe_boxes(&mut self, scene: &Scene, on: bool) -> Result<(), GpuError> {
+        match (on, self.wireframe.take()) {
+            (true, None) => {
+                let probes = crate::reflect::probe::resolve_probes(&scene.probes, scene.static_bounds());
+                let boxes = probes.iter().map(|p| (p.bounds.min - self.origin, p.bounds.max - self.origin)).collect();
+                self.wireframe = Some(Wireframe::new(self.ctx, self.render_pass, boxes)?);
+            }
+            (false, Some(w)) => self.garbage.defer(self.frame.saturating_sub(1), Garbage::Wireframe(w)),
+            (_, w) => self.wireframe = w,
+        }
+        Ok(())
+    }
+
+    /// Whether the probe-box overlay exists (it has no objects while off).
+    pub fn probe_boxes(&self) -> bool {
+        self.wireframe.is_some()
     }
 
     /// Change the render size. The old attachments and tone-map set may still
@@ -425,6 +454,9 @@ impl Drop for ForwardRenderer<'_> {
         let Some(mut alloc) = self.alloc.take() else { return };
         for g in self.garbage.drain() {
             self.free(g, &mut alloc);
+        }
+        if let Some(w) = self.wireframe.take() {
+            w.destroy(ctx);
         }
         frame::destroy_slots(ctx, std::mem::take(&mut self.slots));
         // SAFETY: every submission has completed (fences above), so nothing below is in use.

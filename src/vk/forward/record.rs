@@ -83,6 +83,11 @@ impl ForwardRenderer<'_> {
             d.cmd_push_constants(cmd, self.tonemap_pl, vk::ShaderStageFlags::FRAGMENT, 0, &self.settings.exposure.to_le_bytes());
             d.cmd_draw(cmd, 3, 1, 0, 0);
             ctx.end_label(cmd);
+            if let Some(w) = &self.wireframe {
+                ctx.begin_label(cmd, "probe boxes");
+                w.record(ctx, cmd, self.view_proj);
+                ctx.end_label(cmd);
+            }
             d.cmd_end_render_pass(cmd);
             ctx.end_label(cmd);
             if let Some(&q) = self.queries.get(s) {

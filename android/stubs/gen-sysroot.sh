@@ -9,6 +9,9 @@
 # error here and not a crash on the device. The real libraries are found at
 # run time on the device; these are never shipped.
 #
+# A link that fails on an undefined symbol lists every one (--error-limit=0);
+# add-imports.sh sorts such a list into these files.
+#
 # Usage: gen-sysroot.sh OUTDIR [API]
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"

@@ -72,6 +72,11 @@ pub struct PipelineDesc<'a> {
 }
 
 pub fn graphics_pipeline(ctx: &Context, d: &PipelineDesc<'_>) -> Result<vk::Pipeline, GpuError> {
+    graphics_pipeline_drawing(ctx, d, vk::PrimitiveTopology::TRIANGLE_LIST)
+}
+
+/// [`graphics_pipeline`] for another primitive topology (the wireframe's lines).
+pub fn graphics_pipeline_drawing(ctx: &Context, d: &PipelineDesc<'_>, topology: vk::PrimitiveTopology) -> Result<vk::Pipeline, GpuError> {
     let stages = [
         vk::PipelineShaderStageCreateInfo::default().stage(vk::ShaderStageFlags::VERTEX).module(d.vertex.0).name(d.vertex.1),
         vk::PipelineShaderStageCreateInfo::default().stage(vk::ShaderStageFlags::FRAGMENT).module(d.fragment.0).name(d.fragment.1),
@@ -89,7 +94,7 @@ pub fn graphics_pipeline(ctx: &Context, d: &PipelineDesc<'_>) -> Result<vk::Pipe
         Some(_) => vk::PipelineVertexInputStateCreateInfo::default().vertex_binding_descriptions(&vb).vertex_attribute_descriptions(&va),
         None => vk::PipelineVertexInputStateCreateInfo::default(),
     };
-    let ia = vk::PipelineInputAssemblyStateCreateInfo::default().topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+    let ia = vk::PipelineInputAssemblyStateCreateInfo::default().topology(topology);
     let vp = vk::PipelineViewportStateCreateInfo::default().viewport_count(1).scissor_count(1);
     let (cull, front) = match d.mesh {
         Some(k) => (

@@ -13,7 +13,7 @@
 use ash::vk;
 
 use super::context::Context;
-use super::error::{Check, GpuError};
+use super::error::GpuError;
 use super::pipeline;
 use crate::shaders;
 
@@ -41,7 +41,17 @@ impl Wireframe {
             }
         };
         let mut w = Wireframe { module, layout, pipeline: vk::Pipeline::null(), boxes };
-        match line_pipeline(ctx, module, layout, render_pass) {
+        let desc = pipeline::PipelineDesc {
+            name: "probe boxes (wireframe)",
+            layout,
+            render_pass,
+            subpass: 1,
+            vertex: (module, c"vs_box"),
+            fragment: (module, c"fs_box"),
+            samples: 1,
+            mesh: None,
+        };
+        match pipeline::graphics_pipeline_drawing(ctx, &desc, vk::PrimitiveTopology::LINE_LIST) {
             Ok(p) => w.pipeline = p,
             Err(e) => {
                 w.destroy(ctx);
@@ -76,45 +86,4 @@ impl Wireframe {
             ctx.device.destroy_shader_module(self.module, None);
         }
     }
-}
-
-fn line_pipeline(
-    ctx: &Context,
-    module: vk::ShaderModule,
-    layout: vk::PipelineLayout,
-    render_pass: vk::RenderPass,
-) -> Result<vk::Pipeline, GpuError> {
-    let stages = [
-        vk::PipelineShaderStageCreateInfo::default().stage(vk::ShaderStageFlags::VERTEX).module(module).name(c"vs_box"),
-        vk::PipelineShaderStageCreateInfo::default().stage(vk::ShaderStageFlags::FRAGMENT).module(module).name(c"fs_box"),
-    ];
-    let vertex_input = vk::PipelineVertexInputStateCreateInfo::default();
-    let ia = vk::PipelineInputAssemblyStateCreateInfo::default().topology(vk::PrimitiveTopology::LINE_LIST);
-    let vp = vk::PipelineViewportStateCreateInfo::default().viewport_count(1).scissor_count(1);
-    let rs = vk::PipelineRasterizationStateCreateInfo::default().polygon_mode(vk::PolygonMode::FILL).line_width(1.0);
-    let ms = vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(vk::SampleCountFlags::TYPE_1);
-    let ds = vk::PipelineDepthStencilStateCreateInfo::default();
-    let attachments = [vk::PipelineColorBlendAttachmentState::default().color_write_mask(vk::ColorComponentFlags::RGBA)];
-    let cb = vk::PipelineColorBlendStateCreateInfo::default().attachments(&attachments);
-    let dynamic = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
-    let dy = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic);
-    let info = vk::GraphicsPipelineCreateInfo::default()
-        .stages(&stages)
-        .vertex_input_state(&vertex_input)
-        .input_assembly_state(&ia)
-        .viewport_state(&vp)
-        .rasterization_state(&rs)
-        .multisample_state(&ms)
-        .depth_stencil_state(&ds)
-        .color_blend_state(&cb)
-        .dynamic_state(&dy)
-        .layout(layout)
-        .render_pass(render_pass)
-        .subpass(1);
-    // SAFETY: every pointer in `info` refers to locals alive for the call.
-    let made = unsafe { ctx.device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) };
-    let pipelines = made.map_err(|(_, r)| r).check("vkCreateGraphicsPipelines", || "probe boxes".into())?;
-    let p = pipelines[0];
-    ctx.set_name(p, "probe boxes (wireframe)");
-    Ok(p)
 }

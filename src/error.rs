@@ -23,4 +23,7 @@ pub enum Error {
     Usage(String),
     #[error(transparent)]
     Truth(#[from] crate::truth::TruthError),
+    /// The window system or the Android activity failed (no display, no window).
+    #[error("platform: {0}")]
+    Platform(String),
 }

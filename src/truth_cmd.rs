@@ -71,7 +71,7 @@ pub fn run(args: TruthArgs) -> Result<u8, Error> {
         .reflection
         .iter()
         .flat_map(|&p| {
-            let [r, g, b] = refllab::truth::metrics::tone_map_srgb8(p, 1.0);
+            let [r, g, b] = refllab::hdr::tone_map_to_srgb8(p, 1.0);
             [r, g, b, 255]
         })
         .collect();

@@ -46,10 +46,7 @@ pub struct Metrics {
     pub flip_over: f64,
 }
 
-/// The fixed tone map FLIP sees: exposure, the renderer's curve, sRGB to 8 bits.
-pub fn tone_map_srgb8(rgb: [f32; 3], exposure: f32) -> [u8; 3] {
-    crate::hdr::tone_map(rgb.map(|c| c * exposure)).map(crate::hdr::linear_to_srgb8)
-}
+pub use crate::hdr::tone_map_to_srgb8 as tone_map_srgb8;
 
 fn check(what: &'static str, got: usize, expected: usize) -> Result<(), TruthError> {
     if got == expected { Ok(()) } else { Err(TruthError::SizeMismatch { what, got, expected }) }

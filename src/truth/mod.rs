@@ -44,6 +44,10 @@
 
 pub mod bvh;
 pub mod geometry;
+// FLIP (nv-flip) is C++, which the no-NDK Android build cannot compile.
+#[cfg(not(target_os = "android"))]
+// FLIP (nv-flip) is C++, which the no-NDK Android build cannot compile.
+#[cfg(not(target_os = "android"))]
 pub mod metrics;
 pub mod rng;
 pub mod shade;

@@ -8,7 +8,12 @@
 //!   dependencies, transient attachments.
 //! - `resources`: lazily allocated memory and its fallback.
 //! - `frame`: two frames in flight, fences only, the deletion queue.
-//! - `forward`: the per-frame recording, timestamps at pass boundaries.
+//! - `forward`: the per-frame recording, timestamps at pass boundaries; its
+//!   present path renders into swapchain images through the same loop.
+//! - `swapchain`: surface and swapchain lifecycle, recreated through a
+//!   deletion queue; it takes raw-window-handle handles and so never knows
+//!   which platform made the window.
+//! - `wireframe`: the probe-box debug overlay, which exists only while on.
 //! - `conv`: conversions and nothing else.
 
 mod bake;
@@ -31,15 +36,18 @@ mod renderpass;
 mod resources;
 mod scene_gpu;
 mod scratch;
+mod swapchain;
 mod sync;
 mod targets;
 mod upload;
+mod wireframe;
 
 pub use bake::{BakeSettings, BakeTimings, BakedProbe};
 pub use context::{Context, ContextOptions, DeviceInfo};
 pub use debug::{ALLOWED_WARNINGS, DebugLog, DebugMessage, Severity, is_allowed};
 pub use error::GpuError;
 pub use floor::{floor_pass, run_floor};
-pub use forward::{ForwardRenderer, ResourceCounts};
+pub use forward::{ForwardRenderer, PresentedFrame, ResourceCounts};
 pub use frame::{DeletionQueue, FRAMES_IN_FLIGHT};
 pub use prefilter::{PrefilterOptions, PrefilterTimings, gaussian_half_res, prefilter_cube};
+pub use swapchain::{PresentMode, PresentStatus, Swapchain};

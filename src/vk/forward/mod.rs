@@ -30,16 +30,21 @@ use crate::vk::probes::ProbeResources;
 use crate::vk::renderpass::create_render_pass;
 use crate::vk::resources::{self, Buffer};
 use crate::vk::scene_gpu::GpuScene;
+use crate::vk::swapchain::Swapchain;
 use crate::vk::targets::{self, Targets, pick_format};
+use crate::vk::wireframe::Wireframe;
 use tonemap::write_input_set;
 
 /// What the deletion queue holds until the frames that used it are done.
 enum Garbage {
     Targets(Targets),
     DescriptorSet(vk::DescriptorSet),
+    Wireframe(Wireframe),
 }
 
 mod frames;
+mod present;
+pub use present::PresentedFrame;
 mod record;
 mod tonemap;
 
@@ -103,10 +108,29 @@ pub struct ForwardRenderer<'c> {
     mesh_set_layouts: usize,
     /// `Scene::shading_origin` of the scene this renderer was made for.
     origin: glam::Vec3,
+    /// The swapchain generation the targets were made for (0: offscreen).
+    present_generation: u64,
+    /// Clip-space rotation for the swapchain's preTransform (0 offscreen).
+    quarter_turns: u32,
+    /// The probe-box overlay; None (no pipeline at all) while it is off.
+    wireframe: Option<Wireframe>,
+    /// The last frame's view-projection (relative to `origin`), for the overlay.
+    view_proj: glam::Mat4,
 }
 
 impl<'c> ForwardRenderer<'c> {
     pub fn new(ctx: &'c Context, scene: &Scene, settings: &RenderSettings) -> Result<Self, GpuError> {
+        Self::build(ctx, scene, settings, None)
+    }
+
+    /// A renderer whose output attachment is the swapchain's images.
+    pub fn presenting(ctx: &'c Context, scene: &Scene, settings: &RenderSettings, sc: &Swapchain) -> Result<Self, GpuError> {
+        let (width, height) = sc.extent();
+        let settings = RenderSettings { width: width.max(1), height: height.max(1), hdr_readback: false, ..settings.clone() };
+        Self::build(ctx, scene, &settings, Some(sc))
+    }
+
+    fn build(ctx: &'c Context, scene: &Scene, settings: &RenderSettings, present: Option<&Swapchain>) -> Result<Self, GpuError> {
         let mut alloc = resources::new_allocator(ctx)?;
         let hdr_features = vk::FormatFeatureFlags::COLOR_ATTACHMENT | vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND;
         let candidates = match settings.hdr_format {
@@ -124,10 +148,13 @@ impl<'c> ForwardRenderer<'c> {
             msaa: settings.msaa,
             hdr_format,
             depth_format,
-            output_format: Format::Rgba8Srgb,
-            output_consumer: Consumer::Readback,
+            output_format: present.map_or(Format::Rgba8Srgb, |sc| sc.format()),
+            output_consumer: if present.is_some() { Consumer::Present } else { Consumer::Readback },
             hdr_readback: settings.hdr_readback,
+            // A swapchain keeps the tone-map subpass: a UNORM surface needs its
+            // encoding pass, and the probe-box overlay draws in that subpass.
             one_subpass: !settings.tonemap_subpass
+                && present.is_none()
                 && ForwardConfig::one_subpass_applies(scene, settings.hdr_readback, settings.debug_directions),
         };
         // With nothing to draw the HDR frame is the clear colour: no stored
@@ -143,7 +170,9 @@ impl<'c> ForwardRenderer<'c> {
         // Images are made for the readback variant when there is one: its HDR
         // attachment needs TRANSFER_SRC, which excludes TRANSIENT usage.
         let target_desc = readback_desc.as_ref().unwrap_or(&desc);
-        let targets = targets::create_targets(ctx, &mut alloc, target_desc, readback_pass.unwrap_or(render_pass), extent)?;
+        let views = present.map_or(&[][..], |sc| sc.views());
+        let targets =
+            targets::create_targets_presenting(ctx, &mut alloc, target_desc, readback_pass.unwrap_or(render_pass), extent, views)?;
 
         let vf = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
         let frame_layout = pipeline::set_layout(ctx, "frame set layout", &[pipeline::binding(0, vk::DescriptorType::UNIFORM_BUFFER, vf)])?;
@@ -198,7 +227,8 @@ impl<'c> ForwardRenderer<'c> {
         } else {
             let tm = pipeline::shader_module(ctx, &shaders::TONEMAP)?;
             modules.push(tm);
-            Some(tonemap::pipeline(ctx, tm, tonemap_pl, render_pass)?)
+            let encode = present.is_some_and(|sc| sc.shader_encodes());
+            Some(tonemap::pipeline(ctx, tm, tonemap_pl, render_pass, encode)?)
         };
         log::info!(
             "mesh modules: {} for {} pipeline(s) (of {} built); {}",
@@ -313,6 +343,10 @@ impl<'c> ForwardRenderer<'c> {
             mesh_variant: variant,
             mesh_set_layouts,
             origin: scene.shading_origin(),
+            present_generation: present.map_or(0, |sc| sc.generation()),
+            quarter_turns: present.map_or(0, |sc| sc.quarter_turns()),
+            wireframe: None,
+            view_proj: glam::Mat4::IDENTITY,
         })
     }
 
@@ -392,6 +426,7 @@ impl<'c> ForwardRenderer<'c> {
     fn free(&self, g: Garbage, alloc: &mut Allocator) {
         match g {
             Garbage::Targets(t) => targets::destroy_targets(self.ctx, alloc, t),
+            Garbage::Wireframe(w) => w.destroy(self.ctx),
             // SAFETY: the set's last use has completed (deletion-queue contract).
             Garbage::DescriptorSet(set) => unsafe {
                 let _ = self.ctx.device.free_descriptor_sets(self.pool, &[set]);
@@ -399,15 +434,41 @@ impl<'c> ForwardRenderer<'c> {
         }
     }
 
+    /// Show or hide the probe boxes as lines over the output. Off retires the
+    /// overlay's pipeline through the deletion queue (no wait); on makes it.
+    pub fn set_probe_boxes(&mut self, scene: &Scene, on: bool) -> Result<(), GpuError> {
+        match (on, self.wireframe.take()) {
+            (true, None) => {
+                let probes = crate::reflect::probe::resolve_probes(&scene.probes, scene.static_bounds());
+                let boxes = probes.iter().map(|p| (p.bounds.min - self.origin, p.bounds.max - self.origin)).collect();
+                self.wireframe = Some(Wireframe::new(self.ctx, self.render_pass, boxes)?);
+            }
+            (false, Some(w)) => self.garbage.defer(self.frame.saturating_sub(1), Garbage::Wireframe(w)),
+            (_, w) => self.wireframe = w,
+        }
+        Ok(())
+    }
+
+    /// Whether the probe-box overlay exists (it has no objects while off).
+    pub fn probe_boxes(&self) -> bool {
+        self.wireframe.is_some()
+    }
+
     /// Change the render size. The old attachments and tone-map set may still
     /// be in use by the frames in flight, so they go to the deletion queue
     /// instead of being destroyed; no wait happens here.
     pub fn resize(&mut self, width: u32, height: u32) -> Result<(), GpuError> {
+        self.retarget(width, height, &[])
+    }
+
+    /// [`Self::resize`], with the swapchain's views as the presented output.
+    fn retarget(&mut self, width: u32, height: u32, present_views: &[vk::ImageView]) -> Result<(), GpuError> {
         let ctx = self.ctx;
         let alloc = self.alloc.as_mut().ok_or_else(|| GpuError::Unsupported("allocator missing".into()))?;
         let extent = vk::Extent2D { width, height };
         let target_desc = self.readback_desc.as_ref().unwrap_or(&self.desc);
-        let new = targets::create_targets(ctx, alloc, target_desc, self.readback_pass.unwrap_or(self.render_pass), extent)?;
+        let rp = self.readback_pass.unwrap_or(self.render_pass);
+        let new = targets::create_targets_presenting(ctx, alloc, target_desc, rp, extent, present_views)?;
         let set = match self.idx.hdr_resolved {
             Some(hdr) => {
                 let layouts = [self.tonemap_layout];
@@ -444,6 +505,9 @@ impl Drop for ForwardRenderer<'_> {
         let Some(mut alloc) = self.alloc.take() else { return };
         for g in self.garbage.drain() {
             self.free(g, &mut alloc);
+        }
+        if let Some(w) = self.wireframe.take() {
+            w.destroy(ctx);
         }
         frame::destroy_slots(ctx, std::mem::take(&mut self.slots));
         // SAFETY: every submission has completed (fences above), so nothing below is in use.

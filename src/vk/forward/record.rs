@@ -12,14 +12,28 @@ use crate::vk::error::{Check, GpuError};
 use crate::vk::resources::Buffer;
 
 impl ForwardRenderer<'_> {
-    /// Record frame slot `s`. With `readback`, also copy the output (and HDR) to the host buffers.
-    pub(super) fn record(&self, s: usize, draws: &[Draw], readback: Option<(&Buffer, Option<&Buffer>)>) -> Result<(), GpuError> {
+    /// Record frame slot `s`. With `readback`, also copy the output (and HDR)
+    /// to the host buffers; with `image`, render into that swapchain image.
+    pub(super) fn record(
+        &self,
+        s: usize,
+        draws: &[Draw],
+        readback: Option<(&Buffer, Option<&Buffer>)>,
+        image: Option<u32>,
+    ) -> Result<(), GpuError> {
         let ctx = self.ctx;
         let d = &ctx.device;
         let cmd = self.slots[s].cmd;
         let targets = self.targets.as_ref().ok_or_else(|| GpuError::Unsupported("no render targets".into()))?;
         let scene = self.scene.as_ref().ok_or_else(|| GpuError::Unsupported("no scene".into()))?;
         let extent = targets.extent;
+        let framebuffer = match image {
+            Some(i) => *targets
+                .present_framebuffers
+                .get(i as usize)
+                .ok_or_else(|| GpuError::Unsupported(format!("no framebuffer for image {i}")))?,
+            None => targets.framebuffer,
+        };
         let clears: Vec<vk::ClearValue> = self
             .desc
             .attachments
@@ -54,11 +68,7 @@ impl ForwardRenderer<'_> {
                 (Some(_), Some(rp)) => rp,
                 _ => self.render_pass,
             };
-            let rp = vk::RenderPassBeginInfo::default()
-                .render_pass(pass)
-                .framebuffer(targets.framebuffer)
-                .render_area(area)
-                .clear_values(&clears);
+            let rp = vk::RenderPassBeginInfo::default().render_pass(pass).framebuffer(framebuffer).render_area(area).clear_values(&clears);
             d.cmd_begin_render_pass(cmd, &rp, vk::SubpassContents::INLINE);
             ctx.begin_label(cmd, if self.tonemap_pipeline.is_some() { "shade hdr" } else { "shade ldr" });
             d.cmd_set_viewport(cmd, 0, &[viewport]);
@@ -80,6 +90,13 @@ impl ForwardRenderer<'_> {
                 d.cmd_push_constants(cmd, self.tonemap_pl, vk::ShaderStageFlags::FRAGMENT, 0, &self.settings.exposure.to_le_bytes());
                 d.cmd_draw(cmd, 3, 1, 0, 0);
                 ctx.end_label(cmd);
+                // The probe-box overlay lives in the tone-map subpass (a
+                // window always has it, see `build`).
+                if let Some(w) = &self.wireframe {
+                    ctx.begin_label(cmd, "probe boxes");
+                    w.record(ctx, cmd, self.view_proj);
+                    ctx.end_label(cmd);
+                }
             }
             d.cmd_end_render_pass(cmd);
             if let Some(q) = stats {

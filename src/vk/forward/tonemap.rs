@@ -11,12 +11,14 @@ use crate::vk::frame::FRAMES_IN_FLIGHT;
 use crate::vk::mesh_pipelines::entry;
 use crate::vk::pipeline::{self, PipelineDesc};
 
-/// The full-screen tone-map pipeline for subpass 1 of `render_pass`.
+/// The full-screen tone-map pipeline for subpass 1 of `render_pass`;
+/// `encode`: the entry that writes sRGB-encoded values, for a UNORM swapchain.
 pub(super) fn pipeline(
     ctx: &Context,
     module: vk::ShaderModule,
     layout: vk::PipelineLayout,
     render_pass: vk::RenderPass,
+    encode: bool,
 ) -> Result<vk::Pipeline, GpuError> {
     pipeline::graphics_pipeline(
         ctx,
@@ -26,7 +28,7 @@ pub(super) fn pipeline(
             render_pass,
             subpass: 1,
             vertex: (module, entry("vs_fullscreen")?),
-            fragment: (module, entry("fs_tonemap")?),
+            fragment: (module, if encode { c"fs_tonemap_encode" } else { entry("fs_tonemap")? }),
             samples: 1,
             mesh: None,
         },

@@ -1,0 +1,89 @@
+//! The probe-box wireframe: a debug overlay drawn in the forward pass's
+//! tone-map subpass, after the tone-map triangle, straight onto the LDR
+//! output (which is on tile there): no extra render pass, no attachment, no
+//! load or store.
+//!
+//! Pruned when off: the renderer holds an `Option<Wireframe>`, made when the
+//! viewer turns the boxes on and retired through the deletion queue when it
+//! turns them off, so a frame without boxes has no pipeline, no layout and
+//! no shader module for them. The boxes' corners travel in push constants
+//! (the vertex shader makes the 12 edges from the vertex index), so there
+//! is no buffer or descriptor either.
+
+use ash::vk;
+
+use super::context::Context;
+use super::error::GpuError;
+use super::pipeline;
+use crate::shaders;
+
+/// Push constants: view-projection, box min, box max (vec4 each).
+const PUSH_BYTES: u32 = 64 + 16 + 16;
+
+pub struct Wireframe {
+    module: vk::ShaderModule,
+    layout: vk::PipelineLayout,
+    pipeline: vk::Pipeline,
+    /// Boxes relative to the shading origin (min, max).
+    boxes: Vec<(glam::Vec3, glam::Vec3)>,
+}
+
+impl Wireframe {
+    /// A line pipeline for subpass 1 of `render_pass`.
+    pub fn new(ctx: &Context, render_pass: vk::RenderPass, boxes: Vec<(glam::Vec3, glam::Vec3)>) -> Result<Self, GpuError> {
+        let module = pipeline::shader_module(ctx, &shaders::DEBUG_BOXES)?;
+        let layout = match pipeline::pipeline_layout(ctx, "probe boxes layout", &[], PUSH_BYTES, vk::ShaderStageFlags::VERTEX) {
+            Ok(l) => l,
+            Err(e) => {
+                // SAFETY: the module was just made and is used by nothing.
+                unsafe { ctx.device.destroy_shader_module(module, None) };
+                return Err(e);
+            }
+        };
+        let mut w = Wireframe { module, layout, pipeline: vk::Pipeline::null(), boxes };
+        let desc = pipeline::PipelineDesc {
+            name: "probe boxes (wireframe)",
+            layout,
+            render_pass,
+            subpass: 1,
+            vertex: (module, c"vs_box"),
+            fragment: (module, c"fs_box"),
+            samples: 1,
+            mesh: None,
+        };
+        match pipeline::graphics_pipeline_drawing(ctx, &desc, vk::PrimitiveTopology::LINE_LIST) {
+            Ok(p) => w.pipeline = p,
+            Err(e) => {
+                w.destroy(ctx);
+                return Err(e);
+            }
+        }
+        Ok(w)
+    }
+
+    /// Record the boxes' lines; the command buffer is inside subpass 1.
+    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, view_proj: glam::Mat4) {
+        // SAFETY: cmd is recording inside the render pass this pipeline was made for.
+        unsafe { ctx.device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline) };
+        for (min, max) in &self.boxes {
+            let mut bytes = Vec::with_capacity(PUSH_BYTES as usize);
+            let floats = view_proj.to_cols_array().into_iter().chain(min.extend(1.0).to_array()).chain(max.extend(1.0).to_array());
+            floats.for_each(|f| bytes.extend_from_slice(&f.to_le_bytes()));
+            // SAFETY: as above; the range matches the layout's push-constant range.
+            unsafe {
+                ctx.device.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::VERTEX, 0, &bytes);
+                ctx.device.cmd_draw(cmd, 24, 1, 0, 0);
+            }
+        }
+    }
+
+    /// The caller guarantees no pending frame uses it (deletion queue or teardown).
+    pub fn destroy(self, ctx: &Context) {
+        // SAFETY: see above; destroying null handles is a no-op.
+        unsafe {
+            ctx.device.destroy_pipeline(self.pipeline, None);
+            ctx.device.destroy_pipeline_layout(self.layout, None);
+            ctx.device.destroy_shader_module(self.module, None);
+        }
+    }
+}

@@ -74,7 +74,11 @@ pub fn run(a: WindowArgs) -> Result<u8, Error> {
         hold: Duration::from_millis(a.hold_ms),
         fixed_step: a.frames.is_some(),
     };
-    let run = refllab::platform::window::run(scene, opts, a.gpu.context_options())?;
+    let mut run = refllab::platform::window::run(scene, opts, a.gpu.context_options())?;
+    if present != PresentMode::Fifo {
+        // Arm's check against non-FIFO modes fires on exactly what --present asked for.
+        run.disallowed_warnings.retain(|m| !m.id.ends_with("swapchain-presentmode-not-fifo"));
+    }
     let r = &run.report;
     println!(
         "window: {} frame(s) presented on {}, {} skipped, {} swapchain(s), {} suboptimal, final size {}x{}, paused {} ms with {} wakeup(s)",

@@ -42,6 +42,7 @@ enum Garbage {
 }
 
 mod frames;
+mod overlay;
 mod present;
 pub use present::PresentedFrame;
 mod record;
@@ -373,26 +374,6 @@ impl<'c> ForwardRenderer<'c> {
                 let _ = self.ctx.device.free_descriptor_sets(self.pool, &[set]);
             },
         }
-    }
-
-    /// Show or hide the probe boxes as lines over the output. Off retires the
-    /// overlay's pipeline through the deletion queue (no wait); on makes it.
-    pub fn set_probe_boxes(&mut self, scene: &Scene, on: bool) -> Result<(), GpuError> {
-        match (on, self.wireframe.take()) {
-            (true, None) => {
-                let probes = crate::reflect::probe::resolve_probes(&scene.probes, scene.static_bounds());
-                let boxes = probes.iter().map(|p| (p.bounds.min - self.origin, p.bounds.max - self.origin)).collect();
-                self.wireframe = Some(Wireframe::new(self.ctx, self.render_pass, boxes)?);
-            }
-            (false, Some(w)) => self.garbage.defer(self.frame.saturating_sub(1), Garbage::Wireframe(w)),
-            (_, w) => self.wireframe = w,
-        }
-        Ok(())
-    }
-
-    /// Whether the probe-box overlay exists (it has no objects while off).
-    pub fn probe_boxes(&self) -> bool {
-        self.wireframe.is_some()
     }
 
     /// Change the render size. The old attachments and tone-map set may still

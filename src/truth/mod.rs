@@ -38,9 +38,9 @@
 //!
 //! **Cost and memory.** The image is processed in bands of [`BAND_ROWS`] rows
 //! on rayon's threads. Memory is the geometry (about 450 bytes per triangle:
-//! f64 corners, attributes, BVH) plus 61 bytes per pixel (two f64 RGB sums
-//! for the noise estimate, the f32 output and the mask), independent of the
-//! sample count: 1280×720 needs 56 MB besides the scene.
+//! f64 corners, attributes, BVH) plus 69 bytes per pixel (two f64 RGB sums
+//! for the noise estimate, padded to 56 bytes, the f32 output and the mask),
+//! independent of the sample count: 1280×720 needs 64 MB besides the scene.
 
 pub mod bvh;
 pub mod geometry;
@@ -82,7 +82,7 @@ pub struct TruthSettings {
     /// used to judge; its own noise is held to a tenth of it.
     pub error_budget: f64,
     pub seed: u64,
-    /// Lobe samples per pixel and seed in the first round, and the cap.
+    /// Lobe samples per pixel and seed in the first round, and the cap (at most 2²⁴).
     pub min_samples: u32,
     pub max_samples: u32,
     /// Reflections seen in reflections: 0 shades every hit without its own
@@ -223,19 +223,21 @@ pub fn render(scene: &Scene, settings: &TruthSettings) -> Result<Truth, TruthErr
     }
     let tracer = Tracer { scene, geom: Geometry::new(scene, settings.time), bounces: settings.bounces };
     let rays = CameraRays::new(scene, w, h);
-    let mut acc = vec![Acc::default(); (w * h) as usize];
+    let mut acc = vec![Acc::default(); w as usize * h as usize];
     let target = settings.error_budget / 10.0;
-    let (mut done, mut next) = (0u32, settings.min_samples.max(1).min(settings.max_samples.max(1)));
+    // Each (pixel, sample) has its own random stream up to 2²⁴ samples.
+    let cap = settings.max_samples.clamp(1, 1 << 24);
+    let (mut done, mut next) = (0u32, settings.min_samples.clamp(1, cap));
     let noise = loop {
         run_round(&tracer, &rays, settings, &mut acc, done, next);
         done = next;
         let noise = noise_of(&acc, done);
-        if noise <= target || done >= settings.max_samples {
+        if noise <= target || done >= cap {
             break noise;
         }
         // Noise falls as 1/√N: aim 20% past the count that would meet the target.
         let wanted = f64::from(done) * (noise / target).powi(2) * 1.2;
-        next = (wanted.ceil() as u32).clamp(2 * done, settings.max_samples.max(2 * done)).min(settings.max_samples);
+        next = (wanted.min(f64::from(cap)).ceil() as u32).max(2 * done).min(cap);
     };
     let per_seed = |k: u8| if k == 2 { f64::from(done) } else { 1.0 };
     let reflection =

@@ -23,7 +23,7 @@ use gpu_allocator::vulkan::Allocator;
 use super::context::Context;
 use super::draw::{self, DrawTarget, FRAME_UBO_SIZE, ProbeBinding};
 use super::error::{Check, GpuError};
-use super::mesh_pipelines::{self, MeshTarget, MeshVariant};
+use super::mesh_pipelines::{self, MeshTarget};
 use super::pass_util::{begin_pass, framebuffer};
 use super::pipeline::{self, binding};
 use super::renderpass::create_render_pass;
@@ -32,7 +32,7 @@ use super::scene_gpu::GpuScene;
 use super::scratch::Scratch;
 use super::upload::UploadBatch;
 use crate::passes::bake::{FACE_NAMES, Prefilter, bake_pass, face_proj, face_view, mip_count};
-use crate::passes::forward::{Draw, PipelineKey, ReflectionMode, draw_list};
+use crate::passes::forward::{Draw, MeshVariant, PipelineKey, ReflectionMode, draw_list};
 use crate::reflect::Probe;
 use crate::scene::Scene;
 
@@ -261,6 +261,7 @@ fn bake_pipelines(
         debug_directions: false,
         debug_second_probe: false,
         multiview,
+        tonemapped: false,
     };
     let target = MeshTarget { name: "probe bake", layout: mesh_pl, render_pass: bake_rp, samples: 1, variant };
     let made = mesh_pipelines::create(ctx, draws.iter().map(|d| d.key), &target, &mut sc.modules, &mut pipelines);

@@ -5,3 +5,4 @@ pub mod bake;
 pub mod desc;
 pub mod forward;
 pub mod keys;
+pub mod mesh_key;

@@ -253,17 +253,7 @@ impl Context {
                 let debug_device = debug_utils.as_ref().map(|_| ash::ext::debug_utils::Device::new(&instance, &device));
                 // SAFETY: queue family and index 0 were requested at device creation.
                 let queue = unsafe { device.get_device_queue(queue_family, 0) };
-                let initial = super::pipeline_cache::load(&props);
-                let ci = vk::PipelineCacheCreateInfo::default().initial_data(&initial);
-                // SAFETY: valid device; the initial data was checked against this
-                // device's header. A driver that still refuses it gets an empty cache.
-                let pipeline_cache = unsafe { device.create_pipeline_cache(&ci, None) }
-                    .or_else(|e| {
-                        log::warn!("pipeline cache data refused by the driver ({e}): starting empty");
-                        // SAFETY: as above, without initial data.
-                        unsafe { device.create_pipeline_cache(&vk::PipelineCacheCreateInfo::default(), None) }
-                    })
-                    .unwrap_or_else(|_| vk::PipelineCache::null());
+                let pipeline_cache = super::pipeline_cache::create(&device, &props);
                 let pipeline_statistics = stats;
                 let ctx = Context {
                     _entry: entry,
@@ -450,12 +440,7 @@ impl Drop for Context {
         // destroy in reverse creation order. Not in the frame loop.
         unsafe {
             let _ = self.device.device_wait_idle();
-            if self.pipeline_cache != vk::PipelineCache::null() {
-                if let Ok(data) = self.device.get_pipeline_cache_data(self.pipeline_cache) {
-                    super::pipeline_cache::save(&self.props, &data);
-                }
-                self.device.destroy_pipeline_cache(self.pipeline_cache, None);
-            }
+            super::pipeline_cache::save_and_destroy(&self.device, &self.props, self.pipeline_cache);
             self.device.destroy_device(None);
             if let Some((loader, m)) = self.debug_utils.take() {
                 loader.destroy_debug_utils_messenger(m, None);

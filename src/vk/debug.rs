@@ -144,12 +144,12 @@ mod tests {
         });
         log.push(DebugMessage {
             severity: Severity::Warning,
-            id: "UNASSIGNED-BestPractices-RenderPass-redundant-store".into(),
+            id: "UNASSIGNED-BestPractices-vkCmdBeginRenderPass-attachment-needs-readback".into(),
             text: String::new(),
         });
         assert_eq!(log.error_count(), 1);
         let w = log.disallowed_warnings();
         assert_eq!(w.len(), 1);
-        assert!(w[0].id.ends_with("RenderPass-redundant-store"));
+        assert!(w[0].id.ends_with("attachment-needs-readback"));
     }
 }

@@ -67,6 +67,37 @@ pub fn load(props: &vk::PhysicalDeviceProperties) -> Vec<u8> {
     }
 }
 
+/// The device's pipeline cache, started from the file where it is sound. A
+/// driver that still refuses the data gets an empty cache; one that cannot
+/// make any gets none (null: pipelines are then made uncached).
+pub fn create(device: &ash::Device, props: &vk::PhysicalDeviceProperties) -> vk::PipelineCache {
+    let initial = load(props);
+    let ci = vk::PipelineCacheCreateInfo::default().initial_data(&initial);
+    // SAFETY: valid device; the initial data was checked against this device's header.
+    unsafe { device.create_pipeline_cache(&ci, None) }
+        .or_else(|e| {
+            log::warn!("pipeline cache data refused by the driver ({e}): starting empty");
+            // SAFETY: as above, without initial data.
+            unsafe { device.create_pipeline_cache(&vk::PipelineCacheCreateInfo::default(), None) }
+        })
+        .unwrap_or_else(|_| vk::PipelineCache::null())
+}
+
+/// Save the cache for the next run and destroy it. Call with no pipeline
+/// creation in flight (the context's teardown, after the device is idle).
+pub fn save_and_destroy(device: &ash::Device, props: &vk::PhysicalDeviceProperties, cache: vk::PipelineCache) {
+    if cache == vk::PipelineCache::null() {
+        return;
+    }
+    // SAFETY: the cache belongs to this device and nothing else uses it now (see above).
+    unsafe {
+        if let Ok(data) = device.get_pipeline_cache_data(cache) {
+            save(props, &data);
+        }
+        device.destroy_pipeline_cache(cache, None);
+    }
+}
+
 /// Write the cache's data for the next run; failures only warn.
 pub fn save(props: &vk::PhysicalDeviceProperties, data: &[u8]) {
     let Some(path) = cache_file(props) else { return };

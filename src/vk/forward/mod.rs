@@ -111,7 +111,13 @@ impl<'c> ForwardRenderer<'c> {
         // With nothing to draw the HDR frame is the clear colour: no stored
         // variant (it would store an attachment no pipeline touched).
         let nothing_drawn = draw_list(scene, 0.0, &|_, _| false).is_empty();
-        let config = ForwardConfig { hdr_readback: config.hdr_readback && !nothing_drawn, ..config };
+        // Nor one subpass: its output would be touched by no pipeline at all (Arm's
+        // redundant-attachment check), where the tone-map triangle writes every pixel.
+        let config = ForwardConfig {
+            hdr_readback: config.hdr_readback && !nothing_drawn,
+            one_subpass: config.one_subpass && !nothing_drawn,
+            ..config
+        };
         let (desc, idx) = forward_pass(&ForwardConfig { hdr_readback: false, ..config });
         let readback_desc = config.hdr_readback.then(|| forward_pass(&config).0);
         let gpu_scene = GpuScene::upload(ctx, &mut alloc, scene)?;

@@ -1,10 +1,11 @@
 //! Decoding of packed HDR texels read back from the GPU, and the CPU twin of
-//! the tone curve (shaders/common/tonemap.wgsl), so tests can check the GPU's
-//! output against it.
+//! the tone curve (shaders/common/tonemap.wgsl), so tests and the truth's
+//! metrics see what the display sees.
 
 /// The tone curve of shaders/common/tonemap.wgsl, operation for operation:
 /// Narkowicz's ACES fit on the largest channel, the colour scaled by the
-/// curve's ratio, so hue and saturation survive.
+/// curve's ratio, so hue and saturation survive. Exposure is applied by the
+/// caller, as the shader multiplies before the curve. Change it with the shader.
 pub fn tone_map(hdr: [f32; 3]) -> [f32; 3] {
     let c = hdr.map(|v| v.max(0.0));
     let m = c[0].max(c[1]).max(c[2]);
@@ -13,9 +14,9 @@ pub fn tone_map(hdr: [f32; 3]) -> [f32; 3] {
     c.map(|v| v * s)
 }
 
-/// Linear [0, 1] to an 8-bit sRGB code (what an SRGB attachment stores).
+/// Linear [0, 1] to an 8-bit sRGB code (what an SRGB attachment stores), NaN as 0.
 pub fn linear_to_srgb8(v: f32) -> u8 {
-    let v = v.clamp(0.0, 1.0);
+    let v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
     let s = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
     (s * 255.0).round() as u8
 }
@@ -101,6 +102,15 @@ pub fn decode_hdr(bytes: &[u8], format: crate::passes::desc::Format, pixels: usi
     }
 }
 
+/// The tone map of `shaders/tonemap.wgsl` on the CPU: its `fs_tonemap`
+/// (exposure, then the curve, [`tone_map`]), then the sRGB encode the
+/// output attachment's format does, to 8 bits. The one CPU twin of that
+/// shader: a test compares every read-back HDR pixel through it with the
+/// LDR output, so a change of the curve must be made in both places.
+pub fn tone_map_to_srgb8(hdr: [f32; 3], exposure: f32) -> [u8; 3] {
+    tone_map(hdr.map(|v| v * exposure)).map(linear_to_srgb8)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -181,5 +191,15 @@ mod tests {
         assert_eq!(half_to_f32(0x7bff), 65504.0);
         assert!(half_to_f32(0x7c00).is_infinite());
         assert!(half_to_f32(0x7e00).is_nan());
+    }
+
+    #[test]
+    fn tone_map_is_aces_then_srgb() {
+        assert_eq!(tone_map_to_srgb8([0.0; 3], 1.0), [0; 3]);
+        assert_eq!(tone_map_to_srgb8([100.0; 3], 1.0), [255; 3]);
+        // aces(0.18) = 0.2669..., sRGB 0.5527 -> 141.
+        assert_eq!(tone_map_to_srgb8([0.18, 0.09, 0.36], 1.0)[0], 141);
+        assert_eq!(tone_map_to_srgb8([0.09, 0.0, 0.0], 2.0)[0], 141, "exposure scales before the curve");
+        assert_eq!(linear_to_srgb8(0.5), 188);
     }
 }

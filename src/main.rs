@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 
 mod prefilter_cmd;
 mod profile_cmd;
+mod truth_cmd;
 
 use refllab::Error;
 use refllab::passes::bake::Prefilter;
@@ -46,6 +47,26 @@ impl GpuArgs {
 }
 
 #[derive(clap::Args, Clone)]
+pub struct SceneArgs {
+    /// Let the scene's buffer and image URIs name files outside its folder
+    /// (absolute paths, '..' above it, symlinks out of it). Refused by
+    /// default with exit 3, naming the URI's JSON pointer.
+    #[arg(long)]
+    pub allow_outside_uris: bool,
+}
+
+impl SceneArgs {
+    /// The scene at `path` (the built-in room when `None`), checked to exist.
+    pub fn load(&self, path: Option<&std::path::Path>) -> Result<refllab::scene::Scene, Error> {
+        if let Some(path) = path.filter(|p| !p.exists()) {
+            return Err(Error::Usage(format!("scene file {} does not exist", path.display())));
+        }
+        let options = refllab::scene::gltf_load::LoadOptions { allow_outside_uris: self.allow_outside_uris };
+        Ok(refllab::load_scene_with(path, options)?)
+    }
+}
+
+#[derive(clap::Args, Clone)]
 pub struct ReflArgs {
     /// off: no probe, no bake, no reflection code; infinite: the uncorrected
     /// cubemap lookup (Arm's "wrong reflections"); local: box-projected.
@@ -61,6 +82,11 @@ pub struct ReflArgs {
     /// GGX samples per texel (--prefilter ggx).
     #[arg(long, default_value_t = refllab::passes::bake::DEFAULT_GGX_SAMPLES, value_parser = clap::value_parser!(u32).range(1..=65536))]
     ggx_samples: u32,
+    /// Bake passes after the first, each with the previous result as the
+    /// environment, so mirrors and metals inside a probe reflect (Unity's
+    /// "Reflection Bounces"). 0: metals in the bake are black.
+    #[arg(long, default_value_t = refllab::render::DEFAULT_BAKE_BOUNCES, value_parser = clap::value_parser!(u32).range(0..=8))]
+    bake_bounces: u32,
     /// Use a prefiltered cubemap made elsewhere instead of baking: a directory
     /// of face images (px nx py ny pz nz, or CubeMapGen's c00..c05) or a .ktx2 file.
     #[arg(long)]
@@ -117,6 +143,7 @@ impl ReflArgs {
             Reflections::Local => ReflectionMode::Local,
         };
         s.probe_size = self.probe_size;
+        s.bake_bounces = self.bake_bounces;
         s.tonemap_subpass = self.tonemap_subpass;
         s.prefilter = match self.prefilter {
             PrefilterArg::Gaussian => Prefilter::Gaussian,
@@ -133,6 +160,13 @@ pub fn layer_verdict(ctx: &Context) -> u8 {
     let (errors, warnings) = (log.error_count(), log.disallowed_warnings());
     println!("validation: {errors} error(s), {} disallowed warning(s)", warnings.len());
     if errors > 0 || !warnings.is_empty() { 4 } else { 0 }
+}
+
+/// `--fps`: frames per second of animation time (frame N is at N / fps
+/// seconds), 1 to 1000.
+pub fn parse_fps(s: &str) -> Result<refllab::scene::Clock, String> {
+    let fps: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
+    refllab::scene::Clock::fixed(fps)
 }
 
 fn parse_probe_size(s: &str) -> Result<u32, String> {
@@ -153,6 +187,9 @@ enum Command {
         /// Frames to render (the last one is written).
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
         frames: u32,
+        /// Animation time step: frame N is drawn at N / fps seconds (1 to 1000).
+        #[arg(long, default_value = "60", value_parser = parse_fps)]
+        fps: refllab::scene::Clock,
         /// Tone-mapped output image.
         #[arg(long, default_value = "out/frame.png")]
         out: PathBuf,
@@ -171,6 +208,8 @@ enum Command {
         #[command(flatten)]
         refl: ReflArgs,
         #[command(flatten)]
+        load: SceneArgs,
+        #[command(flatten)]
         gpu: GpuArgs,
     },
     /// Bake the scene's probe at load and write the six faces of every mip
@@ -184,12 +223,16 @@ enum Command {
         #[command(flatten)]
         refl: ReflArgs,
         #[command(flatten)]
+        load: SceneArgs,
+        #[command(flatten)]
         gpu: GpuArgs,
     },
     /// Measure per-frame and per-pass cost (median, p95, p99, max, stutters), or run the benchmark suite.
     Profile(profile_cmd::ProfileArgs),
     /// Prefilter level 0 of a cube made elsewhere with the bake's GPU chain; time it, write KTX2, and compare with a reference chain.
     Prefilter(prefilter_cmd::PrefilterArgs),
+    /// Trace the CPU reference of the reflection term (f64, no GPU) and write it as EXR, with the reflective-pixel mask as PNG.
+    Truth(truth_cmd::TruthArgs),
     /// List Vulkan devices with their type, versions, memory types and timestampPeriod.
     Devices,
 }
@@ -264,7 +307,7 @@ fn main() -> ExitCode {
         Command::Render { gpu, .. } | Command::Bake { gpu, .. } => gpu.validate,
         Command::Profile(p) => p.gpu.validate,
         Command::Prefilter(p) => p.gpu.validate,
-        Command::Devices => false,
+        Command::Devices | Command::Truth(_) => false,
     };
     if validate && std::env::var_os("VK_LAYER_ENABLES").is_none() {
         // Arm's vendor checks can only be enabled through the environment in
@@ -296,6 +339,7 @@ fn run(cli: Cli) -> Result<u8, Error> {
     match cli.command {
         Command::Profile(args) => profile_cmd::run(args),
         Command::Prefilter(args) => prefilter_cmd::run(args),
+        Command::Truth(args) => truth_cmd::run(args),
         Command::Devices => {
             let devices = Context::list_devices()?;
             if devices.is_empty() {
@@ -314,14 +358,11 @@ fn run(cli: Cli) -> Result<u8, Error> {
             }
             Ok(0)
         }
-        Command::Bake { scene, out, refl, gpu } => {
-            if let Some(path) = scene.as_deref().filter(|p| !p.exists()) {
-                return Err(Error::Usage(format!("scene file {} does not exist", path.display())));
-            }
+        Command::Bake { scene, out, refl, load, gpu } => {
             if refl.reflections == Reflections::Off {
                 return Err(Error::Usage("bake needs --reflections infinite or local".into()));
             }
-            let loaded = refllab::load_scene(scene.as_deref())?;
+            let loaded = load.load(scene.as_deref())?;
             let ctx = Context::new(&gpu.context_options())?;
             let mut settings = RenderSettings { width: 16, height: 16, ..RenderSettings::default() };
             refl.apply(&mut settings)?;
@@ -343,11 +384,9 @@ fn run(cli: Cli) -> Result<u8, Error> {
             );
             Ok(if gpu.validate { layer_verdict(&ctx) } else { 0 })
         }
-        Command::Render { scene, size, frames, out, hdr_out, msaa, exposure, hdr_format, refl, gpu } => {
-            if let Some(path) = scene.as_deref().filter(|p| !p.exists()) {
-                return Err(Error::Usage(format!("scene file {} does not exist", path.display())));
-            }
-            let loaded = refllab::load_scene(scene.as_deref())?;
+        Command::Render { scene, size, frames, fps, out, hdr_out, msaa, exposure, hdr_format, refl, load, gpu } => {
+            let mut loaded = load.load(scene.as_deref())?;
+            loaded.clock = fps;
             let ctx = Context::new(&gpu.context_options())?;
             let mut settings = RenderSettings {
                 width: size.0,

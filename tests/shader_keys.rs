@@ -37,21 +37,37 @@ fn bindings(spirv: &[u8]) -> BTreeSet<(u32, u32)> {
 }
 
 fn pass_setups() -> Vec<MeshVariant> {
-    let mut v = vec![MeshVariant {
+    let debug = |two_probes, debug_second_probe| MeshVariant {
         reflections: ReflectionMode::Local,
-        two_probes: false,
+        two_probes,
         debug_directions: true,
+        debug_second_probe,
         multiview: false,
         tonemapped: false,
-    }];
+    };
+    let mut v = vec![debug(false, false), debug(true, false), debug(true, true)];
     for reflections in [ReflectionMode::Off, ReflectionMode::Infinite, ReflectionMode::Local] {
         for two_probes in [false, true] {
             for tonemapped in [false, true] {
-                v.push(MeshVariant { reflections, two_probes, debug_directions: false, multiview: false, tonemapped });
+                v.push(MeshVariant {
+                    reflections,
+                    two_probes,
+                    debug_directions: false,
+                    debug_second_probe: false,
+                    multiview: false,
+                    tonemapped,
+                });
             }
             // The bake reflects only locally (keys::ShaderKey::allowed).
             if reflections != ReflectionMode::Infinite {
-                v.push(MeshVariant { reflections, two_probes, debug_directions: false, multiview: true, tonemapped: false });
+                v.push(MeshVariant {
+                    reflections,
+                    two_probes,
+                    debug_directions: false,
+                    debug_second_probe: false,
+                    multiview: true,
+                    tonemapped: false,
+                });
             }
         }
     }
@@ -133,6 +149,7 @@ fn the_binding_scan_sees_every_texture_of_a_fully_textured_module() {
         reflect: Reflect::Local,
         multiview: false,
         debug_direction: false,
+        debug_second: false,
         tonemapped: false,
     };
     let b = bindings(mesh_module(&k).expect("module").spirv);
@@ -159,6 +176,7 @@ fn every_canonical_allowed_key_was_compiled_and_the_count_is_bounded() {
         reflect: Reflect::Local,
         multiview: false,
         debug_direction: true,
+        debug_second: false,
         tonemapped: true,
     };
     assert_eq!(dbg.canonical().textures, 1 << Slot::Normal as u8);

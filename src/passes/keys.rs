@@ -68,6 +68,9 @@ pub struct ShaderKey {
     pub multiview: bool,
     /// Write the reflection lookup direction instead of a colour.
     pub debug_direction: bool,
+    /// With `debug_direction` and two probes: the second probe's direction
+    /// and weight instead of the first's (DEBUG_DIRECTION = 2).
+    pub debug_second: bool,
     /// Exposure and tone map folded into the output: the one-subpass frame.
     pub tonemapped: bool,
 }
@@ -83,6 +86,9 @@ impl ShaderKey {
     /// bakes and blending write HDR for a later pass, never tone-mapped.
     pub fn canonical(self) -> ShaderKey {
         let mut k = self;
+        if !k.debug_direction || k.reflect != Reflect::Local2 {
+            k.debug_second = false;
+        }
         if k.debug_direction {
             k.textures &= 1 << Slot::Normal as u8;
             k.vertex_colors = false;
@@ -119,6 +125,7 @@ impl ShaderKey {
             | (self.multiview as u32) << 11
             | (self.debug_direction as u32) << 12
             | (self.tonemapped as u32) << 13
+            | (self.debug_second as u32) << 14
     }
 
     /// The preprocessor constants mesh.wgsl is compiled with.
@@ -129,7 +136,7 @@ impl ShaderKey {
             ("PROBES", if self.reflect == Reflect::Local2 { 2.0 } else { 1.0 }),
             ("CONTAINED", (self.reflect == Reflect::Contained) as u8 as f64),
             ("MULTIVIEW", self.multiview as u8 as f64),
-            ("DEBUG_DIRECTION", self.debug_direction as u8 as f64),
+            ("DEBUG_DIRECTION", if self.debug_second { 2.0 } else { self.debug_direction as u8 as f64 }),
             ("VERTEX_COLORS", self.vertex_colors as u8 as f64),
             ("TONEMAP", self.tonemapped as u8 as f64),
             ("UVS", (self.textures != 0) as u8 as f64),
@@ -145,7 +152,13 @@ impl ShaderKey {
             ["opaque", "mask", "blend"][self.alpha.min(2) as usize],
             ["off", "infinite", "local", "local2", "contained"][self.reflect as usize]
         );
-        for (on, tag) in [(self.multiview, "mv"), (self.debug_direction, "dir"), (self.tonemapped, "tm"), (self.vertex_colors, "vc")] {
+        for (on, tag) in [
+            (self.multiview, "mv"),
+            (self.debug_direction, "dir"),
+            (self.debug_second, "b"),
+            (self.tonemapped, "tm"),
+            (self.vertex_colors, "vc"),
+        ] {
             if on {
                 n.push('_');
                 n.push_str(tag);
@@ -170,9 +183,18 @@ pub fn all() -> Vec<ShaderKey> {
             for alpha in 0..3u8 {
                 for reflect in Reflect::ALL {
                     for multiview in [false, true] {
-                        for debug_direction in [false, true] {
+                        for (debug_direction, debug_second) in [(false, false), (true, false), (true, true)] {
                             for tonemapped in [false, true] {
-                                let k = ShaderKey { textures, vertex_colors, alpha, reflect, multiview, debug_direction, tonemapped };
+                                let k = ShaderKey {
+                                    textures,
+                                    vertex_colors,
+                                    alpha,
+                                    reflect,
+                                    multiview,
+                                    debug_direction,
+                                    debug_second,
+                                    tonemapped,
+                                };
                                 if k.allowed() && k.canonical() == k {
                                     keys.push(k);
                                 }

@@ -35,6 +35,8 @@ pub struct MeshVariant {
     pub reflections: ReflectionMode,
     pub two_probes: bool,
     pub debug_directions: bool,
+    /// With `debug_directions` and `two_probes`: the second probe's lookup.
+    pub debug_second_probe: bool,
     /// The probe bake's six-view pass.
     pub multiview: bool,
     /// Exposure and tone map in the mesh shader (the one-subpass frame).
@@ -65,6 +67,7 @@ pub fn shader_key(key: &PipelineKey, v: &MeshVariant) -> keys::ShaderKey {
         reflect,
         multiview: v.multiview,
         debug_direction: v.debug_directions,
+        debug_second: v.debug_second_probe,
         tonemapped: v.tonemapped,
     }
     .canonical()

@@ -23,7 +23,7 @@ impl ForwardRenderer<'_> {
         let aspect = self.settings.width as f32 / self.settings.height as f32;
         let origin = self.origin;
         let cam = &scene.camera;
-        let mut bytes = draw::frame_uniforms(scene, cam.view_proj_relative(aspect, origin), cam.position_relative(origin), origin);
+        let mut bytes = draw::frame_uniforms(scene, cam.view_proj_relative(aspect, origin), cam.position_relative(origin), origin, None);
         draw::set_exposure(&mut bytes, self.settings.exposure);
         let dst = self.frame_ubos[slot].mapped_mut().ok_or_else(|| GpuError::Unsupported("frame uniforms not host-visible".into()))?;
         dst[..bytes.len()].copy_from_slice(&bytes);
@@ -117,7 +117,7 @@ impl ForwardRenderer<'_> {
                     st.fragments = fragments;
                 }
             }
-            let t = f as f32 / 60.0;
+            let t = scene.clock.at_frame(f);
             let t_rec = Instant::now();
             self.write_frame_uniforms(s, scene)?;
             let probe = self.probe.as_ref();
@@ -141,6 +141,7 @@ impl ForwardRenderer<'_> {
                 frame_ms: (now - last_end).as_secs_f64() * 1e3,
                 gpu_ms: None,
                 passes: Vec::new(),
+                contained_draws: draws.iter().filter(|d| d.key.contained && self.pipelines.contains_key(&d.key)).count(),
                 fragments: None,
             });
             last_end = now;

@@ -43,6 +43,24 @@ mod frames;
 mod record;
 mod tonemap;
 
+/// What the renderer holds, counted from its own objects rather than read
+/// from the settings: the profile's metadata reports these, so a test of
+/// pruning ("reflections off makes no probe") checks what was built.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ResourceCounts {
+    /// Probe cubes baked and held.
+    pub probe_cubes: usize,
+    /// Descriptor sets binding those cubes (one per probe pair in use).
+    pub probe_sets: usize,
+    /// Descriptor set layouts in the mesh pipelines' layout (2 without the
+    /// probe set, 3 with it).
+    pub mesh_set_layouts: usize,
+    /// Mesh pipelines made at load (one per distinct variant key).
+    pub mesh_pipelines: usize,
+    /// Descriptor sets allocated: per-frame, tone map and probe sets.
+    pub descriptor_sets: usize,
+}
+
 pub struct ForwardRenderer<'c> {
     ctx: &'c Context,
     alloc: Option<Allocator>,
@@ -79,6 +97,10 @@ pub struct ForwardRenderer<'c> {
     frame: u64,
     settings: RenderSettings,
     probe: Option<ProbeResources>,
+    /// The shader family the mesh pipelines were made from.
+    mesh_variant: MeshVariant,
+    /// Set layouts in `mesh_pl`, for [`ResourceCounts`].
+    mesh_set_layouts: usize,
     /// `Scene::shading_origin` of the scene this renderer was made for.
     origin: glam::Vec3,
 }
@@ -149,6 +171,7 @@ impl<'c> ForwardRenderer<'c> {
         };
         let mut mesh_sets = vec![frame_layout, gpu_scene.material_layout];
         mesh_sets.extend(probe.as_ref().map(|p| p.layout));
+        let mesh_set_layouts = mesh_sets.len();
         let mesh_pl = pipeline::pipeline_layout(ctx, "mesh pipeline layout", &mesh_sets, 128, vk::ShaderStageFlags::VERTEX)?;
         let tonemap_pl = pipeline::pipeline_layout(ctx, "tonemap pipeline layout", &[tonemap_layout], 4, vk::ShaderStageFlags::FRAGMENT)?;
 
@@ -170,6 +193,7 @@ impl<'c> ForwardRenderer<'c> {
             reflections: settings.reflections,
             two_probes: probe.as_ref().is_some_and(|p| p.two_probes),
             debug_directions: settings.debug_directions,
+            debug_second_probe: settings.debug_second_probe,
             multiview: false,
             tonemapped: config.one_subpass,
         };
@@ -292,6 +316,8 @@ impl<'c> ForwardRenderer<'c> {
             frame: 0,
             settings: settings.clone(),
             probe,
+            mesh_variant: variant,
+            mesh_set_layouts,
             origin: scene.shading_origin(),
         })
     }
@@ -318,10 +344,35 @@ impl<'c> ForwardRenderer<'c> {
         })
     }
 
-    /// How many probes were baked (0 with reflections off).
+    /// What the renderer holds, counted from its objects.
+    pub fn resource_counts(&self) -> ResourceCounts {
+        let probe_sets = self.probe.as_ref().map_or(0, |p| p.binding().sets.len());
+        ResourceCounts {
+            probe_cubes: self.probe_count(),
+            probe_sets,
+            mesh_set_layouts: self.mesh_set_layouts,
+            mesh_pipelines: self.pipelines.len(),
+            descriptor_sets: self.frame_sets.len() + 1 + probe_sets,
+        }
+    }
+
     /// How many mesh pipelines the pass made (one per distinct `PipelineKey`).
     pub fn pipeline_count(&self) -> usize {
         self.pipelines.len()
+    }
+
+    /// The shader modules the mesh pipelines use, by name (`mesh_opaque_local2_tm`,
+    /// ...): what tests assert to know which variant ran.
+    pub fn mesh_modules(&self) -> std::collections::BTreeSet<&'static str> {
+        self.pipelines
+            .keys()
+            .filter_map(|k| crate::shaders::mesh_module(&crate::passes::forward::shader_key(k, &self.mesh_variant)).map(|m| m.name))
+            .collect()
+    }
+
+    /// Bake passes each probe went through (1 + bounces; 0 without probes).
+    pub fn bake_passes(&self) -> u32 {
+        self.probe.as_ref().map_or(0, |p| p.bounces_baked)
     }
 
     /// How many of `scene`'s draws take the contained variant at time `t`.
@@ -330,6 +381,7 @@ impl<'c> ForwardRenderer<'c> {
         draw_list(scene, t, &|i, m| p.contained(scene, i, m)).iter().filter(|d| d.key.contained).count()
     }
 
+    /// How many probes were baked (0 with reflections off).
     pub fn probe_count(&self) -> usize {
         self.probe.as_ref().map_or(0, |p| p.baked.len())
     }

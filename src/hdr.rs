@@ -197,9 +197,10 @@ mod tests {
     fn tone_map_is_aces_then_srgb() {
         assert_eq!(tone_map_to_srgb8([0.0; 3], 1.0), [0; 3]);
         assert_eq!(tone_map_to_srgb8([100.0; 3], 1.0), [255; 3]);
-        // aces(0.18) = 0.2669..., sRGB 0.5527 -> 141.
-        assert_eq!(tone_map_to_srgb8([0.18, 0.09, 0.36], 1.0)[0], 141);
-        assert_eq!(tone_map_to_srgb8([0.09, 0.0, 0.0], 2.0)[0], 141, "exposure scales before the curve");
+        // aces(0.18) = 0.2669..., sRGB 0.5527 -> 141 (a grey gets the fit itself;
+        // colours are scaled by their largest channel's ratio, see tone_map).
+        assert_eq!(tone_map_to_srgb8([0.18; 3], 1.0), [141; 3]);
+        assert_eq!(tone_map_to_srgb8([0.09; 3], 2.0), [141; 3], "exposure scales before the curve");
         assert_eq!(linear_to_srgb8(0.5), 188);
     }
 }

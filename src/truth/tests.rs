@@ -338,7 +338,8 @@ fn the_truth_never_uses_the_box_projection_and_keeps_the_renderers_constants() {
     let draw = include_str!("../vk/draw.rs");
     assert!(draw.contains("Vec3::new(-0.4, -1.0, -0.6).normalize().extend(0.0), Vec3::splat(3.0).extend(0.0))], [0.3f32, 0.3, 0.32])"));
     assert!(draw.contains("(l, [0.1, 0.1, 0.11])"));
-    assert!(include_str!("../../shaders/mesh.wgsl").contains("clamp(material.params.y * mr.g, 0.03, 1.0)"));
+    // The roughness floor (the metallic-roughness texture multiplies in first, where a material has one).
+    assert!(include_str!("../../shaders/mesh.wgsl").contains("roughness = clamp(roughness, 0.03, 1.0);"));
 }
 
 #[test]

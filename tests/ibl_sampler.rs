@@ -91,8 +91,11 @@ fn a_render_lit_by_the_peers_cube_looks_like_one_lit_by_our_bake() {
     let ignored_e = mean_abs_diff(&baked, &ignored);
     eprintln!("mean |Δ| (8-bit) baked/peer {e:.3}, baked/no reflections {control:.3}, baked/baked again {ignored_e:.3}");
     // Close to our bake, but not it: the peer's cube is a different filter of
-    // a panorama of the room, so it cannot match exactly (measured: 0.247).
-    let lit_by_the_peer = |e: f64| e > PEER_MIN && e < 1.5 && control > 4.0 * e;
+    // a panorama of the room, so it cannot match exactly (measured: 0.247; 1.83
+    // since the room's floor became polished dark stone, which the vendored
+    // cube, made from the old checkerboard room, does not show; reflections off
+    // still read 16.5).
+    let lit_by_the_peer = |e: f64| e > PEER_MIN && e < 2.5 && control > 4.0 * e;
     assert!(lit_by_the_peer(e), "baked/peer {e}, baked/off {control}");
     // The control: a render that ignored --cubemap (our own bake again) is
     // rejected by the same check (measured: 0.000: the render is deterministic).

@@ -91,6 +91,12 @@ fn builtin_room_with_ggx_prefilter() {
     golden_with_control("room-ggx", None, "256x144", &["--prefilter", "ggx"], None, &["--prefilter", "gaussian"]);
 }
 
+/// The talk's look: CubeMapGen's Gaussian chain. Control: the GGX chain.
+#[test]
+fn builtin_room_with_the_talks_gaussian_prefilter() {
+    golden_with_control("room-gaussian", None, "256x144", &["--prefilter", "gaussian"], None, &["--prefilter", "ggx"]);
+}
+
 /// Also the README's picture. Control: the infinite lookup (measured:
 /// 0.0000, 0.0693).
 #[test]

@@ -199,6 +199,7 @@ fn bake_bounces(
     used: usize,
 ) -> Result<Vec<BakedProbe>, GpuError> {
     let contained = |i: usize, m: &glam::Mat4| contained_in(contain_in, scene, i, m);
+    let sizes: Vec<u32> = shape.probes.iter().take(used).enumerate().map(|(i, p)| bake_size(scene, settings, i, p)).collect();
     let mut baked: Vec<BakedProbe> = Vec::with_capacity(used);
     let free = |alloc: &mut Allocator, list: Vec<BakedProbe>| list.into_iter().for_each(|b| resources::destroy_image(ctx, alloc, b.cube));
     for bounce in 0..=settings.bake_bounces {
@@ -236,11 +237,7 @@ fn bake_bounces(
                     gpu,
                     scene,
                     probe,
-                    &BakeSettings {
-                        size: probe.size_or(settings.probe_size),
-                        prefilter: settings.prefilter,
-                        raw_only: bounce < settings.bake_bounces,
-                    },
+                    &BakeSettings { size: sizes[i], prefilter: settings.prefilter, raw_only: bounce < settings.bake_bounces },
                     env.as_ref(),
                 ),
             };
@@ -283,6 +280,23 @@ fn bake_bounces(
         log::warn!("--cubemap replaces only the first of {used} probes; the others are baked");
     }
     Ok(baked)
+}
+
+/// The face size to bake probe `i` at. A probe that can see no geometry
+/// gets the smallest cube: the bake draws nothing into it, so its coverage
+/// is 0 and its draws shade with the sky.
+fn bake_size(scene: &Scene, settings: &RenderSettings, i: usize, probe: &Probe) -> u32 {
+    if crate::reflect::visibility::probe_sees_geometry(scene, probe.capture) {
+        return probe.size_or(settings.probe_size);
+    }
+    log::info!(
+        "probe {i} ({}) sees no geometry from its capture point (every static triangle faces away): \
+         a {}² sky-only cube instead of a {}² bake, its draws use the sky term",
+        probe.node.as_deref().unwrap_or("default"),
+        crate::reflect::probe::MIN_SIZE,
+        probe.size_or(settings.probe_size)
+    );
+    crate::reflect::probe::MIN_SIZE
 }
 
 /// One descriptor set per distinct probe pair over a list of cubes, with

@@ -54,7 +54,7 @@ const MUTATIONS: &[Mutation] = &[
         name: "HDR stored but never tone-mapped",
         edits: &[(
             "shaders/tonemap.wgsl",
-            "return vec4<f32>(aces(hdr * pc.exposure), 1.0);",
+            "return vec4<f32>(tone_map(hdr * pc.exposure), 1.0);",
             "return vec4<f32>(clamp(hdr, vec3<f32>(0.0), vec3<f32>(1.0)), 1.0);",
         )],
         tests: &["gpu", "golden"],

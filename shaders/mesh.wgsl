@@ -347,7 +347,9 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     let dir = r;
 #endif
 #endif
-    var radiance = probe_radiance(textureSampleLevel(probe_cube, probe_smp, dir, roughness_to_lod(roughness, u32(pa.params.x))));
+    let lod_a = roughness_to_lod(roughness, u32(pa.params.x));
+    let env_a_raw = textureSampleLevel(probe_cube, probe_smp, dir, lod_a);
+    var radiance = probe_radiance(env_a_raw);
 #if REFLECTIONS == 2
 #if !CONTAINED
     let f_a = probe_influence(in.world_pos, pa.box_min.xyz, pa.box_max.xyz, pa.capture.w);
@@ -355,7 +357,6 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     let pb = probes.b;
     let tol_a = vec3<f32>(pa.box_min.w, pa.box_max.w, pa.params.y);
     let tol_b = vec3<f32>(pb.box_min.w, pb.box_max.w, pb.params.y);
-    let lod_a = roughness_to_lod(roughness, u32(pa.params.x));
     let lod_b = roughness_to_lod(roughness, u32(pb.params.x));
     let dir_b = box_project_tol(in.world_pos, r, pb.box_min.xyz, pb.box_max.xyz, pb.capture.xyz, tol_b);
     let env_b_raw = textureSampleLevel(probe_cube_b, probe_smp, dir_b, lod_b);
@@ -363,7 +364,6 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     // Through an opening: where one probe's ray leaves its box into the
     // other's box and the cube saw geometry beyond its box there, the ray
     // goes on in the other probe, box-projected from the exit point.
-    let env_a_raw = textureSampleLevel(probe_cube, probe_smp, dir, lod_a);
     let on_a = probe_continues(in.world_pos, dir, pa.box_min.xyz, pa.box_max.xyz, pa.capture.xyz, tol_a, pb.box_min.xyz, pb.box_max.xyz, tol_b);
     let dir_ab = box_project_tol(pa.capture.xyz + dir, r, pb.box_min.xyz, pb.box_max.xyz, pb.capture.xyz, tol_b);
     let via_b = probe_radiance(textureSampleLevel(probe_cube_b, probe_smp, dir_ab, lod_b));

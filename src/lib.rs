@@ -6,6 +6,9 @@
 //! resources, the only module that touches Vulkan) → render passes described
 //! as data in [`passes`] → pixels and numbers ([`render`], [`output`]).
 
+// The accuracy report needs FLIP (truth::metrics), which the no-NDK Android build lacks.
+#[cfg(not(target_os = "android"))]
+pub mod accuracy;
 pub mod bench;
 pub mod cubemap;
 pub mod error;

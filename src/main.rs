@@ -8,6 +8,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod accuracy_cmd;
 mod prefilter_cmd;
 mod profile_cmd;
 mod truth_cmd;
@@ -73,9 +74,14 @@ pub struct ReflArgs {
     /// cubemap lookup (Arm's "wrong reflections"); local: box-projected.
     #[arg(long, value_enum, default_value_t = Reflections::Local)]
     reflections: Reflections,
-    /// Probe cube face size, when the probe does not give one.
-    #[arg(long, default_value_t = 256, value_parser = parse_probe_size)]
-    probe_size: u32,
+    /// Probe cube face size, when the probe does not give one; `auto` (with
+    /// --max-error, render/bake/profile): per probe, the smallest size whose
+    /// reflection error on the scene's camera stays under the budget.
+    #[arg(long, default_value = "256", value_parser = parse_probe_size)]
+    probe_size: ProbeSize,
+    /// The error budget of --probe-size auto: RMSE of the reflection term, linear HDR (see `refllab accuracy`).
+    #[arg(long)]
+    max_error: Option<f64>,
     /// Mip-chain prefilter: ggx (glTF materials are GGX: a roughness-0 mirror stays sharp) or
     /// gaussian (AMD CubeMapGen's 8° base filter from Arm's talk: the talk's softer look).
     #[arg(long, value_enum, default_value_t = PrefilterArg::Ggx)]
@@ -143,7 +149,9 @@ impl ReflArgs {
             Reflections::Infinite => ReflectionMode::Infinite,
             Reflections::Local => ReflectionMode::Local,
         };
-        s.probe_size = self.probe_size;
+        if let ProbeSize::Fixed(n) = self.probe_size {
+            s.probe_size = n;
+        }
         s.bake_bounces = self.bake_bounces;
         s.tonemap_subpass = self.tonemap_subpass;
         s.prefilter = match self.prefilter {
@@ -152,6 +160,24 @@ impl ReflArgs {
         };
         Ok(())
     }
+}
+
+impl ReflArgs {
+    /// Resolve `--probe-size auto`: give `scene`'s probes their sizes for `settings`.
+    pub fn resolve_auto(&self, ctx: &Context, scene: &mut refllab::scene::Scene, settings: &RenderSettings) -> Result<(), Error> {
+        match (self.probe_size, self.max_error) {
+            (ProbeSize::Auto, Some(e)) => refllab::accuracy::auto::apply(ctx, scene, settings, e).map(|_| ()),
+            (ProbeSize::Auto, None) => Err(Error::Usage("--probe-size auto needs --max-error E".into())),
+            (ProbeSize::Fixed(_), Some(_)) => Err(Error::Usage("--max-error applies to --probe-size auto only".into())),
+            (ProbeSize::Fixed(_), None) => Ok(()),
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ProbeSize {
+    Fixed(u32),
+    Auto,
 }
 
 /// The validation layer's verdict for a run with no HDR frame to check:
@@ -170,10 +196,13 @@ pub fn parse_fps(s: &str) -> Result<refllab::scene::Clock, String> {
     refllab::scene::Clock::fixed(fps)
 }
 
-fn parse_probe_size(s: &str) -> Result<u32, String> {
+fn parse_probe_size(s: &str) -> Result<ProbeSize, String> {
+    if s == "auto" {
+        return Ok(ProbeSize::Auto);
+    }
     let n: u32 = s.parse().map_err(|_| format!("--probe-size must be a number, got {s:?}"))?;
     refllab::reflect::probe::check_size(n)?;
-    Ok(n)
+    Ok(ProbeSize::Fixed(n))
 }
 
 #[derive(Subcommand)]
@@ -234,6 +263,8 @@ enum Command {
     Prefilter(prefilter_cmd::PrefilterArgs),
     /// Trace the CPU reference of the reflection term (f64, no GPU) and write it as EXR, with the reflective-pixel mask as PNG.
     Truth(truth_cmd::TruthArgs),
+    /// Sweep reflection settings: error against the ray-traced truth and cost (bake, frame), as report.md/json and pareto.png.
+    Accuracy(accuracy_cmd::AccuracyArgs),
     /// List Vulkan devices with their type, versions, memory types and timestampPeriod.
     Devices,
     /// Open a window (WASD/QE + right-drag fly, left-drag orbit; R reflections,
@@ -311,6 +342,7 @@ fn main() -> ExitCode {
         Command::Render { gpu, .. } | Command::Bake { gpu, .. } => gpu.validate,
         Command::Profile(p) => p.gpu.validate,
         Command::Prefilter(p) => p.gpu.validate,
+        Command::Accuracy(a) => a.gpu.validate,
         Command::Window(w) => w.gpu.validate,
         Command::Devices | Command::Truth(_) => false,
     };
@@ -345,6 +377,7 @@ fn run(cli: Cli) -> Result<u8, Error> {
         Command::Profile(args) => profile_cmd::run(args),
         Command::Prefilter(args) => prefilter_cmd::run(args),
         Command::Truth(args) => truth_cmd::run(args),
+        Command::Accuracy(args) => accuracy_cmd::run(args),
         Command::Window(args) => window_cmd::run(args),
         Command::Devices => {
             let devices = Context::list_devices()?;
@@ -368,10 +401,11 @@ fn run(cli: Cli) -> Result<u8, Error> {
             if refl.reflections == Reflections::Off {
                 return Err(Error::Usage("bake needs --reflections infinite or local".into()));
             }
-            let loaded = load.load(scene.as_deref())?;
+            let mut loaded = load.load(scene.as_deref())?;
             let ctx = Context::new(&gpu.context_options())?;
             let mut settings = RenderSettings { width: 16, height: 16, ..RenderSettings::default() };
             refl.apply(&mut settings)?;
+            refl.resolve_auto(&ctx, &mut loaded, &RenderSettings { width: 1280, height: 720, ..settings.clone() })?;
             let mut renderer = refllab::vk::ForwardRenderer::new(&ctx, &loaded, &settings)?;
             let cube = renderer.read_probe()?.ok_or_else(|| Error::Usage("no probe was baked".into()))?;
             let t = renderer.probe().map(|p| p.timings).unwrap_or_default();
@@ -405,6 +439,7 @@ fn run(cli: Cli) -> Result<u8, Error> {
                 ..RenderSettings::default()
             };
             refl.apply(&mut settings)?;
+            refl.resolve_auto(&ctx, &mut loaded, &settings)?;
             let result = refllab::render::render(&ctx, &loaded, &settings)?;
             refllab::output::write_png(&out, result.width, result.height, &result.ldr_rgba8)?;
             if let (Some(path), Some(hdr)) = (&hdr_out, &result.hdr_rgb) {

@@ -96,6 +96,7 @@ pub fn run(a: ProfileArgs) -> Result<u8, Error> {
     let (w, h) = a.size.or(a.preset).unwrap_or((1280, 720));
     let mut settings = RenderSettings { width: w, height: h, msaa: a.msaa, ..RenderSettings::default() };
     a.refl.apply(&mut settings)?;
+    a.refl.resolve_auto(&ctx, &mut scene, &settings)?;
     let refllab::bench::Profiled { run, bake, pass } = refllab::bench::profile(&ctx, &scene, &settings, a.warmup, a.frames)?;
     print!("{}", report::print_table(&run));
     if let Some(b) = bake {

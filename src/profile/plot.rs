@@ -34,23 +34,23 @@ const GRID: RGBColor = RGBColor(225, 225, 225);
 const TEXT: [u8; 3] = [20, 20, 20];
 
 /// A label to blit once plotters is done with the buffer.
-struct Label {
-    x: i32,
-    y: i32,
-    text: String,
-    rgb: [u8; 3],
+pub(crate) struct Label {
+    pub x: i32,
+    pub y: i32,
+    pub text: String,
+    pub rgb: [u8; 3],
     /// Glyphs reaching past this x are left out (a title must not run into
     /// the next panel).
-    clip: i32,
+    pub clip: i32,
 }
 
 impl Label {
-    fn new(x: i32, y: i32, text: impl Into<String>) -> Self {
+    pub(crate) fn new(x: i32, y: i32, text: impl Into<String>) -> Self {
         Label { x, y, text: text.into(), rgb: TEXT, clip: i32::MAX }
     }
 }
 
-fn err<E: std::fmt::Display>(e: E) -> String {
+pub(crate) fn err<E: std::fmt::Display>(e: E) -> String {
     format!("plot: {e}")
 }
 
@@ -82,7 +82,7 @@ fn ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, usize) {
 /// Blit `text` with its top-left corner at (x, y), `scale` pixels per font pixel.
 /// An unclipped label that would leave the image is moved back into it
 /// first; a clipped one (a title) is cut instead.
-fn blit_text(buf: &mut [u8], w: u32, h: u32, l: &Label, scale: i32) {
+pub(crate) fn blit_text(buf: &mut [u8], w: u32, h: u32, l: &Label, scale: i32) {
     let fallback = font8x8::legacy::BASIC_LEGACY[usize::from(b'?')];
     let advance = 8 * scale;
     let x0 = if l.clip == i32::MAX { l.x.min(w as i32 - advance * l.text.chars().count() as i32).max(0) } else { l.x };
@@ -114,22 +114,22 @@ fn blit_text(buf: &mut [u8], w: u32, h: u32, l: &Label, scale: i32) {
 
 /// Font metrics at a scale: glyph advance and line height in pixels.
 #[derive(Clone, Copy)]
-struct Metrics {
-    scale: i32,
-    char_w: i32,
-    line_h: i32,
+pub(crate) struct Metrics {
+    pub scale: i32,
+    pub char_w: i32,
+    pub line_h: i32,
 }
 
 impl Metrics {
     /// 1 font pixel per image pixel, 2 from 1000 pixels high.
-    fn for_height(height: u32) -> Self {
+    pub(crate) fn for_height(height: u32) -> Self {
         let scale = if height >= 1000 { 2 } else { 1 };
         Metrics { scale, char_w: 8 * scale, line_h: 11 * scale }
     }
 }
 
 /// Axes, grid and tick labels of one panel; returns the plot area's pixel rectangle.
-fn axes<DB: DrawingBackend>(
+pub(crate) fn axes<DB: DrawingBackend>(
     chart: &mut ChartContext<'_, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>,
     (x0, x1, y1): (f64, f64, f64),
     m: Metrics,

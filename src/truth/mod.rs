@@ -28,9 +28,31 @@
 //! normals (each sample weighted F·G2/G1), with the sample count chosen
 //! for the caller's error budget: the image is rendered with two independent
 //! seeds, their difference estimates the average's own noise (RMSE over the
-//! mask, linear HDR), and the count grows until that noise is at most a tenth
+//! mask, linear HDR), and counts grow until that noise is at most a tenth
 //! of [`TruthSettings::error_budget`] (or the cap is reached: then
 //! [`Truth::converged`] is false). The noise is reported.
+//!
+//! **Samples where the noise is.** The counts are per pixel: after each
+//! round every sampled pixel's per-sample deviation σ is estimated from its
+//! samples (both seeds), and the next round gives it a count proportional to
+//! σ (the split of a total that minimises the mask's mean squared noise),
+//! σ taken as the largest in its 5 × 5 neighbourhood so the neighbours of a
+//! firefly, which had the same odds of one, are not starved. On the built-in
+//! room the noise is in a few places (rough lobes that find the ceiling
+//! above the unshadowed point light, tens of times brighter than the walls,
+//! and reflections of those lobes): the mirrors and smooth pixels keep the
+//! first round's count, and the budget goes where the fireflies are. The
+//! stopping test stays the two-seed difference, which does not trust σ.
+//!
+//! **Stratified lobes.** The first lobe a pixel's sample draws (the
+//! surface's own, or for a mirror the lobe of what it sees) takes point `j`
+//! of a Halton (2, 3) sequence, rotated per pixel and seed
+//! (Cranley–Patterson), instead of two independent uniforms. Every prefix of
+//! the sequence covers the square evenly, so the adaptive rounds keep the
+//! stratification, and the error at a bright edge in the lobe (a lamp seen
+//! in a rough wall) falls faster than 1/√N; the two seeds' rotations are
+//! independent, so the two-seed noise estimate stays unbiased. Deeper lobes
+//! use the plain stream.
 //!
 //! **Differences from the rasterizer, on purpose:** textures are sampled at
 //! level 0 (a ray has no footprint); one primary ray per pixel centre (no
@@ -46,8 +68,6 @@ pub mod bvh;
 pub mod geometry;
 // FLIP (nv-flip) is C++, which the no-NDK Android build cannot compile.
 #[cfg(not(target_os = "android"))]
-// FLIP (nv-flip) is C++, which the no-NDK Android build cannot compile.
-#[cfg(not(target_os = "android"))]
 pub mod metrics;
 pub mod rng;
 pub mod shade;
@@ -60,6 +80,11 @@ use rayon::prelude::*;
 use crate::scene::Scene;
 use geometry::{CameraRays, Geometry};
 use rng::Rng;
+
+/// The second of the two seeds the noise is measured with.
+pub fn second_seed(seed: u64) -> u64 {
+    seed ^ 0x5eed_5eed_5eed_5eed
+}
 
 /// Rows per unit of parallel work.
 pub const BAND_ROWS: usize = 8;
@@ -86,7 +111,7 @@ pub struct TruthSettings {
     /// used to judge; its own noise is held to a tenth of it.
     pub error_budget: f64,
     pub seed: u64,
-    /// Lobe samples per pixel and seed in the first round, and the cap (at most 2²⁴).
+    /// Lobe samples per pixel and seed in the first round, and the cap per pixel (at most 2²⁴).
     pub min_samples: u32,
     pub max_samples: u32,
     /// Reflections seen in reflections: 0 shades every hit without its own
@@ -120,8 +145,10 @@ pub struct Truth {
     /// Linear HDR RGB per pixel, rows top to bottom; 0 outside the mask.
     pub reflection: Vec<[f32; 3]>,
     pub mask: Vec<bool>,
-    /// Samples per sampled pixel (rough, or a mirror when bounces > 0), over both seeds.
+    /// The most samples any sampled pixel (rough, or a mirror when bounces > 0) got, over both seeds.
     pub samples: u32,
+    /// Their mean over the sampled pixels.
+    pub mean_samples: f64,
     /// The output's own noise: RMSE over the mask, linear HDR, estimated
     /// from two independent seeds (half the RMS of their difference).
     pub noise_rmse: f64,
@@ -212,8 +239,25 @@ impl Tracer<'_> {
 struct Acc {
     a: DVec3,
     b: DVec3,
+    /// Σ |x|² over both seeds' samples (the per-sample variance).
+    sq: f64,
+    /// Samples per seed so far, and after the next round.
+    n: u32,
+    want: u32,
     /// 0: not reflective, 1: exact (a mirror with no bounces), 2: sampled.
     kind: u8,
+}
+
+impl Acc {
+    /// The variance of one sample (mean over the channels), from both seeds.
+    fn sample_variance(&self) -> f64 {
+        if self.kind != 2 || self.n < 1 {
+            return 0.0;
+        }
+        let m = 2.0 * f64::from(self.n);
+        let mean = (self.a + self.b) / m;
+        ((self.sq / m - mean.length_squared()) * m / (m - 1.0).max(1.0) / 3.0).max(0.0)
+    }
 }
 
 /// Trace the reflection term of `scene` from its camera.
@@ -227,47 +271,89 @@ pub fn render(scene: &Scene, settings: &TruthSettings) -> Result<Truth, TruthErr
     }
     let tracer = Tracer { scene, geom: Geometry::new(scene, settings.time), bounces: settings.bounces };
     let rays = CameraRays::new(scene, w, h);
-    let mut acc = vec![Acc::default(); w as usize * h as usize];
     let target = settings.error_budget / 10.0;
     // Each (pixel, sample) has its own random stream up to 2²⁴ samples.
     let cap = settings.max_samples.clamp(1, 1 << 24);
-    let (mut done, mut next) = (0u32, settings.min_samples.clamp(1, cap));
+    let first = settings.min_samples.clamp(1, cap);
+    let mut acc = vec![Acc { want: first, ..Acc::default() }; w as usize * h as usize];
+    // The first round finds the reflective pixels (kind) and their first samples.
+    run_round(&tracer, &rays, settings, &mut acc, true);
+    let mut boost = 1.2;
     let noise = loop {
-        run_round(&tracer, &rays, settings, &mut acc, done, next);
-        done = next;
-        let noise = noise_of(&acc, done);
-        if noise <= target || done >= cap {
+        let noise = noise_of(&acc);
+        if noise <= target || !allocate(&mut acc, w as usize, target, boost, cap) {
             break noise;
         }
-        // Noise falls as 1/√N: aim 20% past the count that would meet the target.
-        let wanted = f64::from(done) * (noise / target).powi(2) * 1.2;
-        next = (wanted.min(f64::from(cap)).ceil() as u32).max(2 * done).min(cap);
+        run_round(&tracer, &rays, settings, &mut acc, false);
+        // The allocation assumed 1/N; where the next estimate misses, aim further.
+        let after = noise_of(&acc);
+        if after > target {
+            boost *= (after / target).powi(2).min(16.0);
+        }
     };
-    let per_seed = |k: u8| if k == 2 { f64::from(done) } else { 1.0 };
-    let reflection =
-        acc.iter().map(|p| if p.kind == 0 { [0.0; 3] } else { ((p.a + p.b) / (2.0 * per_seed(p.kind))).as_vec3().to_array() }).collect();
+    let reflection = acc
+        .iter()
+        .map(|p| if p.kind == 0 { [0.0; 3] } else { ((p.a + p.b) / (2.0 * f64::from(p.n.max(1)))).as_vec3().to_array() })
+        .collect();
+    let sampled: Vec<&Acc> = acc.iter().filter(|p| p.kind == 2).collect();
     Ok(Truth {
         width: w,
         height: h,
         reflection,
         mask: acc.iter().map(|p| p.kind != 0).collect(),
-        samples: 2 * done,
+        samples: 2 * sampled.iter().map(|p| p.n).max().unwrap_or(0),
+        mean_samples: 2.0 * sampled.iter().map(|p| f64::from(p.n)).sum::<f64>() / sampled.len().max(1) as f64,
         noise_rmse: noise,
         noise_target: target,
         converged: noise <= target,
         exact_pixels: acc.iter().filter(|p| p.kind == 1).count(),
-        sampled_pixels: acc.iter().filter(|p| p.kind == 2).count(),
+        sampled_pixels: sampled.len(),
     })
 }
 
-/// Adds samples [from, to) of both seeds to every sampled pixel (and, in
-/// the first round, the one ray of every exact pixel).
-fn run_round(tracer: &Tracer<'_>, rays: &CameraRays, settings: &TruthSettings, acc: &mut [Acc], from: u32, to: u32) {
+/// Per-pixel sample counts for the next round: proportional to each
+/// pixel's sample standard deviation (the allocation that minimises the
+/// mask's mean squared noise for a total count), taken as the largest over
+/// a 5 × 5 neighbourhood so a firefly's neighbours, which had the same
+/// chance of one, are not starved. `boost` > 1 aims past the estimate.
+/// False when no pixel can get more (all at the cap).
+fn allocate(acc: &mut [Acc], w: usize, target: f64, boost: f64, cap: u32) -> bool {
+    let h = acc.len() / w;
+    let sd: Vec<f64> = acc.iter().map(|p| p.sample_variance().sqrt()).collect();
+    let dilated: Vec<f64> = (0..acc.len())
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let mut m = 0.0f64;
+            for yy in y.saturating_sub(2)..(y + 3).min(h) {
+                for xx in x.saturating_sub(2)..(x + 3).min(w) {
+                    m = m.max(sd[yy * w + xx]);
+                }
+            }
+            m
+        })
+        .collect();
+    let mask = acc.iter().filter(|p| p.kind != 0).count().max(1) as f64;
+    // With n_i = K·σ_i, the average's noise² over the mask is Σ σ_i / (2 K M).
+    let k =
+        boost * dilated.iter().zip(acc.iter()).filter(|(_, p)| p.kind == 2).map(|(d, _)| d).sum::<f64>() / (2.0 * mask * target * target);
+    let mut more = false;
+    for (p, d) in acc.iter_mut().zip(dilated) {
+        if p.kind == 2 {
+            p.want = ((k * d).ceil().min(f64::from(cap)) as u32).max(p.n);
+            more |= p.want > p.n;
+        }
+    }
+    more
+}
+
+/// Adds samples [n, want) of both seeds to every sampled pixel; the first
+/// round also finds which pixels reflect and traces every exact pixel's one ray.
+fn run_round(tracer: &Tracer<'_>, rays: &CameraRays, settings: &TruthSettings, acc: &mut [Acc], first: bool) {
     let w = settings.width as usize;
     acc.par_chunks_mut(w * BAND_ROWS).enumerate().for_each(|(band, rows)| {
         for (i, px) in rows.iter_mut().enumerate() {
             let idx = band * w * BAND_ROWS + i;
-            if from > 0 && px.kind != 2 {
+            if !first && (px.kind != 2 || px.want <= px.n) {
                 continue;
             }
             let (o, d) = rays.ray((idx % w) as u32, (idx / w) as u32);
@@ -275,26 +361,33 @@ fn run_round(tracer: &Tracer<'_>, rays: &CameraRays, settings: &TruthSettings, a
             let Some((r, _)) = hit.and_then(|s| reflector(tracer.scene, &s, d, settings.max_roughness)) else { continue };
             // A mirror's one ray is exact unless it goes on to sample a lobe.
             let exact = r.alpha.is_none() && tracer.bounces == 0;
-            let count = if exact { 1 } else { to - from };
+            let (from, to) = if exact { (0, 1) } else { (px.n, px.want) };
             px.kind = if exact { 1 } else { 2 };
-            for (seed, sum) in [(settings.seed, &mut px.a), (settings.seed ^ 0x5eed_5eed_5eed_5eed, &mut px.b)] {
-                for j in from..from + count {
-                    let mut rng = Rng::new(seed, (idx as u64) << 24 | u64::from(j));
-                    *sum += tracer.reflect(&r, tracer.bounces, &mut rng);
+            for (seed, sum) in [(settings.seed, &mut px.a), (second_seed(settings.seed), &mut px.b)] {
+                // The first lobe drawn takes a rotated Halton point (see the module docs).
+                let mut rot = Rng::new(seed ^ 0x0005_7a7e_0000_0000, idx as u64);
+                let shift = [rot.next_f64(), rot.next_f64()];
+                for j in from..to {
+                    let key = (idx as u64) << 24 | u64::from(j);
+                    let mut rng = Rng::with_point(seed, key, rng::halton_point(u64::from(j), shift));
+                    let x = tracer.reflect(&r, tracer.bounces, &mut rng);
+                    *sum += x;
+                    px.sq += x.length_squared();
                 }
             }
+            px.n = to;
         }
     });
 }
 
 /// Half the RMS over the mask of the difference of the two seeds' means
-/// (each of `n` samples for rough pixels): the noise of their average.
-fn noise_of(acc: &[Acc], n: u32) -> f64 {
+/// (each of its pixel's count of samples): the noise of their average.
+fn noise_of(acc: &[Acc]) -> f64 {
     let (mut sum, mut count) = (0.0, 0usize);
     for p in acc.iter().filter(|p| p.kind != 0) {
         count += 1;
         if p.kind == 2 {
-            sum += ((p.a - p.b) / f64::from(n)).length_squared() / 3.0;
+            sum += ((p.a - p.b) / f64::from(p.n.max(1))).length_squared() / 3.0;
         }
     }
     if count == 0 { 0.0 } else { (sum / count as f64).sqrt() / 2.0 }

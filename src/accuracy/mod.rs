@@ -1,0 +1,230 @@
+//! `refllab accuracy`: how far each reflection setting is from the truth, and
+//! what it costs, measured in one process so the two numbers describe the
+//! same build, driver and machine.
+//!
+//! **Error.** The renderer's reflection term ([`GpuTerm`]) against the CPU
+//! reference ([`crate::truth`]) over the truth's mask of reflective pixels,
+//! with [`crate::truth::metrics`]: RMSE in linear HDR is the number the
+//! Pareto front, the automatic probe size and the truth's noise budget are
+//! stated in (it adds up physically, so the truth's own noise enters it as
+//! √(error² + noise²)); FLIP mean, p95 and the share over 0.1 say what a
+//! viewer would notice.
+//!
+//! **Why the GPU term is a difference of two frames.** The term the shader
+//! adds (`radiance · env_brdf · reflection · ao`, shaders/mesh.wgsl) is the
+//! only thing that changes between a frame with reflections and the same
+//! frame with `--reflections off`: same draws, same material and lighting
+//! code, same depth. So the frame rendered into an RGBA32F attachment minus
+//! the reflection-free frame in the same format is that term, exact to f32
+//! rounding of the rest of the colour (about 1e-7 of it), including whatever
+//! else a later reflection feature adds to the same sum. This needs no shader
+//! variant (the mesh shader's feature keys already compile a couple of
+//! thousand modules) and so cannot drift from what the user sees. BLEND
+//! materials are the exception: their term is scaled by alpha, which the
+//! truth (tracing them as opaque) does not do.
+//!
+//! **Cost.** Bake ms (the probe's faces plus prefilter, GPU timestamps where
+//! the device has them, else wall time) and the median frame ms of the
+//! profiler ([`crate::bench::profile`]) at the cost size, with the settings
+//! a user would run (B10G11R11, one subpass), not the readback frame.
+
+pub mod auto;
+pub mod plot;
+pub mod report;
+pub mod sweep;
+#[cfg(test)]
+mod tests;
+
+use glam::{DMat4, DVec3};
+use serde::{Deserialize, Serialize};
+
+use crate::Error;
+use crate::passes::bake::Prefilter;
+use crate::passes::desc::Format;
+use crate::passes::forward::ReflectionMode;
+use crate::render::{RenderSettings, median};
+use crate::scene::{LightKind, Scene};
+use crate::truth::metrics::{MetricOptions, Metrics, compare};
+use crate::truth::{Truth, TruthSettings};
+use crate::vk::Context;
+
+/// Which reflection technique a configuration uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Technique {
+    /// The unprojected cubemap lookup.
+    Infinite,
+    /// Box-projected.
+    Local,
+}
+
+impl Technique {
+    pub fn mode(self) -> ReflectionMode {
+        match self {
+            Technique::Infinite => ReflectionMode::Infinite,
+            Technique::Local => ReflectionMode::Local,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Technique::Infinite => "infinite",
+            Technique::Local => "local",
+        }
+    }
+}
+
+/// One point of the sweep.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Config {
+    pub technique: Technique,
+    pub probe_size: u32,
+    /// `gaussian` or `ggx`.
+    pub filter: FilterKind,
+    /// GGX samples per texel (`filter` = ggx).
+    pub ggx_samples: Option<u32>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FilterKind {
+    Gaussian,
+    Ggx,
+}
+
+impl Config {
+    pub fn new(technique: Technique, probe_size: u32, prefilter: Prefilter) -> Self {
+        let (filter, ggx_samples) = match prefilter {
+            Prefilter::Gaussian => (FilterKind::Gaussian, None),
+            Prefilter::Ggx { samples } => (FilterKind::Ggx, Some(samples)),
+        };
+        Config { technique, probe_size, filter, ggx_samples }
+    }
+
+    pub fn prefilter(&self) -> Prefilter {
+        match self.filter {
+            FilterKind::Gaussian => Prefilter::Gaussian,
+            FilterKind::Ggx => Prefilter::Ggx { samples: self.ggx_samples.unwrap_or(crate::passes::bake::DEFAULT_GGX_SAMPLES) },
+        }
+    }
+
+    /// A short name for tables and plot labels, e.g. `local 256 ggx64`.
+    pub fn label(&self) -> String {
+        let f = match self.filter {
+            FilterKind::Gaussian => "gauss".to_string(),
+            FilterKind::Ggx => format!("ggx{}", self.ggx_samples.unwrap_or(0)),
+        };
+        format!("{} {} {f}", self.technique.name(), self.probe_size)
+    }
+
+    /// `base` with this configuration's reflection settings.
+    pub fn apply(&self, base: &RenderSettings) -> RenderSettings {
+        RenderSettings { reflections: self.technique.mode(), probe_size: self.probe_size, prefilter: self.prefilter(), ..base.clone() }
+    }
+}
+
+/// The renderer's reflection term (see the module docs): frames are
+/// rendered with `base`'s size, MSAA off and an RGBA32F HDR attachment, and
+/// the reflection-free frame is rendered once and kept.
+pub struct GpuTerm<'c> {
+    ctx: &'c Context,
+    base: RenderSettings,
+    off: Vec<[f32; 3]>,
+}
+
+impl<'c> GpuTerm<'c> {
+    pub fn new(ctx: &'c Context, scene: &Scene, width: u32, height: u32) -> Result<Self, Error> {
+        let base = RenderSettings {
+            width,
+            height,
+            frames: 1,
+            msaa: 1,
+            hdr_readback: true,
+            hdr_format: Some(Format::Rgba32Float),
+            ..RenderSettings::default()
+        };
+        let off = hdr(ctx, scene, &RenderSettings { reflections: ReflectionMode::Off, ..base.clone() })?;
+        Ok(GpuTerm { ctx, base, off })
+    }
+
+    /// The settings every term frame uses, before a configuration's reflection settings.
+    pub fn base(&self) -> &RenderSettings {
+        &self.base
+    }
+
+    /// The reflection term of `scene` rendered with `settings`' reflection
+    /// choices (technique, probe size, prefilter, bounces); its size, MSAA
+    /// and attachment format are this term's.
+    pub fn term(&self, scene: &Scene, settings: &RenderSettings) -> Result<Vec<[f32; 3]>, Error> {
+        let s = RenderSettings {
+            width: self.base.width,
+            height: self.base.height,
+            frames: 1,
+            msaa: 1,
+            hdr_readback: true,
+            hdr_format: self.base.hdr_format,
+            ..settings.clone()
+        };
+        let on = hdr(self.ctx, scene, &s)?;
+        Ok(on.iter().zip(&self.off).map(|(a, b)| std::array::from_fn(|k| a[k] - b[k])).collect())
+    }
+}
+
+fn hdr(ctx: &Context, scene: &Scene, s: &RenderSettings) -> Result<Vec<[f32; 3]>, Error> {
+    crate::render::render(ctx, scene, s)?.hdr_rgb.ok_or_else(|| Error::Image("the HDR frame was not read back".into()))
+}
+
+/// `term` against `truth` over the truth's mask.
+pub fn error_of(truth: &Truth, term: &[[f32; 3]]) -> Result<Metrics, Error> {
+    Ok(compare(&truth.reflection, term, &truth.mask, truth.width, truth.height, &MetricOptions::default())?)
+}
+
+/// What a configuration costs, from the profiler.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Cost {
+    /// The probe bake at load (faces + prefilter, every bounce, every probe's first).
+    pub bake_ms: f64,
+    /// Median submit-to-submit frame time.
+    pub frame_ms: f64,
+    /// Median GPU time of the frame, where the device has timestamps.
+    pub gpu_ms: Option<f64>,
+}
+
+/// Profile `settings` for `frames` frames after `warmup`.
+pub fn cost(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup: u32, frames: u32) -> Result<Cost, Error> {
+    let p = crate::bench::profile(ctx, scene, settings, warmup, frames)?;
+    let frame: Vec<f64> = p.run.frames.iter().map(|f| f.frame_ms).collect();
+    let gpu: Vec<f64> = p.run.frames.iter().filter_map(|f| f.gpu_total_ms).collect();
+    let bake_ms = p.bake.map_or(0.0, |b| match (b.faces_ms, b.prefilter_ms) {
+        (Some(f), Some(pf)) => f + pf,
+        _ => b.wall_ms,
+    });
+    Ok(Cost { bake_ms, frame_ms: median(&frame).unwrap_or(0.0), gpu_ms: median(&gpu) })
+}
+
+/// `scene` moved by `offset`: every instance, point light, declared probe
+/// and the camera (the view composed in f64), so the picture is the same.
+pub fn translated(scene: &Scene, offset: DVec3) -> Scene {
+    let mut s = scene.clone();
+    let o = offset.as_vec3();
+    for i in &mut s.instances {
+        i.world = (DMat4::from_translation(offset) * i.world.as_dmat4()).as_mat4();
+    }
+    for l in &mut s.lights {
+        if let LightKind::Point { position, .. } = &mut l.kind {
+            *position = (position.as_dvec3() + offset).as_vec3();
+        }
+    }
+    for p in &mut s.probes {
+        p.capture += o;
+        p.bounds.min += o;
+        p.bounds.max += o;
+    }
+    s.camera.view = (scene.camera.view.as_dmat4() * DMat4::from_translation(-offset)).as_mat4();
+    s
+}
+
+/// The truth settings the accuracy command uses at `width` × `height`.
+pub fn truth_settings(width: u32, height: u32, error_budget: f64) -> TruthSettings {
+    TruthSettings { width, height, error_budget, ..TruthSettings::default() }
+}

@@ -1,0 +1,248 @@
+//! The accuracy report: rows, the Pareto front, and their Markdown and JSON
+//! forms (the JSON schema is in the README, "Accuracy").
+//!
+//! Why frame time is the cost the front is drawn over: the bake runs once at
+//! load, the frame every 16 ms, so a configuration that costs more per frame
+//! for no less error is the one to drop; the bake is shown beside it (and in
+//! the plot's second panel) because a large probe can make loading slow.
+//! A point is on the front when no other point is at most as costly and at
+//! most as wrong, and strictly better in one of the two.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::sweep::SweepOptions;
+use super::{Config, Cost};
+use crate::Error;
+use crate::scene::Scene;
+use crate::truth::Truth;
+use crate::truth::metrics::Metrics;
+use crate::vk::Context;
+
+/// The JSON's `schema` value; bumped when a field changes meaning.
+pub const SCHEMA: &str = "refllab-accuracy/1";
+
+/// The error numbers of one configuration (PSNR `None` when identical).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ErrorNumbers {
+    pub pixels: usize,
+    pub rmse: f64,
+    pub psnr_db: Option<f64>,
+    pub flip_mean: f64,
+    pub flip_p95: f64,
+    pub flip_over: f64,
+}
+
+impl From<&Metrics> for ErrorNumbers {
+    fn from(m: &Metrics) -> Self {
+        ErrorNumbers {
+            pixels: m.pixels,
+            rmse: m.rmse,
+            psnr_db: m.psnr_db.is_finite().then_some(m.psnr_db),
+            flip_mean: m.flip_mean,
+            flip_p95: m.flip_p95,
+            flip_over: m.flip_over,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Row {
+    pub label: String,
+    pub config: Config,
+    pub error: ErrorNumbers,
+    pub cost: Cost,
+    /// On the Pareto front of error (RMSE) against median frame ms.
+    pub pareto: bool,
+}
+
+impl Row {
+    pub fn new(config: Config, m: &Metrics, cost: Cost) -> Self {
+        Row { label: config.label(), config, error: m.into(), cost, pareto: false }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TruthSummary {
+    /// Lobe samples per sampled pixel, both seeds together.
+    pub samples: u32,
+    pub noise_rmse: f64,
+    pub noise_target: f64,
+    pub converged: bool,
+    pub exact_pixels: usize,
+    pub sampled_pixels: usize,
+    /// The two seeds the noise was measured with.
+    pub seeds: [u64; 2],
+    pub seconds: f64,
+}
+
+impl TruthSummary {
+    pub fn of(t: &Truth, seconds: f64, seed: u64) -> Self {
+        TruthSummary {
+            samples: t.samples,
+            noise_rmse: t.noise_rmse,
+            noise_target: t.noise_target,
+            converged: t.converged,
+            exact_pixels: t.exact_pixels,
+            sampled_pixels: t.sampled_pixels,
+            seeds: [seed, crate::truth::second_seed(seed)],
+            seconds,
+        }
+    }
+}
+
+/// The scene moved from the origin, one configuration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FarRow {
+    /// Added to x, y and z.
+    pub offset: f64,
+    pub label: String,
+    pub rmse: f64,
+    pub flip_mean: f64,
+    /// The moved scene's truth's own noise.
+    pub truth_noise_rmse: f64,
+    /// The same configuration's error at the origin, when the sweep has it.
+    pub origin_rmse: Option<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    pub schema: String,
+    pub scene: String,
+    pub device: String,
+    pub error_size: [u32; 2],
+    pub cost_size: [u32; 2],
+    pub warmup: u32,
+    pub frames: u32,
+    pub truth: TruthSummary,
+    /// In sweep order.
+    pub rows: Vec<Row>,
+    /// The smallest RMSE of any row, and the truth's noise over it (at most 0.1 is the budget).
+    pub smallest_rmse: f64,
+    pub noise_ratio: f64,
+    pub far: Vec<FarRow>,
+    pub notes: Vec<String>,
+}
+
+impl Report {
+    pub fn new(scene: &Scene, ctx: &Context, o: &SweepOptions, truth: TruthSummary, rows: Vec<Row>, far: Vec<FarRow>) -> Self {
+        let smallest_rmse = rows.iter().map(|r| r.error.rmse).fold(f64::INFINITY, f64::min);
+        let noise_ratio = truth.noise_rmse / smallest_rmse.max(1e-30);
+        let notes = vec!["local+dynamic: this build has no dynamic reflection pass (no --dynamic setting), so there is no such row".into()];
+        Report {
+            schema: SCHEMA.into(),
+            scene: scene.source.clone(),
+            device: ctx.info.name.clone(),
+            error_size: [o.error_size.0, o.error_size.1],
+            cost_size: [o.cost_size.0, o.cost_size.1],
+            warmup: o.warmup,
+            frames: o.frames,
+            truth,
+            rows,
+            smallest_rmse,
+            noise_ratio,
+            far,
+            notes,
+        }
+    }
+
+    /// Rows by cost: median frame ms, then bake ms.
+    pub fn by_cost(&self) -> Vec<&Row> {
+        let mut v: Vec<&Row> = self.rows.iter().collect();
+        v.sort_by(|a, b| a.cost.frame_ms.total_cmp(&b.cost.frame_ms).then(a.cost.bake_ms.total_cmp(&b.cost.bake_ms)));
+        v
+    }
+
+    pub fn to_markdown(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(s, "# Reflection accuracy: {}\n", self.scene);
+        let _ = writeln!(
+            s,
+            "Error at {}x{} against the ray-traced truth (reflection term, linear HDR, over {} reflective pixels); cost at {}x{} \
+             on {} (median of {} frames after {}). Sorted by frame time; **bold**: the Pareto front of RMSE against frame time.\n",
+            self.error_size[0],
+            self.error_size[1],
+            self.rows.first().map_or(0, |r| r.error.pixels),
+            self.cost_size[0],
+            self.cost_size[1],
+            self.device,
+            self.frames,
+            self.warmup
+        );
+        s.push_str("| configuration | RMSE | PSNR dB | FLIP mean | FLIP p95 | FLIP > 0.1 | bake ms | frame ms |\n");
+        s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+        for r in self.by_cost() {
+            let e = &r.error;
+            let psnr = e.psnr_db.map_or("inf".into(), |p| format!("{p:.1}"));
+            let cells = [
+                r.label.clone(),
+                format!("{:.4}", e.rmse),
+                psnr,
+                format!("{:.4}", e.flip_mean),
+                format!("{:.3}", e.flip_p95),
+                format!("{:.1}%", e.flip_over * 100.0),
+                format!("{:.1}", r.cost.bake_ms),
+                format!("{:.2}", r.cost.frame_ms),
+            ];
+            let cells: Vec<String> = if r.pareto { cells.iter().map(|c| format!("**{c}**")).collect() } else { cells.to_vec() };
+            let _ = writeln!(s, "| {} |", cells.join(" | "));
+        }
+        let t = &self.truth;
+        let _ = writeln!(
+            s,
+            "\nTruth: {} samples per sampled pixel (seeds {} and {}), {:.1} s; its noise (two seeds) {:.2e} RMSE, {:.3} of the \
+             smallest error {:.4} ({}).",
+            t.samples,
+            t.seeds[0],
+            t.seeds[1],
+            t.seconds,
+            t.noise_rmse,
+            self.noise_ratio,
+            self.smallest_rmse,
+            if self.noise_ratio <= 0.1 { "within the 1/10 budget" } else { "OVER the 1/10 budget" }
+        );
+        if !self.far.is_empty() {
+            s.push_str(
+                "\n| scene moved by | configuration | RMSE | at the origin | truth noise | FLIP mean |\n|---:|---|---:|---:|---:|---:|\n",
+            );
+            for f in &self.far {
+                let origin = f.origin_rmse.map_or("n/a".into(), |v| format!("{v:.4}"));
+                let _ = writeln!(
+                    s,
+                    "| {:e} | {} | {:.4} | {origin} | {:.1e} | {:.4} |",
+                    f.offset, f.label, f.rmse, f.truth_noise_rmse, f.flip_mean
+                );
+            }
+        }
+        for n in &self.notes {
+            let _ = writeln!(s, "\nNote: {n}.");
+        }
+        s
+    }
+
+    /// Write `report.md`, `report.json` and `pareto.png` to `dir`, each atomically.
+    pub fn write(&self, dir: &Path) -> Result<Vec<std::path::PathBuf>, Error> {
+        let io = |p: &Path| {
+            let path = p.display().to_string();
+            move |source| Error::Io { path, source }
+        };
+        let (md, json, png) = (dir.join("report.md"), dir.join("report.json"), dir.join("pareto.png"));
+        crate::profile::report::write_atomic(&md, self.to_markdown().as_bytes()).map_err(io(&md))?;
+        let text = serde_json::to_string_pretty(self).map_err(|e| Error::Image(format!("{}: {e}", json.display())))?;
+        crate::profile::report::write_atomic(&json, text.as_bytes()).map_err(io(&json))?;
+        super::plot::plot(self, &png, 1400, 600).map_err(Error::Image)?;
+        Ok(vec![md, json, png])
+    }
+
+    pub fn load(path: &Path) -> Result<Report, Error> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.display().to_string(), source })?;
+        serde_json::from_str(&text).map_err(|e| Error::Image(format!("{}: {e}", path.display())))
+    }
+}
+
+/// For each (cost, error) point: whether it is on the Pareto front (both minimised).
+pub fn pareto_front(points: &[(f64, f64)]) -> Vec<bool> {
+    points.iter().map(|&(c, e)| !points.iter().any(|&(c2, e2)| c2 <= c && e2 <= e && (c2 < c || e2 < e))).collect()
+}

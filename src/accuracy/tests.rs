@@ -1,0 +1,120 @@
+use super::report::{ErrorNumbers, Report, Row, SCHEMA, TruthSummary, pareto_front};
+use super::sweep::SweepOptions;
+use super::{Config, Cost, FilterKind, Technique};
+use crate::passes::bake::Prefilter;
+
+#[test]
+fn the_front_is_exactly_the_non_dominated_points() {
+    // (cost, error): b dominates c; a and d trade cost for error; e ties a's cost with more error.
+    let p = [(1.0, 0.5), (2.0, 0.2), (3.0, 0.3), (4.0, 0.1), (1.0, 0.6)];
+    assert_eq!(pareto_front(&p), vec![true, true, false, true, false]);
+    // Identical points do not dominate each other.
+    assert_eq!(pareto_front(&[(1.0, 1.0), (1.0, 1.0)]), vec![true, true]);
+}
+
+#[test]
+fn the_sweep_covers_every_size_filter_and_technique() {
+    let room = crate::scene::builtin::room();
+    let full = SweepOptions::full(&room);
+    let c = full.configs();
+    // The room has rough reflective walls: three GGX counts plus gaussian for local, one infinite per size.
+    assert!(super::sweep::roughness_matters(&room));
+    assert_eq!(c.len(), 5 * (1 + 1 + 3));
+    for size in [32, 64, 128, 256, 512] {
+        assert!(c.contains(&Config::new(Technique::Infinite, size, Prefilter::GGX)));
+        assert!(c.contains(&Config::new(Technique::Local, size, Prefilter::Gaussian)));
+        assert!(c.contains(&Config::new(Technique::Local, size, Prefilter::Ggx { samples: 256 })));
+    }
+    assert_eq!(full.steps(), 1 + c.len() + 2);
+    let quick = SweepOptions::quick(&room).configs();
+    assert_eq!(quick.len(), 3 * 3);
+    // A scene of mirrors only: one GGX count.
+    let mut mirrors = room.clone();
+    for m in &mut mirrors.materials {
+        m.roughness_factor = 0.0;
+    }
+    assert_eq!(SweepOptions::full(&mirrors).configs().len(), 5 * 3);
+}
+
+#[test]
+fn labels_and_settings_follow_the_config() {
+    let c = Config::new(Technique::Local, 128, Prefilter::Ggx { samples: 16 });
+    assert_eq!(c.label(), "local 128 ggx16");
+    assert_eq!((c.filter, c.ggx_samples), (FilterKind::Ggx, Some(16)));
+    let s = c.apply(&crate::render::RenderSettings::default());
+    assert_eq!(
+        (s.probe_size, s.prefilter, s.reflections),
+        (128, Prefilter::Ggx { samples: 16 }, crate::passes::forward::ReflectionMode::Local)
+    );
+    assert_eq!(Config::new(Technique::Infinite, 32, Prefilter::Gaussian).label(), "infinite 32 gauss");
+}
+
+pub(crate) fn synthetic_report() -> Report {
+    let row = |t, size, e: f64, frame: f64| {
+        let err = ErrorNumbers { pixels: 100, rmse: e, psnr_db: Some(20.0), flip_mean: e, flip_p95: e, flip_over: 0.0 };
+        let config = Config::new(t, size, Prefilter::GGX);
+        Row {
+            label: config.label(),
+            config,
+            error: err,
+            cost: Cost { bake_ms: size as f64 / 10.0, frame_ms: frame, gpu_ms: None },
+            pareto: false,
+        }
+    };
+    let mut rows = vec![row(Technique::Infinite, 64, 0.3, 1.0), row(Technique::Local, 64, 0.1, 1.2), row(Technique::Local, 256, 0.12, 1.5)];
+    let front = pareto_front(&rows.iter().map(|r| (r.cost.frame_ms, r.error.rmse)).collect::<Vec<_>>());
+    rows.iter_mut().zip(front).for_each(|(r, f)| r.pareto = f);
+    Report {
+        schema: SCHEMA.into(),
+        scene: "test".into(),
+        device: "none".into(),
+        error_size: [8, 8],
+        cost_size: [8, 8],
+        warmup: 1,
+        frames: 1,
+        truth: TruthSummary {
+            samples: 32,
+            noise_rmse: 0.001,
+            noise_target: 0.001,
+            converged: true,
+            exact_pixels: 0,
+            sampled_pixels: 100,
+            seeds: [1, 2],
+            seconds: 0.1,
+        },
+        rows,
+        smallest_rmse: 0.1,
+        noise_ratio: 0.01,
+        far: Vec::new(),
+        notes: Vec::new(),
+    }
+}
+
+#[test]
+fn markdown_is_sorted_by_cost_with_the_front_in_bold() {
+    let r = synthetic_report();
+    let md = r.to_markdown();
+    let lines: Vec<&str> = md.lines().filter(|l| l.starts_with("| ") && l.contains(" 64 ") || l.contains(" 256 ")).collect();
+    assert_eq!(lines.len(), 3, "{md}");
+    assert!(lines[0].contains("**infinite 64 ggx64**") && lines[1].contains("**local 64 ggx64**"), "{md}");
+    // Dominated: more frame time and more error than local 64.
+    assert!(lines[2].contains("| local 256 ggx64 |"), "{md}");
+    assert!(md.contains("within the 1/10 budget"));
+}
+
+#[test]
+fn the_json_reads_back_and_the_plot_is_a_png_of_its_size() {
+    let r = synthetic_report();
+    let dir = std::env::temp_dir().join(format!("refllab-accuracy-unit-{}", std::process::id()));
+    let files = r.write(&dir).expect("write");
+    assert_eq!(files.len(), 3);
+    assert_eq!(Report::load(&dir.join("report.json")).expect("read back"), r);
+    let png = image::open(dir.join("pareto.png")).expect("png").to_rgb8();
+    assert_eq!(png.dimensions(), (1400, 600));
+    // Marks and labels: some pixels are the local colour, some near-black text.
+    assert!(png.pixels().any(|p| p.0 == [66, 133, 244]) && png.pixels().any(|p| p.0 == [0, 0, 0]));
+    let leftovers =
+        std::fs::read_dir(&dir).expect("ls").filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().ends_with(".tmp")).count();
+    assert_eq!(leftovers, 0);
+    let _ = std::fs::remove_dir_all(dir);
+}

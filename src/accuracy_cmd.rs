@@ -19,6 +19,12 @@ pub struct AccuracyArgs {
     /// Three probe sizes, one GGX sample count, a smaller image, no far-from-origin rows (CI's run).
     #[arg(long)]
     pub quick: bool,
+    /// Judge surfaces up to this roughness (the truth's mask); rougher ones add GGX sample counts to the sweep.
+    #[arg(long, default_value_t = refllab::accuracy::MASK_ROUGHNESS)]
+    pub max_roughness: f64,
+    /// Reflections seen in reflections, in the truth and the bake (--bake-bounces) alike.
+    #[arg(long, default_value_t = refllab::accuracy::BOUNCES, value_parser = clap::value_parser!(u32).range(0..=8))]
+    pub bounces: u32,
     #[command(flatten)]
     pub load: crate::SceneArgs,
     #[command(flatten)]
@@ -28,7 +34,15 @@ pub struct AccuracyArgs {
 pub fn run(a: AccuracyArgs) -> Result<u8, Error> {
     let scene = a.load.load(a.scene.as_deref())?;
     let ctx = Context::new(&a.gpu.context_options())?;
-    let opts = if a.quick { SweepOptions::quick(&scene) } else { SweepOptions::full(&scene) };
+    if !(0.0..=1.0).contains(&a.max_roughness) {
+        return Err(Error::Usage(format!("--max-roughness must be in [0, 1], got {}", a.max_roughness)));
+    }
+    let mut opts = if a.quick { SweepOptions::quick(&scene) } else { SweepOptions::full(&scene) };
+    opts.truth.max_roughness = a.max_roughness;
+    opts.truth.bounces = a.bounces;
+    if !a.quick {
+        opts.ggx_samples = sweep::ggx_counts(&scene, a.max_roughness);
+    }
     let bar = indicatif::ProgressBar::new(opts.steps() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} {msg}")

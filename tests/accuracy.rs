@@ -17,56 +17,48 @@ use glam::{Mat4, Vec2, Vec3};
 use refllab::accuracy::{Config, GpuTerm, Technique, error_of};
 use refllab::passes::bake::Prefilter;
 use refllab::scene::{Camera, Instance, Material, Projection, Scene, shapes};
-use refllab::truth::{Truth, TruthSettings};
+use refllab::truth::Truth;
 use refllab::vk::{Context, ContextOptions};
 
-const W: u32 = 128;
-const H: u32 = 72;
+const W: u32 = 96;
+const H: u32 = 54;
 
 fn ctx() -> Context {
     Context::new(&ContextOptions::default()).expect("lavapipe: apt-get install mesa-vulkan-drivers")
 }
 
 fn truth(scene: &Scene, budget: f64) -> Truth {
-    let s = TruthSettings { width: W, height: H, error_budget: budget, max_roughness: 0.1, ..TruthSettings::default() };
-    refllab::truth::render(scene, &s).expect("truth")
+    refllab::truth::render(scene, &refllab::accuracy::truth_settings(W, H, budget)).expect("truth")
 }
 
 fn rmse(ctx: &Context, scene: &Scene, t: &Truth, c: Config) -> f64 {
-    let gpu = GpuTerm::new(ctx, scene, W, H).expect("reflection-free frame");
+    let gpu = GpuTerm::with_bounces(ctx, scene, W, H, refllab::accuracy::BOUNCES).expect("reflection-free frame");
     error_of(t, &gpu.term(scene, &c.apply(gpu.base())).expect("term")).expect("metrics").rmse
 }
 
 #[test]
-fn on_the_built_in_room_the_box_projection_is_clearly_better_than_the_infinite_lookup() {
+fn on_the_built_in_room_local_beats_infinite_and_error_does_not_grow_with_the_probe_size() {
     let (ctx, room) = (ctx(), refllab::load_scene(None).expect("room"));
-    let t = truth(&room, 0.02);
+    let t = truth(&room, 0.01);
     assert!(t.converged, "truth noise {} over {}", t.noise_rmse, t.noise_target);
-    let local = rmse(&ctx, &room, &t, Config::new(Technique::Local, 256, Prefilter::GGX));
-    let infinite = rmse(&ctx, &room, &t, Config::new(Technique::Infinite, 256, Prefilter::GGX));
+    let local = |n| rmse(&ctx, &room, &t, Config::new(Technique::Local, n, Prefilter::GGX));
+    let e = [local(32), local(128), local(512)];
+    let infinite = rmse(&ctx, &room, &t, Config::new(Technique::Infinite, 128, Prefilter::GGX));
     eprintln!(
-        "built-in room, RMSE: local {local:.4}, infinite {infinite:.4} (ratio {:.2}), truth noise {:.1e}",
-        infinite / local,
+        "built-in room, RMSE: local at 32/128/512 {e:.4?}, infinite 128 {infinite:.4} ({:.2}x local 128), truth noise {:.1e}",
+        infinite / e[1],
         t.noise_rmse
     );
     // The margin the README states: the infinite lookup's error is at least twice the local one.
-    assert!(infinite > 2.0 * local, "local {local}, infinite {infinite}");
-    // Negative control: the same measurement of a term that is all zero is far off.
-    let zero = vec![[0.0f32; 3]; (W * H) as usize];
-    assert!(error_of(&t, &zero).expect("metrics").rmse > 2.0 * local);
-}
-
-#[test]
-fn error_does_not_grow_with_the_probe_size() {
-    let (ctx, room) = (ctx(), refllab::load_scene(None).expect("room"));
-    let t = truth(&room, 0.02);
-    let e: Vec<f64> = [32, 128, 512].iter().map(|&n| rmse(&ctx, &room, &t, Config::new(Technique::Local, n, Prefilter::GGX))).collect();
-    eprintln!("local ggx64 RMSE at 32, 128, 512: {e:?}, truth noise {:.1e}", t.noise_rmse);
-    // Within the truth's noise (both estimates carry it: 3σ of a difference).
+    assert!(infinite > 2.0 * e[1], "local {}, infinite {infinite}", e[1]);
+    // Error does not grow with size, within the truth's noise (both estimates carry it: 3σ of a difference)...
     let slack = 3.0 * 2f64.sqrt() * t.noise_rmse;
     assert!(e[1] <= e[0] + slack && e[2] <= e[1] + slack, "{e:?}");
-    // And it really falls from the coarsest to the finest (the test could fail).
+    // ...and really falls from the coarsest to the finest (so the test could fail).
     assert!(e[2] < 0.9 * e[0], "{e:?}");
+    // Negative control: a term that is all zero is far off.
+    let zero = vec![[0.0f32; 3]; (W * H) as usize];
+    assert!(error_of(&t, &zero).expect("metrics").rmse > 2.0 * e[1]);
 }
 
 /// A box room whose walls are the probe's box, flat emissive colours, a mirror floor.
@@ -129,7 +121,7 @@ fn a_box_room_seen_from_the_capture_point_matches_the_truth_up_to_texel_error() 
 fn auto_sizes_a_plain_room_smaller_than_the_built_in_one_and_both_meet_the_budget() {
     let ctx = ctx();
     let budget = 0.05;
-    let settings = refllab::render::RenderSettings { width: 320, height: 180, ..Default::default() };
+    let settings = refllab::render::RenderSettings { width: 320, height: 180, bake_bounces: 0, ..Default::default() };
     let plain = plain_room(Vec3::new(1.5, 1.6, 3.5), Vec3::new(-2.0, 0.3, -6.0));
     let room = refllab::load_scene(None).expect("room");
     let a = refllab::accuracy::auto::choose(&ctx, &plain, &settings, budget).expect("auto, plain room");

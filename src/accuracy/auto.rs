@@ -66,8 +66,9 @@ pub fn choose(ctx: &Context, scene: &Scene, settings: &RenderSettings, max_error
     }
     let w = ANALYSIS_WIDTH;
     let h = ((f64::from(w) * f64::from(settings.height) / f64::from(settings.width.max(1))).round() as u32).max(1);
-    let truth = crate::truth::render(scene, &TruthSettings { width: w, height: h, error_budget: max_error, ..TruthSettings::default() })?;
-    let gpu = GpuTerm::new(ctx, scene, w, h)?;
+    let ts = TruthSettings { bounces: settings.bake_bounces, ..super::truth_settings(w, h, max_error) };
+    let truth = crate::truth::render(scene, &ts)?;
+    let gpu = GpuTerm::with_bounces(ctx, scene, w, h, settings.bake_bounces)?;
     let probes = resolve_probes(&scene.probes, scene.static_bounds());
     let largest = CANDIDATES[CANDIDATES.len() - 1];
     let rmse = |sizes: &[u32]| -> Result<f64, Error> {

@@ -134,6 +134,11 @@ pub struct GpuTerm<'c> {
 
 impl<'c> GpuTerm<'c> {
     pub fn new(ctx: &'c Context, scene: &Scene, width: u32, height: u32) -> Result<Self, Error> {
+        Self::with_bounces(ctx, scene, width, height, crate::render::DEFAULT_BAKE_BOUNCES)
+    }
+
+    /// With `bake_bounces` in [`GpuTerm::base`] (match the truth's `bounces`).
+    pub fn with_bounces(ctx: &'c Context, scene: &Scene, width: u32, height: u32, bake_bounces: u32) -> Result<Self, Error> {
         let base = RenderSettings {
             width,
             height,
@@ -141,6 +146,7 @@ impl<'c> GpuTerm<'c> {
             msaa: 1,
             hdr_readback: true,
             hdr_format: Some(Format::Rgba32Float),
+            bake_bounces,
             ..RenderSettings::default()
         };
         let off = hdr(ctx, scene, &RenderSettings { reflections: ReflectionMode::Off, ..base.clone() })?;
@@ -224,7 +230,20 @@ pub fn translated(scene: &Scene, offset: DVec3) -> Scene {
     s
 }
 
+/// The roughest surface the accuracy command judges (its truth's
+/// `max_roughness`): the polished floor and the chrome of the built-in room.
+/// Rougher lobes are blurred past where a probe's size or filter shows, and
+/// on the built-in room they find the ceiling over the unshadowed point
+/// light, whose fireflies would cost the truth minutes (README, "Accuracy").
+pub const MASK_ROUGHNESS: f64 = 0.1;
+
+/// Reflections seen in reflections, in the truth and the bake alike (the
+/// truth's `bounces`, the renderer's `--bake-bounces`): 0 judges the probe
+/// itself, not the bake's bounce (whose rough lobes are where the truth's
+/// fireflies are).
+pub const BOUNCES: u32 = 0;
+
 /// The truth settings the accuracy command uses at `width` × `height`.
 pub fn truth_settings(width: u32, height: u32, error_budget: f64) -> TruthSettings {
-    TruthSettings { width, height, error_budget, ..TruthSettings::default() }
+    TruthSettings { width, height, error_budget, bounces: BOUNCES, max_roughness: MASK_ROUGHNESS, ..TruthSettings::default() }
 }

@@ -21,6 +21,7 @@ use crate::truth::{Truth, TruthSettings};
 use crate::vk::Context;
 
 /// Roughness from which a reflective surface's blur depends on the GGX sample count.
+/// (With the default mask, [`super::MASK_ROUGHNESS`], no surface is: one count is swept.)
 pub const ROUGH_ENOUGH: f32 = 0.25;
 
 #[derive(Clone, Debug)]
@@ -41,28 +42,31 @@ pub struct SweepOptions {
     pub far_config: Config,
 }
 
-/// Whether some drawn, reflective material is rough enough for the GGX sample count to matter.
-pub fn roughness_matters(scene: &Scene) -> bool {
-    scene
-        .instances
-        .iter()
-        .filter_map(|i| scene.meshes.get(i.mesh))
-        .filter_map(|m| scene.materials.get(m.material))
-        .any(|m| m.reflection.unwrap_or(1.0) > 0.0 && m.roughness_factor >= ROUGH_ENOUGH)
+/// Whether some drawn, reflective material the truth judges (roughness up
+/// to `max_roughness`) is rough enough for the GGX sample count to matter.
+pub fn roughness_matters(scene: &Scene, max_roughness: f64) -> bool {
+    scene.instances.iter().filter_map(|i| scene.meshes.get(i.mesh)).filter_map(|m| scene.materials.get(m.material)).any(|m| {
+        let r = f64::from(m.roughness_factor);
+        m.reflection.unwrap_or(1.0) > 0.0 && r >= f64::from(ROUGH_ENOUGH) && r <= max_roughness
+    })
+}
+
+/// The GGX sample counts worth sweeping when surfaces up to `max_roughness` are judged.
+pub fn ggx_counts(scene: &Scene, max_roughness: f64) -> Vec<u32> {
+    if roughness_matters(scene, max_roughness) { vec![16, DEFAULT_GGX_SAMPLES, 256] } else { vec![DEFAULT_GGX_SAMPLES] }
 }
 
 impl SweepOptions {
     /// The default sweep: every size from 32 to 512.
     pub fn full(scene: &Scene) -> Self {
-        let ggx_samples = if roughness_matters(scene) { vec![16, DEFAULT_GGX_SAMPLES, 256] } else { vec![DEFAULT_GGX_SAMPLES] };
         SweepOptions {
             error_size: (320, 180),
             cost_size: (1280, 720),
             sizes: vec![32, 64, 128, 256, 512],
-            ggx_samples,
+            ggx_samples: ggx_counts(scene, super::MASK_ROUGHNESS),
             warmup: 5,
             frames: 30,
-            truth: TruthSettings { width: 320, height: 180, ..TruthSettings::default() },
+            truth: super::truth_settings(320, 180, 0.01),
             offsets: vec![1e5, 1e6],
             far_config: Config::new(Technique::Local, 256, Prefilter::GGX),
         }
@@ -71,13 +75,13 @@ impl SweepOptions {
     /// `--quick`: three sizes, the default GGX count, a smaller image, no far checks.
     pub fn quick(scene: &Scene) -> Self {
         SweepOptions {
-            error_size: (160, 90),
-            cost_size: (640, 360),
+            error_size: (128, 72),
+            cost_size: (320, 180),
             sizes: vec![32, 128, 512],
             ggx_samples: vec![DEFAULT_GGX_SAMPLES],
             warmup: 3,
             frames: 10,
-            truth: TruthSettings { width: 160, height: 90, ..TruthSettings::default() },
+            truth: super::truth_settings(128, 72, 0.01),
             offsets: Vec::new(),
             ..Self::full(scene)
         }
@@ -116,8 +120,10 @@ pub fn run(ctx: &Context, scene: &Scene, opts: &SweepOptions, progress: Progress
     let configs = opts.configs();
     progress(0, "tracing the truth");
     let (truth, truth_s) = trace_truth(scene, opts)?;
-    let gpu = GpuTerm::new(ctx, scene, opts.error_size.0, opts.error_size.1)?;
-    let cost_base = crate::render::RenderSettings { width: opts.cost_size.0, height: opts.cost_size.1, ..Default::default() };
+    let bounces = opts.truth.bounces;
+    let gpu = GpuTerm::with_bounces(ctx, scene, opts.error_size.0, opts.error_size.1, bounces)?;
+    let cost_base =
+        crate::render::RenderSettings { width: opts.cost_size.0, height: opts.cost_size.1, bake_bounces: bounces, ..Default::default() };
     let mut rows = Vec::new();
     for (i, c) in configs.iter().enumerate() {
         progress(1 + i, &c.label());
@@ -135,7 +141,7 @@ pub fn run(ctx: &Context, scene: &Scene, opts: &SweepOptions, progress: Progress
         progress(1 + configs.len() + k, &format!("the scene moved {d:e} from the origin"));
         let moved = translated(scene, DVec3::splat(d));
         let (t, _) = trace_truth(&moved, opts)?;
-        let g = GpuTerm::new(ctx, &moved, opts.error_size.0, opts.error_size.1)?;
+        let g = GpuTerm::with_bounces(ctx, &moved, opts.error_size.0, opts.error_size.1, bounces)?;
         let m = error_of(&t, &g.term(&moved, &opts.far_config.apply(g.base()))?)?;
         far.push(FarRow {
             offset: d,

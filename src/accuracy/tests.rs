@@ -17,23 +17,18 @@ fn the_sweep_covers_every_size_filter_and_technique() {
     let room = crate::scene::builtin::room();
     let full = SweepOptions::full(&room);
     let c = full.configs();
-    // The room has rough reflective walls: three GGX counts plus gaussian for local, one infinite per size.
-    assert!(super::sweep::roughness_matters(&room));
-    assert_eq!(c.len(), 5 * (1 + 1 + 3));
+    // The judged surfaces (roughness up to 0.1) are smooth: one GGX count plus gaussian for local, one infinite per size.
+    assert!(!super::sweep::roughness_matters(&room, super::MASK_ROUGHNESS));
+    assert!(super::sweep::roughness_matters(&room, 1.0), "the walls are rough");
+    assert_eq!(c.len(), 5 * (1 + 1 + 1));
     for size in [32, 64, 128, 256, 512] {
         assert!(c.contains(&Config::new(Technique::Infinite, size, Prefilter::GGX)));
         assert!(c.contains(&Config::new(Technique::Local, size, Prefilter::Gaussian)));
-        assert!(c.contains(&Config::new(Technique::Local, size, Prefilter::Ggx { samples: 256 })));
+        assert!(c.contains(&Config::new(Technique::Local, size, Prefilter::GGX)));
     }
     assert_eq!(full.steps(), 1 + c.len() + 2);
     let quick = SweepOptions::quick(&room).configs();
     assert_eq!(quick.len(), 3 * 3);
-    // A scene of mirrors only: one GGX count.
-    let mut mirrors = room.clone();
-    for m in &mut mirrors.materials {
-        m.roughness_factor = 0.0;
-    }
-    assert_eq!(SweepOptions::full(&mirrors).configs().len(), 5 * 3);
 }
 
 #[test]

@@ -281,7 +281,9 @@ pub fn render(scene: &Scene, settings: &TruthSettings) -> Result<Truth, TruthErr
     let mut boost = 1.2;
     let noise = loop {
         let noise = noise_of(&acc);
-        if noise <= target || !allocate(&mut acc, w as usize, target, boost, cap) {
+        // No pixel more than doubles past what 1/N says the whole image needs.
+        let growth = (2.0 * (noise / target).powi(2)).max(2.0);
+        if noise <= target || !allocate(&mut acc, w as usize, target, boost, cap, growth) {
             break noise;
         }
         run_round(&tracer, &rays, settings, &mut acc, false);
@@ -315,9 +317,10 @@ pub fn render(scene: &Scene, settings: &TruthSettings) -> Result<Truth, TruthErr
 /// pixel's sample standard deviation (the allocation that minimises the
 /// mask's mean squared noise for a total count), taken as the largest over
 /// a 5 × 5 neighbourhood so a firefly's neighbours, which had the same
-/// chance of one, are not starved. `boost` > 1 aims past the estimate.
+/// chance of one, are not starved. `boost` > 1 aims past the estimate;
+/// no pixel's count grows more than `growth` times in one round.
 /// False when no pixel can get more (all at the cap).
-fn allocate(acc: &mut [Acc], w: usize, target: f64, boost: f64, cap: u32) -> bool {
+fn allocate(acc: &mut [Acc], w: usize, target: f64, boost: f64, cap: u32, growth: f64) -> bool {
     let h = acc.len() / w;
     let sd: Vec<f64> = acc.iter().map(|p| p.sample_variance().sqrt()).collect();
     let dilated: Vec<f64> = (0..acc.len())
@@ -339,7 +342,8 @@ fn allocate(acc: &mut [Acc], w: usize, target: f64, boost: f64, cap: u32) -> boo
     let mut more = false;
     for (p, d) in acc.iter_mut().zip(dilated) {
         if p.kind == 2 {
-            p.want = ((k * d).ceil().min(f64::from(cap)) as u32).max(p.n);
+            let most = (f64::from(p.n) * growth).min(f64::from(cap));
+            p.want = ((k * d).ceil().min(most) as u32).max(p.n);
             more |= p.want > p.n;
         }
     }

@@ -54,6 +54,7 @@ fn features(scene: &Scene, settings: &RenderSettings, r: &ForwardRenderer<'_>) -
         format!("msaa:{}", settings.msaa),
         format!("hdr:{:?}", r.config().hdr_format).to_lowercase(),
         format!("passes:{}", r.desc.name),
+        format!("frame:{}", r.graph().names().join("+")),
         format!("probes:{}", c.probe_cubes),
         format!("probe_sets:{}", c.probe_sets),
         format!("set_layouts:{}", c.mesh_set_layouts),
@@ -75,8 +76,8 @@ pub struct Profiled {
     pub run: ProfileRun,
     /// The probe bake at load, when reflections are on.
     pub bake: Option<BakeTimings>,
-    /// The per-frame render pass, for the bandwidth model.
-    pub pass: crate::passes::desc::RenderPassDesc,
+    /// The frame's passes, for the bandwidth model.
+    pub graph: crate::passes::graph::FrameGraph,
 }
 
 /// The metadata of a run of `frames` frames after `warmup`.
@@ -140,7 +141,7 @@ pub fn profile(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup: 
         overdraw(&out.frames[warmup.min(out.frames.len() as u32) as usize..], s.width, s.height).map(|o| format!("overdraw:{o:.2}")),
     );
     let bake = r.probe().map(|p| p.timings);
-    Ok(Profiled { run: ProfileRun::new(meta, samples(&out.frames, warmup)), bake, pass: r.desc.clone() })
+    Ok(Profiled { run: ProfileRun::new(meta, samples(&out.frames, warmup)), bake, graph: r.graph().clone() })
 }
 
 /// Fragments shaded per pixel, the median over `frames` (None without

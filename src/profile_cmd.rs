@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use refllab::Error;
-use refllab::profile::{BandwidthEstimate, report};
+use refllab::profile::report;
 use refllab::render::RenderSettings;
 use refllab::vk::Context;
 
@@ -96,22 +96,14 @@ pub fn run(a: ProfileArgs) -> Result<u8, Error> {
     let (w, h) = a.size.or(a.preset).unwrap_or((1280, 720));
     let mut settings = RenderSettings { width: w, height: h, msaa: a.msaa, ..RenderSettings::default() };
     a.refl.apply(&mut settings)?;
-    let refllab::bench::Profiled { run, bake, pass } = refllab::bench::profile(&ctx, &scene, &settings, a.warmup, a.frames)?;
+    let refllab::bench::Profiled { run, bake, graph } = refllab::bench::profile(&ctx, &scene, &settings, a.warmup, a.frames)?;
     print!("{}", report::print_table(&run));
     if let Some(b) = bake {
         let ms = |v: Option<f64>| v.map(|v| format!("{v:.2} ms")).unwrap_or_else(|| "n/a".into());
         println!("probe bake (once, at load): faces {}, prefilter {}, {:.1} ms wall", ms(b.faces_ms), ms(b.prefilter_ms), b.wall_ms);
     }
-    let est = refllab::profile::bandwidth::estimate_pass(&pass, w, h);
-    println!(
-        "{} pass, per frame: tiler {:.2} MiB ({:.1} MiB/s at 60 fps), immediate-mode {:.2} MiB ({:.1} MiB/s). {}",
-        pass.name,
-        est.tiler_mib_per_frame(),
-        est.tiler_mib_per_s(),
-        est.immediate_mib_per_frame(),
-        est.immediate_mib_per_s(),
-        BandwidthEstimate::label()
-    );
+    let (rows, total) = refllab::profile::bandwidth::frame_breakdown(&graph, w, h);
+    print!("{}", refllab::profile::bandwidth::print_bandwidth(&rows, &total));
     refllab::bench::ProfileOutputs { json: a.json, csv: a.csv, plot: a.plot, plot_size: a.plot_size }.write(&run)?;
     Ok(0)
 }

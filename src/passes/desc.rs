@@ -15,7 +15,17 @@
 //! - MSAA resolves inside the pass (a resolve attachment), never with
 //!   vkCmdResolveImage.
 
+use std::collections::BTreeSet;
 use std::fmt;
+use std::sync::Mutex;
+
+static AUDITED: Mutex<BTreeSet<&'static str>> = Mutex::new(BTreeSet::new());
+
+/// The names of every render pass audited at creation in this process: what
+/// a test checks to know the audit covers every pass the binary builds.
+pub fn audited_passes() -> BTreeSet<&'static str> {
+    AUDITED.lock().map(|s| s.clone()).unwrap_or_default()
+}
 
 /// Attachment formats the renderer uses, in its own terms.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -161,6 +171,15 @@ impl RenderPassDesc {
             }
         }
         v
+    }
+
+    /// [`Self::audit`], and note the pass's name in [`audited_passes`]: the
+    /// Vulkan side calls this for every render pass it creates.
+    pub fn audit_at_creation(&self) -> Vec<AuditViolation> {
+        if let Ok(mut names) = AUDITED.lock() {
+            names.insert(self.name);
+        }
+        self.audit()
     }
 
     /// Bits of colour (and input) attachment per pixel in each subpass: Arm

@@ -27,6 +27,7 @@
 use glam::Mat4;
 
 use super::desc::{AttachmentDesc, Consumer, Format, LoadOp, RenderPassDesc, StoreOp, SubpassDesc};
+use super::graph::{FrameGraph, GraphError, Step};
 pub use super::mesh_key::{MeshVariant, has_vertex_colors, shader_key, texture_bits};
 use crate::scene::{AlphaMode, Scene};
 
@@ -213,6 +214,26 @@ fn one_subpass(cfg: &ForwardConfig) -> (RenderPassDesc, ForwardAttachments) {
         }],
     };
     (desc, idx)
+}
+
+/// The main pass's step name in the frame graph: its row in `profile`.
+pub const MAIN_PASS: &str = "forward";
+
+/// The image the probe cubes are known by in the frame graph: baked at
+/// load, so imported into every frame rather than written by one.
+pub const PROBE_IMAGE: &str = "probe cube";
+
+/// The main pass as a frame-graph step: it writes its attachments (named as
+/// in `desc`) and samples the probe when there is one.
+pub fn main_step(desc: RenderPassDesc, probe: bool) -> Step {
+    let reads: &[&'static str] = if probe { &[PROBE_IMAGE] } else { &[] };
+    Step { name: MAIN_PASS, ..Step::from_desc(desc, reads, 1.0) }
+}
+
+/// The frame without dynamic reflections: the main pass alone, which is the
+/// frame refllab always drew (no barriers, the same two timestamps).
+pub fn static_frame(desc: RenderPassDesc, probe: bool) -> Result<FrameGraph, GraphError> {
+    FrameGraph::build(vec![main_step(desc, probe)], &[PROBE_IMAGE])
 }
 
 /// Fixed-function state that selects a pipeline variant.

@@ -4,5 +4,6 @@
 pub mod bake;
 pub mod desc;
 pub mod forward;
+pub mod graph;
 pub mod keys;
 pub mod mesh_key;

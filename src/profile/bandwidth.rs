@@ -42,6 +42,7 @@
 //! makes, not an absolute figure.
 
 use crate::passes::desc::{LoadOp, RenderPassDesc, StoreOp};
+use crate::passes::graph::FrameGraph;
 
 /// The rate the per-second figures assume.
 pub const REFERENCE_FPS: f64 = 60.0;
@@ -143,6 +144,19 @@ pub fn breakdown(passes: &[PassUse<'_>]) -> (Vec<(String, BandwidthEstimate)>, B
             let n = u64::from(p.count);
             (p.desc.name.to_string(), BandwidthEstimate { tiler_bytes: e.tiler_bytes * n, immediate_bytes: e.immediate_bytes * n })
         })
+        .collect();
+    let total = rows.iter().map(|r| r.1).sum();
+    (rows, total)
+}
+
+/// [`breakdown`] of a frame graph's render passes at a frame of
+/// `width`×`height` (each pass at its step's scale): the model reads the
+/// same list the renderer records. Rows are named by step.
+pub fn frame_breakdown(graph: &FrameGraph, width: u32, height: u32) -> (Vec<(String, BandwidthEstimate)>, BandwidthEstimate) {
+    let scaled = |v: u32, s: f32| ((v as f32 * s).round() as u32).max(1);
+    let rows: Vec<(String, BandwidthEstimate)> = graph
+        .render_passes()
+        .map(|(step, desc)| (step.name.to_string(), estimate_pass(desc, scaled(width, step.scale), scaled(height, step.scale))))
         .collect();
     let total = rows.iter().map(|r| r.1).sum();
     (rows, total)
@@ -266,6 +280,21 @@ mod tests {
         let t = print_bandwidth(&rows, &total);
         assert!(t.starts_with(BandwidthEstimate::label()) && t.contains("not a measurement"), "{t}");
         assert!(t.lines().any(|l| l.starts_with("total")), "{t}");
+    }
+
+    #[test]
+    fn the_frame_breakdown_scales_each_step() {
+        use crate::passes::graph::{FrameGraph, Step};
+        let main = crate::passes::forward::main_step(forward(1, false), false);
+        let mut half = Step::from_desc(forward(1, false), &[], 0.5);
+        half.name = "half";
+        let g = FrameGraph::build(vec![half, main], &[]).unwrap();
+        let (rows, total) = frame_breakdown(&g, 1280, 720);
+        let full = estimate_pass(&forward(1, false), 1280, 720);
+        assert_eq!(rows.iter().map(|r| r.0.as_str()).collect::<Vec<_>>(), vec!["half", "forward"]);
+        assert_eq!(rows[0].1, estimate_pass(&forward(1, false), 640, 360));
+        assert_eq!(rows[1].1, full);
+        assert_eq!(total.tiler_bytes, full.tiler_bytes + full.tiler_bytes / 4);
     }
 
     #[test]

@@ -28,6 +28,8 @@ pub enum GpuError {
     OutOfMemory { which: &'static str, what: String },
     #[error("{call} failed for {what}: {result}")]
     Vk { call: &'static str, what: String, result: vk::Result },
+    #[error("frame graph: {0}")]
+    Graph(#[from] crate::passes::graph::GraphError),
     #[error("{0}")]
     Unsupported(String),
 }

@@ -5,7 +5,8 @@
 //! and command buffers. Design decisions are recorded in each file's docs:
 //! - `context`: Vulkan 1.1 baseline, device ranking, validation.
 //! - `renderpass`, `targets`: passes from data, derived layouts and
-//!   dependencies, transient attachments.
+//!   dependencies, transient attachments; every pass is audited here.
+//! - `graph`: the frame graph's derived barriers as commands.
 //! - `resources`: lazily allocated memory and its fallback.
 //! - `frame`: two frames in flight, fences only, the deletion queue.
 //! - `forward`: the per-frame recording, timestamps at pass boundaries; its
@@ -26,6 +27,7 @@ mod error;
 mod floor;
 mod forward;
 mod frame;
+mod graph;
 mod mesh_pipelines;
 mod pass_util;
 mod pipeline;

@@ -2,7 +2,9 @@
 //!
 //! Layouts and dependencies are derived, not written by hand per pass:
 //! - every attachment starts UNDEFINED (nothing is loaded, see the audit) and
-//!   ends in the layout its consumer needs;
+//!   ends in the layout its consumer (or, in a frame graph, its next step) needs;
+//! - every pass is audited here, where it is made: a violation panics in
+//!   debug builds and is logged as an error in release ones;
 //! - consecutive subpasses that hand an attachment over as an input get a
 //!   BY_REGION dependency, which is what lets a tiler keep the data on chip
 //!   and merge the subpasses;
@@ -16,12 +18,27 @@ use super::context::Context;
 use super::conv;
 use super::error::{Check, GpuError};
 use crate::passes::desc::{Consumer, RenderPassDesc};
+use crate::passes::graph::Layout;
 
 pub fn create_render_pass(ctx: &Context, desc: &RenderPassDesc) -> Result<vk::RenderPass, GpuError> {
+    create_render_pass_in(ctx, desc, None)
+}
+
+/// As [`create_render_pass`], for a pass of a frame graph: each attachment
+/// ends in `final_layouts[i]` (the next step's layout) instead of its
+/// consumer's.
+pub fn create_render_pass_in(ctx: &Context, desc: &RenderPassDesc, final_layouts: Option<&[Layout]>) -> Result<vk::RenderPass, GpuError> {
+    // Every pass the binary builds comes through here: audit it where it is made.
+    let violations = desc.audit_at_creation();
+    debug_assert!(violations.is_empty(), "{}: tile audit: {violations:?}", desc.name);
+    for v in &violations {
+        log::error!("tile audit: {v}");
+    }
     let attachments: Vec<vk::AttachmentDescription> = desc
         .attachments
         .iter()
-        .map(|a| {
+        .enumerate()
+        .map(|(i, a)| {
             let depth = a.format.is_depth();
             vk::AttachmentDescription::default()
                 .format(conv::format(a.format))
@@ -31,7 +48,10 @@ pub fn create_render_pass(ctx: &Context, desc: &RenderPassDesc) -> Result<vk::Re
                 .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
                 .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
                 .initial_layout(vk::ImageLayout::UNDEFINED)
-                .final_layout(conv::final_layout(a.consumer, depth))
+                .final_layout(match final_layouts.and_then(|f| f.get(i)) {
+                    Some(&l) => super::graph::layout(l),
+                    None => conv::final_layout(a.consumer, depth),
+                })
         })
         .collect();
 

@@ -115,7 +115,7 @@ impl ForwardRenderer<'_> {
                     self.free(g, alloc);
                 }
                 if let Some(&q) = self.queries.get(s) {
-                    let gpu_ms = self.read_timestamps(q)?;
+                    let gpu_ms = self.read_pass_timestamps(q)?;
                     // Frames submitted by an earlier render() call have no entry here.
                     if let Some(st) = done.checked_sub(base).and_then(|i| stats.get_mut(i as usize)) {
                         set_gpu(st, gpu_ms);
@@ -162,7 +162,7 @@ impl ForwardRenderer<'_> {
             // SAFETY: waiting on this device's fences.
             unsafe { ctx.device.wait_for_fences(&[s.fence], true, u64::MAX) }.check("vkWaitForFences", || "forward pass".into())?;
             if let (Some(done), Some(&q)) = (s.submitted, self.queries.get(i)) {
-                let gpu_ms = self.read_timestamps(q)?;
+                let gpu_ms = self.read_pass_timestamps(q)?;
                 if let Some(st) = done.checked_sub(base).and_then(|d| stats.get_mut(d as usize)) {
                     set_gpu(st, gpu_ms);
                 }
@@ -188,20 +188,29 @@ impl ForwardRenderer<'_> {
         Ok(Some(n[0]))
     }
 
-    /// GPU milliseconds between the forward pass's two boundary timestamps.
+    /// GPU milliseconds from the frame's first timestamp to its last.
     pub(super) fn read_timestamps(&self, q: vk::QueryPool) -> Result<f64, GpuError> {
-        let mut ts = [0u64; 2];
-        // SAFETY: the slot's fence has signalled, so both queries are written.
+        let passes = self.read_pass_timestamps(q)?;
+        Ok(passes.iter().map(|p| p.1).sum())
+    }
+
+    /// Each frame-graph step's GPU milliseconds, between its two boundary
+    /// timestamps, named as the step.
+    pub(super) fn read_pass_timestamps(&self, q: vk::QueryPool) -> Result<Vec<(String, f64)>, GpuError> {
+        let mut ts = vec![0u64; 2 * self.graph.steps.len()];
+        // SAFETY: the slot's fence has signalled, so every query is written.
         unsafe { self.ctx.device.get_query_pool_results(q, 0, &mut ts, vk::QueryResultFlags::TYPE_64) }
             .check("vkGetQueryPoolResults", || "frame timestamps".into())?;
         let period = f64::from(self.ctx.limits().timestamp_period);
-        Ok((ts[1].wrapping_sub(ts[0]) & self.ctx.timestamp_mask()) as f64 * period / 1e6)
+        let ms = |a: u64, b: u64| (b.wrapping_sub(a) & self.ctx.timestamp_mask()) as f64 * period / 1e6;
+        Ok(self.graph.steps.iter().zip(ts.chunks_exact(2)).map(|(s, t)| (s.name.to_string(), ms(t[0], t[1]))).collect())
     }
 }
 
-/// The frame has one pass with timestamps around it: the forward pass (the
-/// tone map is its second subpass, on tile, so it has no timestamp of its own).
-fn set_gpu(st: &mut FrameStats, gpu_ms: f64) {
-    st.gpu_ms = Some(gpu_ms);
-    st.passes = vec![("forward".into(), gpu_ms)];
+/// One row per step of the frame graph (the tone map is the main pass's
+/// second subpass, on tile, so it has no timestamp of its own); the frame's
+/// GPU time is their sum.
+fn set_gpu(st: &mut FrameStats, passes: Vec<(String, f64)>) {
+    st.gpu_ms = Some(passes.iter().map(|p| p.1).sum());
+    st.passes = passes;
 }

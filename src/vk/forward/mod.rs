@@ -16,6 +16,7 @@ use gpu_allocator::vulkan::Allocator;
 
 use crate::passes::desc::{Consumer, Format, RenderPassDesc};
 use crate::passes::forward::{ForwardAttachments, ForwardConfig, MeshVariant, PipelineKey, ReflectionMode, draw_list, forward_pass};
+use crate::passes::graph::FrameGraph;
 use crate::render::RenderSettings;
 use crate::scene::Scene;
 use crate::shaders;
@@ -27,7 +28,7 @@ use crate::vk::frame::{self, DeletionQueue, FRAMES_IN_FLIGHT, FrameSlot};
 use crate::vk::mesh_pipelines::{self, MeshTarget};
 use crate::vk::pipeline;
 use crate::vk::probes::ProbeResources;
-use crate::vk::renderpass::create_render_pass;
+use crate::vk::renderpass::{create_render_pass, create_render_pass_in};
 use crate::vk::resources::{self, Buffer};
 use crate::vk::scene_gpu::GpuScene;
 use crate::vk::swapchain::Swapchain;
@@ -78,6 +79,8 @@ pub struct ForwardRenderer<'c> {
     /// for a store that nothing reads. Render passes that differ only in store
     /// ops are compatible, so pipelines and the framebuffer are shared.
     pub readback_desc: Option<RenderPassDesc>,
+    /// The frame as declared passes: what is recorded, timed and modelled.
+    graph: FrameGraph,
     idx: ForwardAttachments,
     config: ForwardConfig,
     render_pass: vk::RenderPass,
@@ -172,7 +175,11 @@ impl<'c> ForwardRenderer<'c> {
         let readback_desc = config.hdr_readback.then(|| forward_pass(&config).0);
         let gpu_scene = GpuScene::upload(ctx, &mut alloc, scene)?;
         let extent = vk::Extent2D { width: settings.width, height: settings.height };
-        let render_pass = create_render_pass(ctx, &desc)?;
+        let nothing_static = draw_list(scene, 0.0, &|_, _| false).iter().all(|d| scene.instances[d.instance].is_dynamic());
+        let has_probe = !nothing_static && settings.reflections != ReflectionMode::Off;
+        let graph = crate::passes::forward::static_frame(desc.clone(), has_probe)?;
+        log::info!("frame: {graph}");
+        let render_pass = create_render_pass_in(ctx, &desc, graph.final_layouts.first().map(Vec::as_slice))?;
         let readback_pass = readback_desc.as_ref().map(|d| create_render_pass(ctx, d)).transpose()?;
         // Images are made for the readback variant when there is one: its HDR
         // attachment needs TRANSFER_SRC, which excludes TRANSIENT usage.
@@ -190,7 +197,6 @@ impl<'c> ForwardRenderer<'c> {
         )?;
         // Reflections: bake the probe now, at load, and describe it to the shader.
         // Pruning: a scene with no static geometry has nothing to bake, so no probe.
-        let nothing_static = draw_list(scene, 0.0, &|_, _| false).iter().all(|d| scene.instances[d.instance].is_dynamic());
         if nothing_static && settings.reflections != ReflectionMode::Off {
             log::info!("no static geometry to bake: reflections off");
         }
@@ -298,7 +304,8 @@ impl<'c> ForwardRenderer<'c> {
         let mut queries = Vec::new();
         if ctx.timestamps {
             for i in 0..FRAMES_IN_FLIGHT {
-                let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2);
+                // A pair per step of the frame, at its render-pass boundaries.
+                let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2 * graph.steps.len() as u32);
                 // SAFETY: valid device.
                 let q =
                     unsafe { ctx.device.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || format!("frame {i} timestamps"))?;
@@ -324,6 +331,7 @@ impl<'c> ForwardRenderer<'c> {
             scene: Some(gpu_scene),
             desc,
             readback_desc,
+            graph,
             idx,
             config,
             render_pass,
@@ -355,6 +363,11 @@ impl<'c> ForwardRenderer<'c> {
             wireframe: None,
             view_proj: glam::Mat4::IDENTITY,
         })
+    }
+
+    /// The frame's passes, in recording order (the profile's rows).
+    pub fn graph(&self) -> &FrameGraph {
+        &self.graph
     }
 
     pub fn config(&self) -> &ForwardConfig {

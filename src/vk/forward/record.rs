@@ -1,15 +1,31 @@
-//! Recording one frame of the forward pass: timestamps at the pass
-//! boundary, the render pass (shade, then tone-map via the input
-//! attachment, or both in one subpass), and on the last frame the readback
-//! copies.
+//! Recording one frame: the frame graph's steps in order, each between a
+//! pair of timestamps at its render-pass boundaries, with the graph's
+//! derived barriers before it; the main pass (shade, then tone-map via the
+//! input attachment, or both in one subpass); on the last frame the
+//! readback copies.
 
 use ash::vk;
 
 use super::ForwardRenderer;
-use crate::passes::forward::Draw;
+use crate::passes::forward::{Draw, MAIN_PASS};
 use crate::vk::draw::{self, DrawTarget};
 use crate::vk::error::{Check, GpuError};
+use crate::vk::graph::{GraphImage, record_barriers};
 use crate::vk::resources::Buffer;
+
+/// Reverse-Z clears depth to 0 (the far plane); colour to opaque black.
+pub(super) fn clear_values(desc: &crate::passes::desc::RenderPassDesc, color: [f32; 4]) -> Vec<vk::ClearValue> {
+    desc.attachments
+        .iter()
+        .map(|a| {
+            if a.format.is_depth() {
+                vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 0.0, stencil: 0 } }
+            } else {
+                vk::ClearValue { color: vk::ClearColorValue { float32: color } }
+            }
+        })
+        .collect()
+}
 
 impl ForwardRenderer<'_> {
     /// Record frame slot `s`. With `readback`, also copy the output (and HDR)
@@ -25,8 +41,6 @@ impl ForwardRenderer<'_> {
         let d = &ctx.device;
         let cmd = self.slots[s].cmd;
         let targets = self.targets.as_ref().ok_or_else(|| GpuError::Unsupported("no render targets".into()))?;
-        let scene = self.scene.as_ref().ok_or_else(|| GpuError::Unsupported("no scene".into()))?;
-        let extent = targets.extent;
         let framebuffer = match image {
             Some(i) => *targets
                 .present_framebuffers
@@ -34,19 +48,66 @@ impl ForwardRenderer<'_> {
                 .ok_or_else(|| GpuError::Unsupported(format!("no framebuffer for image {i}")))?,
             None => targets.framebuffer,
         };
-        let clears: Vec<vk::ClearValue> = self
-            .desc
-            .attachments
-            .iter()
-            .map(|a| {
-                if a.format.is_depth() {
-                    // Reverse-Z: the far plane is 0.
-                    vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 0.0, stencil: 0 } }
-                } else {
-                    vk::ClearValue { color: vk::ClearColorValue { float32: [0.0, 0.0, 0.0, 1.0] } }
+        let steps = self.graph.steps.len() as u32;
+        let query = self.queries.get(s).copied();
+        // SAFETY: cmd is recording (begin_slot); the pool is this slot's, sized 2 per step.
+        unsafe {
+            if let Some(q) = query {
+                d.cmd_reset_query_pool(cmd, q, 0, 2 * steps);
+            }
+        }
+        let images = |name: &str| self.graph_image(name);
+        for (i, step) in self.graph.steps.iter().enumerate() {
+            record_barriers(ctx, cmd, &self.graph.before[i], &images);
+            // SAFETY: as above; timestamps only at render-pass boundaries.
+            unsafe {
+                if let Some(q) = query {
+                    d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, q, 2 * i as u32);
                 }
-            })
-            .collect();
+            }
+            match step.name {
+                MAIN_PASS => self.record_main(s, draws, readback.is_some(), framebuffer)?,
+                other => return Err(GpuError::Unsupported(format!("no recorder for pass {other:?}"))),
+            }
+            // SAFETY: as above.
+            unsafe {
+                if let Some(q) = query {
+                    d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, q, 2 * i as u32 + 1);
+                }
+            }
+        }
+        if let Some((ldr, hdr)) = readback {
+            self.record_readback(cmd, ldr, hdr)?;
+        }
+        // SAFETY: cmd is recording.
+        unsafe { d.end_command_buffer(cmd) }.check("vkEndCommandBuffer", || "forward pass".into())?;
+        Ok(())
+    }
+
+    /// The image a frame-graph step names: one of the main pass's targets
+    /// (by attachment name).
+    fn graph_image(&self, name: &str) -> Option<GraphImage> {
+        let targets = self.targets.as_ref()?;
+        let i = self.desc.attachments.iter().position(|a| a.name == name)?;
+        let img = targets.images.get(i)?;
+        let depth = self.desc.attachments[i].format.is_depth();
+        Some(GraphImage {
+            raw: img.raw,
+            aspect: if depth { vk::ImageAspectFlags::DEPTH } else { vk::ImageAspectFlags::COLOR },
+            levels: 1,
+            layers: 1,
+        })
+    }
+
+    /// The main pass: shade (and tone-map) into the output.
+    fn record_main(&self, s: usize, draws: &[Draw], readback: bool, framebuffer: vk::Framebuffer) -> Result<(), GpuError> {
+        let ctx = self.ctx;
+        let d = &ctx.device;
+        let cmd = self.slots[s].cmd;
+        let targets = self.targets.as_ref().ok_or_else(|| GpuError::Unsupported("no render targets".into()))?;
+        let scene = self.scene.as_ref().ok_or_else(|| GpuError::Unsupported("no scene".into()))?;
+        let extent = targets.extent;
+        let clears = clear_values(&self.desc, [0.0, 0.0, 0.0, 1.0]);
         let area = vk::Rect2D { offset: vk::Offset2D::default(), extent };
         let viewport =
             vk::Viewport { x: 0.0, y: 0.0, width: extent.width as f32, height: extent.height as f32, min_depth: 0.0, max_depth: 1.0 };
@@ -54,10 +115,6 @@ impl ForwardRenderer<'_> {
         // below is owned by this renderer and outlives the submission (it is
         // destroyed only after all fences are waited, or via the deletion queue).
         unsafe {
-            if let Some(&q) = self.queries.get(s) {
-                d.cmd_reset_query_pool(cmd, q, 0, 2);
-                d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, q, 0);
-            }
             let stats = self.stats_queries.get(s).copied();
             if let Some(q) = stats {
                 d.cmd_reset_query_pool(cmd, q, 0, 1);
@@ -65,7 +122,7 @@ impl ForwardRenderer<'_> {
             }
             ctx.begin_label(cmd, "forward");
             let pass = match (readback, self.readback_pass) {
-                (Some(_), Some(rp)) => rp,
+                (true, Some(rp)) => rp,
                 _ => self.render_pass,
             };
             let rp = vk::RenderPassBeginInfo::default().render_pass(pass).framebuffer(framebuffer).render_area(area).clear_values(&clears);
@@ -103,41 +160,47 @@ impl ForwardRenderer<'_> {
                 d.cmd_end_query(cmd, q, 0);
             }
             ctx.end_label(cmd);
-            if let Some(&q) = self.queries.get(s) {
-                d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, q, 1);
+        }
+        Ok(())
+    }
+
+    /// Copy the output (and the stored HDR) to the host buffers.
+    fn record_readback(&self, cmd: vk::CommandBuffer, ldr: &Buffer, hdr: Option<&Buffer>) -> Result<(), GpuError> {
+        let ctx = self.ctx;
+        let d = &ctx.device;
+        let targets = self.targets.as_ref().ok_or_else(|| GpuError::Unsupported("no render targets".into()))?;
+        let extent = targets.extent;
+        // SAFETY: cmd is recording; the images are in TRANSFER_SRC (the pass's
+        // final layout for a readback consumer) and the buffers outlive the frame.
+        unsafe {
+            ctx.begin_label(cmd, "readback");
+            let copy = |img: vk::Image, buf: &Buffer| {
+                let region = vk::BufferImageCopy::default()
+                    .image_subresource(vk::ImageSubresourceLayers {
+                        aspect_mask: vk::ImageAspectFlags::COLOR,
+                        mip_level: 0,
+                        base_array_layer: 0,
+                        layer_count: 1,
+                    })
+                    .image_extent(vk::Extent3D { width: extent.width, height: extent.height, depth: 1 });
+                d.cmd_copy_image_to_buffer(cmd, img, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, buf.raw, &[region]);
+            };
+            copy(targets.images[self.idx.output].raw, ldr);
+            if let (Some(hdr), Some(i)) = (hdr, self.idx.hdr_resolved) {
+                copy(targets.images[i].raw, hdr);
             }
-            if let Some((ldr, hdr)) = readback {
-                ctx.begin_label(cmd, "readback");
-                let copy = |img: vk::Image, buf: &Buffer| {
-                    let region = vk::BufferImageCopy::default()
-                        .image_subresource(vk::ImageSubresourceLayers {
-                            aspect_mask: vk::ImageAspectFlags::COLOR,
-                            mip_level: 0,
-                            base_array_layer: 0,
-                            layer_count: 1,
-                        })
-                        .image_extent(vk::Extent3D { width: extent.width, height: extent.height, depth: 1 });
-                    d.cmd_copy_image_to_buffer(cmd, img, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, buf.raw, &[region]);
-                };
-                copy(targets.images[self.idx.output].raw, ldr);
-                if let (Some(hdr), Some(i)) = (hdr, self.idx.hdr_resolved) {
-                    copy(targets.images[i].raw, hdr);
-                }
-                let mb = vk::MemoryBarrier::default()
-                    .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-                    .dst_access_mask(vk::AccessFlags::HOST_READ);
-                d.cmd_pipeline_barrier(
-                    cmd,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::PipelineStageFlags::HOST,
-                    vk::DependencyFlags::empty(),
-                    &[mb],
-                    &[],
-                    &[],
-                );
-                ctx.end_label(cmd);
-            }
-            d.end_command_buffer(cmd).check("vkEndCommandBuffer", || "forward pass".into())?;
+            let mb =
+                vk::MemoryBarrier::default().src_access_mask(vk::AccessFlags::TRANSFER_WRITE).dst_access_mask(vk::AccessFlags::HOST_READ);
+            d.cmd_pipeline_barrier(
+                cmd,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::PipelineStageFlags::HOST,
+                vk::DependencyFlags::empty(),
+                &[mb],
+                &[],
+                &[],
+            );
+            ctx.end_label(cmd);
         }
         Ok(())
     }

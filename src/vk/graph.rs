@@ -1,0 +1,96 @@
+//! The frame graph's derived barriers as Vulkan commands, in one place.
+//!
+//! Why one function: the graph (`passes::graph`) decides which handovers a
+//! frame has; this file only maps its plain-data uses and layouts to stages,
+//! access masks and `VkImageLayout`s. Every barrier between passes of a frame
+//! goes through [`record_barriers`], so a new pass never adds a hand-written
+//! barrier to the recorder. Stages follow Arm's advice: the source is the
+//! stage that wrote (colour output, fragment tests, transfer), the
+//! destination the stage that reads (fragment shader, transfer), never
+//! ALL_COMMANDS or BOTTOM→TOP.
+
+use ash::vk;
+
+use super::context::Context;
+use crate::passes::graph::{Barrier, Layout, Use};
+
+pub fn layout(l: Layout) -> vk::ImageLayout {
+    match l {
+        Layout::Undefined => vk::ImageLayout::UNDEFINED,
+        Layout::ColorAttachment => vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+        Layout::DepthAttachment => vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+        Layout::ShaderRead => vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+        Layout::TransferSrc => vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+        Layout::TransferDst => vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+        Layout::Present => vk::ImageLayout::PRESENT_SRC_KHR,
+    }
+}
+
+/// The stages and accesses of a use.
+pub fn scope(u: Use) -> (vk::PipelineStageFlags, vk::AccessFlags) {
+    match u {
+        Use::ColorWrite => (vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT, vk::AccessFlags::COLOR_ATTACHMENT_WRITE),
+        Use::DepthWrite => (
+            vk::PipelineStageFlags::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags::LATE_FRAGMENT_TESTS,
+            vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE,
+        ),
+        Use::Sampled => (vk::PipelineStageFlags::FRAGMENT_SHADER, vk::AccessFlags::SHADER_READ),
+        Use::MipChain => (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_READ | vk::AccessFlags::TRANSFER_WRITE),
+    }
+}
+
+/// An image the graph names, as the recorder holds it.
+#[derive(Clone, Copy, Debug)]
+pub struct GraphImage {
+    pub raw: vk::Image,
+    pub aspect: vk::ImageAspectFlags,
+    pub levels: u32,
+    pub layers: u32,
+}
+
+/// Record `barriers` (one step's) as a single vkCmdPipelineBarrier. An image
+/// whose layout does not change gets a barrier with equal layouts (the
+/// render pass already transitioned it; this is the memory dependency).
+/// `image` resolves a name; a barrier whose image the recorder does not
+/// hold is a bug in the caller and is skipped with an error log.
+pub fn record_barriers(ctx: &Context, cmd: vk::CommandBuffer, barriers: &[Barrier], image: &dyn Fn(&str) -> Option<GraphImage>) {
+    if barriers.is_empty() {
+        return;
+    }
+    let mut src = vk::PipelineStageFlags::empty();
+    let mut dst = vk::PipelineStageFlags::empty();
+    let mut images = Vec::with_capacity(barriers.len());
+    for b in barriers {
+        let Some(img) = image(b.image) else {
+            log::error!("frame graph: no image {:?} to place a barrier on", b.image);
+            continue;
+        };
+        let (s, sa) = scope(b.from);
+        let (d, da) = scope(b.to);
+        src |= s;
+        dst |= d;
+        images.push(
+            vk::ImageMemoryBarrier::default()
+                .src_access_mask(sa)
+                .dst_access_mask(da)
+                .old_layout(layout(b.old_layout))
+                .new_layout(layout(b.new_layout))
+                .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                .image(img.raw)
+                .subresource_range(vk::ImageSubresourceRange {
+                    aspect_mask: img.aspect,
+                    base_mip_level: 0,
+                    level_count: img.levels,
+                    base_array_layer: 0,
+                    layer_count: img.layers,
+                }),
+        );
+    }
+    if images.is_empty() {
+        return;
+    }
+    // SAFETY: cmd is recording (caller's contract) and every image is owned
+    // by the caller and alive until the submission completes.
+    unsafe { ctx.device.cmd_pipeline_barrier(cmd, src, dst, vk::DependencyFlags::empty(), &[], &[], &images) };
+}

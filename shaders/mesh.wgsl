@@ -33,6 +33,15 @@
 // colours that are not white; TONEMAP applies exposure and the tone curve
 // here, for the one-subpass frame with no HDR attachment.
 //
+// PLANAR (a planar reflector's draw, in a frame whose dynamic-object pass
+// ran; src/reflect/planar.rs): the pass's image holds only the dynamic
+// objects, seen by the camera mirrored about the reflector, with coverage in
+// alpha. For a point on the plane the mirrored camera projects where the real
+// one does, so it is sampled in screen space (frame.light_count.yz is the
+// framebuffer size), at the cube's roughness-to-LOD over its own mip chain so
+// a rough floor blurs it as the prefiltered cube blurs the static room, and
+// lerped over the static reflection by alpha.
+//
 // @variants keys
 
 override ALPHA_MODE: u32 = 0u;
@@ -50,7 +59,7 @@ struct Frame {
     view_proj: mat4x4<f32>,
     camera_pos: vec4<f32>,
     ambient: vec4<f32>,        // rgb: ambient radiance; w: exposure (TONEMAP)
-    light_count: vec4<u32>,    // x: number of lights in use
+    light_count: vec4<u32>,    // x: number of lights in use; yz: framebuffer size (main pass)
     lights: array<Light, MAX_LIGHTS>,
     // A probe bake's view: xyz the probe's box relative to the shading
     // origin, grown by a margin; bake_box_min.w = 1. Zero in the main pass.
@@ -154,6 +163,11 @@ fn env_brdf_approx(f0: vec3<f32>, roughness: f32, n_v: f32) -> vec3<f32> {
     let ab = vec2<f32>(-1.04, 1.04) * a004 + r.zw;
     return f0 * ab.x + ab.y;
 }
+#endif
+
+#if PLANAR
+@group(3) @binding(0) var planar_tex: texture_2d<f32>;
+@group(3) @binding(1) var planar_smp: sampler;
 #endif
 
 struct VsIn {
@@ -378,6 +392,11 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     radiance = f_a * radiance + (1.0 - f_a) * probes.sky.rgb;
 #endif
 #endif
+#endif
+#if PLANAR
+    let screen = in.clip.xy / vec2<f32>(frame.light_count.yz);
+    let planar_dyn = textureSampleLevel(planar_tex, planar_smp, screen, roughness_to_lod(roughness, textureNumLevels(planar_tex)));
+    radiance = mix(radiance, planar_dyn.rgb, clamp(planar_dyn.a, 0.0, 1.0));
 #endif
     color += radiance * env_brdf_approx(f0, roughness, n_v) * material.extra.x * ao;
 #endif

@@ -67,6 +67,19 @@ impl SceneArgs {
     }
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum OnOff {
+    On,
+    Off,
+}
+
+fn parse_scale(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if (0.125..=1.0).contains(&v) => Ok(v),
+        _ => Err(format!("{s:?} is not a scale from 0.125 to 1")),
+    }
+}
+
 #[derive(clap::Args, Clone)]
 pub struct ReflArgs {
     /// off: no probe, no bake, no reflection code; infinite: the uncorrected
@@ -99,6 +112,12 @@ pub struct ReflArgs {
     /// map in the mesh shader, no HDR attachment) would apply.
     #[arg(long)]
     tonemap_subpass: bool,
+    /// Runtime reflections of dynamic objects (the planar pass): on or off, for comparison.
+    #[arg(long, value_enum, default_value_t = OnOff::On)]
+    dynamic: OnOff,
+    /// The planar reflection pass's resolution, a fraction of the frame's (0.125 to 1).
+    #[arg(long, default_value_t = 0.5, value_parser = parse_scale)]
+    dynamic_scale: f32,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
@@ -146,6 +165,8 @@ impl ReflArgs {
         s.probe_size = self.probe_size;
         s.bake_bounces = self.bake_bounces;
         s.tonemap_subpass = self.tonemap_subpass;
+        s.dynamic = self.dynamic == OnOff::On;
+        s.dynamic_scale = self.dynamic_scale;
         s.prefilter = match self.prefilter {
             PrefilterArg::Gaussian => Prefilter::Gaussian,
             PrefilterArg::Ggx => Prefilter::Ggx { samples: self.ggx_samples },

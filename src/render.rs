@@ -38,6 +38,12 @@ pub struct RenderSettings {
     /// Keep the separate tone-map subpass even where the one-subpass frame
     /// applies (`--tonemap-subpass`; for comparing the two).
     pub tonemap_subpass: bool,
+    /// Runtime reflections of dynamic objects (`--dynamic`): a planar pass
+    /// per frame for the planar reflector in view. Pruned when the scene
+    /// has no dynamic object or no planar reflector.
+    pub dynamic: bool,
+    /// The planar pass's resolution as a fraction of the frame's (`--dynamic-scale`).
+    pub dynamic_scale: f32,
 }
 
 impl Default for RenderSettings {
@@ -57,6 +63,8 @@ impl Default for RenderSettings {
             debug_directions: false,
             debug_second_probe: false,
             tonemap_subpass: false,
+            dynamic: true,
+            dynamic_scale: 0.5,
             cubemap: None,
         }
     }

@@ -11,23 +11,37 @@ fn ctx(validation: bool) -> Context {
     Context::new(&ContextOptions { validation, ..ContextOptions::default() }).expect("lavapipe: apt-get install mesa-vulkan-drivers")
 }
 
-#[test]
-fn the_static_room_frame_is_the_main_pass_alone_and_each_frame_times_it() {
+/// Render `frames` frames of the room under validation (synchronisation
+/// validation included) and return each frame's pass names.
+fn passes_of(scene: &refllab::scene::Scene, settings: &RenderSettings) -> (Vec<Vec<String>>, refllab::vk::ResourceCounts) {
     let ctx = ctx(true);
-    let scene = refllab::load_scene(None).expect("room");
-    let settings = RenderSettings { width: 64, height: 36, frames: 3, ..RenderSettings::default() };
-    let mut r = ForwardRenderer::new(&ctx, &scene, &settings).expect("renderer");
-    let g = r.graph().clone();
-    assert_eq!(g.names(), vec!["forward"]);
-    assert!(g.before.iter().all(Vec::is_empty), "{g}");
-    let out = r.render(&scene).expect("render");
-    for f in &out.frames {
-        let names: Vec<&str> = f.passes.iter().map(|p| p.0.as_str()).collect();
-        assert_eq!(names, vec!["forward"]);
-        assert!(f.passes[0].1 > 0.0 && f.gpu_ms == Some(f.passes[0].1), "{f:?}");
-    }
+    let mut r = ForwardRenderer::new(&ctx, scene, settings).expect("renderer");
+    let out = r.render(scene).expect("render");
+    let counts = r.resource_counts();
     drop(r);
     assert_eq!(ctx.debug_log().error_count(), 0, "{:#?}", ctx.debug_log().messages());
+    assert!(ctx.debug_log().disallowed_warnings().is_empty(), "{:#?}", ctx.debug_log().disallowed_warnings());
+    for f in &out.frames {
+        let sum: f64 = f.passes.iter().map(|p| p.1).sum();
+        assert!(f.passes.iter().all(|p| p.1 >= 0.0) && f.gpu_ms == Some(sum), "{f:?}");
+    }
+    (out.frames.iter().map(|f| f.passes.iter().map(|p| p.0.clone()).collect()).collect(), counts)
+}
+
+#[test]
+fn the_room_records_planar_mips_and_main_pass_and_dynamic_off_is_the_old_frame() {
+    let scene = refllab::load_scene(None).expect("room");
+    let settings = RenderSettings { width: 64, height: 36, frames: 3, ..RenderSettings::default() };
+    let (on, counts) = passes_of(&scene, &settings);
+    for f in &on {
+        assert_eq!(f, &["planar", "planar mips", "forward"], "{on:?}");
+    }
+    assert_eq!((counts.dynamic_images, counts.dynamic_pipelines > 0), (2, true), "{counts:?}");
+    let (off, counts) = passes_of(&scene, &RenderSettings { dynamic: false, ..settings });
+    for f in &off {
+        assert_eq!(f, &["forward"], "{off:?}");
+    }
+    assert_eq!((counts.dynamic_images, counts.dynamic_pipelines), (0, 0), "{counts:?}");
 }
 
 #[test]

@@ -151,6 +151,7 @@ fn the_binding_scan_sees_every_texture_of_a_fully_textured_module() {
         debug_direction: false,
         debug_second: false,
         tonemapped: false,
+        planar: false,
     };
     let b = bindings(mesh_module(&k).expect("module").spirv);
     for s in Slot::ALL {
@@ -178,8 +179,37 @@ fn every_canonical_allowed_key_was_compiled_and_the_count_is_bounded() {
         debug_direction: true,
         debug_second: false,
         tonemapped: true,
+        planar: true,
     };
+    assert!(!dbg.canonical().planar, "a direction debug module has no reflection colour to combine");
     assert_eq!(dbg.canonical().textures, 1 << Slot::Normal as u8);
     assert!(all.contains(&dbg.canonical()));
-    assert!(all.len() < 2500, "{} modules", all.len());
+    // The planar bit adds 512 keys (opaque and masked, local and contained,
+    // main pass only) to the 2182 without it.
+    assert!(all.len() < 2800, "{} modules", all.len());
+    assert_eq!(all.iter().filter(|k| k.planar).count(), 512);
+}
+
+#[test]
+fn only_planar_modules_bind_the_planar_image() {
+    let k = ShaderKey {
+        textures: 1,
+        vertex_colors: false,
+        alpha: 0,
+        reflect: Reflect::Contained,
+        multiview: false,
+        debug_direction: false,
+        debug_second: false,
+        tonemapped: true,
+        planar: true,
+    };
+    let with = bindings(mesh_module(&k).expect("planar module").spirv);
+    assert!(with.contains(&(3, 0)) && with.contains(&(3, 1)), "{with:?}");
+    // The control: the same key without the bit has no set 3 at all.
+    let without = bindings(mesh_module(&ShaderKey { planar: false, ..k }).expect("module").spirv);
+    assert!(without.iter().all(|(set, _)| *set != 3), "{without:?}");
+    // Where it cannot change the output the bit is dropped, so no such module exists.
+    for other in [ShaderKey { reflect: Reflect::Infinite, ..k }, ShaderKey { multiview: true, ..k }, ShaderKey { alpha: 2, ..k }] {
+        assert!(!other.canonical().planar, "{other:?}");
+    }
 }

@@ -252,6 +252,9 @@ pub struct PipelineKey {
     pub textures: u8,
     /// The mesh has vertex colours that are not all white.
     pub vertex_colors: bool,
+    /// The draw is the planar reflector whose dynamic pass ran this frame
+    /// (set per frame by the renderer; `keys::ShaderKey::planar`).
+    pub planar: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -309,6 +312,7 @@ pub fn draw_list(scene: &Scene, t: f32, contained: &dyn Fn(usize, &Mat4) -> bool
                 contained: contained(i, &model),
                 textures: texture_bits(mat),
                 vertex_colors: has_vertex_colors(mesh),
+                planar: false,
             };
             (Draw { instance: i, mesh: inst.mesh, material: mesh.material, key, model }, depth)
         })

@@ -73,6 +73,10 @@ pub struct ShaderKey {
     pub debug_second: bool,
     /// Exposure and tone map folded into the output: the one-subpass frame.
     pub tonemapped: bool,
+    /// A planar reflector's draw while its dynamic-object pass ran: the
+    /// reflection pass's image (set 3) is sampled in screen space and lerped
+    /// over the probe's reflection by its coverage alpha.
+    pub planar: bool,
 }
 
 impl ShaderKey {
@@ -105,6 +109,11 @@ impl ShaderKey {
         if k.alpha == 2 {
             k.tonemapped = false;
         }
+        // Only a local reflection (one probe) of an opaque or masked main-pass
+        // draw combines a planar image: elsewhere it would not change the output.
+        if !matches!(k.reflect, Reflect::Local | Reflect::Contained) || k.multiview || k.debug_direction || k.alpha == 2 {
+            k.planar = false;
+        }
         k
     }
 
@@ -126,6 +135,7 @@ impl ShaderKey {
             | (self.debug_direction as u32) << 12
             | (self.tonemapped as u32) << 13
             | (self.debug_second as u32) << 14
+            | (self.planar as u32) << 15
     }
 
     /// The preprocessor constants mesh.wgsl is compiled with.
@@ -139,6 +149,7 @@ impl ShaderKey {
             ("DEBUG_DIRECTION", if self.debug_second { 2.0 } else { self.debug_direction as u8 as f64 }),
             ("VERTEX_COLORS", self.vertex_colors as u8 as f64),
             ("TONEMAP", self.tonemapped as u8 as f64),
+            ("PLANAR", self.planar as u8 as f64),
             ("UVS", (self.textures != 0) as u8 as f64),
         ];
         c.extend(Slot::ALL.iter().map(|&s| (s.constant(), self.has(s) as u8 as f64)));
@@ -157,6 +168,7 @@ impl ShaderKey {
             (self.debug_direction, "dir"),
             (self.debug_second, "b"),
             (self.tonemapped, "tm"),
+            (self.planar, "pl"),
             (self.vertex_colors, "vc"),
         ] {
             if on {
@@ -185,18 +197,21 @@ pub fn all() -> Vec<ShaderKey> {
                     for multiview in [false, true] {
                         for (debug_direction, debug_second) in [(false, false), (true, false), (true, true)] {
                             for tonemapped in [false, true] {
-                                let k = ShaderKey {
-                                    textures,
-                                    vertex_colors,
-                                    alpha,
-                                    reflect,
-                                    multiview,
-                                    debug_direction,
-                                    debug_second,
-                                    tonemapped,
-                                };
-                                if k.allowed() && k.canonical() == k {
-                                    keys.push(k);
+                                for planar in [false, true] {
+                                    let k = ShaderKey {
+                                        textures,
+                                        vertex_colors,
+                                        alpha,
+                                        reflect,
+                                        multiview,
+                                        debug_direction,
+                                        debug_second,
+                                        tonemapped,
+                                        planar,
+                                    };
+                                    if k.allowed() && k.canonical() == k {
+                                        keys.push(k);
+                                    }
                                 }
                             }
                         }

@@ -69,6 +69,7 @@ pub fn shader_key(key: &PipelineKey, v: &MeshVariant) -> keys::ShaderKey {
         debug_direction: v.debug_directions,
         debug_second: v.debug_second_probe,
         tonemapped: v.tonemapped,
+        planar: key.planar,
     }
     .canonical()
 }

@@ -294,6 +294,7 @@ impl BoundDraws<'_> {
             frame_set: self.sets[face],
             origin: scene.shading_origin(),
             probes: self.probes,
+            planar: None,
         }
     }
 }

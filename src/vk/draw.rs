@@ -58,6 +58,16 @@ pub fn frame_uniforms(scene: &Scene, view_proj: Mat4, eye: Vec3, origin: Vec3, b
 /// Where `Frame.ambient.w` (the exposure a TONEMAP module applies) sits.
 const EXPOSURE_OFFSET: usize = 64 + 16 + 12;
 
+/// Where `Frame.light_count.yz` (the framebuffer size a PLANAR module
+/// divides its fragment position by) sits.
+const SCREEN_OFFSET: usize = 64 + 16 + 16 + 4;
+
+/// Set the framebuffer size in `Frame` bytes made by [`frame_uniforms`].
+pub fn set_screen(frame: &mut [u8], width: u32, height: u32) {
+    frame[SCREEN_OFFSET..SCREEN_OFFSET + 4].copy_from_slice(&width.to_le_bytes());
+    frame[SCREEN_OFFSET + 4..SCREEN_OFFSET + 8].copy_from_slice(&height.to_le_bytes());
+}
+
 /// Set the exposure in `Frame` bytes made by [`frame_uniforms`] (which
 /// leaves it 0: only the forward pass tone-maps).
 pub fn set_exposure(frame: &mut [u8], exposure: f32) {
@@ -75,6 +85,8 @@ pub struct DrawTarget<'a> {
     /// Set 2 (the probes), for pipelines that reflect: the sets, and which
     /// set each scene instance uses.
     pub probes: Option<ProbeBinding<'a>>,
+    /// Set 3 (the planar reflection image), bound for draws whose key is `planar`.
+    pub planar: Option<vk::DescriptorSet>,
 }
 
 #[derive(Clone, Copy)]
@@ -95,6 +107,7 @@ pub fn record_draws(ctx: &Context, cmd: vk::CommandBuffer, scene: &GpuScene, dra
         let mut bound_pipeline = None;
         let mut bound_material = None;
         let mut bound_probe = None;
+        let mut bound_planar = false;
         for draw in draws {
             let Some(&p) = t.pipelines.get(&draw.key) else { continue };
             if bound_pipeline != Some(p) {
@@ -114,6 +127,10 @@ pub fn record_draws(ctx: &Context, cmd: vk::CommandBuffer, scene: &GpuScene, dra
                     d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, t.layout, 2, &[set], &[]);
                     bound_probe = Some(set);
                 }
+            }
+            if let Some(set) = t.planar.filter(|_| draw.key.planar && !bound_planar) {
+                d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, t.layout, 3, &[set], &[]);
+                bound_planar = true;
             }
             if bound_material != Some(draw.material) {
                 d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, t.layout, 1, &[scene.material_sets[draw.material]], &[]);

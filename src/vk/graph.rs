@@ -48,49 +48,54 @@ pub struct GraphImage {
     pub layers: u32,
 }
 
-/// Record `barriers` (one step's) as a single vkCmdPipelineBarrier. An image
-/// whose layout does not change gets a barrier with equal layouts (the
-/// render pass already transitioned it; this is the memory dependency).
+/// Record `barriers` (one step's) as a single vkCmdPipelineBarrier. A
+/// barrier whose layout does not change (the render pass already left the
+/// image in the next use's layout) is a memory barrier, the execution and
+/// memory dependency alone; one that changes it is an image barrier.
 /// `image` resolves a name; a barrier whose image the recorder does not
 /// hold is a bug in the caller and is skipped with an error log.
 pub fn record_barriers(ctx: &Context, cmd: vk::CommandBuffer, barriers: &[Barrier], image: &dyn Fn(&str) -> Option<GraphImage>) {
-    if barriers.is_empty() {
-        return;
-    }
     let mut src = vk::PipelineStageFlags::empty();
     let mut dst = vk::PipelineStageFlags::empty();
-    let mut images = Vec::with_capacity(barriers.len());
+    let mut memory = Vec::new();
+    let mut images = Vec::new();
     for b in barriers {
-        let Some(img) = image(b.image) else {
-            log::error!("frame graph: no image {:?} to place a barrier on", b.image);
-            continue;
-        };
         let (s, sa) = scope(b.from);
         let (d, da) = scope(b.to);
+        if b.old_layout == b.new_layout {
+            memory.push(vk::MemoryBarrier::default().src_access_mask(sa).dst_access_mask(da));
+        } else {
+            let Some(img) = image(b.image) else {
+                log::error!("frame graph: no image {:?} to place a barrier on", b.image);
+                continue;
+            };
+            images.push(
+                vk::ImageMemoryBarrier::default()
+                    .src_access_mask(sa)
+                    .dst_access_mask(da)
+                    .old_layout(layout(b.old_layout))
+                    .new_layout(layout(b.new_layout))
+                    .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                    .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                    .image(img.raw)
+                    .subresource_range(vk::ImageSubresourceRange {
+                        aspect_mask: img.aspect,
+                        base_mip_level: 0,
+                        // A mip-chain step takes level 0 from its writer; its own
+                        // recording moves the other levels.
+                        level_count: if b.to == Use::MipChain { 1 } else { img.levels },
+                        base_array_layer: 0,
+                        layer_count: img.layers,
+                    }),
+            );
+        }
         src |= s;
         dst |= d;
-        images.push(
-            vk::ImageMemoryBarrier::default()
-                .src_access_mask(sa)
-                .dst_access_mask(da)
-                .old_layout(layout(b.old_layout))
-                .new_layout(layout(b.new_layout))
-                .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .image(img.raw)
-                .subresource_range(vk::ImageSubresourceRange {
-                    aspect_mask: img.aspect,
-                    base_mip_level: 0,
-                    level_count: img.levels,
-                    base_array_layer: 0,
-                    layer_count: img.layers,
-                }),
-        );
     }
-    if images.is_empty() {
+    if memory.is_empty() && images.is_empty() {
         return;
     }
-    // SAFETY: cmd is recording (caller's contract) and every image is owned
-    // by the caller and alive until the submission completes.
-    unsafe { ctx.device.cmd_pipeline_barrier(cmd, src, dst, vk::DependencyFlags::empty(), &[], &[], &images) };
+    // SAFETY: cmd is recording outside a render pass (caller's contract) and
+    // every image is owned by the caller and alive until the submission completes.
+    unsafe { ctx.device.cmd_pipeline_barrier(cmd, src, dst, vk::DependencyFlags::empty(), &memory, &[], &images) };
 }

@@ -140,14 +140,21 @@ pub fn create_render_pass_in(ctx: &Context, desc: &RenderPassDesc, final_layouts
         );
     }
     if consumers.contains(&Consumer::Sampled) {
+        // A frame graph may hand a sampled image to a transfer first (a mip chain).
+        let to_transfer = final_layouts.is_some_and(|f| f.contains(&Layout::TransferSrc));
+        let (stage, access) = if to_transfer {
+            (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_READ)
+        } else {
+            (vk::PipelineStageFlags::FRAGMENT_SHADER, vk::AccessFlags::SHADER_READ)
+        };
         deps.push(
             vk::SubpassDependency::default()
                 .src_subpass(last)
                 .dst_subpass(vk::SUBPASS_EXTERNAL)
                 .src_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
                 .src_access_mask(vk::AccessFlags::COLOR_ATTACHMENT_WRITE)
-                .dst_stage_mask(vk::PipelineStageFlags::FRAGMENT_SHADER)
-                .dst_access_mask(vk::AccessFlags::SHADER_READ),
+                .dst_stage_mask(stage)
+                .dst_access_mask(access),
         );
     }
 

@@ -34,6 +34,8 @@ impl ForwardRenderer<'_> {
         self.view_proj = view_proj;
         let mut bytes = draw::frame_uniforms(scene, view_proj, cam.position_relative(origin), origin, None);
         draw::set_exposure(&mut bytes, self.settings.exposure);
+        draw::set_screen(&mut bytes, self.settings.width, self.settings.height);
+        self.plan_planar(slot, scene, aspect)?;
         let dst = self.frame_ubos[slot].mapped_mut().ok_or_else(|| GpuError::Unsupported("frame uniforms not host-visible".into()))?;
         dst[..bytes.len()].copy_from_slice(&bytes);
         Ok(())
@@ -197,13 +199,15 @@ impl ForwardRenderer<'_> {
     /// Each frame-graph step's GPU milliseconds, between its two boundary
     /// timestamps, named as the step.
     pub(super) fn read_pass_timestamps(&self, q: vk::QueryPool) -> Result<Vec<(String, f64)>, GpuError> {
-        let mut ts = vec![0u64; 2 * self.graph.steps.len()];
+        let slot = self.queries.iter().position(|p| *p == q).unwrap_or(0);
+        let graph = self.slot_graph(slot);
+        let mut ts = vec![0u64; 2 * graph.steps.len()];
         // SAFETY: the slot's fence has signalled, so every query is written.
         unsafe { self.ctx.device.get_query_pool_results(q, 0, &mut ts, vk::QueryResultFlags::TYPE_64) }
             .check("vkGetQueryPoolResults", || "frame timestamps".into())?;
         let period = f64::from(self.ctx.limits().timestamp_period);
         let ms = |a: u64, b: u64| (b.wrapping_sub(a) & self.ctx.timestamp_mask()) as f64 * period / 1e6;
-        Ok(self.graph.steps.iter().zip(ts.chunks_exact(2)).map(|(s, t)| (s.name.to_string(), ms(t[0], t[1]))).collect())
+        Ok(graph.steps.iter().zip(ts.chunks_exact(2)).map(|(s, t)| (s.name.to_string(), ms(t[0], t[1]))).collect())
     }
 }
 

@@ -47,6 +47,7 @@ mod frames;
 mod overlay;
 mod present;
 pub use present::PresentedFrame;
+mod planar;
 mod record;
 mod tonemap;
 
@@ -64,8 +65,12 @@ pub struct ResourceCounts {
     pub mesh_set_layouts: usize,
     /// Mesh pipelines made at load (one per distinct variant key).
     pub mesh_pipelines: usize,
-    /// Descriptor sets allocated: per-frame, tone map and probe sets.
+    /// Descriptor sets allocated: per-frame, tone map, probe and planar sets.
     pub descriptor_sets: usize,
+    /// Images made for the dynamic reflection passes (planar colour and depth).
+    pub dynamic_images: usize,
+    /// Pipelines of the dynamic passes (the planar pass's dynamic draws).
+    pub dynamic_pipelines: usize,
 }
 
 pub struct ForwardRenderer<'c> {
@@ -81,6 +86,13 @@ pub struct ForwardRenderer<'c> {
     pub readback_desc: Option<RenderPassDesc>,
     /// The frame as declared passes: what is recorded, timed and modelled.
     graph: FrameGraph,
+    /// The frame with the planar pass (None: pruned, see `planar::choose`).
+    dynamic_graph: Option<FrameGraph>,
+    planar: Option<planar::PlanarPass>,
+    /// Per scene instance: drawn by the planar pass.
+    dynamic_instances: Vec<bool>,
+    /// Per slot: whether its last frame recorded the planar pass.
+    planar_active: Vec<bool>,
     idx: ForwardAttachments,
     config: ForwardConfig,
     render_pass: vk::RenderPass,
@@ -205,8 +217,11 @@ impl<'c> ForwardRenderer<'c> {
             ReflectionMode::Off => None,
             mode => Some(ProbeResources::new(ctx, &mut alloc, &gpu_scene, scene, settings, mode)?),
         };
+        let reflector = planar::choose(scene, settings, probe.is_some());
+        let sample_layout = reflector.as_ref().map(|_| planar::sample_layout(ctx)).transpose()?;
         let mut mesh_sets = vec![frame_layout, gpu_scene.material_layout];
         mesh_sets.extend(probe.as_ref().map(|p| p.layout));
+        mesh_sets.extend(sample_layout);
         let mesh_set_layouts = mesh_sets.len();
         let mesh_pl = pipeline::pipeline_layout(ctx, "mesh pipeline layout", &mesh_sets, 128, vk::ShaderStageFlags::VERTEX)?;
         let tonemap_pl = pipeline::pipeline_layout(ctx, "tonemap pipeline layout", &[tonemap_layout], 4, vk::ShaderStageFlags::FRAGMENT)?;
@@ -215,10 +230,19 @@ impl<'c> ForwardRenderer<'c> {
         // A dynamic draw may move in and out of its probe's box: both variants.
         let contained = |i: usize, m: &glam::Mat4| probe.as_ref().is_some_and(|p| p.contained(scene, i, m));
         let mut keys: Vec<PipelineKey> = Vec::new();
+        let mut dynamic_keys: Vec<PipelineKey> = Vec::new();
         for d in draw_list(scene, 0.0, &contained) {
+            let n = keys.len();
             keys.push(d.key);
             if scene.instances[d.instance].is_dynamic() && probe.as_ref().is_some_and(|p| p.may_contain(d.instance)) {
                 keys.push(PipelineKey { contained: !d.key.contained, ..d.key });
+            }
+            if scene.instances[d.instance].is_dynamic() {
+                dynamic_keys.extend_from_slice(&keys[n..]);
+            }
+            // The reflector samples the planar image only in frames whose pass ran.
+            if reflector.as_ref().is_some_and(|r| r.instance == d.instance) {
+                keys.push(PipelineKey { planar: true, ..d.key });
             }
         }
         keys.sort();
@@ -242,6 +266,23 @@ impl<'c> ForwardRenderer<'c> {
             modules.push(tm);
             let encode = present.is_some_and(|sc| sc.shader_encodes());
             Some(tonemap::pipeline(ctx, tm, tonemap_pl, render_pass, encode)?)
+        };
+        let planar_setup = planar::PlanarInputs {
+            depth_format,
+            main: &desc,
+            has_probe,
+            frame_extent: extent,
+            frame_layout,
+            layout: mesh_pl,
+            variant,
+            keys: &dynamic_keys,
+        };
+        let (planar, dynamic_graph) = match (reflector, sample_layout) {
+            (Some(r), Some(l)) => {
+                let (p, g) = planar::setup(ctx, &mut alloc, r, l, settings, &planar_setup, &mut modules)?;
+                (Some(p), Some(g))
+            }
+            _ => (None, None),
         };
         log::info!(
             "mesh modules: {} for {} pipeline(s) (of {} built); {}",
@@ -305,7 +346,8 @@ impl<'c> ForwardRenderer<'c> {
         if ctx.timestamps {
             for i in 0..FRAMES_IN_FLIGHT {
                 // A pair per step of the frame, at its render-pass boundaries.
-                let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2 * graph.steps.len() as u32);
+                let steps = dynamic_graph.as_ref().map_or(0, |g| g.steps.len()).max(graph.steps.len());
+                let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2 * steps as u32);
                 // SAFETY: valid device.
                 let q =
                     unsafe { ctx.device.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || format!("frame {i} timestamps"))?;
@@ -332,6 +374,10 @@ impl<'c> ForwardRenderer<'c> {
             desc,
             readback_desc,
             graph,
+            dynamic_graph,
+            planar,
+            dynamic_instances: scene.instances.iter().map(|i| i.is_dynamic()).collect(),
+            planar_active: vec![false; FRAMES_IN_FLIGHT],
             idx,
             config,
             render_pass,
@@ -365,9 +411,28 @@ impl<'c> ForwardRenderer<'c> {
         })
     }
 
-    /// The frame's passes, in recording order (the profile's rows).
+    /// The static frame's passes, in recording order (the profile's rows).
     pub fn graph(&self) -> &FrameGraph {
         &self.graph
+    }
+
+    /// The frame with the dynamic passes, when the scene needs them.
+    pub fn dynamic_graph(&self) -> Option<&FrameGraph> {
+        self.dynamic_graph.as_ref()
+    }
+
+    /// The passes the last recorded frame ran, in order.
+    pub fn last_frame_passes(&self) -> Vec<&'static str> {
+        let s = ((self.frame + FRAMES_IN_FLIGHT as u64 - 1) % FRAMES_IN_FLIGHT as u64) as usize;
+        self.slot_graph(s).names()
+    }
+
+    /// The graph slot `s` recorded.
+    fn slot_graph(&self, s: usize) -> &FrameGraph {
+        match (&self.dynamic_graph, self.planar_active.get(s)) {
+            (Some(g), Some(true)) => g,
+            _ => &self.graph,
+        }
     }
 
     pub fn config(&self) -> &ForwardConfig {
@@ -400,7 +465,9 @@ impl<'c> ForwardRenderer<'c> {
             probe_sets,
             mesh_set_layouts: self.mesh_set_layouts,
             mesh_pipelines: self.pipelines.len(),
-            descriptor_sets: self.frame_sets.len() + 1 + probe_sets,
+            descriptor_sets: self.frame_sets.len() + 1 + probe_sets + self.planar.as_ref().map_or(0, |p| p.frame_sets.len() + 1),
+            dynamic_images: if self.planar.is_some() { 2 } else { 0 },
+            dynamic_pipelines: self.planar.as_ref().map_or(0, |p| p.pipelines.len()),
         }
     }
 
@@ -547,6 +614,9 @@ impl Drop for ForwardRenderer<'_> {
             scene.destroy(ctx, &mut alloc);
         }
         if let Some(p) = self.probe.take() {
+            p.destroy(ctx, &mut alloc);
+        }
+        if let Some(p) = self.planar.take() {
             p.destroy(ctx, &mut alloc);
         }
         drop(alloc);

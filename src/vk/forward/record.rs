@@ -7,7 +7,8 @@
 use ash::vk;
 
 use super::ForwardRenderer;
-use crate::passes::forward::{Draw, MAIN_PASS};
+use crate::passes::dynamic::{PLANAR_IMAGE, PLANAR_MIPS, PLANAR_PASS};
+use crate::passes::forward::{Draw, MAIN_PASS, PipelineKey};
 use crate::vk::draw::{self, DrawTarget};
 use crate::vk::error::{Check, GpuError};
 use crate::vk::graph::{GraphImage, record_barriers};
@@ -48,7 +49,13 @@ impl ForwardRenderer<'_> {
                 .ok_or_else(|| GpuError::Unsupported(format!("no framebuffer for image {i}")))?,
             None => targets.framebuffer,
         };
-        let steps = self.graph.steps.len() as u32;
+        let graph = self.slot_graph(s);
+        let steps = graph.steps.len() as u32;
+        let planar_on = graph.step(PLANAR_PASS).is_some();
+        // The reflector samples the planar image only in frames that made it.
+        let reflector = self.planar.as_ref().filter(|_| planar_on).map(|p| p.reflector.instance);
+        let main_draws: Vec<Draw> =
+            draws.iter().map(|d| Draw { key: PipelineKey { planar: Some(d.instance) == reflector, ..d.key }, ..*d }).collect();
         let query = self.queries.get(s).copied();
         // SAFETY: cmd is recording (begin_slot); the pool is this slot's, sized 2 per step.
         unsafe {
@@ -57,8 +64,8 @@ impl ForwardRenderer<'_> {
             }
         }
         let images = |name: &str| self.graph_image(name);
-        for (i, step) in self.graph.steps.iter().enumerate() {
-            record_barriers(ctx, cmd, &self.graph.before[i], &images);
+        for (i, step) in graph.steps.iter().enumerate() {
+            record_barriers(ctx, cmd, &graph.before[i], &images);
             // SAFETY: as above; timestamps only at render-pass boundaries.
             unsafe {
                 if let Some(q) = query {
@@ -66,7 +73,9 @@ impl ForwardRenderer<'_> {
                 }
             }
             match step.name {
-                MAIN_PASS => self.record_main(s, draws, readback.is_some(), framebuffer)?,
+                MAIN_PASS => self.record_main(s, &main_draws, readback.is_some(), framebuffer)?,
+                PLANAR_PASS => self.record_planar(s, draws)?,
+                PLANAR_MIPS => self.record_planar_mips(cmd)?,
                 other => return Err(GpuError::Unsupported(format!("no recorder for pass {other:?}"))),
             }
             // SAFETY: as above.
@@ -87,6 +96,9 @@ impl ForwardRenderer<'_> {
     /// The image a frame-graph step names: one of the main pass's targets
     /// (by attachment name).
     fn graph_image(&self, name: &str) -> Option<GraphImage> {
+        if let Some(p) = self.planar.as_ref().filter(|_| name == PLANAR_IMAGE) {
+            return Some(GraphImage { raw: p.color.raw, aspect: vk::ImageAspectFlags::COLOR, levels: p.levels, layers: 1 });
+        }
         let targets = self.targets.as_ref()?;
         let i = self.desc.attachments.iter().position(|a| a.name == name)?;
         let img = targets.images.get(i)?;
@@ -136,6 +148,7 @@ impl ForwardRenderer<'_> {
                 frame_set: self.frame_sets[s],
                 origin: self.origin,
                 probes: self.probe.as_ref().map(|p| p.binding()),
+                planar: self.planar.as_ref().map(|p| p.sample_set),
             };
             draw::record_draws(ctx, cmd, scene, draws, &target);
             ctx.end_label(cmd);

@@ -1,0 +1,419 @@
+//! The planar reflection pass of dynamic objects, on the GPU: what it holds
+//! and how a frame records it (see `passes::dynamic` for the frame's shape
+//! and `reflect::planar` for the mirrored camera).
+//!
+//! Why these resources and no more: one RGBA16F colour image with a mip
+//! chain (sampled by the reflector in screen space, blurred by roughness like
+//! the cube), one transient depth, the pipelines of the dynamic draws only
+//! (against this pass, winding flipped), a uniform buffer per frame in flight
+//! for the mirrored camera, and one descriptor set (set 3) that the
+//! reflector's draws bind. None of it exists when the scene has no dynamic
+//! object or no planar reflector: [`PlanarPass::new`] is never called.
+
+use std::collections::HashMap;
+
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+use gpu_allocator::vulkan::Allocator;
+
+use crate::passes::desc::RenderPassDesc;
+use crate::passes::dynamic::{PLANAR_FORMAT, mip_levels};
+use crate::passes::forward::{Draw, PipelineKey};
+use crate::passes::graph::Layout;
+use crate::reflect::planar::Reflector;
+use crate::vk::context::Context;
+use crate::vk::conv;
+use crate::vk::draw::FRAME_UBO_SIZE;
+use crate::vk::error::{Check, GpuError};
+use crate::vk::frame::FRAMES_IN_FLIGHT;
+use crate::vk::mesh_pipelines::{self, MeshTarget};
+use crate::vk::pass_util;
+use crate::vk::pipeline;
+use crate::vk::renderpass::create_render_pass_in;
+use crate::vk::resources::{self, Buffer, Image, ImageDesc};
+
+pub(super) struct PlanarPass {
+    pub reflector: Reflector,
+    pub desc: RenderPassDesc,
+    pub render_pass: vk::RenderPass,
+    pub color: Image,
+    /// Level 0 alone: the framebuffer's view (the sampled view has every level).
+    level0: vk::ImageView,
+    depth: Image,
+    pub framebuffer: vk::Framebuffer,
+    pub extent: vk::Extent2D,
+    pub levels: u32,
+    pub pipelines: HashMap<PipelineKey, vk::Pipeline>,
+    pub ubos: Vec<Buffer>,
+    pub frame_sets: Vec<vk::DescriptorSet>,
+    pool: vk::DescriptorPool,
+    /// Set 3 of the mesh layout: the planar image for the reflector's draws.
+    pub sample_layout: vk::DescriptorSetLayout,
+    pub sample_set: vk::DescriptorSet,
+    sampler: vk::Sampler,
+}
+
+/// What [`PlanarPass::new`] needs from the renderer.
+pub(super) struct PlanarSetup<'a> {
+    pub reflector: Reflector,
+    pub desc: RenderPassDesc,
+    pub final_layouts: &'a [Layout],
+    pub frame_extent: vk::Extent2D,
+    pub scale: f32,
+    pub frame_layout: vk::DescriptorSetLayout,
+    pub sample_layout: vk::DescriptorSetLayout,
+}
+
+/// The set-3 layout the reflector's draws bind: the planar image and its sampler.
+pub(super) fn sample_layout(ctx: &Context) -> Result<vk::DescriptorSetLayout, GpuError> {
+    let f = vk::ShaderStageFlags::FRAGMENT;
+    pipeline::set_layout(
+        ctx,
+        "planar set layout",
+        &[pipeline::binding(0, vk::DescriptorType::SAMPLED_IMAGE, f), pipeline::binding(1, vk::DescriptorType::SAMPLER, f)],
+    )
+}
+
+impl PlanarPass {
+    pub fn new(ctx: &Context, alloc: &mut Allocator, setup: PlanarSetup<'_>) -> Result<PlanarPass, GpuError> {
+        let scaled = |v: u32| ((v as f32 * setup.scale).round() as u32).max(1);
+        let extent = vk::Extent2D { width: scaled(setup.frame_extent.width), height: scaled(setup.frame_extent.height) };
+        let levels = mip_levels(extent.width, extent.height);
+        let render_pass = create_render_pass_in(ctx, &setup.desc, Some(setup.final_layouts))?;
+        let color = resources::create_image(
+            ctx,
+            alloc,
+            &ImageDesc {
+                name: "planar color",
+                format: conv::format(PLANAR_FORMAT),
+                extent,
+                mip_levels: levels,
+                samples: 1,
+                usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
+                    | vk::ImageUsageFlags::SAMPLED
+                    | vk::ImageUsageFlags::TRANSFER_SRC
+                    | vk::ImageUsageFlags::TRANSFER_DST,
+                aspect: vk::ImageAspectFlags::COLOR,
+                lazy: false,
+                layers: 1,
+            },
+        )?;
+        let depth_format = setup.desc.attachments[1].format;
+        let depth = resources::create_image(
+            ctx,
+            alloc,
+            &ImageDesc {
+                name: "planar depth",
+                format: conv::format(depth_format),
+                extent,
+                mip_levels: 1,
+                samples: 1,
+                usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
+                aspect: vk::ImageAspectFlags::DEPTH,
+                lazy: true,
+                layers: 1,
+            },
+        )?;
+        let vi = vk::ImageViewCreateInfo::default()
+            .image(color.raw)
+            .view_type(vk::ImageViewType::TYPE_2D)
+            .format(conv::format(PLANAR_FORMAT))
+            .subresource_range(crate::vk::sync::color_range(0, 1, 1));
+        // SAFETY: the image was just made with this format and level 0.
+        let level0 = unsafe { ctx.device.create_image_view(&vi, None) }.check("vkCreateImageView", || "planar color level 0".into())?;
+        let framebuffer = pass_util::framebuffer(ctx, render_pass, &[level0, depth.view], extent, "planar framebuffer")?;
+        let sampler = pass_util::cube_sampler(ctx, "planar sampler")?;
+        let (pool, frame_sets, sample_set) = Self::sets(ctx, setup.frame_layout, setup.sample_layout)?;
+        let mut ubos = Vec::new();
+        for (i, set) in frame_sets.iter().enumerate() {
+            let b = resources::create_buffer(
+                ctx,
+                alloc,
+                &format!("planar frame {i} uniforms"),
+                FRAME_UBO_SIZE,
+                vk::BufferUsageFlags::UNIFORM_BUFFER,
+                MemoryLocation::CpuToGpu,
+            )?;
+            let info = [vk::DescriptorBufferInfo { buffer: b.raw, offset: 0, range: FRAME_UBO_SIZE }];
+            let w = vk::WriteDescriptorSet::default()
+                .dst_set(*set)
+                .dst_binding(0)
+                .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                .buffer_info(&info);
+            // SAFETY: the set is not yet used by any command buffer.
+            unsafe { ctx.device.update_descriptor_sets(&[w], &[]) };
+            ubos.push(b);
+        }
+        let image_info = [vk::DescriptorImageInfo {
+            sampler: vk::Sampler::null(),
+            image_view: color.view,
+            image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+        }];
+        let sampler_info =
+            [vk::DescriptorImageInfo { sampler, image_view: vk::ImageView::null(), image_layout: vk::ImageLayout::UNDEFINED }];
+        let writes = [
+            vk::WriteDescriptorSet::default()
+                .dst_set(sample_set)
+                .dst_binding(0)
+                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                .image_info(&image_info),
+            vk::WriteDescriptorSet::default()
+                .dst_set(sample_set)
+                .dst_binding(1)
+                .descriptor_type(vk::DescriptorType::SAMPLER)
+                .image_info(&sampler_info),
+        ];
+        // SAFETY: the set is not yet used by any command buffer.
+        unsafe { ctx.device.update_descriptor_sets(&writes, &[]) };
+        Ok(PlanarPass {
+            reflector: setup.reflector,
+            desc: setup.desc,
+            render_pass,
+            color,
+            level0,
+            depth,
+            framebuffer,
+            extent,
+            levels,
+            pipelines: HashMap::new(),
+            ubos,
+            frame_sets,
+            pool,
+            sample_layout: setup.sample_layout,
+            sample_set,
+            sampler,
+        })
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn sets(
+        ctx: &Context,
+        frame_layout: vk::DescriptorSetLayout,
+        sample_layout: vk::DescriptorSetLayout,
+    ) -> Result<(vk::DescriptorPool, Vec<vk::DescriptorSet>, vk::DescriptorSet), GpuError> {
+        let n = FRAMES_IN_FLIGHT as u32;
+        let sizes = [
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: n },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLED_IMAGE, descriptor_count: 1 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLER, descriptor_count: 1 },
+        ];
+        let pi = vk::DescriptorPoolCreateInfo::default().max_sets(n + 1).pool_sizes(&sizes);
+        // SAFETY: valid device.
+        let pool = unsafe { ctx.device.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "planar".into())?;
+        ctx.set_name(pool, "planar descriptor pool");
+        let mut layouts = vec![frame_layout; FRAMES_IN_FLIGHT];
+        layouts.push(sample_layout);
+        let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
+        // SAFETY: the pool has room for exactly these sets.
+        let mut sets = unsafe { ctx.device.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "planar".into())?;
+        let sample = sets.pop().ok_or_else(|| GpuError::Unsupported("descriptor allocation returned too few sets".into()))?;
+        Ok((pool, sets, sample))
+    }
+
+    /// Pipelines for `keys` (the dynamic draws' main-pass keys): the same
+    /// shading without the tone map, winding flipped for the mirror.
+    pub fn make_pipelines(
+        &mut self,
+        ctx: &Context,
+        keys: &[PipelineKey],
+        layout: vk::PipelineLayout,
+        variant: crate::passes::forward::MeshVariant,
+        modules: &mut Vec<vk::ShaderModule>,
+    ) -> Result<(), GpuError> {
+        let variant = crate::passes::forward::MeshVariant { tonemapped: false, ..variant };
+        let target = MeshTarget { name: "planar mesh", layout, render_pass: self.render_pass, samples: 1, variant };
+        let flipped: Vec<PipelineKey> = keys.iter().map(|k| mirrored(*k)).collect();
+        mesh_pipelines::create(ctx, flipped, &target, modules, &mut self.pipelines)
+    }
+
+    /// Write slot `s`'s uniforms (the mirrored camera's frame).
+    pub fn write_uniforms(&mut self, s: usize, bytes: &[u8]) -> Result<(), GpuError> {
+        let dst = self.ubos[s].mapped_mut().ok_or_else(|| GpuError::Unsupported("planar uniforms not host-visible".into()))?;
+        dst[..bytes.len()].copy_from_slice(bytes);
+        Ok(())
+    }
+
+    pub fn destroy(self, ctx: &Context, alloc: &mut Allocator) {
+        // SAFETY: every submission using these objects has completed (the
+        // renderer waits on all fences before dropping).
+        unsafe {
+            for p in self.pipelines.values() {
+                ctx.device.destroy_pipeline(*p, None);
+            }
+            ctx.device.destroy_framebuffer(self.framebuffer, None);
+            ctx.device.destroy_image_view(self.level0, None);
+            ctx.device.destroy_sampler(self.sampler, None);
+            ctx.device.destroy_descriptor_pool(self.pool, None);
+            ctx.device.destroy_render_pass(self.render_pass, None);
+            ctx.device.destroy_descriptor_set_layout(self.sample_layout, None);
+        }
+        resources::destroy_image(ctx, alloc, self.color);
+        resources::destroy_image(ctx, alloc, self.depth);
+        for b in self.ubos {
+            resources::destroy_buffer(ctx, alloc, b);
+        }
+    }
+}
+
+/// A key with its winding flipped: the mirror reverses every triangle.
+pub(super) fn mirrored(k: PipelineKey) -> PipelineKey {
+    PipelineKey { mirrored: !k.mirrored, planar: false, ..k }
+}
+
+/// The planar pass's draws: the dynamic ones of the main pass, flipped.
+pub(super) fn planar_draws(draws: &[Draw], dynamic: &[bool]) -> Vec<Draw> {
+    draws.iter().filter(|d| dynamic.get(d.instance).copied().unwrap_or(false)).map(|d| Draw { key: mirrored(d.key), ..*d }).collect()
+}
+
+/// `passes::dynamic::choose_reflector`, logged with its reason either way
+/// (what `refllab render -v` shows).
+pub(super) fn choose(scene: &crate::scene::Scene, settings: &crate::render::RenderSettings, has_probe: bool) -> Option<Reflector> {
+    match crate::passes::dynamic::choose_reflector(scene, settings, has_probe) {
+        Ok(r) => {
+            log::info!(
+                "dynamic reflections: a planar pass for {:?} (flat, roughness {:.2}) at {}× the frame: planar colour (RGBA16F, mip chain) and depth (transient)",
+                scene.instances[r.instance].node,
+                r.roughness,
+                settings.dynamic_scale
+            );
+            Some(r)
+        }
+        Err(why) => {
+            log::info!("dynamic reflections: none, so no dynamic pass and no resources for one ({why})");
+            None
+        }
+    }
+}
+
+/// What [`setup`] takes from the renderer's build.
+pub(super) struct PlanarInputs<'a> {
+    pub depth_format: crate::passes::desc::Format,
+    pub main: &'a RenderPassDesc,
+    pub has_probe: bool,
+    pub frame_extent: vk::Extent2D,
+    pub frame_layout: vk::DescriptorSetLayout,
+    pub layout: vk::PipelineLayout,
+    pub variant: crate::passes::forward::MeshVariant,
+    /// The main pass's keys of the dynamic draws.
+    pub keys: &'a [PipelineKey],
+}
+
+/// The planar pass's resources and the frame graph that records it.
+pub(super) fn setup(
+    ctx: &Context,
+    alloc: &mut Allocator,
+    reflector: Reflector,
+    sample_layout: vk::DescriptorSetLayout,
+    settings: &crate::render::RenderSettings,
+    i: &PlanarInputs<'_>,
+    modules: &mut Vec<vk::ShaderModule>,
+) -> Result<(PlanarPass, crate::passes::graph::FrameGraph), GpuError> {
+    let desc = crate::passes::dynamic::planar_pass(i.depth_format);
+    let graph = crate::passes::dynamic::planar_frame(desc.clone(), i.main.clone(), i.has_probe, settings.dynamic_scale)?;
+    let setup = PlanarSetup {
+        reflector,
+        desc,
+        final_layouts: &graph.final_layouts[0],
+        frame_extent: i.frame_extent,
+        scale: settings.dynamic_scale,
+        frame_layout: i.frame_layout,
+        sample_layout,
+    };
+    let mut p = PlanarPass::new(ctx, alloc, setup)?;
+    p.make_pipelines(ctx, i.keys, i.layout, i.variant, modules)?;
+    log::info!(
+        "dynamic frame: {graph}; {} planar pipeline(s), {}×{} with {} mips",
+        p.pipelines.len(),
+        p.extent.width,
+        p.extent.height,
+        p.levels
+    );
+    Ok((p, graph))
+}
+
+impl super::ForwardRenderer<'_> {
+    /// Decide whether slot `s`'s frame records the planar pass (the
+    /// reflector faces the camera and may be in view) and, if so, write the
+    /// mirrored camera's uniforms.
+    pub(super) fn plan_planar(&mut self, s: usize, scene: &crate::scene::Scene, aspect: f32) -> Result<(), GpuError> {
+        let origin = self.origin;
+        let turns = self.quarter_turns;
+        let Some(p) = self.planar.as_mut() else { return Ok(()) };
+        let cam = &scene.camera;
+        let plane = p.reflector.plane;
+        let active = crate::reflect::planar::faces(&plane, cam.position(), 1e-3)
+            && crate::reflect::planar::in_view(cam.view_proj(aspect), &p.reflector.bounds);
+        if active {
+            let view_rel = (cam.view.as_dmat4() * glam::DMat4::from_translation(origin.as_dvec3())).as_mat4();
+            let m = crate::reflect::planar::mirror(view_rel, cam.proj_matrix(aspect), &plane, origin);
+            let mut vp = m.view_proj;
+            if turns != 0 {
+                vp = glam::Mat4::from_rotation_z(-(turns as f32) * std::f32::consts::FRAC_PI_2) * vp;
+            }
+            let bytes = crate::vk::draw::frame_uniforms(scene, vp, m.eye, origin, None);
+            p.write_uniforms(s, &bytes)?;
+        }
+        self.planar_active[s] = active;
+        Ok(())
+    }
+
+    /// The planar pass: the dynamic draws, mirrored, into the planar image
+    /// (cleared to alpha 0: coverage).
+    pub(super) fn record_planar(&self, s: usize, draws: &[Draw]) -> Result<(), GpuError> {
+        let ctx = self.ctx;
+        let cmd = self.slots[s].cmd;
+        let p = self.planar.as_ref().ok_or_else(|| GpuError::Unsupported("planar pass recorded without its resources".into()))?;
+        let scene = self.scene.as_ref().ok_or_else(|| GpuError::Unsupported("no scene".into()))?;
+        let clears = super::record::clear_values(&p.desc, [0.0; 4]);
+        ctx.begin_label(cmd, "planar");
+        pass_util::begin_pass(ctx, cmd, p.render_pass, p.framebuffer, p.extent, &clears);
+        let target = crate::vk::draw::DrawTarget {
+            layout: self.mesh_pl,
+            pipelines: &p.pipelines,
+            frame_set: p.frame_sets[s],
+            origin: self.origin,
+            probes: self.probe.as_ref().map(|p| p.binding()),
+            planar: None,
+        };
+        crate::vk::draw::record_draws(ctx, cmd, scene, &planar_draws(draws, &self.dynamic_instances), &target);
+        // SAFETY: cmd is recording inside the pass begun above.
+        unsafe { ctx.device.cmd_end_render_pass(cmd) };
+        ctx.end_label(cmd);
+        Ok(())
+    }
+
+    /// The planar image's mip chain: level 0 arrives in TRANSFER_SRC (the
+    /// pass's final layout, the graph's barrier made its writes visible);
+    /// the other levels are moved to TRANSFER_DST here, after the previous
+    /// frame's main pass read them.
+    pub(super) fn record_planar_mips(&self, cmd: vk::CommandBuffer) -> Result<(), GpuError> {
+        let ctx = self.ctx;
+        let p = self.planar.as_ref().ok_or_else(|| GpuError::Unsupported("planar mips recorded without the planar pass".into()))?;
+        ctx.begin_label(cmd, "planar mips");
+        if p.levels > 1 {
+            let b = crate::vk::sync::image_barrier(
+                p.color.raw,
+                crate::vk::sync::color_range(1, p.levels - 1, 1),
+                vk::ImageLayout::UNDEFINED,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                vk::AccessFlags::empty(),
+                vk::AccessFlags::TRANSFER_WRITE,
+            );
+            // SAFETY: cmd is recording outside a render pass; the image is ours.
+            unsafe {
+                ctx.device.cmd_pipeline_barrier(
+                    cmd,
+                    vk::PipelineStageFlags::FRAGMENT_SHADER,
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::DependencyFlags::empty(),
+                    &[],
+                    &[],
+                    &[b],
+                )
+            };
+        }
+        crate::vk::sync::record_mip_chain(&ctx.device, cmd, p.color.raw, (p.extent.width, p.extent.height), p.levels, 1);
+        ctx.end_label(cmd);
+        Ok(())
+    }
+}

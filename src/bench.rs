@@ -68,6 +68,13 @@ fn features(scene: &Scene, settings: &RenderSettings, r: &ForwardRenderer<'_>) -
         f.push(format!("contained_draws:{}/{}", r.contained_count(scene, 0.0), draw_list(scene, 0.0, &|_, _| false).len()));
     }
     f.push(format!("dynamic_objects:{}", scene.instances.iter().filter(|i| i.is_dynamic()).count()));
+    let reason = crate::passes::dynamic::choose_reflector(scene, settings, c.probe_cubes > 0).err();
+    f.push(match r.dynamic_graph() {
+        Some(g) => format!("dynamic:{}", g.names().join("+")),
+        None => format!("dynamic:none ({})", reason.unwrap_or("pruned")),
+    });
+    f.push(format!("dynamic_images:{}", c.dynamic_images));
+    f.push(format!("dynamic_pipelines:{}", c.dynamic_pipelines));
     f
 }
 
@@ -169,6 +176,17 @@ fn main_pass(f: &FrameStats) -> f64 {
     f.passes.iter().find(|(n, _)| n == "forward").map(|(_, ms)| *ms).or(f.gpu_ms).unwrap_or(f.frame_ms)
 }
 
+/// The median over `frames` of the dynamic passes' GPU time (the planar
+/// pass and its mip chain), among frames that ran them.
+fn dynamic_ms(frames: &[FrameStats]) -> Option<f64> {
+    let per: Vec<f64> = frames
+        .iter()
+        .map(|f| f.passes.iter().filter(|(n, _)| n != crate::passes::forward::MAIN_PASS).map(|p| p.1).sum::<f64>())
+        .filter(|&ms| ms > 0.0)
+        .collect();
+    crate::render::median(&per)
+}
+
 /// The first, second and third quartiles of `v` (linear interpolation).
 fn quartiles(v: &[f64]) -> Option<[f64; 3]> {
     let mut v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
@@ -199,12 +217,16 @@ pub fn suite(ctx: &Context, scene: &Scene, warmup: u32, frames: u32, sizes: &[(u
     let mut rows = Vec::new();
     let mut corrections = Vec::new();
     let mut bake_ms = None;
-    let modes = [ReflectionMode::Off, ReflectionMode::Infinite, ReflectionMode::Local];
+    // Local twice: without the dynamic pass (paired with infinite for the
+    // local correction: the same main pass) and with it (the dynamic share).
+    let modes =
+        [(ReflectionMode::Off, false), (ReflectionMode::Infinite, false), (ReflectionMode::Local, false), (ReflectionMode::Local, true)];
     for &(w, h) in sizes {
         let floor = floor_ms(ctx, w, h, warmup, frames)?;
         let mut renderers = Vec::with_capacity(modes.len());
-        for &mode in &modes {
-            let settings = RenderSettings { width: w, height: h, reflections: mode, frames: warmup.max(1), ..RenderSettings::default() };
+        for &(mode, dynamic) in &modes {
+            let settings =
+                RenderSettings { width: w, height: h, reflections: mode, dynamic, frames: warmup.max(1), ..RenderSettings::default() };
             let mut r = ForwardRenderer::new(ctx, scene, &settings)?;
             r.render(scene)?;
             if mode == ReflectionMode::Local && bake_ms.is_none() {
@@ -221,7 +243,7 @@ pub fn suite(ctx: &Context, scene: &Scene, warmup: u32, frames: u32, sizes: &[(u
         let mut kept: Vec<Vec<FrameStats>> = vec![Vec::new(); modes.len()];
         let mut paired = Vec::with_capacity(rounds as usize);
         for round in 0..rounds as usize {
-            let mut turn = [f64::NAN; 3];
+            let mut turn = [f64::NAN; 4];
             for j in 0..modes.len() {
                 let k = (round + j) % modes.len();
                 let stats = renderers[k].1.render_frames(scene, SUITE_BURST)?;
@@ -243,27 +265,29 @@ pub fn suite(ctx: &Context, scene: &Scene, warmup: u32, frames: u32, sizes: &[(u
                 q3_pct: q3,
             });
         }
-        for ((&mode, (settings, r)), stats) in modes.iter().zip(&renderers).zip(kept) {
+        for ((&(mode, _), (settings, r)), stats) in modes.iter().zip(&renderers).zip(kept) {
             let timed = stats.iter().any(|f| f.gpu_ms.is_some());
             let n = stats.len() as u32;
             let run = ProfileRun::new(meta(ctx, scene, settings, r, warmup, n, timed), samples(&stats, 0));
             // Frame cost: the GPU time between pass boundaries where there are
             // timestamps (what the device spent), else submit-to-submit time.
             let cost = run.summary.gpu_total.as_ref().unwrap_or(&run.summary.frame);
-            let name = format!("{w}x{h} reflections {}", format!("{mode:?}").to_lowercase());
+            // Whether the frames ran the dynamic pass (pruned where the scene or the mode has none).
+            let dynamic = r.dynamic_graph().is_some();
+            let name = format!("{w}x{h} reflections {}{}", format!("{mode:?}").to_lowercase(), if dynamic { " dynamic" } else { "" });
             log::info!("suite: {name}: median {:.2} ms, floor {floor:.2} ms", cost.median);
             rows.push(SuiteRow {
                 config: name,
                 width: w,
                 height: h,
                 reflections: format!("{mode:?}").to_lowercase(),
-                dynamic: None,
+                dynamic: Some(dynamic),
                 median_ms: cost.median,
                 p99_ms: cost.p99,
                 floor_ms: floor,
                 ratio_to_floor: cost.median / floor,
                 main_pass_ms: run.summary.pass("forward").map(|s| s.median),
-                dynamic_pass_ms: None,
+                dynamic_pass_ms: dynamic.then(|| dynamic_ms(&stats)).flatten(),
             });
         }
     }

@@ -63,11 +63,19 @@ fn pruned_features_do_not_appear() {
     // The control: with reflections the same check must fail, on the counts
     // the renderer reports (measured: probes 1, probe_sets 1, set_layouts 3,
     // descriptor_sets 4; off: 0, 0, 2, 3).
-    let local = profile(&["--reflections", "local"], "local");
+    let local = profile(&["--reflections", "local", "--dynamic", "off"], "local");
     assert!(!pruned(&local.meta.features), "{:?}", local.meta.features);
     assert_eq!(count(&local.meta.features, "probes"), 1, "{:?}", local.meta.features);
     assert_eq!(count(&local.meta.features, "set_layouts"), 3, "{:?}", local.meta.features);
     assert!(count(&local.meta.features, "pipelines") >= 1, "{:?}", local.meta.features);
+    assert_eq!(count(&local.meta.features, "dynamic_images"), 0, "{:?}", local.meta.features);
+    assert!(local.meta.features.iter().any(|f| f == "dynamic:none (--dynamic off)"), "{:?}", local.meta.features);
+    // With the dynamic pass (the default): its set layout, images and pipelines, and its rows.
+    let dynamic = profile(&[], "dynamic");
+    let f = &dynamic.meta.features;
+    assert_eq!((count(f, "set_layouts"), count(f, "dynamic_images")), (4, 2), "{f:?}");
+    assert!(count(f, "dynamic_pipelines") >= 1 && f.iter().any(|x| x == "dynamic:planar+planar mips+forward"), "{f:?}");
+    assert!(dynamic.frames.iter().all(|fr| fr.passes.iter().map(|p| p.name.as_str()).eq(["planar", "planar mips", "forward"])));
     // The compare view reads both files back.
     let out = out_dir();
     let o = run(refllab().args(["profile", "--compare"]).arg(out.join("profile-off.json")).arg(out.join("profile-local.json")));
@@ -89,11 +97,15 @@ fn the_suite_measures_each_mode_against_the_floor() {
     let ctx = refllab::vk::Context::new(&refllab::vk::ContextOptions::default()).expect("lavapipe");
     let scene = refllab::load_scene(None).expect("room");
     let s = refllab::bench::suite(&ctx, &scene, 1, 3, &[(64, 36)]).expect("suite");
-    assert_eq!(s.rows.len(), 3);
+    assert_eq!(s.rows.len(), 4);
     for r in &s.rows {
         assert!(r.floor_ms > 0.0 && r.median_ms > 0.0 && r.ratio_to_floor.is_finite(), "{r:?}");
         assert!(r.main_pass_ms.is_some(), "{r:?}");
+        // Only the last configuration (local, dynamic on) runs the dynamic passes.
+        let last = std::ptr::eq(r, &s.rows[3]);
+        assert_eq!((r.dynamic, r.dynamic_pass_ms.is_some_and(|d| d > 0.0)), (Some(last), last), "{r:?}");
     }
+    assert!(report::print_suite(&s).contains("dynamic pass 64x36 reflections local dynamic"), "{}", report::print_suite(&s));
     assert!(s.bake_ms.is_some_and(|b| b > 0.0));
     assert!(report::print_suite(&s).contains("64x36"));
 }

@@ -1,0 +1,190 @@
+//! Dynamic-object reflections on lavapipe, under validation (synchronisation
+//! validation included): where the planar pass puts a reflection, that the
+//! oblique near plane keeps what is below the floor out of it, which passes
+//! and resources the renderer chooses, and the rough floor's blur.
+
+use glam::{Mat4, Vec3};
+use refllab::reflect::planar::find_reflectors;
+use refllab::render::RenderSettings;
+use refllab::scene::{Instance, Material, Motion, Scene, shapes};
+use refllab::vk::{Context, ContextOptions, ForwardRenderer};
+
+const W: u32 = 480;
+const H: u32 = 270;
+
+fn ctx() -> Context {
+    Context::new(&ContextOptions { validation: true, ..ContextOptions::default() }).expect("lavapipe with validation layers")
+}
+
+/// The built-in room's shell (floor, walls, ceiling) with a mirror floor of
+/// `roughness`, and no props; the floor's height.
+fn mirror_room(roughness: f32) -> (Scene, f32) {
+    let mut s = refllab::scene::builtin::room();
+    let floor = find_reflectors(&s).into_iter().find(|r| s.instances[r.instance].node == "builtin:floor").expect("floor");
+    let mat = s.meshes[s.instances[floor.instance].mesh].material;
+    s.materials[mat] = Material { metallic_factor: 1.0, roughness_factor: roughness, reflection: Some(1.0), ..Material::default() };
+    let shell = ["floor", "ceiling", "wall_", "dado_rail", "door", "window_"];
+    s.instances.retain(|i| shell.iter().any(|p| i.node.starts_with(&format!("builtin:{p}"))));
+    (s, -floor.plane.d)
+}
+
+/// Add an emissive sphere of `color` (dynamic) at `centre`.
+fn sphere(s: &mut Scene, centre: Vec3, radius: f32, color: [f32; 3]) {
+    s.materials.push(Material { base_color_factor: [0.0, 0.0, 0.0, 1.0], emissive_factor: color, roughness_factor: 1.0, metallic_factor: 0.0, ..Material::default() });
+    let m = s.materials.len() - 1;
+    s.meshes.push(shapes::uv_sphere("test_sphere", radius, 48, 24, m));
+    let mesh = s.meshes.len() - 1;
+    s.instances.push(Instance { mesh, world: Mat4::from_translation(centre), mirrored: false, motion: Some(Motion::Declared), node: format!("sphere{mesh}") });
+}
+
+fn render(s: &Scene, settings: &RenderSettings) -> (Vec<u8>, Vec<&'static str>) {
+    let ctx = ctx();
+    let mut r = ForwardRenderer::new(&ctx, s, settings).expect("renderer");
+    let out = r.render(s).expect("render");
+    let passes = r.last_frame_passes();
+    drop(r);
+    assert_eq!(ctx.debug_log().error_count(), 0, "{:#?}", ctx.debug_log().messages());
+    (out.ldr_rgba8, passes)
+}
+
+fn settings() -> RenderSettings {
+    RenderSettings { width: W, height: H, ..RenderSettings::default() }
+}
+
+/// Where a world point lands in the image (naga flips Y: NDC +Y is up).
+fn pixel(s: &Scene, p: Vec3) -> (f32, f32) {
+    let c = s.camera.view_proj(W as f32 / H as f32) * p.extend(1.0);
+    let n = c.truncate() / c.w;
+    ((n.x * 0.5 + 0.5) * W as f32, (0.5 - n.y * 0.5) * H as f32)
+}
+
+fn is_magenta(px: &[u8]) -> bool {
+    px[0] > 120 && px[2] > 120 && px[1] < 70
+}
+
+/// Centroids of the matching pixels nearest to each of `near` (pixel coords).
+fn centroids(img: &[u8], near: &[(f32, f32)], matches: &dyn Fn(&[u8]) -> bool) -> Vec<Option<(f32, f32)>> {
+    let mut acc = vec![(0.0f64, 0.0f64, 0u32); near.len()];
+    for y in 0..H {
+        for x in 0..W {
+            let i = ((y * W + x) * 4) as usize;
+            if !matches(&img[i..i + 4]) {
+                continue;
+            }
+            let (fx, fy) = (x as f32 + 0.5, y as f32 + 0.5);
+            let k = (0..near.len()).min_by(|&a, &b| {
+                let d = |p: (f32, f32)| (p.0 - fx).powi(2) + (p.1 - fy).powi(2);
+                d(near[a]).total_cmp(&d(near[b]))
+            });
+            if let Some(k) = k {
+                acc[k] = (acc[k].0 + f64::from(fx), acc[k].1 + f64::from(fy), acc[k].2 + 1);
+            }
+        }
+    }
+    acc.iter().map(|&(x, y, n)| (n > 10).then(|| ((x / f64::from(n)) as f32, (y / f64::from(n)) as f32))).collect()
+}
+
+#[test]
+fn the_reflected_sphere_lies_where_its_mirror_image_projects() {
+    let cameras = [(Vec3::new(0.0, 1.7, 3.0), Vec3::new(0.0, 0.2, -1.0)), (Vec3::new(1.8, 2.3, 2.2), Vec3::new(-0.3, 0.0, -1.2))];
+    for (eye, target) in cameras {
+        for h in [0.45, 0.9] {
+            let (mut s, floor) = mirror_room(0.03);
+            s.camera.view = Mat4::look_at_rh(eye + Vec3::Y * floor, target + Vec3::Y * floor, Vec3::Y);
+            let c = Vec3::new(0.0, floor + h, -1.0);
+            sphere(&mut s, c, 0.15, [4.0, 0.0, 4.0]);
+            let (img, passes) = render(&s, &settings());
+            assert_eq!(passes, ["planar", "planar mips", "forward"]);
+            let (direct, mirrored) = (pixel(&s, c), pixel(&s, Vec3::new(c.x, 2.0 * floor - c.y, c.z)));
+            let found = centroids(&img, &[direct, mirrored], &is_magenta);
+            // The direct sphere is the control: it checks the projection the test uses.
+            let d = found[0].unwrap_or_else(|| panic!("no direct sphere near {direct:?}"));
+            assert!((d.0 - direct.0).hypot(d.1 - direct.1) < 2.0, "direct {d:?} vs {direct:?}");
+            let m = found[1].unwrap_or_else(|| panic!("no reflection near {mirrored:?} (eye {eye}, h {h})"));
+            let err = (m.0 - mirrored.0).hypot(m.1 - mirrored.1);
+            println!("eye {eye} h {h}: reflection centroid {m:?}, analytic {mirrored:?}, {err:.2} px");
+            assert!(err < 2.0, "reflection {m:?} vs analytic {mirrored:?}: {err:.2} px (eye {eye}, h {h})");
+        }
+    }
+    // The negative control: with --dynamic off nothing is reflected there.
+    let (mut s, floor) = mirror_room(0.03);
+    let (eye, target) = cameras[0];
+    s.camera.view = Mat4::look_at_rh(eye + Vec3::Y * floor, target + Vec3::Y * floor, Vec3::Y);
+    let c = Vec3::new(0.0, floor + 0.45, -1.0);
+    sphere(&mut s, c, 0.15, [4.0, 0.0, 4.0]);
+    let (img, passes) = render(&s, &RenderSettings { dynamic: false, ..settings() });
+    assert_eq!(passes, ["forward"]);
+    let found = centroids(&img, &[pixel(&s, c), pixel(&s, Vec3::new(c.x, 2.0 * floor - c.y, c.z))], &is_magenta);
+    assert!(found[0].is_some() && found[1].is_none(), "{found:?}");
+}
+
+#[test]
+fn nothing_below_the_floor_leaks_into_its_reflection() {
+    let (mut s, floor) = mirror_room(0.03);
+    s.camera.view = Mat4::look_at_rh(Vec3::new(0.0, floor + 1.2, 2.5), Vec3::new(0.0, floor, -1.0), Vec3::Y);
+    // A sphere sunk into the floor: a cap of 0.12 m above it, 0.48 m below.
+    let (c, r) = (Vec3::new(0.0, floor - 0.18, -1.0), 0.3);
+    sphere(&mut s, c, r, [4.0, 0.0, 4.0]);
+    let (img, _) = render(&s, &settings());
+    // The highest any point of the cap reaches on screen, and the highest the
+    // mirror image of the sunk part would reach if it leaked.
+    let points = |above: bool| {
+        let mut v = Vec::new();
+        for i in 0..=40 {
+            for j in 0..80 {
+                let (th, ph) = (std::f32::consts::PI * i as f32 / 40.0, std::f32::consts::TAU * j as f32 / 80.0);
+                let p = c + r * Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin());
+                if (p.y >= floor) == above {
+                    v.push(if above { p } else { Vec3::new(p.x, 2.0 * floor - p.y, p.z) });
+                }
+            }
+        }
+        v.iter().map(|&p| pixel(&s, p).1).fold(f32::INFINITY, f32::min)
+    };
+    let (cap_top, leak_top) = (points(true), points(false));
+    assert!(leak_top < cap_top - 8.0, "the control: a leak would show {} px above the cap", cap_top - leak_top);
+    let mut top = f32::INFINITY;
+    let mut count = 0;
+    for y in 0..H {
+        for x in 0..W {
+            let i = ((y * W + x) * 4) as usize;
+            if is_magenta(&img[i..i + 4]) {
+                top = top.min(y as f32);
+                count += 1;
+            }
+        }
+    }
+    assert!(count > 50, "the cap and its reflection are visible ({count} px)");
+    assert!(top >= cap_top - 1.5, "magenta at row {top}, above the cap's top {cap_top} (a leak reaches {leak_top})");
+}
+
+#[test]
+fn pruning_follows_the_scene_and_the_view() {
+    // Box.gltf has no animation: no dynamic pass, no resources for one.
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/khronos/Box.gltf");
+    let bx = refllab::load_scene(Some(&path)).expect("Box.gltf");
+    let ctx = ctx();
+    let mut r = ForwardRenderer::new(&ctx, &bx, &settings()).expect("renderer");
+    r.render(&bx).expect("render");
+    let c = r.resource_counts();
+    assert_eq!((c.dynamic_images, c.dynamic_pipelines, r.dynamic_graph().is_some()), (0, 0, false), "{c:?}");
+    assert_eq!(r.last_frame_passes(), ["forward"]);
+    drop(r);
+    // The room has them (the control) ...
+    let room = refllab::load_scene(None).expect("room");
+    let (_, passes) = render(&room, &settings());
+    assert_eq!(passes, ["planar", "planar mips", "forward"]);
+    // ... and a camera turned away from the floor (looking up at the ceiling) drops the pass from that frame.
+    let mut up = room.clone();
+    let eye = up.camera.position();
+    up.camera.view = Mat4::look_at_rh(eye, eye + Vec3::new(0.0, 1.0, -0.05), Vec3::Z);
+    let (_, passes) = render(&up, &settings());
+    assert_eq!(passes, ["forward"]);
+    // So does a camera below the floor (the reflector seen from behind).
+    let mut below = room.clone();
+    let floor = find_reflectors(&room).into_iter().find(|r| room.instances[r.instance].node == "builtin:floor").expect("floor");
+    let e = Vec3::new(eye.x, -floor.plane.d - 0.5, eye.z);
+    below.camera.view = Mat4::look_at_rh(e, e + Vec3::new(0.0, 0.0, -1.0), Vec3::Y);
+    let (_, passes) = render(&below, &settings());
+    assert_eq!(passes, ["forward"]);
+}

@@ -30,11 +30,23 @@ fn mirror_room(roughness: f32) -> (Scene, f32) {
 
 /// Add an emissive sphere of `color` (dynamic) at `centre`.
 fn sphere(s: &mut Scene, centre: Vec3, radius: f32, color: [f32; 3]) {
-    s.materials.push(Material { base_color_factor: [0.0, 0.0, 0.0, 1.0], emissive_factor: color, roughness_factor: 1.0, metallic_factor: 0.0, ..Material::default() });
+    s.materials.push(Material {
+        base_color_factor: [0.0, 0.0, 0.0, 1.0],
+        emissive_factor: color,
+        roughness_factor: 1.0,
+        metallic_factor: 0.0,
+        ..Material::default()
+    });
     let m = s.materials.len() - 1;
     s.meshes.push(shapes::uv_sphere("test_sphere", radius, 48, 24, m));
     let mesh = s.meshes.len() - 1;
-    s.instances.push(Instance { mesh, world: Mat4::from_translation(centre), mirrored: false, motion: Some(Motion::Declared), node: format!("sphere{mesh}") });
+    s.instances.push(Instance {
+        mesh,
+        world: Mat4::from_translation(centre),
+        mirrored: false,
+        motion: Some(Motion::Declared),
+        node: format!("sphere{mesh}"),
+    });
 }
 
 fn render(s: &Scene, settings: &RenderSettings) -> (Vec<u8>, Vec<&'static str>) {
@@ -187,4 +199,49 @@ fn pruning_follows_the_scene_and_the_view() {
     below.camera.view = Mat4::look_at_rh(e, e + Vec3::new(0.0, 0.0, -1.0), Vec3::Y);
     let (_, passes) = render(&below, &settings());
     assert_eq!(passes, ["forward"]);
+}
+
+mod common;
+
+/// Render the room with `--validate` (synchronisation validation included) through the CLI.
+fn cli_render(file: &str, extra: &[&str]) -> std::path::PathBuf {
+    let out = common::out_dir().join(format!("{file}.png"));
+    let o = common::run(common::refllab().args(["render", "--size", "640x360", "--validate", "--out"]).arg(&out).args(extra));
+    assert_eq!(o.status.code(), Some(0), "{file}: {}", common::text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("validation: 0 error(s), 0 disallowed warning(s), 0 non-finite"),
+        "{}",
+        common::text(&o)
+    );
+    out
+}
+
+/// The room with the torus's reflection in the floor, against its golden
+/// reference and against the same frame with `--dynamic off`: they differ
+/// only in the floor (measured: 0 differing pixels above the floor's
+/// horizon, about 1400 below it at 640×360).
+#[test]
+fn golden_room_with_the_torus_reflected_in_the_floor() {
+    let on = cli_render("room-dynamic", &[]);
+    let off = cli_render("room-dynamic-off", &["--dynamic", "off"]);
+    let on_mean = common::compare_golden("room-dynamic", &on, 0.02);
+    common::compare_golden("room-dynamic-off", &off, 0.02);
+    eprintln!("room-dynamic: mean FLIP {on_mean:.5}");
+    let (a, b) = (image::open(&on).expect("on").to_rgb8(), image::open(&off).expect("off").to_rgb8());
+    let (mut above, mut below) = (0, 0);
+    for (x, y, p) in a.enumerate_pixels() {
+        let q = b.get_pixel(x, y);
+        if p.0.iter().zip(q.0).any(|(u, v)| u.abs_diff(v) > 8) {
+            if y < 180 { above += 1 } else { below += 1 }
+        }
+    }
+    eprintln!("room-dynamic vs off: {above} differing pixels above row 180, {below} below");
+    assert_eq!(above, 0, "the dynamic pass changed pixels outside the floor");
+    assert!(below > 300, "the torus's reflection is missing from the floor ({below} px differ)");
+    // The control: the frame without the pass fails the dynamic reference where the two differ.
+    if !common::blessing() {
+        let (mean, selected, _) = common::golden_flip("room-dynamic", &off, common::Region::WhereDiffers("room-dynamic-off"));
+        eprintln!("room-dynamic: control (--dynamic off) mean FLIP {mean:.5} over {selected} px");
+        assert!(mean > 0.02, "--dynamic off passes the dynamic golden where they differ: {mean}");
+    }
 }

@@ -245,3 +245,65 @@ fn golden_room_with_the_torus_reflected_in_the_floor() {
         assert!(mean > 0.02, "--dynamic off passes the dynamic golden where they differ: {mean}");
     }
 }
+
+/// The spread (radius of gyration, px) of the magenta that `img` adds to
+/// `base` in a window below the sphere at `near`, and the weight it found.
+fn spread(img: &[u8], base: &[u8], near: (f32, f32), top: f32) -> (f32, f64) {
+    let m = |p: &[u8]| (f64::from(p[0]) + f64::from(p[2])) / 2.0 - f64::from(p[1]);
+    let mut pts = Vec::new();
+    for y in (top.max(0.0) as u32)..H {
+        for x in 0..W {
+            if (x as f32 - near.0).abs() > 80.0 {
+                continue;
+            }
+            let i = ((y * W + x) * 4) as usize;
+            let w = (m(&img[i..i + 4]) - m(&base[i..i + 4])).max(0.0);
+            if w > 2.0 {
+                pts.push((x as f64, y as f64, w));
+            }
+        }
+    }
+    let total: f64 = pts.iter().map(|p| p.2).sum();
+    let (cx, cy) = (pts.iter().map(|p| p.0 * p.2).sum::<f64>() / total, pts.iter().map(|p| p.1 * p.2).sum::<f64>() / total);
+    let r2 = pts.iter().map(|p| ((p.0 - cx).powi(2) + (p.1 - cy).powi(2)) * p.2).sum::<f64>() / total;
+    (r2.sqrt() as f32, total)
+}
+
+/// The dynamic reflection blurs with roughness as the static (probe)
+/// reflection of the same sphere does: the same sphere, static, is baked into
+/// the probe and reflected through the prefiltered cube.
+#[test]
+fn a_rough_floor_blurs_the_dynamic_reflection_like_the_static_one() {
+    let eye = (Vec3::new(0.0, 1.7, 3.0), Vec3::new(0.0, 0.2, -1.0));
+    let mut rows = Vec::new();
+    for roughness in [0.03, 0.25, 0.5] {
+        let mut spreads = Vec::new();
+        for dynamic in [true, false] {
+            let (mut s, floor) = mirror_room(roughness);
+            s.camera.view = Mat4::look_at_rh(eye.0 + Vec3::Y * floor, eye.1 + Vec3::Y * floor, Vec3::Y);
+            let base = render(&s, &settings()).0;
+            let c = Vec3::new(0.0, floor + 0.45, -1.0);
+            sphere(&mut s, c, 0.15, [4.0, 0.0, 4.0]);
+            if !dynamic {
+                s.instances.last_mut().expect("the sphere").motion = None;
+            }
+            let (img, passes) = render(&s, &settings());
+            assert_eq!(passes.len(), if dynamic { 3 } else { 1 }, "{passes:?}");
+            let (direct, mirrored) = (pixel(&s, c), pixel(&s, Vec3::new(c.x, 2.0 * floor - c.y, c.z)));
+            let (sp, weight) = spread(&img, &base, mirrored, (direct.1 + mirrored.1) / 2.0);
+            assert!(weight > 100.0, "no reflection found (roughness {roughness}, dynamic {dynamic})");
+            spreads.push(sp);
+        }
+        println!("roughness {roughness}: dynamic spread {:.2} px, static {:.2} px", spreads[0], spreads[1]);
+        rows.push((roughness, spreads[0], spreads[1]));
+    }
+    // Sharper on a polished floor, blurrier on a rough one, for both ...
+    for w in rows.windows(2) {
+        assert!(w[1].1 > w[0].1 * 1.2, "dynamic: {rows:?}");
+        assert!(w[1].2 > w[0].2 * 1.2, "static (the control): {rows:?}");
+    }
+    // ... and the dynamic blur stays within a factor of two of the static one.
+    for &(r, d, s) in &rows[1..] {
+        assert!(d / s > 0.5 && d / s < 2.0, "roughness {r}: dynamic {d:.2} px vs static {s:.2} px");
+    }
+}

@@ -188,6 +188,7 @@ impl<'c> Viewer<'c> {
         let settings = RenderSettings { reflections: self.toggles.reflections, ..self.opts.settings.clone() };
         let mut r = ForwardRenderer::presenting(self.ctx, &self.scene, &settings, sc)?;
         r.set_probe_boxes(&self.scene, self.toggles.probe_boxes)?;
+        r.set_dynamic(self.toggles.dynamic_pass);
         live.renderer = Some(r);
         self.report.swapchains = self.report.swapchains.max(sc.generation());
         Ok(())
@@ -217,7 +218,9 @@ impl<'c> Viewer<'c> {
             }
             Action::ToggleDynamicPass => {
                 self.toggles.apply(a);
-                log::info!("dynamic pass {}: it does not exist yet, so nothing changes", on_off(self.toggles.dynamic_pass));
+                let on = self.toggles.dynamic_pass;
+                let built = self.live.as_mut().and_then(|l| l.renderer.as_mut()).map(|r| r.set_dynamic(on));
+                log::info!("dynamic pass {}{}", on_off(on), if built == Some(false) { " (this scene has none)" } else { "" });
             }
             Action::ToggleProbeBoxes => {
                 self.toggles.apply(a);

@@ -93,6 +93,8 @@ pub struct ForwardRenderer<'c> {
     dynamic_instances: Vec<bool>,
     /// Per slot: whether its last frame recorded the planar pass.
     planar_active: Vec<bool>,
+    /// The window's toggle (`set_dynamic`): record the planar pass when it applies.
+    dynamic_on: bool,
     idx: ForwardAttachments,
     config: ForwardConfig,
     render_pass: vk::RenderPass,
@@ -378,6 +380,7 @@ impl<'c> ForwardRenderer<'c> {
             planar,
             dynamic_instances: scene.instances.iter().map(|i| i.is_dynamic()).collect(),
             planar_active: vec![false; FRAMES_IN_FLIGHT],
+            dynamic_on: true,
             idx,
             config,
             render_pass,

@@ -332,6 +332,13 @@ pub(super) fn setup(
 }
 
 impl super::ForwardRenderer<'_> {
+    /// Turn the planar pass on or off from the next frame (the window's T key),
+    /// keeping its resources; false when the scene has no planar pass to turn.
+    pub fn set_dynamic(&mut self, on: bool) -> bool {
+        self.dynamic_on = on;
+        self.planar.is_some()
+    }
+
     /// Decide whether slot `s`'s frame records the planar pass (the
     /// reflector faces the camera and may be in view) and, if so, write the
     /// mirrored camera's uniforms.
@@ -341,7 +348,8 @@ impl super::ForwardRenderer<'_> {
         let Some(p) = self.planar.as_mut() else { return Ok(()) };
         let cam = &scene.camera;
         let plane = p.reflector.plane;
-        let active = crate::reflect::planar::faces(&plane, cam.position(), 1e-3)
+        let active = self.dynamic_on
+            && crate::reflect::planar::faces(&plane, cam.position(), 1e-3)
             && crate::reflect::planar::in_view(cam.view_proj(aspect), &p.reflector.bounds);
         if active {
             let view_rel = (cam.view.as_dmat4() * glam::DMat4::from_translation(origin.as_dvec3())).as_mat4();

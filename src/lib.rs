@@ -7,6 +7,7 @@
 //! as data in [`passes`] → pixels and numbers ([`render`], [`output`]).
 
 pub mod bench;
+pub mod breakdown;
 pub mod cubemap;
 pub mod error;
 pub mod hdr;

@@ -46,6 +46,10 @@ pub struct ProfileArgs {
     /// Print per-pass median ratios between two runs' JSON files, B against A.
     #[arg(long, num_args = 2, value_names = ["A", "B"])]
     pub compare: Option<Vec<PathBuf>>,
+    /// Where the frame's milliseconds go: the frame again without each
+    /// shader variant's draws, and with none, interleaved (see `breakdown`).
+    #[arg(long, conflicts_with_all = ["suite", "compare"])]
+    pub breakdown: bool,
     #[command(flatten)]
     pub refl: crate::ReflArgs,
     #[command(flatten)]
@@ -96,6 +100,11 @@ pub fn run(a: ProfileArgs) -> Result<u8, Error> {
     let (w, h) = a.size.or(a.preset).unwrap_or((1280, 720));
     let mut settings = RenderSettings { width: w, height: h, msaa: a.msaa, ..RenderSettings::default() };
     a.refl.apply(&mut settings)?;
+    if a.breakdown {
+        let b = refllab::breakdown::breakdown(&ctx, &scene, &settings, a.warmup, a.frames)?;
+        print!("{}", b.table());
+        return Ok(0);
+    }
     let refllab::bench::Profiled { run, bake, pass } = refllab::bench::profile(&ctx, &scene, &settings, a.warmup, a.frames)?;
     print!("{}", report::print_table(&run));
     if let Some(b) = bake {

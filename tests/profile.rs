@@ -97,3 +97,21 @@ fn the_suite_measures_each_mode_against_the_floor() {
     assert!(s.bake_ms.is_some_and(|b| b > 0.0));
     assert!(report::print_suite(&s).contains("64x36"));
 }
+
+#[test]
+fn the_breakdown_names_every_variant_and_its_draws_add_up() {
+    let ctx = refllab::vk::Context::new(&refllab::vk::ContextOptions::default()).expect("lavapipe");
+    let scene = refllab::load_scene(None).expect("room");
+    let settings = refllab::render::RenderSettings { width: 64, height: 36, ..Default::default() };
+    let b = refllab::breakdown::breakdown(&ctx, &scene, &settings, 1, 4).expect("breakdown");
+    let groups = refllab::breakdown::variant_groups(&scene);
+    assert_eq!(b.variants.len(), groups.len());
+    let draws: usize = b.variants.iter().map(|v| v.draws).sum();
+    assert_eq!(draws, refllab::passes::forward::draw_list(&scene, 0.0, &|_, _| false).len());
+    assert!(b.frame_ms > 0.0 && b.empty_ms > 0.0 && b.floor_ms > 0.0, "{b:?}");
+    // Pipeline statistics on lavapipe: the whole frame covers every pixel
+    // of the closed room at least once, the empty frame none.
+    assert!(b.overdraw.is_some_and(|o| o >= 1.0), "{b:?}");
+    let table = b.table();
+    assert!(table.contains("base+normal opaque") && table.contains("empty pass"), "{table}");
+}

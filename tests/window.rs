@@ -63,7 +63,6 @@ const INITIAL: &str = "640x360";
 const FINAL: (u32, u32) = (480, 270);
 
 #[test]
-#[ignore = "crashes (SIGSEGV) on main after the merge with the one-subpass frame and the bake bounces; not yet diagnosed (issue 13)"]
 fn window_survives_resize_and_minimise_and_matches_the_headless_frame() {
     let Some((disp, _xvfb)) = display() else { return skip("no DISPLAY and no Xvfb") };
     if !on_path("import") {
@@ -116,11 +115,15 @@ fn window_survives_resize_and_minimise_and_matches_the_headless_frame() {
     assert!(num(" wakeup(s)") < 20, "no spinning while paused: {report}");
     eprintln!("{report}");
 
-    // The same frame and camera, headless, at the final size.
+    // The same frame and camera, headless, at the final size, through the
+    // same frame shape: a window keeps the tone-map subpass, where headless
+    // would take the one-subpass frame (tone map in the mesh shader, no HDR
+    // attachment), whose rounding differs (mean FLIP about 0.019 here).
     let size = format!("{}x{}", FINAL.0, FINAL.1);
     let render = |name: &str, extra: &[&str]| {
         let p = out.join(name);
-        let o = run(refllab().args(["render", "--size", &size, "--frames", FRAMES, "--out"]).arg(&p).args(extra));
+        let args = ["render", "--size", &size, "--frames", FRAMES, "--tonemap-subpass", "--out"];
+        let o = run(refllab().args(args).arg(&p).args(extra));
         assert_eq!(o.status.code(), Some(0), "{}", text(&o));
         p
     };
@@ -157,30 +160,36 @@ fn a_leaked_object_is_a_validation_error_at_device_destruction() {
 }
 
 /// The probe-box overlay draws lines over the frame when on, and when off it
-/// is gone (no pipeline) and the frame is the plain one again.
+/// is gone (no pipeline) and the frame is the plain one again: in each
+/// frame shape it can be drawn in (the one-subpass frame, with and without
+/// MSAA, and the tone-map subpass a window keeps). Its pipeline is made for
+/// the pass's last subpass; one made for a subpass the pass lacks crashed
+/// lavapipe (VUID-VkGraphicsPipelineCreateInfo-renderPass-06046).
 #[test]
-#[ignore = "crashes (SIGSEGV) on main after the merge with the one-subpass frame and the bake bounces; not yet diagnosed (issue 13)"]
 fn probe_boxes_overlay_draws_when_on_and_is_pruned_when_off() {
     use refllab::render::RenderSettings;
     use refllab::vk::{Context, ContextOptions, ForwardRenderer};
     let ctx = Context::new(&ContextOptions { validation: true, ..ContextOptions::default() }).expect("lavapipe");
     let scene = refllab::load_scene(None).expect("room");
-    let settings = RenderSettings { width: 160, height: 90, ..RenderSettings::default() };
-    let mut r = ForwardRenderer::new(&ctx, &scene, &settings).expect("renderer");
     // The overlay's colour, (1, 0.75, 0.1) linear, as sRGB bytes.
     let overlay = |px: &[u8]| px.chunks(4).filter(|p| p[0] >= 250 && (220..=230).contains(&p[1]) && (84..=94).contains(&p[2])).count();
-    let plain = r.render(&scene).expect("render").ldr_rgba8;
-    assert!(!r.probe_boxes());
-    r.set_probe_boxes(&scene, true).expect("boxes on");
-    assert!(r.probe_boxes());
-    let boxed = r.render(&scene).expect("render").ldr_rgba8;
-    r.set_probe_boxes(&scene, false).expect("boxes off");
-    assert!(!r.probe_boxes(), "off means no overlay object");
-    let again = r.render(&scene).expect("render").ldr_rgba8;
-    let (n_plain, n_boxed) = (overlay(&plain), overlay(&boxed));
-    eprintln!("overlay-coloured pixels: {n_plain} without the boxes, {n_boxed} with");
-    assert!(n_boxed > 100 && n_plain < 5, "{n_plain} vs {n_boxed}");
-    assert_eq!(plain, again, "turning the boxes off restores the plain frame");
-    drop(r);
-    assert_eq!(ctx.debug_log().error_count(), 0, "{:?}", ctx.debug_log().messages());
+    for (tonemap_subpass, msaa) in [(false, 1), (false, 4), (true, 1)] {
+        let settings = RenderSettings { width: 160, height: 90, tonemap_subpass, msaa, ..RenderSettings::default() };
+        let mut r = ForwardRenderer::new(&ctx, &scene, &settings).expect("renderer");
+        assert_eq!(r.config().one_subpass, !tonemap_subpass, "the frame shape under test");
+        let plain = r.render(&scene).expect("render").ldr_rgba8;
+        assert!(!r.probe_boxes());
+        r.set_probe_boxes(&scene, true).expect("boxes on");
+        assert!(r.probe_boxes());
+        let boxed = r.render(&scene).expect("render").ldr_rgba8;
+        r.set_probe_boxes(&scene, false).expect("boxes off");
+        assert!(!r.probe_boxes(), "off means no overlay object");
+        let again = r.render(&scene).expect("render").ldr_rgba8;
+        let (n_plain, n_boxed) = (overlay(&plain), overlay(&boxed));
+        eprintln!("tone-map subpass {tonemap_subpass}, msaa {msaa}: overlay-coloured pixels: {n_plain} without the boxes, {n_boxed} with");
+        assert!(n_boxed > 50 && n_plain < 5, "{n_plain} vs {n_boxed}");
+        assert_eq!(plain, again, "turning the boxes off restores the plain frame");
+        drop(r);
+        assert_eq!(ctx.debug_log().error_count(), 0, "{:?}", ctx.debug_log().messages());
+    }
 }

@@ -137,7 +137,7 @@ pub fn graphics_pipeline_drawing(ctx: &Context, d: &PipelineDesc<'_>, topology: 
     let cb = vk::PipelineColorBlendStateCreateInfo::default().attachments(&attachments);
     let dyn_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
     let dy = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dyn_states);
-    let mut info = vk::GraphicsPipelineCreateInfo::default()
+    let info = vk::GraphicsPipelineCreateInfo::default()
         .stages(&stages)
         .vertex_input_state(&vertex_input)
         .input_assembly_state(&ia)
@@ -145,13 +145,13 @@ pub fn graphics_pipeline_drawing(ctx: &Context, d: &PipelineDesc<'_>, topology: 
         .rasterization_state(&rs)
         .multisample_state(&ms)
         .color_blend_state(&cb)
+        // Always given: ignored in a subpass without depth, and required in one
+        // with it (the wireframe in the one-subpass frame has no mesh but a depth attachment).
+        .depth_stencil_state(&ds)
         .dynamic_state(&dy)
         .layout(d.layout)
         .render_pass(d.render_pass)
         .subpass(d.subpass);
-    if d.mesh.is_some() {
-        info = info.depth_stencil_state(&ds);
-    }
     // SAFETY: every state struct referenced by `info` is a local alive for the call.
     let p = unsafe { ctx.device.create_graphics_pipelines(ctx.pipeline_cache, &[info], None) }
         .map_err(|(_, r)| GpuError::from_vk("vkCreateGraphicsPipelines", d.name, r))?[0];

@@ -1,7 +1,10 @@
 //! The probe-box wireframe: a debug overlay drawn in the forward pass's
-//! tone-map subpass, after the tone-map triangle, straight onto the LDR
-//! output (which is on tile there): no extra render pass, no attachment, no
-//! load or store.
+//! last subpass, after everything else, straight onto the output (which is
+//! on tile there): no extra render pass, no attachment, no load or store.
+//! That subpass is the tone-map subpass (one sample, no depth) of the
+//! two-subpass frame, or the only subpass of the one-subpass frame (the
+//! pass's sample count and depth attachment), so the pipeline is made for
+//! the subpass it will be drawn in; the lines never test depth in either.
 //!
 //! Pruned when off: the renderer holds an `Option<Wireframe>`, made when the
 //! viewer turns the boxes on and retired through the deletion queue when it
@@ -29,8 +32,15 @@ pub struct Wireframe {
 }
 
 impl Wireframe {
-    /// A line pipeline for subpass 1 of `render_pass`.
-    pub fn new(ctx: &Context, render_pass: vk::RenderPass, boxes: Vec<(glam::Vec3, glam::Vec3)>) -> Result<Self, GpuError> {
+    /// A line pipeline for `subpass` of `render_pass`, whose colour
+    /// attachment has `samples` samples.
+    pub fn new(
+        ctx: &Context,
+        render_pass: vk::RenderPass,
+        subpass: u32,
+        samples: u32,
+        boxes: Vec<(glam::Vec3, glam::Vec3)>,
+    ) -> Result<Self, GpuError> {
         let module = pipeline::shader_module(ctx, &shaders::DEBUG_BOXES)?;
         let layout = match pipeline::pipeline_layout(ctx, "probe boxes layout", &[], PUSH_BYTES, vk::ShaderStageFlags::VERTEX) {
             Ok(l) => l,
@@ -45,10 +55,10 @@ impl Wireframe {
             name: "probe boxes (wireframe)",
             layout,
             render_pass,
-            subpass: 1,
+            subpass,
             vertex: (module, c"vs_box"),
             fragment: (module, c"fs_box"),
-            samples: 1,
+            samples,
             mesh: None,
         };
         match pipeline::graphics_pipeline_drawing(ctx, &desc, vk::PrimitiveTopology::LINE_LIST) {
@@ -61,7 +71,7 @@ impl Wireframe {
         Ok(w)
     }
 
-    /// Record the boxes' lines; the command buffer is inside subpass 1.
+    /// Record the boxes' lines; the command buffer is inside the subpass given to `new`.
     pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, view_proj: glam::Mat4) {
         // SAFETY: cmd is recording inside the render pass this pipeline was made for.
         unsafe { ctx.device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline) };

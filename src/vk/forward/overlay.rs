@@ -14,7 +14,13 @@ impl ForwardRenderer<'_> {
             (true, None) => {
                 let probes = crate::reflect::probe::resolve_probes(&scene.probes, scene.static_bounds());
                 let boxes = probes.iter().map(|p| (p.bounds.min - self.origin, p.bounds.max - self.origin)).collect();
-                self.wireframe = Some(Wireframe::new(self.ctx, self.render_pass, boxes)?);
+                // The last subpass: the tone-map one, or the only one of a
+                // one-subpass frame (MSAA samples and depth there).
+                let last =
+                    self.desc.subpasses.len().checked_sub(1).ok_or_else(|| GpuError::Unsupported("a pass with no subpass".into()))?;
+                let colour = self.desc.subpasses[last].colors.first().map(|&c| &self.desc.attachments[c]);
+                let samples = colour.map_or(1, |a| a.samples);
+                self.wireframe = Some(Wireframe::new(self.ctx, self.render_pass, last as u32, samples, boxes)?);
             }
             (false, Some(w)) => self.garbage.defer(self.frame.saturating_sub(1), Garbage::Wireframe(w)),
             (_, w) => self.wireframe = w,

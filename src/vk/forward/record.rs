@@ -90,13 +90,12 @@ impl ForwardRenderer<'_> {
                 d.cmd_push_constants(cmd, self.tonemap_pl, vk::ShaderStageFlags::FRAGMENT, 0, &self.settings.exposure.to_le_bytes());
                 d.cmd_draw(cmd, 3, 1, 0, 0);
                 ctx.end_label(cmd);
-                // The probe-box overlay lives in the tone-map subpass (a
-                // window always has it, see `build`).
-                if let Some(w) = &self.wireframe {
-                    ctx.begin_label(cmd, "probe boxes");
-                    w.record(ctx, cmd, self.view_proj);
-                    ctx.end_label(cmd);
-                }
+            }
+            // The probe-box overlay, in the last subpass (its pipeline is made for it).
+            if let Some(w) = &self.wireframe {
+                ctx.begin_label(cmd, "probe boxes");
+                w.record(ctx, cmd, self.view_proj);
+                ctx.end_label(cmd);
             }
             d.cmd_end_render_pass(cmd);
             if let Some(q) = stats {

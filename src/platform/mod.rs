@@ -4,6 +4,7 @@
 //!
 //! - `input` and `controller`: keys, toggles, touch gestures and the camera,
 //!   as plain CPU code (unit-tested without a GPU), the same on every platform.
+//! - `ring`: the last 300 frames, which `P` summarises.
 //! - `viewer`: the one winit application, used by the desktop window and by
 //!   the Android activity alike (winit runs both event loops).
 //! - `window`: `refllab window`, the desktop entry point.
@@ -17,6 +18,7 @@
 pub mod controller;
 pub mod input;
 pub mod intent;
+pub mod ring;
 pub mod viewer;
 /// Also compiled for Android, where nothing calls it (the APK is the viewer).
 pub mod window;

@@ -20,7 +20,6 @@
 //! - Zero size (minimised) stops requesting redraws, so the event loop
 //!   sleeps in the OS until the next event: no spinning.
 
-use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use glam::Vec2;
@@ -33,14 +32,11 @@ use winit::window::{Window, WindowId};
 
 use super::controller::CameraController;
 use super::input::{self, Action, Gesture, Key, ScriptStep, Toggles, TouchPhase, TouchTracker};
+use super::ring::FrameRing;
 use crate::Error;
-use crate::profile::stats::summarize;
-use crate::render::{FrameStats, RenderSettings};
+use crate::render::RenderSettings;
 use crate::scene::Scene;
 use crate::vk::{Context, ForwardRenderer, PresentMode, PresentStatus, Swapchain};
-
-/// Frames the `P` summary covers.
-pub const SUMMARY_FRAMES: usize = 300;
 
 /// How the viewer runs.
 #[derive(Clone, Debug)]
@@ -102,7 +98,7 @@ pub struct Viewer<'c> {
     touch: TouchTracker,
     drag: Option<(MouseButton, Vec2)>,
     cursor: Vec2,
-    ring: VecDeque<(u64, FrameStats)>,
+    ring: FrameRing,
     start: Instant,
     last_frame: Option<Instant>,
     last_title: Instant,
@@ -143,7 +139,7 @@ impl<'c> Viewer<'c> {
             touch: TouchTracker::default(),
             drag: None,
             cursor: Vec2::ZERO,
-            ring: VecDeque::with_capacity(SUMMARY_FRAMES),
+            ring: FrameRing::default(),
             start: Instant::now(),
             last_frame: None,
             last_title: Instant::now(),
@@ -231,9 +227,9 @@ impl<'c> Viewer<'c> {
         }
     }
 
-    /// The profiler's summary of the last [`SUMMARY_FRAMES`] frames.
+    /// The profiler's summary of the last [`super::ring::SUMMARY_FRAMES`] frames.
     pub fn summary(&self) -> String {
-        summary_text(self.ring.iter().map(|(_, s)| s))
+        self.ring.summary()
     }
 
     fn gesture(&mut self, el: &ActiveEventLoop, g: Gesture) {
@@ -264,10 +260,7 @@ impl<'c> Viewer<'c> {
         self.report.swapchains = self.report.swapchains.max(sc.generation());
         self.report.final_size = sc.extent();
         if let Some((n, gpu)) = out.completed {
-            if let Some((_, st)) = self.ring.iter_mut().find(|(m, _)| *m == n) {
-                st.gpu_ms = Some(gpu);
-                st.passes = vec![("forward".into(), gpu)];
-            }
+            self.ring.set_gpu(n, gpu);
         }
         match out.status {
             PresentStatus::Skipped => self.report.skipped += 1,
@@ -279,10 +272,7 @@ impl<'c> Viewer<'c> {
         if let Some((n, mut st)) = out.frame {
             st.frame_ms = self.last_frame.map_or(0.0, |l| (now - l).as_secs_f64() * 1e3);
             self.last_frame = Some(now);
-            if self.ring.len() == SUMMARY_FRAMES {
-                self.ring.pop_front();
-            }
-            self.ring.push_back((n, st));
+            self.ring.push(n, st);
         }
         self.after_frame(now);
     }
@@ -291,7 +281,7 @@ impl<'c> Viewer<'c> {
         let n = self.report.presented;
         let Some(live) = self.live.as_ref() else { return };
         if now - self.last_title > Duration::from_millis(250) {
-            let ms = summarize(&self.ring.iter().rev().take(30).map(|(_, s)| s.frame_ms).collect::<Vec<_>>()).map_or(0.0, |s| s.median);
+            let ms = self.ring.recent_median_ms(30);
             live.window.set_title(&format!("refllab: {ms:.2} ms/frame, reflections {:?}", self.toggles.reflections));
             self.last_title = now;
         }
@@ -321,26 +311,6 @@ impl<'c> Viewer<'c> {
 
 fn on_off(b: bool) -> &'static str {
     if b { "on" } else { "off" }
-}
-
-/// Median, p95, p99 and max of frame and GPU times, and stutters (> 2× median).
-pub fn summary_text<'a>(frames: impl Iterator<Item = &'a FrameStats>) -> String {
-    let frames: Vec<&FrameStats> = frames.collect();
-    let frame_ms: Vec<f64> = frames.iter().map(|f| f.frame_ms).filter(|&v| v > 0.0).collect();
-    let gpu: Vec<f64> = frames.iter().filter_map(|f| f.gpu_ms).collect();
-    let line = |name: &str, v: &[f64]| match summarize(v) {
-        Some(s) => {
-            format!("{name:>6}: median {:.2} ms, p95 {:.2}, p99 {:.2}, max {:.2} ({} frames)", s.median, s.p95, s.p99, s.max, s.count)
-        }
-        None => format!("{name:>6}: n/a"),
-    };
-    let stutters = summarize(&frame_ms).map_or(0, |s| frame_ms.iter().filter(|&&v| v > 2.0 * s.median).count());
-    format!(
-        "last {} frames\n{}\n{}\nstutter frames (over 2× the median): {stutters}",
-        frames.len(),
-        line("frame", &frame_ms),
-        line("gpu", &gpu)
-    )
 }
 
 impl ApplicationHandler for Viewer<'_> {

@@ -114,9 +114,16 @@ pub fn choose_present_mode(wanted: PresentMode, offered: &[vk::PresentModeKHR]) 
 
 /// The image extent for these capabilities: the surface's own, or the
 /// window's clamped to the limits when the surface leaves it to us.
+///
+/// With `preTransform = currentTransform` the images are in the display's
+/// native orientation, while a rotated surface (Android at 90° or 270°)
+/// reports its extent in the orientation the user sees: swapped back here,
+/// as Android's pre-rotation guide does. Not yet checked on a device.
 pub fn choose_extent(caps: &vk::SurfaceCapabilitiesKHR, window: vk::Extent2D) -> vk::Extent2D {
     if caps.current_extent.width != u32::MAX {
-        return caps.current_extent;
+        let e = caps.current_extent;
+        let sideways = quarter_turns(caps.current_transform) % 2 == 1;
+        return if sideways { vk::Extent2D { width: e.height, height: e.width } } else { e };
     }
     vk::Extent2D {
         width: window.width.clamp(caps.min_image_extent.width, caps.max_image_extent.width),
@@ -471,6 +478,12 @@ mod tests {
         assert_eq!(choose_extent(&caps, win), vk::Extent2D { width: 0, height: 0 }, "minimised stays zero");
         caps.current_extent = vk::Extent2D { width: u32::MAX, height: u32::MAX };
         assert_eq!(choose_extent(&caps, win), vk::Extent2D { width: 4096, height: 600 });
+        // A tablet held the other way: the images keep the panel's native orientation.
+        caps.current_extent = vk::Extent2D { width: 2560, height: 1600 };
+        caps.current_transform = vk::SurfaceTransformFlagsKHR::ROTATE_90;
+        assert_eq!(choose_extent(&caps, win), vk::Extent2D { width: 1600, height: 2560 });
+        caps.current_transform = vk::SurfaceTransformFlagsKHR::ROTATE_180;
+        assert_eq!(choose_extent(&caps, win), vk::Extent2D { width: 2560, height: 1600 });
         assert_eq!(quarter_turns(vk::SurfaceTransformFlagsKHR::ROTATE_270), 3);
         assert_eq!(quarter_turns(vk::SurfaceTransformFlagsKHR::IDENTITY), 0);
     }

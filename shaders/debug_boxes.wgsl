@@ -1,5 +1,5 @@
 // Probe boxes as lines: the viewer's debug overlay (`B`), drawn in the
-// tone-map subpass over the LDR output, one draw of 24 vertices per box.
+// pass's last subpass over the LDR output, one draw of 24 vertices per box.
 // No vertex buffer: vertex i is an end of edge i / 2. Edges 0-3 run along
 // x, 4-7 along y, 8-11 along z; the two bits of (edge % 4) pick the other
 // two coordinates, and (i % 2) picks the end.
@@ -32,4 +32,11 @@ fn vs_box(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
 @fragment
 fn fs_box() -> @location(0) vec4<f32> {
     return vec4<f32>(1.0, 0.75, 0.1, 1.0);
+}
+
+// The same colour for a UNORM output (a swapchain without an sRGB format,
+// where the shaders encode): (1, 0.75, 0.1) through the sRGB curve.
+@fragment
+fn fs_box_encode() -> @location(0) vec4<f32> {
+    return vec4<f32>(1.0, 0.88083, 0.34919, 1.0);
 }

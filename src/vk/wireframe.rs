@@ -23,6 +23,17 @@ use crate::shaders;
 /// Push constants: view-projection, box min, box max (vec4 each).
 const PUSH_BYTES: u32 = 64 + 16 + 16;
 
+/// Where the overlay's pipeline draws.
+#[derive(Clone, Copy, Debug)]
+pub struct WireframeTarget {
+    pub render_pass: vk::RenderPass,
+    pub subpass: u32,
+    /// Samples of that subpass's colour attachment.
+    pub samples: u32,
+    /// The output is UNORM (the shader applies the sRGB curve).
+    pub encode: bool,
+}
+
 pub struct Wireframe {
     module: vk::ShaderModule,
     layout: vk::PipelineLayout,
@@ -33,14 +44,9 @@ pub struct Wireframe {
 
 impl Wireframe {
     /// A line pipeline for `subpass` of `render_pass`, whose colour
-    /// attachment has `samples` samples.
-    pub fn new(
-        ctx: &Context,
-        render_pass: vk::RenderPass,
-        subpass: u32,
-        samples: u32,
-        boxes: Vec<(glam::Vec3, glam::Vec3)>,
-    ) -> Result<Self, GpuError> {
+    /// attachment has `samples` samples; `encode` for a UNORM output.
+    pub fn new(ctx: &Context, target: WireframeTarget, boxes: Vec<(glam::Vec3, glam::Vec3)>) -> Result<Self, GpuError> {
+        let WireframeTarget { render_pass, subpass, samples, encode } = target;
         let module = pipeline::shader_module(ctx, &shaders::DEBUG_BOXES)?;
         let layout = match pipeline::pipeline_layout(ctx, "probe boxes layout", &[], PUSH_BYTES, vk::ShaderStageFlags::VERTEX) {
             Ok(l) => l,
@@ -57,7 +63,7 @@ impl Wireframe {
             render_pass,
             subpass,
             vertex: (module, c"vs_box"),
-            fragment: (module, c"fs_box"),
+            fragment: (module, if encode { c"fs_box_encode" } else { c"fs_box" }),
             samples,
             mesh: None,
         };
@@ -94,6 +100,27 @@ impl Wireframe {
             ctx.device.destroy_pipeline(self.pipeline, None);
             ctx.device.destroy_pipeline_layout(self.layout, None);
             ctx.device.destroy_shader_module(self.module, None);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// The colour an entry point returns, read from the shader's source.
+    fn colour(src: &str, entry: &str) -> [f32; 3] {
+        let body = &src[src.find(&format!("fn {entry}()")).expect(entry)..];
+        let args = body.split("vec4<f32>(").nth(1).and_then(|r| r.split(')').next()).expect("a vec4 literal");
+        let v: Vec<f32> = args.split(',').map(|x| x.trim().parse().expect("a number")).collect();
+        [v[0], v[1], v[2]]
+    }
+
+    #[test]
+    fn the_unorm_entry_writes_the_srgb_encoding_of_the_linear_colour() {
+        let src = include_str!("../../shaders/debug_boxes.wgsl");
+        let (linear, encoded) = (colour(src, "fs_box"), colour(src, "fs_box_encode"));
+        assert_eq!(linear, [1.0, 0.75, 0.1]);
+        for (l, e) in linear.into_iter().zip(encoded) {
+            assert_eq!(crate::hdr::linear_to_srgb8(l), (e * 255.0).round() as u8, "{l} encodes to {e}");
         }
     }
 }

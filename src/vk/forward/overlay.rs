@@ -2,9 +2,10 @@
 //! through the deletion queue off, so a renderer without it holds nothing for it.
 
 use super::{ForwardRenderer, Garbage};
+use crate::passes::desc::Format;
 use crate::scene::Scene;
 use crate::vk::error::GpuError;
-use crate::vk::wireframe::Wireframe;
+use crate::vk::wireframe::{Wireframe, WireframeTarget};
 
 impl ForwardRenderer<'_> {
     /// Show or hide the probe boxes as lines over the output. Off retires the
@@ -19,8 +20,13 @@ impl ForwardRenderer<'_> {
                 let last =
                     self.desc.subpasses.len().checked_sub(1).ok_or_else(|| GpuError::Unsupported("a pass with no subpass".into()))?;
                 let colour = self.desc.subpasses[last].colors.first().map(|&c| &self.desc.attachments[c]);
-                let samples = colour.map_or(1, |a| a.samples);
-                self.wireframe = Some(Wireframe::new(self.ctx, self.render_pass, last as u32, samples, boxes)?);
+                let target = WireframeTarget {
+                    render_pass: self.render_pass,
+                    subpass: last as u32,
+                    samples: colour.map_or(1, |a| a.samples),
+                    encode: matches!(self.config.output_format, Format::Bgra8Unorm | Format::Rgba8Unorm),
+                };
+                self.wireframe = Some(Wireframe::new(self.ctx, target, boxes)?);
             }
             (false, Some(w)) => self.garbage.defer(self.frame.saturating_sub(1), Garbage::Wireframe(w)),
             (_, w) => self.wireframe = w,

@@ -13,7 +13,6 @@
 use std::collections::HashMap;
 
 use ash::vk;
-use gpu_allocator::MemoryLocation;
 use gpu_allocator::vulkan::Allocator;
 
 use crate::passes::desc::RenderPassDesc;
@@ -23,7 +22,6 @@ use crate::passes::graph::Layout;
 use crate::reflect::planar::Reflector;
 use crate::vk::context::Context;
 use crate::vk::conv;
-use crate::vk::draw::FRAME_UBO_SIZE;
 use crate::vk::error::{Check, GpuError};
 use crate::vk::frame::FRAMES_IN_FLIGHT;
 use crate::vk::mesh_pipelines::{self, MeshTarget};
@@ -124,26 +122,7 @@ impl PlanarPass {
         let framebuffer = pass_util::framebuffer(ctx, render_pass, &[level0, depth.view], extent, "planar framebuffer")?;
         let sampler = pass_util::cube_sampler(ctx, "planar sampler")?;
         let (pool, frame_sets, sample_set) = Self::sets(ctx, setup.frame_layout, setup.sample_layout)?;
-        let mut ubos = Vec::new();
-        for (i, set) in frame_sets.iter().enumerate() {
-            let b = resources::create_buffer(
-                ctx,
-                alloc,
-                &format!("planar frame {i} uniforms"),
-                FRAME_UBO_SIZE,
-                vk::BufferUsageFlags::UNIFORM_BUFFER,
-                MemoryLocation::CpuToGpu,
-            )?;
-            let info = [vk::DescriptorBufferInfo { buffer: b.raw, offset: 0, range: FRAME_UBO_SIZE }];
-            let w = vk::WriteDescriptorSet::default()
-                .dst_set(*set)
-                .dst_binding(0)
-                .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
-                .buffer_info(&info);
-            // SAFETY: the set is not yet used by any command buffer.
-            unsafe { ctx.device.update_descriptor_sets(&[w], &[]) };
-            ubos.push(b);
-        }
+        let ubos = super::frame_uniform_buffers(ctx, alloc, &frame_sets, "planar frame")?;
         let image_info = [vk::DescriptorImageInfo {
             sampler: vk::Sampler::null(),
             image_view: color.view,

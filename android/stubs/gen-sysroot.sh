@@ -19,7 +19,8 @@ out="$1"
 api="${2:-26}"
 lib="$out/usr/lib/aarch64-linux-android/$api"
 mkdir -p "$lib" "$out/src"
-cc=(clang --target="aarch64-linux-android$api" -fPIC -O0 -nostdlib)
+# -w: the stubs redeclare libc functions as void(void) on purpose (only the names link).
+cc=(clang --target="aarch64-linux-android$api" -fPIC -O0 -nostdlib -w)
 for list in "$here"/lib*.txt; do
     name="$(basename "$list" .txt)"
     src="$out/src/$name.c"

@@ -1,68 +1,108 @@
 #!/usr/bin/env bash
-# Platform checks (issue 13), called from .ci/run: the Android build and
-# its .so and APK checks, then the desktop window under Xvfb on lavapipe.
-# Installs its own packages (list below). Prints each step's time.
+# Platform checks (issue 13): the Android build with its .so and APK checks,
+# and the desktop window under Xvfb on lavapipe.
+#
+#   .ci/platform-checks.sh [--packages | --android | --window]   (none: all three)
+#
+# .ci/run calls --packages before its tests (so `cargo test` finds Xvfb and
+# ImageMagick, and with REFLLAB_REQUIRE_WINDOW=1 runs the window test on its
+# debug test build: no second build of anything) and --android after them.
+# --window runs that test alone on the same debug test build, for a run of
+# this script by hand. The Android part is the only extra compile: the
+# no-NDK APK (the android-ci profile: dependencies built at opt-level 1),
+# whose compile of the crate is also clippy's for aarch64-linux-android.
+# Prints each step's time.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. .ci/steps.sh
 
-# --- packages this script needs (installed here, after apt-get update) ---
-packages=(clang lld llvm aapt zipalign apksigner android-framework-res openjdk-17-jre-headless
-    xvfb imagemagick x11-utils libx11-6 libxcursor1 libxrandr2 libxi6 libxkbcommon-x11-0
-    libvulkan1 mesa-vulkan-drivers vulkan-validationlayers)
-SUDO=""
-if [ "$(id -u)" != 0 ]; then SUDO="sudo"; fi
-$SUDO apt-get update -qq
-DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${packages[@]}" >/dev/null
-for p in "${packages[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || { echo "platform-checks: $p failed to install" >&2; exit 1; }; done
-rustup target add aarch64-linux-android >/dev/null 2>&1
-command -v keytool >/dev/null || { echo "platform-checks: no keytool (a JDK)" >&2; exit 1; }
+mode="${1:-all}"
+case "$mode" in --packages | --android | --window | all) ;; *)
+    echo "usage: $0 [--packages | --android | --window]" >&2
+    exit 2
+    ;;
+esac
 
-start=$SECONDS
-step() { echo "== platform: $1 ($((SECONDS - start)) s so far)"; }
-fail() { echo "platform-checks: FAILED: $1" >&2; exit 1; }
+fail() {
+    echo "platform-checks: FAILED: $1" >&2
+    exit 1
+}
 
-step "cargo clippy --target aarch64-linux-android"
-# The library and the binary: the tests' dev-dependencies (nv-flip is C++) need an Android C++ compiler.
-cargo clippy --locked --target aarch64-linux-android --lib --bins --features android-unwinding -- -D warnings
+packages() {
+    step "platform: packages"
+    # The Android link and the .so checks (clang, lld, llvm-readelf/llvm-ar),
+    # packaging (aapt, zipalign, apksigner with framework-res, keytool from
+    # the JRE), the window (Xvfb, ImageMagick's import, and the X client
+    # libraries winit and the Vulkan loader open at run time), lavapipe and
+    # the validation layers.
+    install_packages clang lld llvm aapt zipalign apksigner android-framework-res openjdk-17-jre-headless \
+        xvfb imagemagick libx11-6 libx11-xcb1 libxcb1 libxcursor1 libxrandr2 libxi6 libxkbcommon0 libxkbcommon-x11-0 \
+        libvulkan1 mesa-vulkan-drivers vulkan-validationlayers
+    rustup target add aarch64-linux-android >/dev/null 2>&1
+    command -v keytool >/dev/null || fail "no keytool (a JDK)"
+}
 
-step "APK, no-NDK path (android-ci profile)"
-env -u ANDROID_NDK_HOME android/build-apk.sh --ci
-so=target/aarch64-linux-android/android-ci/librefllab.so
-apk=target/android/refllab.apk
-[ -f "$apk" ] || fail "no $apk"
+android() {
+    step "platform: APK, no-NDK path (android-ci profile), with clippy for aarch64-linux-android"
+    # One compile for both: the crate goes through clippy-driver with -D
+    # warnings (what `cargo clippy --target aarch64-linux-android --lib`
+    # runs) while the dependencies are built for the .so. A separate
+    # `cargo clippy` would check every dependency a second time. The library
+    # is where the Android code is; the binary (src/main.rs and the *_cmd
+    # files, no cfg of their own) is linted by the host clippy, and the tests'
+    # dev-dependencies (nv-flip is C++) would need an Android C++ compiler.
+    env -u ANDROID_NDK_HOME android/build-apk.sh --ci --clippy
+    local so=target/aarch64-linux-android/android-ci/librefllab.so
+    local apk=target/android/refllab.apk
+    [ -f "$apk" ] || fail "no $apk"
 
-step ".so checks"
-header="$(llvm-readelf -h "$so")"
-grep -q "Machine:.*AArch64" <<<"$header" || fail ".so is not AArch64"
-llvm-readelf --dyn-syms -W "$so" | awk '$5 == "GLOBAL" && $7 != "UND" {print $8}' | grep -qx "ANativeActivity_onCreate" \
-    || fail ".so does not export ANativeActivity_onCreate"
-needed="$(llvm-readelf -d "$so" | sed -n 's/.*(NEEDED).*\[\(.*\)\]/\1/p' | sort)"
-echo "NEEDED: $(echo $needed)"
-for n in $needed; do
-    case "$n" in libc.so | libm.so | libdl.so | liblog.so | libandroid.so) ;; *) fail ".so NEEDs $n (only libc/libm/libdl/liblog/libandroid; libvulkan is dlopened)" ;; esac
-done
-if llvm-readelf -d "$so" | grep -q TEXTREL; then fail ".so has TEXTREL"; fi
-aligns="$(llvm-readelf -l -W "$so" | awk '$1 == "LOAD" {print $NF}')"
-[ -n "$aligns" ] || fail "no LOAD segments"
-for a in $aligns; do
-    [ $((a)) -ge 16384 ] || fail "a LOAD segment is aligned to $a, not 16 KiB"
-done
-echo "LOAD alignments: $(echo $aligns)"
+    step "platform: .so checks"
+    llvm-readelf -h "$so" | grep -q "Machine:.*AArch64" || fail ".so is not AArch64"
+    llvm-readelf --dyn-syms -W "$so" | awk '$5 == "GLOBAL" && $7 != "UND" {print $8}' | grep -qx "ANativeActivity_onCreate" \
+        || fail ".so does not export ANativeActivity_onCreate"
+    local needed n
+    needed="$(llvm-readelf -d "$so" | sed -n 's/.*(NEEDED).*\[\(.*\)\]/\1/p' | sort)"
+    echo "NEEDED: $(echo $needed)"
+    for n in $needed; do
+        case "$n" in libc.so | libm.so | libdl.so | liblog.so | libandroid.so) ;; *) fail ".so NEEDs $n (only libc/libm/libdl/liblog/libandroid; libvulkan is dlopened)" ;; esac
+    done
+    if llvm-readelf -d "$so" | grep -q TEXTREL; then fail ".so has TEXTREL"; fi
+    local aligns a
+    aligns="$(llvm-readelf -l -W "$so" | awk '$1 == "LOAD" {print $NF}')"
+    [ -n "$aligns" ] || fail "no LOAD segments"
+    for a in $aligns; do
+        [ $((a)) -ge 16384 ] || fail "a LOAD segment is aligned to $a, not 16 KiB"
+    done
+    echo "LOAD alignments: $(echo $aligns)"
 
-step "APK checks"
-certs="$(apksigner verify --print-certs "$apk")" || fail "apksigner verify"
-head -1 <<<"$certs"
-zipalign -c 4 "$apk" || fail "zipalign -c"
-badging="$(aapt dump badging "$apk")"
-grep -q "native-code: 'arm64-v8a'" <<<"$badging" || fail "aapt: no native-code 'arm64-v8a'"
-grep -q "launchable-activity: name='android.app.NativeActivity'" <<<"$badging" || fail "aapt: no NativeActivity"
-aapt list "$apk" | grep -qx "lib/arm64-v8a/librefllab.so" || fail "the APK does not hold lib/arm64-v8a/librefllab.so"
-grep -E "^(package|sdkVersion|native-code|launchable)" <<<"$badging"
+    step "platform: APK checks"
+    local certs badging
+    certs="$(apksigner verify --print-certs "$apk")" || fail "apksigner verify"
+    head -1 <<<"$certs"
+    zipalign -c 4 "$apk" || fail "zipalign -c"
+    badging="$(aapt dump badging "$apk")"
+    grep -q "native-code: 'arm64-v8a'" <<<"$badging" || fail "aapt: no native-code 'arm64-v8a'"
+    grep -q "launchable-activity: name='android.app.NativeActivity'" <<<"$badging" || fail "aapt: no NativeActivity"
+    aapt list "$apk" | grep -qx "lib/arm64-v8a/librefllab.so" || fail "the APK does not hold lib/arm64-v8a/librefllab.so"
+    grep -E "^(package|sdkVersion|native-code|launchable)" <<<"$badging"
+}
 
-step "desktop window under Xvfb on lavapipe (tests/window.rs)"
-XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
-chmod 700 "$XDG_RUNTIME_DIR"
-export XDG_RUNTIME_DIR
-# --release: .ci/run's soak step has built the release dependencies already.
-REFLLAB_REQUIRE_WINDOW=1 cargo test --locked --release --test window -- --nocapture 2>&1 | grep -E "window|FLIP|test result|panicked|FAILED|SKIPPED|validation"
-step "done"
+window() {
+    step "platform: desktop window under Xvfb on lavapipe (tests/window.rs, debug test build)"
+    private_runtime_dir
+    # The test starts its own Xvfb; REFLLAB_REQUIRE_WINDOW=1 makes a skip a failure.
+    REFLLAB_REQUIRE_WINDOW=1 cargo test --locked --test window -- --nocapture 2>&1 \
+        | grep -E "window|FLIP|overlay|test result|panicked|FAILED|SKIPPED|validation"
+}
+
+case "$mode" in
+    --packages) packages ;;
+    --android) android ;;
+    --window) window ;;
+    all)
+        packages
+        android
+        window
+        ;;
+esac
+step "platform: done ($mode)"

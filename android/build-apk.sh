@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
 # Build a signed arm64-v8a APK of refllab: target/android/refllab.apk.
 #
-#   android/build-apk.sh [--ci] [--scene FILE.glb]
+#   android/build-apk.sh [--ci] [--clippy] [--scene FILE.glb]
 #
 # --ci builds with the android-ci profile (opt-level 1: every dependency is
 # compiled again for aarch64, and CI only needs the checks to see a real
-# .so); --scene ships FILE.glb as assets/scene.glb, which the app loads
-# instead of the built-in room.
+# .so); --clippy compiles the crate through clippy-driver with -D warnings,
+# which is what `cargo clippy --target aarch64-linux-android --lib` runs,
+# in the same compile (cargo clippy would check every dependency once more
+# for a second, metadata-only build); --scene ships FILE.glb as
+# assets/scene.glb, which the app loads instead of the built-in room.
 #
 # With ANDROID_NDK_HOME set, the NDK's clang links (and its libunwind).
 # Without it (these machines have none), Debian's clang and lld link against
@@ -22,11 +25,13 @@ cd "$(dirname "$0")/.."
 root="$PWD"
 profile=release
 scene=""
+lint=()
 while [ $# -gt 0 ]; do
     case "$1" in
         --ci) profile=android-ci ;;
+        --clippy) lint=(-D warnings) ;;
         --scene) scene="$2"; shift ;;
-        *) echo "usage: $0 [--ci] [--scene FILE.glb]" >&2; exit 2 ;;
+        *) echo "usage: $0 [--ci] [--clippy] [--scene FILE.glb]" >&2; exit 2 ;;
     esac
     shift
 done
@@ -53,7 +58,12 @@ else
 fi
 export CARGO_TARGET_AARCH64_LINUX_ANDROID_LINKER="$linker"
 export CARGO_TARGET_AARCH64_LINUX_ANDROID_RUSTFLAGS="${link[*]}"
-cargo rustc --locked --lib --crate-type cdylib --target "$target" --profile "$profile" "${features[@]}"
+if [ ${#lint[@]} -gt 0 ]; then
+    # Only workspace crates go through the wrapper; dependencies are compiled as usual.
+    export RUSTC_WORKSPACE_WRAPPER="${CLIPPY_DRIVER:-clippy-driver}"
+    echo "build-apk: clippy lints on the crate, denied (${RUSTC_WORKSPACE_WRAPPER})"
+fi
+cargo rustc --locked --lib --crate-type cdylib --target "$target" --profile "$profile" "${features[@]}" -- "${lint[@]}"
 so="$root/target/$target/$profile/librefllab.so"
 
 stage="$out/stage"

@@ -97,3 +97,32 @@ fn the_suite_measures_each_mode_against_the_floor() {
     assert!(s.bake_ms.is_some_and(|b| b > 0.0));
     assert!(report::print_suite(&s).contains("64x36"));
 }
+
+/// A tablet's run read against a lavapipe run: the tablet's JSON is the
+/// lavapipe one with the metadata an Android device writes (its GPU, driver
+/// and `os`), since no device is reachable here. The comparison names both
+/// devices and the Android version and says the devices differ; the control,
+/// lavapipe against itself, says neither.
+#[test]
+fn a_device_run_compares_against_a_lavapipe_run() {
+    let out = out_dir();
+    let lavapipe = out.join("profile-lavapipe-vs-device.json");
+    profile(&["--reflections", "off"], "lavapipe-vs-device");
+    let mut device: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&lavapipe).expect("json")).expect("parses");
+    device["meta"]["device"] = "Mali-G710".into();
+    device["meta"]["driver"] = "Mali r44p0 (Vulkan 1.3)".into();
+    device["meta"]["os"] = "Android 14 (API 34, build UP1A.231005.007)".into();
+    let tablet = out.join("profile-tablet.json");
+    std::fs::write(&tablet, serde_json::to_string(&device).expect("json")).expect("write");
+    let compare = |b: &std::path::Path| {
+        let o = run(refllab().args(["profile", "--compare"]).arg(&lavapipe).arg(b));
+        assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let c = compare(&tablet);
+    assert!(c.lines().any(|l| l.starts_with("A: ") && l.contains("llvmpipe")), "{c}");
+    assert!(c.lines().any(|l| l.starts_with("B: ") && l.contains("Mali-G710") && l.contains("Android 14 (API 34")), "{c}");
+    assert!(c.contains("note: devices or drivers differ"), "{c}");
+    let control = compare(&lavapipe);
+    assert!(!control.contains("Android") && !control.contains("differ"), "{control}");
+}

@@ -120,6 +120,9 @@ fn meta_line(m: &super::stats::ProfileMeta) -> String {
     if let Some(t) = &m.lp_num_threads {
         let _ = write!(s, ", LP_NUM_THREADS={t}");
     }
+    if let Some(os) = &m.os {
+        let _ = write!(s, ", {os}");
+    }
     s
 }
 

@@ -38,6 +38,10 @@ pub struct RenderSettings {
     /// Keep the separate tone-map subpass even where the one-subpass frame
     /// applies (`--tonemap-subpass`; for comparing the two).
     pub tonemap_subpass: bool,
+    /// Draw opaque and masked draws in scene order instead of front to back
+    /// (`passes::forward::scene_order`): the control of the test that the
+    /// sort changes no pixel.
+    pub scene_order: bool,
     /// Runtime reflections of dynamic objects (`--dynamic`): a planar pass
     /// per frame for the planar reflector in view. Pruned when the scene
     /// has no dynamic object or no planar reflector.
@@ -63,6 +67,7 @@ impl Default for RenderSettings {
             debug_directions: false,
             debug_second_probe: false,
             tonemap_subpass: false,
+            scene_order: false,
             dynamic: true,
             dynamic_scale: 0.5,
             cubemap: None,

@@ -85,3 +85,34 @@ fn the_gpu_tone_curve_is_the_cpu_twin() {
     assert!(worst <= 1, "LDR differs from the CPU twin by {worst} codes");
     assert!(saturated > 10, "the room must have saturated pixels for this to test hue: {saturated}");
 }
+
+/// Front-to-back sorting (`draw_list`) changes only the order of opaque
+/// draws, never the picture: the depth test decides visibility either way.
+/// Sorted twice gives the same bytes (the order is deterministic); sorted
+/// against scene order gives the same picture within FLIP noise.
+#[test]
+fn sorting_front_to_back_changes_no_pixel_and_is_deterministic() {
+    let ctx = ctx();
+    let scene = refllab::load_scene(None).expect("room");
+    let (w, h) = (160, 90);
+    let base = RenderSettings { width: w, height: h, probe_size: 64, ..RenderSettings::default() };
+    // The sort must actually reorder this scene, or the comparison is empty.
+    let sorted = refllab::passes::forward::draw_list(&scene, 0.0, &|_, _| false);
+    let mut unsorted = sorted.clone();
+    refllab::passes::forward::scene_order(&mut unsorted);
+    let order = |d: &[refllab::passes::forward::Draw]| d.iter().map(|d| d.instance).collect::<Vec<_>>();
+    assert_ne!(order(&sorted), order(&unsorted), "the room's scene order is already front to back");
+    let render = |s: &RenderSettings| ForwardRenderer::new(&ctx, &scene, s).and_then(|mut r| r.render(&scene)).expect("render");
+    let (a, b) = (render(&base), render(&base));
+    assert!(a.ldr_rgba8 == b.ldr_rgba8, "two sorted renders differ");
+    let c = render(&RenderSettings { scene_order: true, ..base.clone() });
+    let e = flip(w, h, &rgb8(&a), &rgb8(&c));
+    assert!(e < 0.002, "scene order against front to back: FLIP {e}");
+    // Control: the same frame with the camera turned 2° is far outside that noise.
+    let mut turned = scene.clone();
+    turned.camera.view = glam::Mat4::from_rotation_y(2f32.to_radians()) * turned.camera.view;
+    let d = ForwardRenderer::new(&ctx, &turned, &base).and_then(|mut r| r.render(&turned)).expect("render");
+    let e2 = flip(w, h, &rgb8(&a), &rgb8(&d));
+    eprintln!("sort: FLIP {e:.5} against scene order, {e2:.4} for the 2° control");
+    assert!(e2 > 10.0 * e.max(0.001), "a 2° turn only moved FLIP to {e2}");
+}

@@ -327,6 +327,14 @@ pub fn draw_list(scene: &Scene, t: f32, contained: &dyn Fn(usize, &Mat4) -> bool
     draws.into_iter().map(|(d, _)| d).collect()
 }
 
+/// Undo `draw_list`'s depth sort for opaque and masked draws: scene
+/// (instance) order, blended draws still last and back to front. Only for
+/// measuring and testing what the sort buys; the picture must not change.
+pub fn scene_order(draws: &mut [Draw]) {
+    // Stable: the blended draws keep their back-to-front order.
+    draws.sort_by_key(|d| if d.key.alpha == AlphaKey::Blend { (1, 0) } else { (0, d.instance) });
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -132,7 +132,10 @@ impl ForwardRenderer<'_> {
             let t_rec = Instant::now();
             self.write_frame_uniforms(s, scene)?;
             let probe = self.probe.as_ref();
-            let draws = draw_list(scene, t, &|i, m| probe.is_some_and(|p| p.contained(scene, i, m)));
+            let mut draws = draw_list(scene, t, &|i, m| probe.is_some_and(|p| p.contained(scene, i, m)));
+            if self.settings.scene_order {
+                crate::passes::forward::scene_order(&mut draws);
+            }
             let last = f + 1 == frames;
             self.record(s, &draws, if last { Some((&ldr_buf, hdr_buf.as_ref())) } else { None }, None)?;
             let recorded = t_rec.elapsed();

@@ -10,6 +10,7 @@
 #[cfg(not(target_os = "android"))]
 pub mod accuracy;
 pub mod bench;
+pub mod breakdown;
 pub mod cubemap;
 pub mod error;
 pub mod hdr;

@@ -38,6 +38,16 @@ pub struct RenderSettings {
     /// Keep the separate tone-map subpass even where the one-subpass frame
     /// applies (`--tonemap-subpass`; for comparing the two).
     pub tonemap_subpass: bool,
+    /// Draw opaque and masked draws in scene order instead of front to back
+    /// (`passes::forward::scene_order`): the control of the test that the
+    /// sort changes no pixel.
+    pub scene_order: bool,
+    /// Runtime reflections of dynamic objects (`--dynamic`): a planar pass
+    /// per frame for the planar reflector in view. Pruned when the scene
+    /// has no dynamic object or no planar reflector.
+    pub dynamic: bool,
+    /// The planar pass's resolution as a fraction of the frame's (`--dynamic-scale`).
+    pub dynamic_scale: f32,
 }
 
 impl Default for RenderSettings {
@@ -57,6 +67,9 @@ impl Default for RenderSettings {
             debug_directions: false,
             debug_second_probe: false,
             tonemap_subpass: false,
+            scene_order: false,
+            dynamic: true,
+            dynamic_scale: 0.5,
             cubemap: None,
         }
     }

@@ -63,11 +63,19 @@ fn pruned_features_do_not_appear() {
     // The control: with reflections the same check must fail, on the counts
     // the renderer reports (measured: probes 1, probe_sets 1, set_layouts 3,
     // descriptor_sets 4; off: 0, 0, 2, 3).
-    let local = profile(&["--reflections", "local"], "local");
+    let local = profile(&["--reflections", "local", "--dynamic", "off"], "local");
     assert!(!pruned(&local.meta.features), "{:?}", local.meta.features);
     assert_eq!(count(&local.meta.features, "probes"), 1, "{:?}", local.meta.features);
     assert_eq!(count(&local.meta.features, "set_layouts"), 3, "{:?}", local.meta.features);
     assert!(count(&local.meta.features, "pipelines") >= 1, "{:?}", local.meta.features);
+    assert_eq!(count(&local.meta.features, "dynamic_images"), 0, "{:?}", local.meta.features);
+    assert!(local.meta.features.iter().any(|f| f == "dynamic:none (--dynamic off)"), "{:?}", local.meta.features);
+    // With the dynamic pass (the default): its set layout, images and pipelines, and its rows.
+    let dynamic = profile(&[], "dynamic");
+    let f = &dynamic.meta.features;
+    assert_eq!((count(f, "set_layouts"), count(f, "dynamic_images")), (4, 2), "{f:?}");
+    assert!(count(f, "dynamic_pipelines") >= 1 && f.iter().any(|x| x == "dynamic:planar+planar mips+forward"), "{f:?}");
+    assert!(dynamic.frames.iter().all(|fr| fr.passes.iter().map(|p| p.name.as_str()).eq(["planar", "planar mips", "forward"])));
     // The compare view reads both files back.
     let out = out_dir();
     let o = run(refllab().args(["profile", "--compare"]).arg(out.join("profile-off.json")).arg(out.join("profile-local.json")));
@@ -89,11 +97,62 @@ fn the_suite_measures_each_mode_against_the_floor() {
     let ctx = refllab::vk::Context::new(&refllab::vk::ContextOptions::default()).expect("lavapipe");
     let scene = refllab::load_scene(None).expect("room");
     let s = refllab::bench::suite(&ctx, &scene, 1, 3, &[(64, 36)]).expect("suite");
-    assert_eq!(s.rows.len(), 3);
+    assert_eq!(s.rows.len(), 4);
     for r in &s.rows {
         assert!(r.floor_ms > 0.0 && r.median_ms > 0.0 && r.ratio_to_floor.is_finite(), "{r:?}");
         assert!(r.main_pass_ms.is_some(), "{r:?}");
+        // Only the last configuration (local, dynamic on) runs the dynamic passes.
+        let last = std::ptr::eq(r, &s.rows[3]);
+        assert_eq!((r.dynamic, r.dynamic_pass_ms.is_some_and(|d| d > 0.0)), (Some(last), last), "{r:?}");
     }
+    assert!(report::print_suite(&s).contains("dynamic pass 64x36 reflections local dynamic"), "{}", report::print_suite(&s));
     assert!(s.bake_ms.is_some_and(|b| b > 0.0));
     assert!(report::print_suite(&s).contains("64x36"));
+}
+
+/// A tablet's run read against a lavapipe run: the tablet's JSON is the
+/// lavapipe one with the metadata an Android device writes (its GPU, driver
+/// and `os`), since no device is reachable here. The comparison names both
+/// devices and the Android version and says the devices differ; the control,
+/// lavapipe against itself, says neither.
+#[test]
+fn a_device_run_compares_against_a_lavapipe_run() {
+    let out = out_dir();
+    let lavapipe = out.join("profile-lavapipe-vs-device.json");
+    profile(&["--reflections", "off"], "lavapipe-vs-device");
+    let mut device: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&lavapipe).expect("json")).expect("parses");
+    device["meta"]["device"] = "Mali-G710".into();
+    device["meta"]["driver"] = "Mali r44p0 (Vulkan 1.3)".into();
+    device["meta"]["os"] = "Android 14 (API 34, build UP1A.231005.007)".into();
+    let tablet = out.join("profile-tablet.json");
+    std::fs::write(&tablet, serde_json::to_string(&device).expect("json")).expect("write");
+    let compare = |b: &std::path::Path| {
+        let o = run(refllab().args(["profile", "--compare"]).arg(&lavapipe).arg(b));
+        assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let c = compare(&tablet);
+    assert!(c.lines().any(|l| l.starts_with("A: ") && l.contains("llvmpipe")), "{c}");
+    assert!(c.lines().any(|l| l.starts_with("B: ") && l.contains("Mali-G710") && l.contains("Android 14 (API 34")), "{c}");
+    assert!(c.contains("note: devices or drivers differ"), "{c}");
+    let control = compare(&lavapipe);
+    assert!(!control.contains("Android") && !control.contains("differ"), "{control}");
+}
+
+#[test]
+fn the_breakdown_names_every_variant_and_its_draws_add_up() {
+    let ctx = refllab::vk::Context::new(&refllab::vk::ContextOptions::default()).expect("lavapipe");
+    let scene = refllab::load_scene(None).expect("room");
+    let settings = refllab::render::RenderSettings { width: 64, height: 36, ..Default::default() };
+    let b = refllab::breakdown::breakdown(&ctx, &scene, &settings, 1, 4).expect("breakdown");
+    let groups = refllab::breakdown::variant_groups(&scene);
+    assert_eq!(b.variants.len(), groups.len());
+    let draws: usize = b.variants.iter().map(|v| v.draws).sum();
+    assert_eq!(draws, refllab::passes::forward::draw_list(&scene, 0.0, &|_, _| false).len());
+    assert!(b.frame_ms > 0.0 && b.empty_ms > 0.0 && b.floor_ms > 0.0, "{b:?}");
+    // Pipeline statistics on lavapipe: the whole frame covers every pixel
+    // of the closed room at least once, the empty frame none.
+    assert!(b.overdraw.is_some_and(|o| o >= 1.0), "{b:?}");
+    let table = b.table();
+    assert!(table.contains("base+normal opaque") && table.contains("empty pass"), "{table}");
 }

@@ -27,6 +27,7 @@
 use glam::Mat4;
 
 use super::desc::{AttachmentDesc, Consumer, Format, LoadOp, RenderPassDesc, StoreOp, SubpassDesc};
+use super::graph::{FrameGraph, GraphError, Step};
 pub use super::mesh_key::{MeshVariant, has_vertex_colors, shader_key, texture_bits};
 use crate::scene::{AlphaMode, Scene};
 
@@ -215,6 +216,26 @@ fn one_subpass(cfg: &ForwardConfig) -> (RenderPassDesc, ForwardAttachments) {
     (desc, idx)
 }
 
+/// The main pass's step name in the frame graph: its row in `profile`.
+pub const MAIN_PASS: &str = "forward";
+
+/// The image the probe cubes are known by in the frame graph: baked at
+/// load, so imported into every frame rather than written by one.
+pub const PROBE_IMAGE: &str = "probe cube";
+
+/// The main pass as a frame-graph step: it writes its attachments (named as
+/// in `desc`) and samples the probe when there is one.
+pub fn main_step(desc: RenderPassDesc, probe: bool) -> Step {
+    let reads: &[&'static str] = if probe { &[PROBE_IMAGE] } else { &[] };
+    Step { name: MAIN_PASS, ..Step::from_desc(desc, reads, 1.0) }
+}
+
+/// The frame without dynamic reflections: the main pass alone, which is the
+/// frame refllab always drew (no barriers, the same two timestamps).
+pub fn static_frame(desc: RenderPassDesc, probe: bool) -> Result<FrameGraph, GraphError> {
+    FrameGraph::build(vec![main_step(desc, probe)], &[PROBE_IMAGE])
+}
+
 /// Fixed-function state that selects a pipeline variant.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct PipelineKey {
@@ -231,6 +252,9 @@ pub struct PipelineKey {
     pub textures: u8,
     /// The mesh has vertex colours that are not all white.
     pub vertex_colors: bool,
+    /// The draw is the planar reflector whose dynamic pass ran this frame
+    /// (set per frame by the renderer; `keys::ShaderKey::planar`).
+    pub planar: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -288,6 +312,7 @@ pub fn draw_list(scene: &Scene, t: f32, contained: &dyn Fn(usize, &Mat4) -> bool
                 contained: contained(i, &model),
                 textures: texture_bits(mat),
                 vertex_colors: has_vertex_colors(mesh),
+                planar: false,
             };
             (Draw { instance: i, mesh: inst.mesh, material: mesh.material, key, model }, depth)
         })
@@ -300,6 +325,14 @@ pub fn draw_list(scene: &Scene, t: f32, contained: &dyn Fn(usize, &Mat4) -> bool
         blend_a.cmp(&blend_b).then_with(|| if blend_a { db.total_cmp(da) } else { da.total_cmp(db) }).then_with(ties)
     });
     draws.into_iter().map(|(d, _)| d).collect()
+}
+
+/// Undo `draw_list`'s depth sort for opaque and masked draws: scene
+/// (instance) order, blended draws still last and back to front. Only for
+/// measuring and testing what the sort buys; the picture must not change.
+pub fn scene_order(draws: &mut [Draw]) {
+    // Stable: the blended draws keep their back-to-front order.
+    draws.sort_by_key(|d| if d.key.alpha == AlphaKey::Blend { (1, 0) } else { (0, d.instance) });
 }
 
 #[cfg(test)]

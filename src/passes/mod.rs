@@ -3,6 +3,8 @@
 
 pub mod bake;
 pub mod desc;
+pub mod dynamic;
 pub mod forward;
+pub mod graph;
 pub mod keys;
 pub mod mesh_key;

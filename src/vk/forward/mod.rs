@@ -16,10 +16,10 @@ use gpu_allocator::vulkan::Allocator;
 
 use crate::passes::desc::{Consumer, Format, RenderPassDesc};
 use crate::passes::forward::{ForwardAttachments, ForwardConfig, MeshVariant, PipelineKey, ReflectionMode, draw_list, forward_pass};
+use crate::passes::graph::FrameGraph;
 use crate::render::RenderSettings;
 use crate::scene::Scene;
 use crate::shaders;
-use crate::vk::bake::BakedProbe;
 use crate::vk::context::Context;
 use crate::vk::draw::FRAME_UBO_SIZE;
 use crate::vk::error::{Check, GpuError};
@@ -27,7 +27,7 @@ use crate::vk::frame::{self, DeletionQueue, FRAMES_IN_FLIGHT, FrameSlot};
 use crate::vk::mesh_pipelines::{self, MeshTarget};
 use crate::vk::pipeline;
 use crate::vk::probes::ProbeResources;
-use crate::vk::renderpass::create_render_pass;
+use crate::vk::renderpass::{create_render_pass, create_render_pass_in};
 use crate::vk::resources::{self, Buffer};
 use crate::vk::scene_gpu::GpuScene;
 use crate::vk::swapchain::Swapchain;
@@ -43,9 +43,11 @@ enum Garbage {
 }
 
 mod frames;
+mod info;
 mod overlay;
 mod present;
 pub use present::PresentedFrame;
+mod planar;
 mod record;
 mod tonemap;
 
@@ -63,8 +65,12 @@ pub struct ResourceCounts {
     pub mesh_set_layouts: usize,
     /// Mesh pipelines made at load (one per distinct variant key).
     pub mesh_pipelines: usize,
-    /// Descriptor sets allocated: per-frame, tone map and probe sets.
+    /// Descriptor sets allocated: per-frame, tone map, probe and planar sets.
     pub descriptor_sets: usize,
+    /// Images made for the dynamic reflection passes (planar colour and depth).
+    pub dynamic_images: usize,
+    /// Pipelines of the dynamic passes (the planar pass's dynamic draws).
+    pub dynamic_pipelines: usize,
 }
 
 pub struct ForwardRenderer<'c> {
@@ -78,6 +84,17 @@ pub struct ForwardRenderer<'c> {
     /// for a store that nothing reads. Render passes that differ only in store
     /// ops are compatible, so pipelines and the framebuffer are shared.
     pub readback_desc: Option<RenderPassDesc>,
+    /// The frame as declared passes: what is recorded, timed and modelled.
+    graph: FrameGraph,
+    /// The frame with the planar pass (None: pruned, see `planar::choose`).
+    dynamic_graph: Option<FrameGraph>,
+    planar: Option<planar::PlanarPass>,
+    /// Per scene instance: drawn by the planar pass.
+    dynamic_instances: Vec<bool>,
+    /// Per slot: whether its last frame recorded the planar pass.
+    planar_active: Vec<bool>,
+    /// The window's toggle (`set_dynamic`): record the planar pass when it applies.
+    dynamic_on: bool,
     idx: ForwardAttachments,
     config: ForwardConfig,
     render_pass: vk::RenderPass,
@@ -172,7 +189,11 @@ impl<'c> ForwardRenderer<'c> {
         let readback_desc = config.hdr_readback.then(|| forward_pass(&config).0);
         let gpu_scene = GpuScene::upload(ctx, &mut alloc, scene)?;
         let extent = vk::Extent2D { width: settings.width, height: settings.height };
-        let render_pass = create_render_pass(ctx, &desc)?;
+        let nothing_static = draw_list(scene, 0.0, &|_, _| false).iter().all(|d| scene.instances[d.instance].is_dynamic());
+        let has_probe = !nothing_static && settings.reflections != ReflectionMode::Off;
+        let graph = crate::passes::forward::static_frame(desc.clone(), has_probe)?;
+        log::info!("frame: {graph}");
+        let render_pass = create_render_pass_in(ctx, &desc, graph.final_layouts.first().map(Vec::as_slice))?;
         let readback_pass = readback_desc.as_ref().map(|d| create_render_pass(ctx, d)).transpose()?;
         // Images are made for the readback variant when there is one: its HDR
         // attachment needs TRANSFER_SRC, which excludes TRANSIENT usage.
@@ -190,7 +211,6 @@ impl<'c> ForwardRenderer<'c> {
         )?;
         // Reflections: bake the probe now, at load, and describe it to the shader.
         // Pruning: a scene with no static geometry has nothing to bake, so no probe.
-        let nothing_static = draw_list(scene, 0.0, &|_, _| false).iter().all(|d| scene.instances[d.instance].is_dynamic());
         if nothing_static && settings.reflections != ReflectionMode::Off {
             log::info!("no static geometry to bake: reflections off");
         }
@@ -199,8 +219,11 @@ impl<'c> ForwardRenderer<'c> {
             ReflectionMode::Off => None,
             mode => Some(ProbeResources::new(ctx, &mut alloc, &gpu_scene, scene, settings, mode)?),
         };
+        let reflector = planar::choose(scene, settings, probe.is_some());
+        let sample_layout = reflector.as_ref().map(|_| planar::sample_layout(ctx)).transpose()?;
         let mut mesh_sets = vec![frame_layout, gpu_scene.material_layout];
         mesh_sets.extend(probe.as_ref().map(|p| p.layout));
+        mesh_sets.extend(sample_layout);
         let mesh_set_layouts = mesh_sets.len();
         let mesh_pl = pipeline::pipeline_layout(ctx, "mesh pipeline layout", &mesh_sets, 128, vk::ShaderStageFlags::VERTEX)?;
         let tonemap_pl = pipeline::pipeline_layout(ctx, "tonemap pipeline layout", &[tonemap_layout], 4, vk::ShaderStageFlags::FRAGMENT)?;
@@ -209,10 +232,19 @@ impl<'c> ForwardRenderer<'c> {
         // A dynamic draw may move in and out of its probe's box: both variants.
         let contained = |i: usize, m: &glam::Mat4| probe.as_ref().is_some_and(|p| p.contained(scene, i, m));
         let mut keys: Vec<PipelineKey> = Vec::new();
+        let mut dynamic_keys: Vec<PipelineKey> = Vec::new();
         for d in draw_list(scene, 0.0, &contained) {
+            let n = keys.len();
             keys.push(d.key);
             if scene.instances[d.instance].is_dynamic() && probe.as_ref().is_some_and(|p| p.may_contain(d.instance)) {
                 keys.push(PipelineKey { contained: !d.key.contained, ..d.key });
+            }
+            if scene.instances[d.instance].is_dynamic() {
+                dynamic_keys.extend_from_slice(&keys[n..]);
+            }
+            // The reflector samples the planar image only in frames whose pass ran.
+            if reflector.as_ref().is_some_and(|r| r.instance == d.instance) {
+                keys.push(PipelineKey { planar: true, ..d.key });
             }
         }
         keys.sort();
@@ -236,6 +268,23 @@ impl<'c> ForwardRenderer<'c> {
             modules.push(tm);
             let encode = present.is_some_and(|sc| sc.shader_encodes());
             Some(tonemap::pipeline(ctx, tm, tonemap_pl, render_pass, encode)?)
+        };
+        let planar_setup = planar::PlanarInputs {
+            depth_format,
+            main: &desc,
+            has_probe,
+            frame_extent: extent,
+            frame_layout,
+            layout: mesh_pl,
+            variant,
+            keys: &dynamic_keys,
+        };
+        let (planar, dynamic_graph) = match (reflector, sample_layout) {
+            (Some(r), Some(l)) => {
+                let (p, g) = planar::setup(ctx, &mut alloc, r, l, settings, &planar_setup, &mut modules)?;
+                (Some(p), Some(g))
+            }
+            _ => (None, None),
         };
         log::info!(
             "mesh modules: {} for {} pipeline(s) (of {} built); {}",
@@ -272,33 +321,15 @@ impl<'c> ForwardRenderer<'c> {
             None => None,
         };
         let frame_sets = sets;
-        let mut frame_ubos = Vec::new();
-        for (i, set) in frame_sets.iter().enumerate() {
-            let b = resources::create_buffer(
-                ctx,
-                &mut alloc,
-                &format!("frame {i} uniforms"),
-                FRAME_UBO_SIZE,
-                vk::BufferUsageFlags::UNIFORM_BUFFER,
-                MemoryLocation::CpuToGpu,
-            )?;
-            let info = [vk::DescriptorBufferInfo { buffer: b.raw, offset: 0, range: FRAME_UBO_SIZE }];
-            let w = vk::WriteDescriptorSet::default()
-                .dst_set(*set)
-                .dst_binding(0)
-                .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
-                .buffer_info(&info);
-            // SAFETY: the set is not yet used by any command buffer.
-            unsafe { ctx.device.update_descriptor_sets(&[w], &[]) };
-            ctx.set_name(*set, &format!("frame {i} set"));
-            frame_ubos.push(b);
-        }
+        let frame_ubos = frame_uniform_buffers(ctx, &mut alloc, &frame_sets, "frame")?;
 
         let slots = frame::create_slots(ctx)?;
         let mut queries = Vec::new();
         if ctx.timestamps {
             for i in 0..FRAMES_IN_FLIGHT {
-                let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2);
+                // A pair per step of the frame, at its render-pass boundaries.
+                let steps = dynamic_graph.as_ref().map_or(0, |g| g.steps.len()).max(graph.steps.len());
+                let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2 * steps as u32);
                 // SAFETY: valid device.
                 let q =
                     unsafe { ctx.device.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || format!("frame {i} timestamps"))?;
@@ -324,6 +355,12 @@ impl<'c> ForwardRenderer<'c> {
             scene: Some(gpu_scene),
             desc,
             readback_desc,
+            graph,
+            dynamic_graph,
+            planar,
+            dynamic_instances: scene.instances.iter().map(|i| i.is_dynamic()).collect(),
+            planar_active: vec![false; FRAMES_IN_FLIGHT],
+            dynamic_on: true,
             idx,
             config,
             render_pass,
@@ -355,79 +392,6 @@ impl<'c> ForwardRenderer<'c> {
             wireframe: None,
             view_proj: glam::Mat4::IDENTITY,
         })
-    }
-
-    pub fn config(&self) -> &ForwardConfig {
-        &self.config
-    }
-
-    /// Objects waiting in the deletion queue.
-    pub fn pending_deletions(&self) -> usize {
-        self.garbage.len()
-    }
-
-    /// The baked probe, when reflections are on.
-    pub fn probe(&self) -> Option<&BakedProbe> {
-        self.probe.as_ref().and_then(|p| p.baked.first())
-    }
-
-    /// Device memory the allocator holds: (allocated, reserved) bytes.
-    pub fn memory_report(&self) -> (u64, u64) {
-        self.alloc.as_ref().map_or((0, 0), |a| {
-            let r = a.generate_report();
-            (r.total_allocated_bytes, r.total_capacity_bytes)
-        })
-    }
-
-    /// What the renderer holds, counted from its objects.
-    pub fn resource_counts(&self) -> ResourceCounts {
-        let probe_sets = self.probe.as_ref().map_or(0, |p| p.binding().sets.len());
-        ResourceCounts {
-            probe_cubes: self.probe_count(),
-            probe_sets,
-            mesh_set_layouts: self.mesh_set_layouts,
-            mesh_pipelines: self.pipelines.len(),
-            descriptor_sets: self.frame_sets.len() + 1 + probe_sets,
-        }
-    }
-
-    /// How many mesh pipelines the pass made (one per distinct `PipelineKey`).
-    pub fn pipeline_count(&self) -> usize {
-        self.pipelines.len()
-    }
-
-    /// The shader modules the mesh pipelines use, by name (`mesh_opaque_local2_tm`,
-    /// ...): what tests assert to know which variant ran.
-    pub fn mesh_modules(&self) -> std::collections::BTreeSet<&'static str> {
-        self.pipelines
-            .keys()
-            .filter_map(|k| crate::shaders::mesh_module(&crate::passes::forward::shader_key(k, &self.mesh_variant)).map(|m| m.name))
-            .collect()
-    }
-
-    /// Bake passes each probe went through (1 + bounces; 0 without probes).
-    pub fn bake_passes(&self) -> u32 {
-        self.probe.as_ref().map_or(0, |p| p.bounces_baked)
-    }
-
-    /// How many of `scene`'s draws take the contained variant at time `t`.
-    pub fn contained_count(&self, scene: &Scene, t: f32) -> usize {
-        let Some(p) = self.probe.as_ref() else { return 0 };
-        draw_list(scene, t, &|i, m| p.contained(scene, i, m)).iter().filter(|d| d.key.contained).count()
-    }
-
-    /// How many probes were baked (0 with reflections off).
-    pub fn probe_count(&self) -> usize {
-        self.probe.as_ref().map_or(0, |p| p.baked.len())
-    }
-
-    /// Every face of every mip of the baked probe (None with reflections off).
-    pub fn read_probe(&mut self) -> Result<Option<crate::passes::bake::CubeData>, GpuError> {
-        let (Some(p), Some(alloc)) = (self.probe.as_ref(), self.alloc.as_mut()) else { return Ok(None) };
-        match p.baked.first() {
-            Some(b) => super::cube_io::read_cube(self.ctx, alloc, b).map(Some),
-            None => Ok(None),
-        }
     }
 
     fn free(&self, g: Garbage, alloc: &mut Allocator) {
@@ -482,6 +446,33 @@ impl<'c> ForwardRenderer<'c> {
     }
 }
 
+/// One host-visible frame uniform buffer per set, bound at binding 0 of
+/// each (`name` prefixes the debug names: the main pass's, the planar pass's).
+fn frame_uniform_buffers(ctx: &Context, alloc: &mut Allocator, sets: &[vk::DescriptorSet], name: &str) -> Result<Vec<Buffer>, GpuError> {
+    let mut ubos = Vec::new();
+    for (i, set) in sets.iter().enumerate() {
+        let b = resources::create_buffer(
+            ctx,
+            alloc,
+            &format!("{name} {i} uniforms"),
+            FRAME_UBO_SIZE,
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            MemoryLocation::CpuToGpu,
+        )?;
+        let info = [vk::DescriptorBufferInfo { buffer: b.raw, offset: 0, range: FRAME_UBO_SIZE }];
+        let w = vk::WriteDescriptorSet::default()
+            .dst_set(*set)
+            .dst_binding(0)
+            .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+            .buffer_info(&info);
+        // SAFETY: the set is not yet used by any command buffer.
+        unsafe { ctx.device.update_descriptor_sets(&[w], &[]) };
+        ctx.set_name(*set, &format!("{name} {i} set"));
+        ubos.push(b);
+    }
+    Ok(ubos)
+}
+
 impl Drop for ForwardRenderer<'_> {
     fn drop(&mut self) {
         let ctx = self.ctx;
@@ -534,6 +525,9 @@ impl Drop for ForwardRenderer<'_> {
             scene.destroy(ctx, &mut alloc);
         }
         if let Some(p) = self.probe.take() {
+            p.destroy(ctx, &mut alloc);
+        }
+        if let Some(p) = self.planar.take() {
             p.destroy(ctx, &mut alloc);
         }
         drop(alloc);

@@ -1,0 +1,111 @@
+//! What the forward renderer holds and chose, read from its own objects
+//! (the profile's features, the tests of pruning): accessors only.
+
+use super::{ForwardRenderer, ResourceCounts};
+use crate::passes::forward::{ForwardConfig, draw_list};
+use crate::passes::graph::FrameGraph;
+use crate::scene::Scene;
+use crate::vk::bake::BakedProbe;
+use crate::vk::error::GpuError;
+use crate::vk::frame::FRAMES_IN_FLIGHT;
+
+impl ForwardRenderer<'_> {
+    /// The static frame's passes, in recording order (the profile's rows).
+    pub fn graph(&self) -> &FrameGraph {
+        &self.graph
+    }
+
+    /// The frame with the dynamic passes, when the scene needs them.
+    pub fn dynamic_graph(&self) -> Option<&FrameGraph> {
+        self.dynamic_graph.as_ref()
+    }
+
+    /// The passes the last recorded frame ran, in order.
+    pub fn last_frame_passes(&self) -> Vec<&'static str> {
+        let s = ((self.frame + FRAMES_IN_FLIGHT as u64 - 1) % FRAMES_IN_FLIGHT as u64) as usize;
+        self.slot_graph(s).names()
+    }
+
+    /// The graph slot `s` recorded.
+    pub(super) fn slot_graph(&self, s: usize) -> &FrameGraph {
+        match (&self.dynamic_graph, self.planar_active.get(s)) {
+            (Some(g), Some(true)) => g,
+            _ => &self.graph,
+        }
+    }
+
+    pub fn config(&self) -> &ForwardConfig {
+        &self.config
+    }
+
+    /// Objects waiting in the deletion queue.
+    pub fn pending_deletions(&self) -> usize {
+        self.garbage.len()
+    }
+
+    /// The baked probe, when reflections are on.
+    pub fn probe(&self) -> Option<&BakedProbe> {
+        self.probe.as_ref().and_then(|p| p.baked.first())
+    }
+
+    /// Device memory the allocator holds: (allocated, reserved) bytes.
+    pub fn memory_report(&self) -> (u64, u64) {
+        self.alloc.as_ref().map_or((0, 0), |a| {
+            let r = a.generate_report();
+            (r.total_allocated_bytes, r.total_capacity_bytes)
+        })
+    }
+
+    /// What the renderer holds, counted from its objects.
+    pub fn resource_counts(&self) -> ResourceCounts {
+        let probe_sets = self.probe.as_ref().map_or(0, |p| p.binding().sets.len());
+        ResourceCounts {
+            probe_cubes: self.probe_count(),
+            probe_sets,
+            mesh_set_layouts: self.mesh_set_layouts,
+            mesh_pipelines: self.pipelines.len(),
+            descriptor_sets: self.frame_sets.len() + 1 + probe_sets + self.planar.as_ref().map_or(0, |p| p.frame_sets.len() + 1),
+            dynamic_images: if self.planar.is_some() { 2 } else { 0 },
+            dynamic_pipelines: self.planar.as_ref().map_or(0, |p| p.pipelines.len()),
+        }
+    }
+
+    /// How many mesh pipelines the pass made (one per distinct `PipelineKey`).
+    pub fn pipeline_count(&self) -> usize {
+        self.pipelines.len()
+    }
+
+    /// The shader modules the mesh pipelines use, by name (`mesh_opaque_local2_tm`,
+    /// ...): what tests assert to know which variant ran.
+    pub fn mesh_modules(&self) -> std::collections::BTreeSet<&'static str> {
+        self.pipelines
+            .keys()
+            .filter_map(|k| crate::shaders::mesh_module(&crate::passes::forward::shader_key(k, &self.mesh_variant)).map(|m| m.name))
+            .collect()
+    }
+
+    /// Bake passes each probe went through (1 + bounces; 0 without probes).
+    pub fn bake_passes(&self) -> u32 {
+        self.probe.as_ref().map_or(0, |p| p.bounces_baked)
+    }
+
+    /// How many of `scene`'s draws take the contained variant at time `t`.
+    pub fn contained_count(&self, scene: &Scene, t: f32) -> usize {
+        let Some(p) = self.probe.as_ref() else { return 0 };
+        draw_list(scene, t, &|i, m| p.contained(scene, i, m)).iter().filter(|d| d.key.contained).count()
+    }
+
+    /// How many probes were baked (0 with reflections off).
+    pub fn probe_count(&self) -> usize {
+        self.probe.as_ref().map_or(0, |p| p.baked.len())
+    }
+
+    /// Every face of every mip of the baked probe (None with reflections off).
+    pub fn read_probe(&mut self) -> Result<Option<crate::passes::bake::CubeData>, GpuError> {
+        let (Some(p), Some(alloc)) = (self.probe.as_ref(), self.alloc.as_mut()) else { return Ok(None) };
+        match p.baked.first() {
+            Some(b) => crate::vk::cube_io::read_cube(self.ctx, alloc, b).map(Some),
+            None => Ok(None),
+        }
+    }
+}

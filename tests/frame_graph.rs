@@ -1,0 +1,64 @@
+//! The frame as declared passes, on lavapipe: the renderer records the list
+//! its graph holds, times each step, and every render pass the binary builds
+//! is audited where it is made.
+
+use refllab::passes::desc::audited_passes;
+use refllab::passes::forward::ReflectionMode;
+use refllab::render::RenderSettings;
+use refllab::vk::{Context, ContextOptions, ForwardRenderer};
+
+fn ctx(validation: bool) -> Context {
+    Context::new(&ContextOptions { validation, ..ContextOptions::default() }).expect("lavapipe: apt-get install mesa-vulkan-drivers")
+}
+
+/// Render `frames` frames of the room under validation (synchronisation
+/// validation included) and return each frame's pass names.
+fn passes_of(scene: &refllab::scene::Scene, settings: &RenderSettings) -> (Vec<Vec<String>>, refllab::vk::ResourceCounts) {
+    let ctx = ctx(true);
+    let mut r = ForwardRenderer::new(&ctx, scene, settings).expect("renderer");
+    let out = r.render(scene).expect("render");
+    let counts = r.resource_counts();
+    drop(r);
+    assert_eq!(ctx.debug_log().error_count(), 0, "{:#?}", ctx.debug_log().messages());
+    assert!(ctx.debug_log().disallowed_warnings().is_empty(), "{:#?}", ctx.debug_log().disallowed_warnings());
+    for f in &out.frames {
+        let sum: f64 = f.passes.iter().map(|p| p.1).sum();
+        assert!(f.passes.iter().all(|p| p.1 >= 0.0) && f.gpu_ms == Some(sum), "{f:?}");
+    }
+    (out.frames.iter().map(|f| f.passes.iter().map(|p| p.0.clone()).collect()).collect(), counts)
+}
+
+#[test]
+fn the_room_records_planar_mips_and_main_pass_and_dynamic_off_is_the_old_frame() {
+    let scene = refllab::load_scene(None).expect("room");
+    let settings = RenderSettings { width: 64, height: 36, frames: 3, ..RenderSettings::default() };
+    let (on, counts) = passes_of(&scene, &settings);
+    for f in &on {
+        assert_eq!(f, &["planar", "planar mips", "forward"], "{on:?}");
+    }
+    assert_eq!((counts.dynamic_images, counts.dynamic_pipelines > 0), (2, true), "{counts:?}");
+    let (off, counts) = passes_of(&scene, &RenderSettings { dynamic: false, ..settings });
+    for f in &off {
+        assert_eq!(f, &["forward"], "{off:?}");
+    }
+    assert_eq!((counts.dynamic_images, counts.dynamic_pipelines), (0, 0), "{counts:?}");
+}
+
+#[test]
+fn every_render_pass_the_binary_builds_is_audited_where_it_is_made() {
+    let ctx = ctx(false);
+    // The control: nothing made the floor yet in this process, so it is not listed.
+    assert!(!audited_passes().contains("floor"), "{:?}", audited_passes());
+    refllab::vk::run_floor(&ctx, 32, 32, 2).expect("floor");
+    let scene = refllab::load_scene(None).expect("room");
+    for reflections in [ReflectionMode::Off, ReflectionMode::Local] {
+        let s = RenderSettings { width: 32, height: 32, reflections, hdr_readback: true, ..RenderSettings::default() };
+        ForwardRenderer::new(&ctx, &scene, &s).expect("renderer").render(&scene).expect("render");
+    }
+    let seen = audited_passes();
+    for name in ["floor", "forward", "forward (hdr readback)"] {
+        assert!(seen.contains(name), "{name} not audited: {seen:?}");
+    }
+    // The probe bake's passes (faces, filter) come through the same place.
+    assert!(seen.len() >= 5, "{seen:?}");
+}

@@ -19,6 +19,9 @@ pub struct AccuracyArgs {
     /// Three probe sizes, one GGX sample count, a smaller image, no far-from-origin rows (CI's run).
     #[arg(long)]
     pub quick: bool,
+    /// With --quick: measure the scene moved 1e5 and 1e6 from the origin too (the default sweep does).
+    #[arg(long)]
+    pub far: bool,
     /// Judge surfaces up to this roughness (the truth's mask); rougher ones add GGX sample counts to the sweep.
     #[arg(long, default_value_t = refllab::accuracy::MASK_ROUGHNESS)]
     pub max_roughness: f64,
@@ -40,6 +43,9 @@ pub fn run(a: AccuracyArgs) -> Result<u8, Error> {
     let mut opts = if a.quick { SweepOptions::quick(&scene) } else { SweepOptions::full(&scene) };
     opts.truth.max_roughness = a.max_roughness;
     opts.truth.bounces = a.bounces;
+    if a.far {
+        opts.offsets = vec![1e5, 1e6];
+    }
     if !a.quick {
         opts.ggx_samples = sweep::ggx_counts(&scene, a.max_roughness);
     }

@@ -142,6 +142,12 @@ impl From<LayoutArg> for refllab::cubemap::FaceLayout {
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
+enum OutputArg {
+    Color,
+    Reflection,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
 enum Reflections {
     Off,
     Infinite,
@@ -247,6 +253,10 @@ enum Command {
         /// Also write the linear HDR frame as OpenEXR.
         #[arg(long)]
         hdr_out: Option<PathBuf>,
+        /// color: the frame; reflection: only the reflection term, linear HDR, as OpenEXR at --out (what
+        /// `refllab truth` traces; the frame minus the reflection-free frame, see `accuracy::GpuTerm`).
+        #[arg(long, value_enum, default_value_t = OutputArg::Color)]
+        output: OutputArg,
         /// MSAA sample count, resolved inside the render pass.
         #[arg(long, default_value_t = 1, value_parser = parse_msaa)]
         msaa: u32,
@@ -445,7 +455,19 @@ fn run(cli: Cli) -> Result<u8, Error> {
             );
             Ok(if gpu.validate { layer_verdict(&ctx) } else { 0 })
         }
-        Command::Render { scene, size, frames, fps, out, hdr_out, msaa, exposure, hdr_format, refl, load, gpu } => {
+        Command::Render { scene, size, out, output: OutputArg::Reflection, refl, load, gpu, .. } => {
+            let mut loaded = load.load(scene.as_deref())?;
+            let ctx = Context::new(&gpu.context_options())?;
+            let mut settings = RenderSettings { width: size.0, height: size.1, ..RenderSettings::default() };
+            refl.apply(&mut settings)?;
+            refl.resolve_auto(&ctx, &mut loaded, &settings)?;
+            let term = refllab::accuracy::GpuTerm::with_bounces(&ctx, &loaded, size.0, size.1, settings.bake_bounces)?;
+            let path = if out.extension().is_some_and(|e| e == "exr") { out } else { out.with_extension("exr") };
+            refllab::output::write_exr(&path, size.0, size.1, &term.term(&loaded, &settings)?)?;
+            println!("{}: reflection term at {}x{} on {} -> {}", loaded.source, size.0, size.1, ctx.info.name, path.display());
+            Ok(0)
+        }
+        Command::Render { scene, size, frames, fps, out, hdr_out, msaa, exposure, hdr_format, refl, load, gpu, .. } => {
             let mut loaded = load.load(scene.as_deref())?;
             loaded.clock = fps;
             let ctx = Context::new(&gpu.context_options())?;

@@ -54,15 +54,17 @@ use crate::vk::Context;
 pub enum Technique {
     /// The unprojected cubemap lookup.
     Infinite,
-    /// Box-projected.
+    /// Box-projected, without the dynamic-object pass.
     Local,
+    /// Box-projected, with the dynamic-object pass (`--dynamic on`).
+    LocalDynamic,
 }
 
 impl Technique {
     pub fn mode(self) -> ReflectionMode {
         match self {
             Technique::Infinite => ReflectionMode::Infinite,
-            Technique::Local => ReflectionMode::Local,
+            Technique::Local | Technique::LocalDynamic => ReflectionMode::Local,
         }
     }
 
@@ -70,6 +72,7 @@ impl Technique {
         match self {
             Technique::Infinite => "infinite",
             Technique::Local => "local",
+            Technique::LocalDynamic => "local+dyn",
         }
     }
 }
@@ -147,9 +150,10 @@ impl<'c> GpuTerm<'c> {
             hdr_readback: true,
             hdr_format: Some(Format::Rgba32Float),
             bake_bounces,
+            dynamic: false,
             ..RenderSettings::default()
         };
-        let off = hdr(ctx, scene, &RenderSettings { reflections: ReflectionMode::Off, ..base.clone() })?;
+        let off = hdr(ctx, scene, &RenderSettings { reflections: ReflectionMode::Off, dynamic: false, ..base.clone() })?;
         Ok(GpuTerm { ctx, base, off })
     }
 

@@ -1,7 +1,7 @@
 //! `pareto.png`: error (RMSE) against median frame ms on the left, against
 //! bake ms on the right; one mark per configuration, labelled, the Pareto
 //! front drawn as a step line in each panel. Local configurations are blue,
-//! infinite ones orange, front points filled.
+//! local+dynamic green, infinite orange, front points filled.
 //!
 //! Drawn like the profiler's plot (`profile::plot`): plotters draws shapes
 //! only and the labels are blitted from the 8×8 bitmap font, so no font file
@@ -16,6 +16,7 @@ use crate::profile::report::write_atomic;
 
 const LOCAL: RGBColor = RGBColor(66, 133, 244);
 const INFINITE: RGBColor = RGBColor(255, 112, 67);
+const DYNAMIC: RGBColor = RGBColor(52, 168, 83);
 const FRONT: RGBColor = RGBColor(40, 40, 40);
 
 /// Render `report` as a `width` × `height` PNG at `path`.
@@ -88,21 +89,36 @@ fn panel<DB: DrawingBackend>(
         stairs.push(*p);
     }
     chart.draw_series([PathElement::new(stairs, FRONT.stroke_width(2))]).map_err(err)?;
+    // Labels already placed (x, y, width): a label that would overlap one moves down a line.
+    let mut placed: Vec<(i32, i32, i32)> = Vec::new();
     for ((r, p), f) in report.rows.iter().zip(&points).zip(&on) {
-        let c = if r.config.technique == Technique::Local { LOCAL } else { INFINITE };
+        let c = match r.config.technique {
+            Technique::Local => LOCAL,
+            Technique::LocalDynamic => DYNAMIC,
+            Technique::Infinite => INFINITE,
+        };
         let style = if *f { c.filled() } else { c.stroke_width(2) };
         chart.draw_series([Circle::new(*p, 4, style)]).map_err(err)?;
         let (px, py) = chart.backend_coord(p);
         // Front points get the full label; the rest a short one, to keep the panel legible.
-        let text = if *f { r.label.clone() } else { r.label.replace("local ", "L").replace("infinite ", "I") };
-        panel_labels.push(Label { rgb: if *f { [0, 0, 0] } else { [90, 90, 90] }, ..Label::new(px + 6, py - m.line_h / 2, text) });
+        let text = if *f { r.label.clone() } else { r.label.replace("local+dyn ", "D").replace("local ", "L").replace("infinite ", "I") };
+        let y = free_row(&placed, px + 6, py - m.line_h / 2, text.len() as i32 * m.char_w, m.line_h);
+        placed.push((px + 6, y, text.len() as i32 * m.char_w));
+        panel_labels.push(Label { rgb: if *f { [0, 0, 0] } else { [90, 90, 90] }, ..Label::new(px + 6, y, text) });
     }
     let right_end = area.get_base_pixel().0 + w as i32 - 4;
     panel_labels.push(Label { clip: right_end, ..Label::new(pl, 4, title) });
-    let key = "blue: local, orange: infinite; filled + line: Pareto front";
+    let key = "blue: local, green: local+dyn, orange: infinite; filled + line: front";
     panel_labels.push(Label { clip: right_end, ..Label::new(pl, 4 + m.line_h, key) });
     panel_labels.push(Label::new(pl + 2, pb - 2 * m.line_h, "RMSE (linear HDR)"));
     panel_labels.push(Label::new((pl + pr) / 2 - 4 * m.char_w, pb + m.line_h + 6, x_name));
     labels.extend(panel_labels);
     Ok(())
+}
+
+/// The first y at or below `y` (a line at a time, up to six) where a label
+/// `w` wide at `x` overlaps none of `placed`.
+fn free_row(placed: &[(i32, i32, i32)], x: i32, y: i32, w: i32, line: i32) -> i32 {
+    let clash = |y: i32| placed.iter().any(|&(px, py, pw)| (py - y).abs() < line && x < px + pw && px < x + w);
+    (0..6).map(|k| y + k * line).find(|&y| !clash(y)).unwrap_or(y)
 }

@@ -66,8 +66,9 @@ impl Row {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TruthSummary {
-    /// Lobe samples per sampled pixel, both seeds together.
+    /// The most lobe samples any sampled pixel got, both seeds together, and their mean.
     pub samples: u32,
+    pub mean_samples: f64,
     pub noise_rmse: f64,
     pub noise_target: f64,
     pub converged: bool,
@@ -82,6 +83,7 @@ impl TruthSummary {
     pub fn of(t: &Truth, seconds: f64, seed: u64) -> Self {
         TruthSummary {
             samples: t.samples,
+            mean_samples: t.mean_samples,
             noise_rmse: t.noise_rmse,
             noise_target: t.noise_target,
             converged: t.converged,
@@ -192,8 +194,9 @@ impl Report {
         let t = &self.truth;
         let _ = writeln!(
             s,
-            "\nTruth: {} samples per sampled pixel (seeds {} and {}), {:.1} s; its noise (two seeds) {:.2e} RMSE, {:.3} of the \
+            "\nTruth: {:.0} samples per sampled pixel on average, at most {} (seeds {} and {}), {:.1} s; its noise (two seeds) {:.2e} RMSE, {:.3} of the \
              smallest error {:.4} ({}).",
+            t.mean_samples,
             t.samples,
             t.seeds[0],
             t.seeds[1],

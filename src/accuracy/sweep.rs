@@ -7,7 +7,9 @@
 //! reflective surfaces, since a mirror reads mip 0 and never sees the
 //! prefilter's samples. The infinite lookup is swept over sizes with the
 //! default filter only: its error is the parallax, which no texel or filter
-//! setting repairs. The truth is traced once per scene (it does not depend on
+//! setting repairs. local+dynamic (the planar pass for dynamic objects) is
+//! swept with the default filter at every size: it adds the moving objects'
+//! reflections, which no probe holds. The truth is traced once per scene (it does not depend on
 //! the configuration); the far-from-origin checks trace their own.
 
 use glam::DVec3;
@@ -94,6 +96,7 @@ impl SweepOptions {
             c.push(Config::new(Technique::Infinite, size, Prefilter::GGX));
             c.push(Config::new(Technique::Local, size, Prefilter::Gaussian));
             c.extend(self.ggx_samples.iter().map(|&samples| Config::new(Technique::Local, size, Prefilter::Ggx { samples })));
+            c.push(Config::new(Technique::LocalDynamic, size, Prefilter::GGX));
         }
         c
     }

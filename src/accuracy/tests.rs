@@ -20,15 +20,16 @@ fn the_sweep_covers_every_size_filter_and_technique() {
     // The judged surfaces (roughness up to 0.1) are smooth: one GGX count plus gaussian for local, one infinite per size.
     assert!(!super::sweep::roughness_matters(&room, super::MASK_ROUGHNESS));
     assert!(super::sweep::roughness_matters(&room, 1.0), "the walls are rough");
-    assert_eq!(c.len(), 5 * (1 + 1 + 1));
+    assert_eq!(c.len(), 5 * (1 + 1 + 1 + 1));
     for size in [32, 64, 128, 256, 512] {
         assert!(c.contains(&Config::new(Technique::Infinite, size, Prefilter::GGX)));
         assert!(c.contains(&Config::new(Technique::Local, size, Prefilter::Gaussian)));
         assert!(c.contains(&Config::new(Technique::Local, size, Prefilter::GGX)));
+        assert!(c.contains(&Config::new(Technique::LocalDynamic, size, Prefilter::GGX)));
     }
     assert_eq!(full.steps(), 1 + c.len() + 2);
     let quick = SweepOptions::quick(&room).configs();
-    assert_eq!(quick.len(), 3 * 3);
+    assert_eq!(quick.len(), 3 * 4);
 }
 
 #[test]
@@ -69,6 +70,7 @@ pub(crate) fn synthetic_report() -> Report {
         frames: 1,
         truth: TruthSummary {
             samples: 32,
+            mean_samples: 32.0,
             noise_rmse: 0.001,
             noise_target: 0.001,
             converged: true,

@@ -20,8 +20,8 @@ use refllab::scene::{Camera, Instance, Material, Projection, Scene, shapes};
 use refllab::truth::Truth;
 use refllab::vk::{Context, ContextOptions};
 
-const W: u32 = 96;
-const H: u32 = 54;
+const W: u32 = 128;
+const H: u32 = 72;
 
 fn ctx() -> Context {
     Context::new(&ContextOptions::default()).expect("lavapipe: apt-get install mesa-vulkan-drivers")
@@ -61,13 +61,18 @@ fn on_the_built_in_room_local_beats_infinite_and_error_does_not_grow_with_the_pr
     assert!(error_of(&t, &zero).expect("metrics").rmse > 2.0 * e[1]);
 }
 
-/// A box room whose walls are the probe's box, flat emissive colours, a mirror floor.
-fn plain_room(eye: Vec3, target: Vec3) -> Scene {
+/// A box room whose walls are the probe's box, flat emissive colours (or, not `coloured`, one grey: nothing to
+/// reflect but the room's corners, so a coarse probe holds it), a mirror floor.
+fn plain_room(eye: Vec3, target: Vec3, coloured: bool) -> Scene {
     let mut s = refllab::load_scene(None).expect("room");
     s.textures.clear();
     s.images.clear();
     s.lights.clear();
-    let colours = [[1.0, 0.2, 0.1], [0.1, 0.8, 0.2], [0.9, 0.9, 0.8], [0.0; 3], [0.9, 0.8, 0.1], [0.2, 0.3, 1.0]];
+    let colours = if coloured {
+        [[1.0, 0.2, 0.1], [0.1, 0.8, 0.2], [0.9, 0.9, 0.8], [0.0; 3], [0.9, 0.8, 0.1], [0.2, 0.3, 1.0]]
+    } else {
+        [[0.8; 3]; 6]
+    };
     let emissive = |c: [f32; 3]| Material {
         base_color_factor: [0.0, 0.0, 0.0, 1.0],
         emissive_factor: c,
@@ -105,7 +110,7 @@ fn plain_room(eye: Vec3, target: Vec3) -> Scene {
 fn a_box_room_seen_from_the_capture_point_matches_the_truth_up_to_texel_error() {
     // The default probe captures at the box centre (0, 1.5, 0); the camera stands there.
     let ctx = ctx();
-    let scene = plain_room(Vec3::new(0.0, 1.5, 0.0), Vec3::new(-2.0, 0.0, -4.0));
+    let scene = plain_room(Vec3::new(0.0, 1.5, 0.0), Vec3::new(-2.0, 0.0, -4.0), true);
     let t = truth(&scene, 0.01);
     assert!(t.exact_pixels + t.sampled_pixels > (W * H / 4) as usize, "the mirror floor should fill much of the view");
     let e: Vec<f64> = [32, 512].iter().map(|&n| rmse(&ctx, &scene, &t, Config::new(Technique::Local, n, Prefilter::GGX))).collect();
@@ -113,16 +118,17 @@ fn a_box_room_seen_from_the_capture_point_matches_the_truth_up_to_texel_error() 
     eprintln!("plain room from the capture point, RMSE: local 32 {:.4}, local 512 {:.4}, infinite 512 {infinite:.4}", e[0], e[1]);
     // Texel error only: the finer probe is closer, and at 512 the error is edge pixels' share.
     assert!(e[1] < e[0] && e[1] < 0.05, "{e:?}");
-    // From the capture point the infinite lookup is right too (the parallax is zero there).
-    assert!(infinite < 0.05, "{infinite}");
+    // Control: the floor points are not at the capture point, so the infinite lookup's parallax shows.
+    assert!(infinite > 3.0 * e[1], "{infinite}");
 }
 
 #[test]
 fn auto_sizes_a_plain_room_smaller_than_the_built_in_one_and_both_meet_the_budget() {
     let ctx = ctx();
-    let budget = 0.05;
+    // Between the built-in room's error at 32² (0.0319 at the analysis size, measured) and at 512².
+    let budget = 0.031;
     let settings = refllab::render::RenderSettings { width: 320, height: 180, bake_bounces: 0, ..Default::default() };
-    let plain = plain_room(Vec3::new(1.5, 1.6, 3.5), Vec3::new(-2.0, 0.3, -6.0));
+    let plain = plain_room(Vec3::new(1.5, 1.6, 3.5), Vec3::new(-2.0, 0.3, -6.0), false);
     let room = refllab::load_scene(None).expect("room");
     let a = refllab::accuracy::auto::choose(&ctx, &plain, &settings, budget).expect("auto, plain room");
     let b = refllab::accuracy::auto::choose(&ctx, &room, &settings, budget).expect("auto, built-in room");

@@ -132,7 +132,10 @@ impl Report {
     pub fn new(scene: &Scene, ctx: &Context, o: &SweepOptions, truth: TruthSummary, rows: Vec<Row>, far: Vec<FarRow>) -> Self {
         let smallest_rmse = rows.iter().map(|r| r.error.rmse).fold(f64::INFINITY, f64::min);
         let noise_ratio = truth.noise_rmse / smallest_rmse.max(1e-30);
-        let notes = vec!["local+dynamic: this build has no dynamic reflection pass (no --dynamic setting), so there is no such row".into()];
+        let notes = vec![
+            "local+dyn: local with the dynamic-object pass (--dynamic on, --dynamic-scale 0.5); the local and infinite rows have it off"
+                .into(),
+        ];
         Report {
             schema: SCHEMA.into(),
             scene: scene.source.clone(),

@@ -85,6 +85,7 @@ impl SweepOptions {
             frames: 10,
             truth: super::truth_settings(128, 72, 0.01),
             offsets: Vec::new(),
+            far_config: Config::new(Technique::Local, 128, Prefilter::GGX),
             ..Self::full(scene)
         }
     }

@@ -74,8 +74,9 @@ impl SweepOptions {
         }
     }
 
-    /// `--quick`: three sizes, the default GGX count, a smaller image, no far checks.
-    pub fn quick(scene: &Scene) -> Self {
+    /// `--quick`: three sizes, the default GGX count, a smaller image, no far
+    /// checks (the same for every scene; the argument keeps `full`'s shape).
+    pub fn quick(_scene: &Scene) -> Self {
         SweepOptions {
             error_size: (128, 72),
             cost_size: (320, 180),
@@ -86,7 +87,6 @@ impl SweepOptions {
             truth: super::truth_settings(128, 72, 0.01),
             offsets: Vec::new(),
             far_config: Config::new(Technique::Local, 128, Prefilter::GGX),
-            ..Self::full(scene)
         }
     }
 

@@ -9,6 +9,10 @@
 //! for the mirrored camera, and one descriptor set (set 3) that the
 //! reflector's draws bind. None of it exists when the scene has no dynamic
 //! object or no planar reflector: [`PlanarPass::new`] is never called.
+//!
+//! The image keeps the size it was made at: after a resize the main pass
+//! still samples it by normalised screen position (the framebuffer size in
+//! `Frame.light_count.yz`), so it stays aligned, at a different resolution.
 
 use std::collections::HashMap;
 

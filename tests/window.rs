@@ -30,13 +30,21 @@ fn on_path(bin: &str) -> bool {
 }
 
 /// A display to use: our own Xvfb when the binary exists, else $DISPLAY.
+/// The number is one no other X server holds (no lock file, no socket), and
+/// the server must still be ours once its socket appears: on a shared
+/// machine a taken number would otherwise put the window on someone else's
+/// display.
 fn display() -> Option<(String, Option<Xvfb>)> {
     if on_path("Xvfb") {
-        let n = 90 + std::process::id() % 500;
+        let free = |n: &u32| {
+            let taken = |p: String| std::path::Path::new(&p).exists();
+            !taken(format!("/tmp/.X{n}-lock")) && !taken(format!("/tmp/.X11-unix/X{n}"))
+        };
+        let n = (0..500).map(|i| 90 + (std::process::id() + i) % 500).find(free)?;
         let name = format!(":{n}");
         let child =
             Command::new("Xvfb").args([&name, "-screen", "0", "1280x720x24", "-nolisten", "tcp"]).stderr(Stdio::null()).spawn().ok()?;
-        let guard = Xvfb(child);
+        let mut guard = Xvfb(child);
         // Ready when its socket exists.
         let sock = format!("/tmp/.X11-unix/X{n}");
         let t = Instant::now();
@@ -45,6 +53,9 @@ fn display() -> Option<(String, Option<Xvfb>)> {
                 return None;
             }
             std::thread::sleep(Duration::from_millis(50));
+        }
+        if !matches!(guard.0.try_wait(), Ok(None)) {
+            return None;
         }
         return Some((name, Some(guard)));
     }

@@ -13,7 +13,11 @@
 //! - **Detection** ([`find_reflectors`]): a static primitive is a planar
 //!   reflector when every vertex lies within [`PLANE_TOLERANCE`] (relative
 //!   to its size) of one plane and its material reflects (roughness at most
-//!   [`MAX_ROUGHNESS`] and a non-zero reflection amount).
+//!   [`MAX_ROUGHNESS`] and a non-zero reflection amount), or when its glTF
+//!   primitive declares it (`extras.refllab.planar: true`, `Mesh::planar`):
+//!   then the plane is fitted through its centre along its area-weighted
+//!   normal, and any roughness goes. Static batching (`scene::batch`) leaves
+//!   reflectors alone, since a merged mesh is no longer flat.
 //! - **The mirrored camera** ([`mirror`]): view × reflection about the plane;
 //!   the reflection has determinant −1, so the pass flips the winding.
 //! - **The oblique near plane** ([`oblique_reverse_z`], Lengyel, "Oblique
@@ -76,8 +80,11 @@ pub struct Reflector {
 
 /// Whether `instance`'s material reflects enough for a planar pass.
 fn reflective(scene: &Scene, instance: usize) -> Option<f32> {
-    let m = &scene.materials[scene.meshes[scene.instances[instance].mesh].material];
-    (m.roughness_factor <= MAX_ROUGHNESS && m.reflection.unwrap_or(1.0) > 0.0).then_some(m.roughness_factor)
+    let mesh = &scene.meshes[scene.instances[instance].mesh];
+    let m = &scene.materials[mesh.material];
+    // Declared planar (`Mesh::planar`): the author asked for the pass at any roughness.
+    let rough_ok = mesh.planar || m.roughness_factor <= MAX_ROUGHNESS;
+    (rough_ok && m.reflection.unwrap_or(1.0) > 0.0).then_some(m.roughness_factor)
 }
 
 /// The plane through every vertex of `instance` at rest, if there is one:
@@ -98,7 +105,13 @@ pub fn plane_of(scene: &Scene, instance: usize) -> Option<(Plane, Aabb)> {
     }
     let plane = Plane::through(bounds.center(), facing);
     let tol = PLANE_TOLERANCE * size;
-    points.iter().all(|p| plane.distance(*p).abs() <= tol).then_some((plane, bounds))
+    // A declared reflector takes the fitted plane however far its vertices stray.
+    (mesh.planar || points.iter().all(|p| plane.distance(*p).abs() <= tol)).then_some((plane, bounds))
+}
+
+/// Whether static instance `i` is a planar reflector (see [`find_reflectors`]).
+pub fn is_reflector(scene: &Scene, i: usize) -> bool {
+    !scene.instances[i].is_dynamic() && reflective(scene, i).is_some() && plane_of(scene, i).is_some()
 }
 
 /// Every static, reflective, flat primitive of `scene` (dynamic objects are

@@ -113,3 +113,22 @@ fn a_bent_primitive_is_not_planar() {
     room.meshes[mesh].vertices[0].position[1] += 0.05;
     assert!(plane_of(&room, f.instance).is_none());
 }
+
+#[test]
+fn a_declared_primitive_is_planar_however_bent_or_rough() {
+    let mut room = crate::scene::builtin::room();
+    let f = find_reflectors(&room).into_iter().find(|r| room.instances[r.instance].node == "builtin:floor").unwrap();
+    let mesh = room.instances[f.instance].mesh;
+    // Rippled by 5 cm and rough: not a reflector unless declared.
+    room.meshes[mesh].vertices[0].position[1] += 0.05;
+    let mat = room.meshes[mesh].material;
+    room.materials[mat].roughness_factor = 0.9;
+    assert!(!is_reflector(&room, f.instance));
+    room.meshes[mesh].planar = true;
+    assert!(is_reflector(&room, f.instance));
+    let r = find_reflectors(&room).into_iter().find(|r| r.instance == f.instance).expect("declared reflector");
+    assert!(r.plane.normal.dot(Vec3::Y) > 0.999, "{:?}", r.plane);
+    // Declared but not reflecting at all: still none.
+    room.materials[mat].reflection = Some(0.0);
+    assert!(!is_reflector(&room, f.instance));
+}

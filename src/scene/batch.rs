@@ -27,7 +27,11 @@ pub fn batch_static(scene: &mut Scene) {
     let probes = crate::reflect::resolve_probes(&scene.probes, scene.static_bounds());
     let mut by_material: BTreeMap<(usize, Option<usize>), Vec<usize>> = BTreeMap::new();
     for (i, inst) in scene.instances.iter().enumerate() {
-        if !inst.is_dynamic() && scene.meshes[inst.mesh].indices.len() < BATCH_MAX_INDICES {
+        // A planar reflector merged with other draws would no longer be flat.
+        if !inst.is_dynamic()
+            && scene.meshes[inst.mesh].indices.len() < BATCH_MAX_INDICES
+            && !crate::reflect::planar::is_reflector(scene, i)
+        {
             let probe = if probes.len() > 1 {
                 let mesh = &scene.meshes[inst.mesh];
                 crate::reflect::probe_for_bounds(mesh.bounds.transformed(inst.world), mesh.facing(inst.world), &probes)
@@ -107,7 +111,11 @@ mod tests {
         assert!((s.bounds().min - bounds.min).length() < 1e-4 && (s.bounds().max - bounds.max).length() < 1e-4);
         // At most one small static instance per material, and fewer draws.
         let mut seen = std::collections::HashSet::new();
-        for i in s.instances.iter().filter(|i| !i.is_dynamic() && s.meshes[i.mesh].indices.len() < BATCH_MAX_INDICES) {
+        let small = |k: usize| {
+            let i = &s.instances[k];
+            !i.is_dynamic() && s.meshes[i.mesh].indices.len() < BATCH_MAX_INDICES && !crate::reflect::planar::is_reflector(&s, k)
+        };
+        for i in (0..s.instances.len()).filter(|&k| small(k)).map(|k| &s.instances[k]) {
             assert!(seen.insert(s.meshes[i.mesh].material), "material {} drawn twice", s.meshes[i.mesh].material);
         }
         let draws_before = builtin::room().instances.len();
@@ -134,5 +142,23 @@ mod tests {
         let b = s.instances.iter().find(|i| s.meshes[i.mesh].material == mat).expect("batched");
         assert!(!b.mirrored);
         crate::scene::shapes::tests::check_mesh(&s.meshes[b.mesh]);
+    }
+
+    #[test]
+    fn planar_reflectors_are_not_merged_with_other_draws() {
+        let mut s = builtin::room();
+        // Two small mirror quads of one material: each stays a flat draw of its own.
+        s.materials.push(crate::scene::Material { metallic_factor: 1.0, roughness_factor: 0.0, ..Default::default() });
+        let mat = s.materials.len() - 1;
+        s.meshes.push(crate::scene::shapes::quad("mirror", glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Z, glam::Vec2::ONE, mat));
+        let mi = s.meshes.len() - 1;
+        for x in [-1.0, 1.0] {
+            let world = Mat4::from_translation(glam::Vec3::new(x, 0.5, 0.0));
+            s.instances.push(Instance { mesh: mi, world, mirrored: false, motion: None, node: format!("mirror {x}") });
+        }
+        batch_static(&mut s);
+        let mirrors: Vec<usize> = (0..s.instances.len()).filter(|&k| s.meshes[s.instances[k].mesh].material == mat).collect();
+        assert_eq!(mirrors.len(), 2, "the two mirrors were merged");
+        assert!(mirrors.iter().all(|&k| crate::reflect::planar::is_reflector(&s, k)));
     }
 }

@@ -69,6 +69,11 @@ pub struct Mesh {
     pub material: usize,
     /// Object-space bounds of the vertices.
     pub bounds: Aabb,
+    /// Declared a planar reflector (`extras.refllab.planar: true` on its glTF
+    /// primitive): a mirror whose vertices stray from one plane, such as a
+    /// rippled water surface, still gets the planar pass
+    /// (`reflect::planar::find_reflectors`).
+    pub planar: bool,
 }
 
 impl Mesh {

@@ -40,7 +40,7 @@ fn vertex(p: Vec3, n: Vec3, uv: Vec2, t: Vec3, w: f32) -> Vertex {
 /// A mesh from its parts, bounds computed from the vertices.
 pub fn mesh(name: &str, vertices: Vec<Vertex>, indices: Vec<u32>, material: usize) -> Mesh {
     let bounds = Aabb::from_points(vertices.iter().map(|v| Vec3::from(v.position)));
-    Mesh { name: name.to_string(), vertices, indices, material, bounds }
+    Mesh { name: name.to_string(), vertices, indices, material, bounds, planar: false }
 }
 
 /// Appends a rectangle (two triangles) centred at `c`, spanning `±hu` and `±hv`.

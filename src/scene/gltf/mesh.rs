@@ -136,7 +136,8 @@ pub fn convert(
         (vertices, indices) = flat_normals(&vertices, &indices);
     }
     let bounds = Aabb::from_points(vertices.iter().map(|v| Vec3::from(v.position)));
-    Ok(Some(Mesh { name, vertices, indices, material, bounds }))
+    let planar = declared_planar(prim.extras.as_deref().map(|r| r.get()), &pptr, &src.file, warnings);
+    Ok(Some(Mesh { name, vertices, indices, material, bounds, planar }))
 }
 
 /// Unroll strips and fans (glTF §3.7.2.1 "Topology types") into a list.
@@ -180,9 +181,37 @@ pub fn flat_normals(vertices: &[Vertex], indices: &[u32]) -> (Vec<Vertex>, Vec<u
     (out, (0..count).collect())
 }
 
+/// `extras.refllab.planar` of a primitive: true declares it a planar
+/// reflector; anything but a boolean is ignored with a warning.
+fn declared_planar(extras: Option<&str>, pptr: &str, file: &str, warnings: &mut Vec<SceneWarning>) -> bool {
+    let value: Option<serde_json::Value> = extras.and_then(|e| serde_json::from_str(e).ok());
+    match value.as_ref().and_then(|v| v.get("refllab")).and_then(|r| r.get("planar")) {
+        None => false,
+        Some(serde_json::Value::Bool(b)) => *b,
+        Some(other) => {
+            let why = format!("extras.refllab.planar must be true or false, found {other}; ignored");
+            super::warn(warnings, file, &format!("{pptr}/extras/refllab/planar"), why);
+            false
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn planar_extras_are_a_boolean_or_a_warning() {
+        let mut w = Vec::new();
+        assert!(declared_planar(Some(r#"{"refllab":{"planar":true}}"#), "/meshes/0/primitives/0", "f", &mut w));
+        assert!(!declared_planar(Some(r#"{"refllab":{"planar":false}}"#), "/meshes/0/primitives/0", "f", &mut w));
+        assert!(!declared_planar(Some(r#"{"other":1}"#), "/meshes/0/primitives/0", "f", &mut w));
+        assert!(!declared_planar(None, "/meshes/0/primitives/0", "f", &mut w));
+        assert!(w.is_empty());
+        assert!(!declared_planar(Some(r#"{"refllab":{"planar":"yes"}}"#), "/meshes/0/primitives/0", "f", &mut w));
+        assert_eq!(w.len(), 1);
+        assert!(w[0].pointer.ends_with("/extras/refllab/planar"), "{:?}", w[0]);
+    }
 
     #[test]
     fn strips_alternate_winding_and_fans_pivot() {

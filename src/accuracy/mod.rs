@@ -122,7 +122,14 @@ impl Config {
 
     /// `base` with this configuration's reflection settings.
     pub fn apply(&self, base: &RenderSettings) -> RenderSettings {
-        RenderSettings { reflections: self.technique.mode(), probe_size: self.probe_size, prefilter: self.prefilter(), ..base.clone() }
+        RenderSettings {
+            reflections: self.technique.mode(),
+            probe_size: self.probe_size,
+            prefilter: self.prefilter(),
+            // Only local+dyn runs the dynamic-object pass; the other rows are the static technique.
+            dynamic: self.technique == Technique::LocalDynamic,
+            ..base.clone()
+        }
     }
 }
 

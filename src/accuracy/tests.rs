@@ -43,6 +43,13 @@ fn labels_and_settings_follow_the_config() {
         (128, Prefilter::Ggx { samples: 16 }, crate::passes::forward::ReflectionMode::Local)
     );
     assert_eq!(Config::new(Technique::Infinite, 32, Prefilter::Gaussian).label(), "infinite 32 gauss");
+    // Only local+dyn runs the dynamic-object pass, whatever the base says (the default is on).
+    let base = crate::render::RenderSettings { dynamic: true, ..Default::default() };
+    for (t, dynamic) in [(Technique::Infinite, false), (Technique::Local, false), (Technique::LocalDynamic, true)] {
+        assert_eq!(Config::new(t, 128, Prefilter::Gaussian).apply(&base).dynamic, dynamic, "{t:?}");
+        let off = crate::render::RenderSettings { dynamic: false, ..Default::default() };
+        assert_eq!(Config::new(t, 128, Prefilter::Gaussian).apply(&off).dynamic, dynamic, "{t:?}");
+    }
 }
 
 pub(crate) fn synthetic_report() -> Report {

@@ -88,8 +88,8 @@ pub struct ReflArgs {
     #[arg(long, value_enum, default_value_t = Reflections::Local)]
     reflections: Reflections,
     /// Probe cube face size, when the probe does not give one; `auto` (with
-    /// --max-error, render/bake/profile): per probe, the smallest size whose
-    /// reflection error on the scene's camera stays under the budget.
+    /// --max-error): per probe, the smallest size whose reflection error on
+    /// the scene's camera stays under the budget.
     #[arg(long, default_value = "256", value_parser = parse_probe_size)]
     probe_size: ProbeSize,
     /// The error budget of --probe-size auto: RMSE of the reflection term, linear HDR (see `refllab accuracy`).
@@ -190,13 +190,21 @@ impl ReflArgs {
 }
 
 impl ReflArgs {
-    /// Resolve `--probe-size auto`: give `scene`'s probes their sizes for `settings`.
-    pub fn resolve_auto(&self, ctx: &Context, scene: &mut refllab::scene::Scene, settings: &RenderSettings) -> Result<(), Error> {
+    /// `--probe-size auto`'s budget, `None` for a fixed size; a usage error for a mismatched pair.
+    pub fn auto_budget(&self) -> Result<Option<f64>, Error> {
         match (self.probe_size, self.max_error) {
-            (ProbeSize::Auto, Some(e)) => refllab::accuracy::auto::apply(ctx, scene, settings, e).map(|_| ()),
+            (ProbeSize::Auto, Some(e)) => Ok(Some(e)),
             (ProbeSize::Auto, None) => Err(Error::Usage("--probe-size auto needs --max-error E".into())),
             (ProbeSize::Fixed(_), Some(_)) => Err(Error::Usage("--max-error applies to --probe-size auto only".into())),
-            (ProbeSize::Fixed(_), None) => Ok(()),
+            (ProbeSize::Fixed(_), None) => Ok(None),
+        }
+    }
+
+    /// Resolve `--probe-size auto`: give `scene`'s probes their sizes for `settings`.
+    pub fn resolve_auto(&self, ctx: &Context, scene: &mut refllab::scene::Scene, settings: &RenderSettings) -> Result<(), Error> {
+        match self.auto_budget()? {
+            Some(e) => refllab::accuracy::auto::apply(ctx, scene, settings, e).map(|_| ()),
+            None => Ok(()),
         }
     }
 }

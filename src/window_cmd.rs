@@ -57,10 +57,16 @@ pub fn run(a: WindowArgs) -> Result<u8, Error> {
     if !script.is_empty() && a.frames.is_none() {
         return Err(Error::Usage("--script needs --frames (scripted steps are counted in frames)".into()));
     }
-    let scene = refllab::load_scene(a.scene.as_deref())?;
+    let mut scene = refllab::load_scene(a.scene.as_deref())?;
     let mut settings =
         RenderSettings { width: a.size.0, height: a.size.1, msaa: a.msaa, exposure: a.exposure, ..RenderSettings::default() };
     a.refl.apply(&mut settings)?;
+    // `--probe-size auto` is measured headless before the window opens (the
+    // viewer makes its own context for the surface), on the window's size.
+    if let Some(budget) = a.refl.auto_budget()? {
+        let ctx = refllab::vk::Context::new(&a.gpu.context_options())?;
+        refllab::accuracy::auto::apply(&ctx, &mut scene, &settings, budget)?;
+    }
     let present = match a.present {
         PresentArg::Fifo => PresentMode::Fifo,
         PresentArg::Immediate => PresentMode::Immediate,

@@ -6,59 +6,21 @@
 //! everywhere, and its reflections of the walls line up with the walls;
 //! the infinite lookup (the talk's "wrong reflections") must not.
 
-use glam::{DVec3, Mat4, Vec2, Vec3};
+mod common;
+
+use glam::Vec3;
 use refllab::passes::bake::Prefilter;
 use refllab::passes::forward::ReflectionMode;
 use refllab::render::RenderSettings;
-use refllab::scene::{Camera, Instance, Material, Projection, Scene, shapes};
+use refllab::scene::Scene;
 use refllab::truth::TruthSettings;
 use refllab::vk::{Context, ContextOptions, ForwardRenderer};
 
-const MIN: DVec3 = DVec3::new(-5.0, 0.0, -6.0);
-const MAX: DVec3 = DVec3::new(5.0, 3.0, 6.0);
 /// Emissive colour of the faces in the order +X, −X, +Y (ceiling), −Y (floor, unused), +Z, −Z.
 const COLOURS: [[f32; 3]; 6] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 1.0], [0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-const EYE: Vec3 = Vec3::new(1.5, 1.6, 3.5);
 
 fn room() -> Scene {
-    let mut s = refllab::load_scene(None).expect("room");
-    s.textures.clear();
-    s.images.clear();
-    s.lights.clear();
-    let emissive = |c: [f32; 3]| Material {
-        base_color_factor: [0.0, 0.0, 0.0, 1.0],
-        emissive_factor: c,
-        roughness_factor: 1.0,
-        metallic_factor: 0.0,
-        double_sided: true,
-        ..Material::default()
-    };
-    s.materials = COLOURS.iter().map(|&c| emissive(c)).collect();
-    // The floor: a white mirror.
-    s.materials[3] = Material { metallic_factor: 1.0, roughness_factor: 0.0, double_sided: true, ..Material::default() };
-    let (min, max) = (MIN.as_vec3(), MAX.as_vec3());
-    let c = (min + max) * 0.5;
-    let h = (max - min) * 0.5;
-    // (centre, u, v) with u × v pointing into the room.
-    let faces = [
-        (Vec3::new(max.x, c.y, c.z), Vec3::Z * h.z, Vec3::Y * h.y),
-        (Vec3::new(min.x, c.y, c.z), Vec3::NEG_Z * h.z, Vec3::Y * h.y),
-        (Vec3::new(c.x, max.y, c.z), Vec3::X * h.x, Vec3::Z * h.z),
-        (Vec3::new(c.x, min.y, c.z), Vec3::X * h.x, Vec3::NEG_Z * h.z),
-        (Vec3::new(c.x, c.y, max.z), Vec3::NEG_X * h.x, Vec3::Y * h.y),
-        (Vec3::new(c.x, c.y, min.z), Vec3::X * h.x, Vec3::Y * h.y),
-    ];
-    s.meshes =
-        faces.iter().enumerate().map(|(i, &(centre, u, v))| shapes::quad(&format!("face {i}"), centre, u, v, Vec2::ONE, i)).collect();
-    s.instances =
-        (0..6).map(|i| Instance { mesh: i, world: Mat4::IDENTITY, mirrored: false, motion: None, node: format!("face {i}") }).collect();
-    s.camera = Camera {
-        name: "test".into(),
-        view: Mat4::look_at_rh(EYE, Vec3::new(-2.0, 0.3, -6.0), Vec3::Y),
-        projection: Projection::Perspective { yfov: 1.2, aspect: None, znear: 0.05, zfar: None },
-    };
-    s.probes.clear();
-    s
+    common::box_room::box_room(COLOURS, Vec3::new(1.5, 1.6, 3.5), Vec3::new(-2.0, 0.3, -6.0))
 }
 
 /// The wall every floor pixel must reflect, from the library's ray-traced
@@ -66,7 +28,7 @@ fn room() -> Scene {
 /// quarter points): None when the pixel is not all floor or its four
 /// sub-pixels disagree (an edge in the reflection).
 fn truth(scene: &Scene, w: u32, h: u32) -> Vec<Option<usize>> {
-    // Walls (roughness 1) are left out of the mask; the mirror floor is traced exactly.
+    // Walls (no reflection, roughness 1) are left out of the mask; the mirror floor is traced exactly.
     let settings = TruthSettings { width: 2 * w, height: 2 * h, bounces: 0, max_roughness: 0.5, ..TruthSettings::default() };
     let t = refllab::truth::render(scene, &settings).expect("truth");
     assert_eq!(t.sampled_pixels, 0, "only the mirror floor should be in the mask");

@@ -2,6 +2,7 @@
 //! images against references with FLIP.
 #![allow(dead_code)]
 
+pub mod box_room;
 pub mod floor;
 
 use std::path::{Path, PathBuf};

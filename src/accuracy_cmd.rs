@@ -16,15 +16,16 @@ pub struct AccuracyArgs {
     /// Where report.md, report.json and pareto.png go.
     #[arg(long, default_value = "out/accuracy")]
     pub out: PathBuf,
-    /// Three probe sizes, one GGX sample count, a smaller image, no far-from-origin rows (CI's run).
+    /// Three probe sizes, one GGX sample count, a smaller image, the smooth surfaces only, no far-from-origin rows (CI's run).
     #[arg(long)]
     pub quick: bool,
     /// With --quick: measure the scene moved 1e5 and 1e6 from the origin too (the default sweep does).
     #[arg(long)]
     pub far: bool,
-    /// Judge surfaces up to this roughness (the truth's mask); rougher ones add GGX sample counts to the sweep.
-    #[arg(long, default_value_t = refllab::accuracy::MASK_ROUGHNESS)]
-    pub max_roughness: f64,
+    /// Judge surfaces up to this roughness (the truth's mask; default 1, with --quick 0.1); from 0.25,
+    /// GGX sample counts 16/64/256 are swept (not with --quick).
+    #[arg(long)]
+    pub max_roughness: Option<f64>,
     /// Reflections seen in reflections, in the truth and the bake (--bake-bounces) alike.
     #[arg(long, default_value_t = refllab::accuracy::BOUNCES, value_parser = clap::value_parser!(u32).range(0..=8))]
     pub bounces: u32,
@@ -37,17 +38,19 @@ pub struct AccuracyArgs {
 pub fn run(a: AccuracyArgs) -> Result<u8, Error> {
     let scene = a.load.load(a.scene.as_deref())?;
     let ctx = Context::new(&a.gpu.context_options())?;
-    if !(0.0..=1.0).contains(&a.max_roughness) {
-        return Err(Error::Usage(format!("--max-roughness must be in [0, 1], got {}", a.max_roughness)));
-    }
     let mut opts = if a.quick { SweepOptions::quick(&scene) } else { SweepOptions::full(&scene) };
-    opts.truth.max_roughness = a.max_roughness;
+    if let Some(r) = a.max_roughness {
+        if !(0.0..=1.0).contains(&r) {
+            return Err(Error::Usage(format!("--max-roughness must be in [0, 1], got {r}")));
+        }
+        opts.truth.max_roughness = r;
+    }
     opts.truth.bounces = a.bounces;
     if a.far {
         opts.offsets = vec![1e5, 1e6];
     }
     if !a.quick {
-        opts.ggx_samples = sweep::ggx_counts(&scene, a.max_roughness);
+        opts.ggx_samples = sweep::ggx_counts(&scene, opts.truth.max_roughness);
     }
     let bar = indicatif::ProgressBar::new(opts.steps() as u64);
     bar.set_style(

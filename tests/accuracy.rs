@@ -1,22 +1,24 @@
 //! The accuracy report's claims, each measured against the ray-traced
-//! truth on lavapipe: the box projection beats the infinite lookup on the
-//! built-in room, error does not grow with the probe size, a box room seen
-//! from the capture point matches up to texel error, `--probe-size auto`
-//! sizes a plain room smaller than the built-in one, and `refllab accuracy
-//! --quick` writes a report whose JSON holds every configuration and a
-//! non-dominated front.
+//! truth on lavapipe: `refllab accuracy --quick` writes a report whose JSON
+//! holds every configuration and a non-dominated front, and from that one
+//! sweep, the box projection beats the infinite lookup on the built-in room
+//! and error does not grow with the probe size; a box room seen from the
+//! capture point matches up to texel error; `--probe-size auto` sizes a
+//! plain room smaller than the built-in one.
 //!
+//! Why one sweep for the built-in room's claims: its truth and renders are
+//! the test's cost, and a second copy of them (as this file had) doubled it.
 //! Images are small (the tracer runs in the test build) and the truth's mask
 //! is limited to the polished floor and the chrome sphere
-//! (`max_roughness` 0.1): the surfaces whose reflections a viewer reads,
-//! and where the techniques differ most.
+//! (`max_roughness` 0.1, the quick sweep's): the surfaces whose reflections
+//! a viewer reads, and where the techniques differ most.
 
 mod common;
 
-use glam::{Mat4, Vec2, Vec3};
+use glam::Vec3;
 use refllab::accuracy::{Config, GpuTerm, Technique, error_of};
 use refllab::passes::bake::Prefilter;
-use refllab::scene::{Camera, Instance, Material, Projection, Scene, shapes};
+use refllab::scene::Scene;
 use refllab::truth::Truth;
 use refllab::vk::{Context, ContextOptions};
 
@@ -36,74 +38,15 @@ fn rmse(ctx: &Context, scene: &Scene, t: &Truth, c: Config) -> f64 {
     error_of(t, &gpu.term(scene, &c.apply(gpu.base())).expect("term")).expect("metrics").rmse
 }
 
-#[test]
-fn on_the_built_in_room_local_beats_infinite_and_error_does_not_grow_with_the_probe_size() {
-    let (ctx, room) = (ctx(), refllab::load_scene(None).expect("room"));
-    let t = truth(&room, 0.01);
-    assert!(t.converged, "truth noise {} over {}", t.noise_rmse, t.noise_target);
-    let local = |n| rmse(&ctx, &room, &t, Config::new(Technique::Local, n, Prefilter::GGX));
-    let e = [local(32), local(128), local(512)];
-    let infinite = rmse(&ctx, &room, &t, Config::new(Technique::Infinite, 128, Prefilter::GGX));
-    eprintln!(
-        "built-in room, RMSE: local at 32/128/512 {e:.4?}, infinite 128 {infinite:.4} ({:.2}x local 128), truth noise {:.1e}",
-        infinite / e[1],
-        t.noise_rmse
-    );
-    // The margin the README states: the infinite lookup's error is at least twice the local one.
-    assert!(infinite > 2.0 * e[1], "local {}, infinite {infinite}", e[1]);
-    // Error does not grow with size, within the truth's noise (both estimates carry it: 3σ of a difference)...
-    let slack = 3.0 * 2f64.sqrt() * t.noise_rmse;
-    assert!(e[1] <= e[0] + slack && e[2] <= e[1] + slack, "{e:?}");
-    // ...and really falls from the coarsest to the finest (so the test could fail).
-    assert!(e[2] < 0.9 * e[0], "{e:?}");
-    // Negative control: a term that is all zero is far off.
-    let zero = vec![[0.0f32; 3]; (W * H) as usize];
-    assert!(error_of(&t, &zero).expect("metrics").rmse > 2.0 * e[1]);
-}
-
-/// A box room whose walls are the probe's box, flat emissive colours (or, not `coloured`, one grey: nothing to
-/// reflect but the room's corners, so a coarse probe holds it), a mirror floor.
+/// The box room (tests/common/box_room.rs) in flat colours, or, not `coloured`, one grey: nothing to reflect
+/// but the room's corners, so a coarse probe holds it.
 fn plain_room(eye: Vec3, target: Vec3, coloured: bool) -> Scene {
-    let mut s = refllab::load_scene(None).expect("room");
-    s.textures.clear();
-    s.images.clear();
-    s.lights.clear();
     let colours = if coloured {
         [[1.0, 0.2, 0.1], [0.1, 0.8, 0.2], [0.9, 0.9, 0.8], [0.0; 3], [0.9, 0.8, 0.1], [0.2, 0.3, 1.0]]
     } else {
         [[0.3; 3]; 6]
     };
-    let emissive = |c: [f32; 3]| Material {
-        base_color_factor: [0.0, 0.0, 0.0, 1.0],
-        emissive_factor: c,
-        roughness_factor: 1.0,
-        metallic_factor: 0.0,
-        reflection: Some(0.0),
-        double_sided: true,
-        ..Material::default()
-    };
-    s.materials = colours.iter().map(|&c| emissive(c)).collect();
-    s.materials[3] = Material { metallic_factor: 1.0, roughness_factor: 0.0, double_sided: true, ..Material::default() };
-    let (min, max) = (Vec3::new(-5.0, 0.0, -6.0), Vec3::new(5.0, 3.0, 6.0));
-    let (c, h) = ((min + max) * 0.5, (max - min) * 0.5);
-    let faces = [
-        (Vec3::new(max.x, c.y, c.z), Vec3::Z * h.z, Vec3::Y * h.y),
-        (Vec3::new(min.x, c.y, c.z), Vec3::NEG_Z * h.z, Vec3::Y * h.y),
-        (Vec3::new(c.x, max.y, c.z), Vec3::X * h.x, Vec3::Z * h.z),
-        (Vec3::new(c.x, min.y, c.z), Vec3::X * h.x, Vec3::NEG_Z * h.z),
-        (Vec3::new(c.x, c.y, max.z), Vec3::NEG_X * h.x, Vec3::Y * h.y),
-        (Vec3::new(c.x, c.y, min.z), Vec3::X * h.x, Vec3::Y * h.y),
-    ];
-    s.meshes = faces.iter().enumerate().map(|(i, &(o, u, v))| shapes::quad(&format!("face {i}"), o, u, v, Vec2::ONE, i)).collect();
-    s.instances =
-        (0..6).map(|i| Instance { mesh: i, world: Mat4::IDENTITY, mirrored: false, motion: None, node: format!("face {i}") }).collect();
-    s.camera = Camera {
-        name: "test".into(),
-        view: Mat4::look_at_rh(eye, target, Vec3::Y),
-        projection: Projection::Perspective { yfov: 1.2, aspect: None, znear: 0.05, zfar: None },
-    };
-    s.probes.clear();
-    s
+    common::box_room::box_room(colours, eye, target)
 }
 
 #[test]
@@ -141,8 +84,12 @@ fn auto_sizes_a_plain_room_smaller_than_the_built_in_one_and_both_meet_the_budge
     assert!(a.combined_rmse <= budget && b.combined_rmse <= budget);
 }
 
+/// One quick sweep (CI's run of `refllab accuracy --quick`), and every claim about the built-in room read from
+/// its report: every configuration present, the front non-dominated, the truth's noise within a tenth of the
+/// smallest error, the box projection at least twice as close as the infinite lookup, and error that does not
+/// grow with the probe size.
 #[test]
-fn accuracy_quick_writes_a_report_with_every_configuration_and_a_non_dominated_front() {
+fn accuracy_quick_on_the_built_in_room_local_beats_infinite_and_the_report_is_complete() {
     let out = common::out_dir().join("accuracy-quick");
     let _ = std::fs::remove_dir_all(&out);
     let o = common::run(common::refllab().args(["accuracy", "--quick", "--out"]).arg(&out));
@@ -163,7 +110,57 @@ fn accuracy_quick_writes_a_report_with_every_configuration_and_a_non_dominated_f
         assert_eq!(a.pareto, !dominated, "{}", a.label);
     }
     assert!(r.noise_ratio <= 0.1, "truth noise {} is {} of the smallest error", r.truth.noise_rmse, r.noise_ratio);
+    let rmse = |t: Technique, n: u32| {
+        let c = Config::new(t, n, Prefilter::GGX);
+        r.rows.iter().find(|row| row.config == c).map(|row| row.error.rmse).expect("row")
+    };
+    let e = [rmse(Technique::Local, 32), rmse(Technique::Local, 128), rmse(Technique::Local, 512)];
+    let infinite = rmse(Technique::Infinite, 128);
+    let noise = r.truth.noise_rmse;
+    eprintln!(
+        "built-in room, RMSE: local at 32/128/512 {e:.4?}, infinite 128 {infinite:.4} ({:.2}x local 128), truth noise {noise:.1e}, \
+         no reflection {:.4}",
+        infinite / e[1],
+        r.no_reflection_rmse
+    );
+    // The margin the README states: the infinite lookup's error is at least twice the local one.
+    assert!(infinite > 2.0 * e[1], "local {}, infinite {infinite}", e[1]);
+    // Error does not grow with size, within the truth's noise (both estimates carry it: 3σ of a difference)...
+    let slack = 3.0 * 2f64.sqrt() * noise;
+    assert!(e[1] <= e[0] + slack && e[2] <= e[1] + slack, "{e:?}");
+    // ...and really falls from the coarsest to the finest (so the test could fail).
+    assert!(e[2] < 0.9 * e[0], "{e:?}");
+    // Negative control: a term that is all zero is far off.
+    assert!(r.no_reflection_rmse > 2.0 * e[1], "{}", r.no_reflection_rmse);
     let md = std::fs::read_to_string(out.join("report.md")).expect("report.md");
     assert!(md.contains("**"), "the front is bold");
     assert!(image::open(out.join("pareto.png")).is_ok());
+}
+
+#[test]
+fn window_resolves_probe_size_auto_before_it_opens() {
+    // Without --max-error: a usage error, before any window or device.
+    let o = common::run(common::refllab().args(["window", "--probe-size", "auto", "--frames", "1"]));
+    assert_eq!(o.status.code(), Some(2), "{}", common::text(&o));
+    assert!(common::text(&o).contains("--max-error"), "{}", common::text(&o));
+    // With a budget every size meets, auto picks the smallest, logged before the window is opened (here it
+    // cannot be: no display, so the run then fails; the choice is what is checked).
+    let o = common::run(
+        common::refllab()
+            .args(["window", "--probe-size", "auto", "--max-error", "1e9", "--size", "64x36", "--frames", "1"])
+            .env("RUST_LOG", "info")
+            .env_remove("DISPLAY")
+            .env_remove("WAYLAND_DISPLAY"),
+    );
+    let text = common::text(&o);
+    assert!(text.contains("probe size auto: ") && text.contains(": 32² (RMSE"), "{text}");
+    // Control: a fixed size runs no measurement.
+    let o = common::run(
+        common::refllab()
+            .args(["window", "--probe-size", "64", "--size", "64x36", "--frames", "1"])
+            .env("RUST_LOG", "info")
+            .env_remove("DISPLAY")
+            .env_remove("WAYLAND_DISPLAY"),
+    );
+    assert!(!common::text(&o).contains("probe size auto"), "{}", common::text(&o));
 }

@@ -24,9 +24,12 @@
 //! truth (tracing them as opaque) does not do.
 //!
 //! **Cost.** Bake ms (the probe's faces plus prefilter, GPU timestamps where
-//! the device has them, else wall time) and the median frame ms of the
-//! profiler ([`crate::bench::profile`]) at the cost size, with the settings
-//! a user would run (B10G11R11, one subpass), not the readback frame.
+//! the device has them, else wall time) and the median frame ms at the cost
+//! size, with the settings a user would run (B10G11R11, one subpass), not
+//! the readback frame. Configurations that bake the same cube (same size
+//! and prefilter; with bounces, the same technique too) share one bake: the
+//! first bakes, the others and the error frames import its cube, and all
+//! report its bake ms (`sweep`).
 
 pub mod auto;
 pub mod plot;
@@ -42,7 +45,7 @@ use crate::Error;
 use crate::passes::bake::Prefilter;
 use crate::passes::desc::Format;
 use crate::passes::forward::ReflectionMode;
-use crate::render::{RenderSettings, median};
+use crate::render::RenderSettings;
 use crate::scene::{LightKind, Scene};
 use crate::truth::metrics::{MetricOptions, Metrics, compare};
 use crate::truth::{Truth, TruthSettings};
@@ -88,7 +91,7 @@ pub struct Config {
     pub ggx_samples: Option<u32>,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum FilterKind {
     Gaussian,
@@ -207,18 +210,6 @@ pub struct Cost {
     pub gpu_ms: Option<f64>,
 }
 
-/// Profile `settings` for `frames` frames after `warmup`.
-pub fn cost(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup: u32, frames: u32) -> Result<Cost, Error> {
-    let p = crate::bench::profile(ctx, scene, settings, warmup, frames)?;
-    let frame: Vec<f64> = p.run.frames.iter().map(|f| f.frame_ms).collect();
-    let gpu: Vec<f64> = p.run.frames.iter().filter_map(|f| f.gpu_total_ms).collect();
-    let bake_ms = p.bake.map_or(0.0, |b| match (b.faces_ms, b.prefilter_ms) {
-        (Some(f), Some(pf)) => f + pf,
-        _ => b.wall_ms,
-    });
-    Ok(Cost { bake_ms, frame_ms: median(&frame).unwrap_or(0.0), gpu_ms: median(&gpu) })
-}
-
 /// `scene` moved by `offset`: every instance, point light, declared probe
 /// and the camera (the view composed in f64), so the picture is the same.
 pub fn translated(scene: &Scene, offset: DVec3) -> Scene {
@@ -241,12 +232,27 @@ pub fn translated(scene: &Scene, offset: DVec3) -> Scene {
     s
 }
 
-/// The roughest surface the accuracy command judges (its truth's
-/// `max_roughness`): the polished floor and the chrome of the built-in room.
-/// Rougher lobes are blurred past where a probe's size or filter shows, and
-/// on the built-in room they find the ceiling over the unshadowed point
-/// light, whose fireflies would cost the truth minutes (README, "Accuracy").
+/// The roughest surface `--probe-size auto` judges: the polished floor and
+/// the chrome of the built-in room. A probe's size shows only in smooth
+/// reflections (rough lobes read mips blurred past its texels), so rougher
+/// pixels would only dilute the error the size changes.
 pub const MASK_ROUGHNESS: f64 = 0.1;
+
+/// The roughest surface the accuracy sweep judges by default: every
+/// reflective pixel, since the filter and its GGX sample count are judged
+/// on the rough ones. (An earlier truth, traced to a fixed budget of a
+/// tenth of 0.01, could not afford them; [`sweep::settle`] traces only as
+/// far as the smallest measured error needs.)
+pub const SWEEP_ROUGHNESS: f64 = 1.0;
+
+/// The truth's first budget in the sweep (its noise a tenth of this), before
+/// [`sweep::settle`] takes it to a tenth of the smallest error measured.
+pub const SWEEP_FIRST_BUDGET: f64 = 0.04;
+
+/// The sweep's truth settings at `width` × `height`.
+pub fn sweep_truth_settings(width: u32, height: u32) -> TruthSettings {
+    TruthSettings { max_roughness: SWEEP_ROUGHNESS, ..truth_settings(width, height, SWEEP_FIRST_BUDGET) }
+}
 
 /// Reflections seen in reflections, in the truth and the bake alike (the
 /// truth's `bounces`, the renderer's `--bake-bounces`): 0 judges the probe

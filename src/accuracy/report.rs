@@ -79,8 +79,8 @@ pub struct TruthSummary {
     pub seconds: f64,
 }
 
-impl TruthSummary {
-    pub fn of(t: &Truth, seconds: f64, seed: u64) -> Self {
+impl From<&Truth> for TruthSummary {
+    fn from(t: &Truth) -> Self {
         TruthSummary {
             samples: t.samples,
             mean_samples: t.mean_samples,
@@ -89,8 +89,8 @@ impl TruthSummary {
             converged: t.converged,
             exact_pixels: t.exact_pixels,
             sampled_pixels: t.sampled_pixels,
-            seeds: [seed, crate::truth::second_seed(seed)],
-            seconds,
+            seeds: t.seeds,
+            seconds: t.seconds,
         }
     }
 }
@@ -101,11 +101,13 @@ pub struct FarRow {
     /// Added to x, y and z.
     pub offset: f64,
     pub label: String,
+    /// Reflective pixels judged (the moved truth's mask).
+    pub pixels: usize,
     pub rmse: f64,
     pub flip_mean: f64,
     /// The moved scene's truth's own noise.
     pub truth_noise_rmse: f64,
-    /// The same configuration's error at the origin, when the sweep has it.
+    /// The same configuration's error at the origin, measured the same way (its own truth, the same noise).
     pub origin_rmse: Option<f64>,
 }
 
@@ -124,6 +126,8 @@ pub struct Report {
     /// The smallest RMSE of any row, and the truth's noise over it (at most 0.1 is the budget).
     pub smallest_rmse: f64,
     pub noise_ratio: f64,
+    /// The error of no reflection at all (an all-zero term): the scale the rows' errors sit on.
+    pub no_reflection_rmse: f64,
     pub far: Vec<FarRow>,
     pub notes: Vec<String>,
 }
@@ -148,6 +152,7 @@ impl Report {
             rows,
             smallest_rmse,
             noise_ratio,
+            no_reflection_rmse: f64::NAN,
             far,
             notes,
         }
@@ -209,16 +214,17 @@ impl Report {
             self.smallest_rmse,
             if self.noise_ratio <= 0.1 { "within the 1/10 budget" } else { "OVER the 1/10 budget" }
         );
+        let _ = writeln!(s, "No reflection at all (an all-zero term) scores RMSE {:.4}.", self.no_reflection_rmse);
         if !self.far.is_empty() {
             s.push_str(
-                "\n| scene moved by | configuration | RMSE | at the origin | truth noise | FLIP mean |\n|---:|---|---:|---:|---:|---:|\n",
+                "\n| scene moved by | configuration | pixels | RMSE | at the origin | truth noise | FLIP mean |\n|---:|---|---:|---:|---:|---:|---:|\n",
             );
             for f in &self.far {
                 let origin = f.origin_rmse.map_or("n/a".into(), |v| format!("{v:.4}"));
                 let _ = writeln!(
                     s,
-                    "| {:e} | {} | {:.4} | {origin} | {:.1e} | {:.4} |",
-                    f.offset, f.label, f.rmse, f.truth_noise_rmse, f.flip_mean
+                    "| {:e} | {} | {} | {:.4} | {origin} | {:.1e} | {:.4} |",
+                    f.offset, f.label, f.pixels, f.rmse, f.truth_noise_rmse, f.flip_mean
                 );
             }
         }

@@ -12,18 +12,25 @@
 //! reflections, which no probe holds. The truth is traced once per scene (it does not depend on
 //! the configuration); the far-from-origin checks trace their own.
 
+use std::collections::HashMap;
+use std::sync::Arc;
+
 use glam::DVec3;
 
 use super::report::{FarRow, Report, Row, TruthSummary, pareto_front};
-use super::{Config, GpuTerm, Technique, cost, error_of, translated};
+use super::{Config, Cost, FilterKind, GpuTerm, Technique, error_of, translated};
 use crate::Error;
-use crate::passes::bake::{DEFAULT_GGX_SAMPLES, Prefilter};
+use crate::passes::bake::{CubeData, DEFAULT_GGX_SAMPLES, Prefilter};
+use crate::reflect::resolve_probes;
+use crate::render::{RenderSettings, median};
 use crate::scene::Scene;
-use crate::truth::{Truth, TruthSettings};
-use crate::vk::Context;
+use crate::truth::metrics::Metrics;
+use crate::truth::{Tracing, Truth, TruthSettings};
+use crate::vk::{Context, ForwardRenderer};
 
 /// Roughness from which a reflective surface's blur depends on the GGX sample count.
-/// (With the default mask, [`super::MASK_ROUGHNESS`], no surface is: one count is swept.)
+/// (The default sweep judges every reflective pixel, and the built-in room's walls are rough: 16, 64
+/// and 256 are swept. `--quick` judges the smooth ones only: one count.)
 pub const ROUGH_ENOUGH: f32 = 0.25;
 
 #[derive(Clone, Debug)]
@@ -62,20 +69,22 @@ impl SweepOptions {
     /// The default sweep: every size from 32 to 512.
     pub fn full(scene: &Scene) -> Self {
         SweepOptions {
-            error_size: (320, 180),
+            error_size: (256, 144),
             cost_size: (1280, 720),
             sizes: vec![32, 64, 128, 256, 512],
-            ggx_samples: ggx_counts(scene, super::MASK_ROUGHNESS),
-            warmup: 5,
-            frames: 30,
-            truth: super::truth_settings(320, 180, 0.01),
+            ggx_samples: ggx_counts(scene, super::SWEEP_ROUGHNESS),
+            warmup: 3,
+            frames: 20,
+            truth: super::sweep_truth_settings(256, 144),
             offsets: vec![1e5, 1e6],
             far_config: Config::new(Technique::Local, 256, Prefilter::GGX),
         }
     }
 
-    /// `--quick`: three sizes, the default GGX count, a smaller image, no far
-    /// checks (the same for every scene; the argument keeps `full`'s shape).
+    /// `--quick`: three sizes, the default GGX count, a smaller image, the
+    /// smooth surfaces only ([`super::MASK_ROUGHNESS`]: the rough ones'
+    /// lobes need a truth the debug build CI runs it in cannot afford), no
+    /// far checks (the same for every scene; the argument keeps `full`'s shape).
     pub fn quick(_scene: &Scene) -> Self {
         SweepOptions {
             error_size: (128, 72),
@@ -84,7 +93,7 @@ impl SweepOptions {
             ggx_samples: vec![DEFAULT_GGX_SAMPLES],
             warmup: 3,
             frames: 10,
-            truth: super::truth_settings(128, 72, 0.01),
+            truth: TruthSettings { max_roughness: super::MASK_ROUGHNESS, ..super::sweep_truth_settings(128, 72) },
             offsets: Vec::new(),
             far_config: Config::new(Technique::Local, 128, Prefilter::GGX),
         }
@@ -102,60 +111,159 @@ impl SweepOptions {
         c
     }
 
-    /// Steps the progress callback counts: the truth, each configuration, each offset.
+    /// Steps the progress callback counts: the truth, each configuration, the truth's refinement, each offset.
     pub fn steps(&self) -> usize {
-        1 + self.configs().len() + self.offsets.len()
+        2 + self.configs().len() + self.offsets.len()
     }
 }
 
 /// Progress: (steps done, what runs next).
 pub type Progress<'a> = &'a mut dyn FnMut(usize, &str);
 
-/// The truth at the options' error size, its noise measured with two seeds.
-pub fn trace_truth(scene: &Scene, opts: &SweepOptions) -> Result<(Truth, f64), Error> {
-    let clock = std::time::Instant::now();
+/// The truth at the options' error size, traced to the options' budget (see [`settle`]).
+pub fn start_truth<'s>(scene: &'s Scene, opts: &SweepOptions) -> Result<Tracing<'s>, Error> {
     let settings = TruthSettings { width: opts.error_size.0, height: opts.error_size.1, ..opts.truth.clone() };
-    let t = crate::truth::render(scene, &settings)?;
-    Ok((t, clock.elapsed().as_secs_f64()))
+    let mut t = Tracing::start(scene, &settings)?;
+    t.refine(settings.error_budget / 10.0);
+    Ok(t)
+}
+
+/// Refinements [`settle`] tries at most.
+const SETTLE_ROUNDS: usize = 3;
+
+/// The truth and every term's error against it, the truth's noise taken to
+/// at most a tenth of the smallest error it judges: the errors are measured
+/// against the truth so far, and where its noise is over a tenth of the
+/// smallest, it is refined to that (net of its own noise, which adds in
+/// quadrature) and the errors measured again. Why not trace to a fixed
+/// budget: the smallest error is known only once measured, and a budget
+/// set low enough for any scene made the built-in room's truth take longer
+/// than the whole sweep may.
+pub fn settle(tracing: &mut Tracing<'_>, terms: &[Vec<[f32; 3]>]) -> Result<(Truth, Vec<Metrics>), Error> {
+    for round in 0.. {
+        let truth = tracing.truth();
+        let metrics = terms.iter().map(|t| error_of(&truth, t)).collect::<Result<Vec<_>, _>>()?;
+        let smallest = metrics.iter().map(|m| m.rmse).fold(f64::INFINITY, f64::min);
+        let noise = truth.noise_rmse;
+        // A floor on the target: identical images would ask for no noise at all.
+        let need = ((smallest * smallest - noise * noise).max(0.0).sqrt() / 10.0).max(1e-5);
+        if noise <= need || round == SETTLE_ROUNDS || truth.noise_target <= need {
+            return Ok((truth, metrics));
+        }
+        tracing.refine(0.9 * need);
+    }
+    unreachable!("the loop returns")
+}
+
+/// What configurations share a bake: the same probe size and prefilter (and
+/// technique, when bounces re-bake with the technique's reflections). Only a
+/// scene with one probe shares (`--cubemap` replaces the first probe only).
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+struct BakeKey(u32, FilterKind, Option<u32>, Option<bool>);
+
+fn bake_key(c: &Config, bounces: u32) -> BakeKey {
+    BakeKey(c.probe_size, c.filter, c.ggx_samples, (bounces > 0).then_some(c.technique == Technique::Infinite))
+}
+
+/// The cost of `c` at the cost size, and its probe cube to render the error
+/// frame with: a bake already made for the same key is imported instead of
+/// baked again (its bake ms is the shared bake's).
+fn measure_cost(
+    ctx: &Context,
+    scene: &Scene,
+    opts: &SweepOptions,
+    c: &Config,
+    bakes: &mut HashMap<BakeKey, (Arc<CubeData>, f64)>,
+) -> Result<(Cost, Option<Arc<CubeData>>), Error> {
+    let bounces = opts.truth.bounces;
+    let base = RenderSettings { width: opts.cost_size.0, height: opts.cost_size.1, bake_bounces: bounces, ..Default::default() };
+    let mut s = c.apply(&base);
+    let shares = resolve_probes(&scene.probes, scene.static_bounds()).len() == 1;
+    let key = bake_key(c, bounces);
+    let known = bakes.get(&key).cloned().filter(|_| shares);
+    s.cubemap = known.as_ref().map(|k| k.0.clone());
+    let mut r = ForwardRenderer::new(ctx, scene, &s)?;
+    let (cube, bake_ms) = match known {
+        Some((cube, ms)) => (Some(cube), ms),
+        None => {
+            let ms = r.probe().map_or(0.0, |p| match (p.timings.faces_ms, p.timings.prefilter_ms) {
+                (Some(f), Some(pf)) => f + pf,
+                _ => p.timings.wall_ms,
+            });
+            let cube = if shares { r.read_probe()?.map(Arc::new) } else { None };
+            if let Some(cube) = &cube {
+                bakes.insert(key, (cube.clone(), ms));
+            }
+            (cube, ms)
+        }
+    };
+    let stats = r.render_frames(scene, opts.warmup + opts.frames)?;
+    let kept = &stats[(opts.warmup as usize).min(stats.len())..];
+    let frame: Vec<f64> = kept.iter().map(|f| f.frame_ms).collect();
+    let gpu: Vec<f64> = kept.iter().filter_map(|f| f.gpu_ms).collect();
+    Ok((Cost { bake_ms, frame_ms: median(&frame).unwrap_or(0.0), gpu_ms: median(&gpu) }, cube))
 }
 
 /// Measure every configuration of `opts` on `scene`.
 pub fn run(ctx: &Context, scene: &Scene, opts: &SweepOptions, progress: Progress<'_>) -> Result<Report, Error> {
     let configs = opts.configs();
     progress(0, "tracing the truth");
-    let (truth, truth_s) = trace_truth(scene, opts)?;
+    let mut tracing = start_truth(scene, opts)?;
     let bounces = opts.truth.bounces;
     let gpu = GpuTerm::with_bounces(ctx, scene, opts.error_size.0, opts.error_size.1, bounces)?;
-    let cost_base =
-        crate::render::RenderSettings { width: opts.cost_size.0, height: opts.cost_size.1, bake_bounces: bounces, ..Default::default() };
-    let mut rows = Vec::new();
+    let (mut terms, mut costs) = (Vec::new(), Vec::new());
+    let mut bakes = HashMap::new();
     for (i, c) in configs.iter().enumerate() {
         progress(1 + i, &c.label());
-        let metrics = error_of(&truth, &gpu.term(scene, &c.apply(gpu.base()))?)?;
-        let cost = cost(ctx, scene, &c.apply(&cost_base), opts.warmup, opts.frames)?;
-        rows.push(Row::new(*c, &metrics, cost));
+        let (cost, cube) = measure_cost(ctx, scene, opts, c, &mut bakes)?;
+        terms.push(gpu.term(scene, &RenderSettings { cubemap: cube, ..c.apply(gpu.base()) })?);
+        costs.push(cost);
     }
+    progress(1 + configs.len(), "refining the truth");
+    let (truth, metrics) = settle(&mut tracing, &terms)?;
+    drop(terms);
+    let no_reflection = error_of(&truth, &vec![[0.0; 3]; truth.reflection.len()])?.rmse;
+    let mut rows: Vec<Row> = configs.iter().zip(&metrics).zip(costs).map(|((c, m), cost)| Row::new(*c, m, cost)).collect();
     let front = pareto_front(&rows.iter().map(|r| (r.cost.frame_ms, r.error.rmse)).collect::<Vec<_>>());
     for (r, f) in rows.iter_mut().zip(front) {
         r.pareto = f;
     }
-    let origin_rmse = rows.iter().find(|r| r.config == opts.far_config).map(|r| r.error.rmse);
-    let mut far = Vec::new();
+    // The far rows' first is the origin, measured the same way (its own truth, the same mask).
+    let mut far: Vec<FarRow> = Vec::new();
     for (k, &d) in opts.offsets.iter().enumerate() {
-        progress(1 + configs.len() + k, &format!("the scene moved {d:e} from the origin"));
-        let moved = translated(scene, DVec3::splat(d));
-        let (t, _) = trace_truth(&moved, opts)?;
-        let g = GpuTerm::with_bounces(ctx, &moved, opts.error_size.0, opts.error_size.1, bounces)?;
-        let m = error_of(&t, &g.term(&moved, &opts.far_config.apply(g.base()))?)?;
-        far.push(FarRow {
-            offset: d,
-            label: opts.far_config.label(),
-            rmse: m.rmse,
-            flip_mean: m.flip_mean,
-            truth_noise_rmse: t.noise_rmse,
-            origin_rmse,
-        });
+        progress(2 + configs.len() + k, &format!("the scene moved {d:e} from the origin"));
+        if k == 0 {
+            far.push(far_row(ctx, scene, opts, 0.0)?);
+        }
+        let row = far_row(ctx, &translated(scene, DVec3::splat(d)), opts, d)?;
+        far.push(FarRow { origin_rmse: far.first().map(|o| o.rmse), ..row });
+    }
+    if let Some(o) = far.first_mut() {
+        o.origin_rmse = Some(o.rmse);
     }
     progress(opts.steps(), "done");
-    Ok(Report::new(scene, ctx, opts, TruthSummary::of(&truth, truth_s, opts.truth.seed), rows, far))
+    Ok(Report { no_reflection_rmse: no_reflection, ..Report::new(scene, ctx, opts, TruthSummary::from(&truth), rows, far) })
+}
+
+/// The far-from-origin configuration on `scene` moved by `offset` (already
+/// applied to `scene`), over the smooth surfaces ([`super::MASK_ROUGHNESS`]:
+/// where a position's precision shows, and a truth that costs seconds, not
+/// minutes), its truth settled against its own error like the sweep's.
+fn far_row(ctx: &Context, scene: &Scene, opts: &SweepOptions, offset: f64) -> Result<FarRow, Error> {
+    let max_roughness = opts.truth.max_roughness.min(super::MASK_ROUGHNESS);
+    let settings = TruthSettings { width: opts.error_size.0, height: opts.error_size.1, max_roughness, ..opts.truth.clone() };
+    let mut t = Tracing::start(scene, &settings)?;
+    t.refine(settings.error_budget / 10.0);
+    let g = GpuTerm::with_bounces(ctx, scene, opts.error_size.0, opts.error_size.1, opts.truth.bounces)?;
+    let term = g.term(scene, &opts.far_config.apply(g.base()))?;
+    let (t, m) = settle(&mut t, std::slice::from_ref(&term))?;
+    Ok(FarRow {
+        offset,
+        label: opts.far_config.label(),
+        pixels: m[0].pixels,
+        rmse: m[0].rmse,
+        flip_mean: m[0].flip_mean,
+        truth_noise_rmse: t.noise_rmse,
+        origin_rmse: None,
+    })
 }

@@ -89,6 +89,7 @@ pub(crate) fn synthetic_report() -> Report {
         rows,
         smallest_rmse: 0.1,
         noise_ratio: 0.01,
+        no_reflection_rmse: 0.5,
         far: Vec::new(),
         notes: Vec::new(),
     }

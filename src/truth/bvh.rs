@@ -135,25 +135,30 @@ impl Bvh {
         let inv_dir = DVec3::ONE / dir;
         let mut best: Option<Hit> = None;
         let mut limit = t_max;
-        let mut stack = Vec::with_capacity(64);
-        stack.push(0usize);
-        while let Some(n) = stack.pop() {
-            let node = self.nodes[n];
+        // A fixed stack (no allocation per ray): a median split is balanced, so its depth is about
+        // log2(T / LEAF) + 1, and 64 levels would take 2^60 triangles.
+        let mut stack = [0u32; 64];
+        let mut len = 1;
+        while len > 0 {
+            len -= 1;
+            let node = self.nodes[stack[len] as usize];
             if slab(node.min, node.max, origin, inv_dir, limit).is_none() {
                 continue;
             }
             if node.count == 0 {
-                let (l, r) = (node.start as usize, node.start as usize + 1);
-                let dl = slab(self.nodes[l].min, self.nodes[l].max, origin, inv_dir, limit);
-                let dr = slab(self.nodes[r].min, self.nodes[r].max, origin, inv_dir, limit);
+                let (l, r) = (node.start, node.start + 1);
+                let dl = slab(self.nodes[l as usize].min, self.nodes[l as usize].max, origin, inv_dir, limit);
+                let dr = slab(self.nodes[r as usize].min, self.nodes[r as usize].max, origin, inv_dir, limit);
                 // Nearer child popped first.
-                match (dl, dr) {
-                    (Some(a), Some(b)) if a < b => stack.extend([r, l]),
-                    (Some(_), Some(_)) => stack.extend([l, r]),
-                    (Some(_), None) => stack.push(l),
-                    (None, Some(_)) => stack.push(r),
-                    (None, None) => {}
-                }
+                let push: &[u32] = match (dl, dr) {
+                    (Some(a), Some(b)) if a < b => &[r, l],
+                    (Some(_), Some(_)) => &[l, r],
+                    (Some(_), None) => &[l],
+                    (None, Some(_)) => &[r],
+                    (None, None) => &[],
+                };
+                stack[len..len + push.len()].copy_from_slice(push);
+                len += push.len();
                 continue;
             }
             for &i in &self.order[node.start as usize..(node.start + node.count) as usize] {

@@ -152,13 +152,17 @@ pub struct Truth {
     /// The output's own noise: RMSE over the mask, linear HDR, estimated
     /// from two independent seeds (half the RMS of their difference).
     pub noise_rmse: f64,
-    /// `error_budget / 10`.
+    /// The noise it was traced to: `error_budget / 10`, or what [`Tracing::refine`] last asked.
     pub noise_target: f64,
     /// `noise_rmse <= noise_target`.
     pub converged: bool,
     /// Mask pixels traced with one exact ray, and with sampled lobes.
     pub exact_pixels: usize,
     pub sampled_pixels: usize,
+    /// The two seeds the noise was measured with.
+    pub seeds: [u64; 2],
+    /// Wall time of the trace.
+    pub seconds: f64,
 }
 
 /// What a primary ray found: the reflection integral's inputs.
@@ -176,10 +180,17 @@ struct Tracer<'a> {
     scene: &'a Scene,
     geom: Geometry,
     bounces: u32,
+    /// The scene's centre (`Scene::shading_origin`), for [`t_min`].
+    centre: DVec3,
 }
 
-fn t_min(p: DVec3) -> f64 {
-    1e-7 * (1.0 + p.abs().max_element())
+/// The self-intersection offset of a ray leaving `p`: a relative 1e-7 of
+/// its distance from the scene's centre, plus what f64 rounding of `p`
+/// itself needs. Scaled by the absolute position alone, as it was, it grew
+/// to 1 cm at 1e5 from the origin and 10 cm at 1e6, and reflection rays
+/// skipped what lay that close (README, "Accuracy": far from the origin).
+fn t_min(p: DVec3, centre: DVec3) -> f64 {
+    1e-7 * (1.0 + (p - centre).abs().max_element()) + 1e-12 * p.abs().max_element()
 }
 
 /// The reflection inputs of a surface seen along `dir` (its shading normal
@@ -203,7 +214,7 @@ fn reflector(scene: &Scene, s: &geometry::SurfaceHit, dir: DVec3, max_roughness:
 impl Tracer<'_> {
     /// Radiance arriving at `origin` from `dir`, `depth` reflection levels deep.
     fn radiance(&self, origin: DVec3, dir: DVec3, depth: u32, rng: &mut Rng) -> DVec3 {
-        let Some(s) = self.geom.trace(self.scene, origin, dir, t_min(origin), |h| shade::base_alpha(self.scene, h)) else {
+        let Some(s) = self.geom.trace(self.scene, origin, dir, t_min(origin, self.centre), |h| shade::base_alpha(self.scene, h)) else {
             return DVec3::from(shade::SKY);
         };
         if depth == 0 {
@@ -260,57 +271,106 @@ impl Acc {
     }
 }
 
-/// Trace the reflection term of `scene` from its camera.
+/// Trace the reflection term of `scene` from its camera, its noise held to
+/// a tenth of `settings.error_budget`.
 pub fn render(scene: &Scene, settings: &TruthSettings) -> Result<Truth, TruthError> {
-    let (w, h) = (settings.width, settings.height);
-    if w == 0 || h == 0 {
-        return Err(TruthError::EmptyImage(w, h));
-    }
-    if !(settings.error_budget.is_finite() && settings.error_budget > 0.0) {
-        return Err(TruthError::Budget(settings.error_budget));
-    }
-    let tracer = Tracer { scene, geom: Geometry::new(scene, settings.time), bounces: settings.bounces };
-    let rays = CameraRays::new(scene, w, h);
-    let target = settings.error_budget / 10.0;
-    // Each (pixel, sample) has its own random stream up to 2²⁴ samples.
-    let cap = settings.max_samples.clamp(1, 1 << 24);
-    let first = settings.min_samples.clamp(1, cap);
-    let mut acc = vec![Acc { want: first, ..Acc::default() }; w as usize * h as usize];
-    // The first round finds the reflective pixels (kind) and their first samples.
-    run_round(&tracer, &rays, settings, &mut acc, true);
-    let mut boost = 1.2;
-    let noise = loop {
-        let noise = noise_of(&acc);
-        // No pixel more than doubles past what 1/N says the whole image needs.
-        let growth = (2.0 * (noise / target).powi(2)).max(2.0);
-        if noise <= target || !allocate(&mut acc, w as usize, target, boost, cap, growth) {
-            break noise;
+    let mut t = Tracing::start(scene, settings)?;
+    t.refine(settings.error_budget / 10.0);
+    Ok(t.truth())
+}
+
+/// A truth being traced, which can be taken further: [`Tracing::refine`]
+/// adds samples until the noise meets a lower target, keeping every sample
+/// already drawn. Why: the noise a truth needs is a tenth of the smallest
+/// error it judges, which is known only after the errors are measured
+/// against a first, looser truth (`accuracy::sweep`).
+pub struct Tracing<'s> {
+    tracer: Tracer<'s>,
+    rays: CameraRays,
+    settings: TruthSettings,
+    acc: Vec<Acc>,
+    boost: f64,
+    cap: u32,
+    target: f64,
+    seconds: f64,
+}
+
+impl<'s> Tracing<'s> {
+    /// The first round: finds the reflective pixels and gives each its first samples.
+    pub fn start(scene: &'s Scene, settings: &TruthSettings) -> Result<Self, TruthError> {
+        let (w, h) = (settings.width, settings.height);
+        if w == 0 || h == 0 {
+            return Err(TruthError::EmptyImage(w, h));
         }
-        run_round(&tracer, &rays, settings, &mut acc, false);
-        // The allocation assumed 1/N; where the next estimate misses, aim further.
-        let after = noise_of(&acc);
-        if after > target {
-            boost *= (after / target).powi(2).min(16.0);
+        if !(settings.error_budget.is_finite() && settings.error_budget > 0.0) {
+            return Err(TruthError::Budget(settings.error_budget));
         }
-    };
-    let reflection = acc
-        .iter()
-        .map(|p| if p.kind == 0 { [0.0; 3] } else { ((p.a + p.b) / (2.0 * f64::from(p.n.max(1)))).as_vec3().to_array() })
-        .collect();
-    let sampled: Vec<&Acc> = acc.iter().filter(|p| p.kind == 2).collect();
-    Ok(Truth {
-        width: w,
-        height: h,
-        reflection,
-        mask: acc.iter().map(|p| p.kind != 0).collect(),
-        samples: 2 * sampled.iter().map(|p| p.n).max().unwrap_or(0),
-        mean_samples: 2.0 * sampled.iter().map(|p| f64::from(p.n)).sum::<f64>() / sampled.len().max(1) as f64,
-        noise_rmse: noise,
-        noise_target: target,
-        converged: noise <= target,
-        exact_pixels: acc.iter().filter(|p| p.kind == 1).count(),
-        sampled_pixels: sampled.len(),
-    })
+        let clock = std::time::Instant::now();
+        let centre = scene.shading_origin().as_dvec3();
+        let tracer = Tracer { scene, geom: Geometry::new(scene, settings.time), bounces: settings.bounces, centre };
+        let rays = CameraRays::new(scene, w, h);
+        // Each (pixel, sample) has its own random stream up to 2²⁴ samples.
+        let cap = settings.max_samples.clamp(1, 1 << 24);
+        let first = settings.min_samples.clamp(1, cap);
+        let mut acc = vec![Acc { want: first, ..Acc::default() }; w as usize * h as usize];
+        run_round(&tracer, &rays, settings, &mut acc, true);
+        let target = settings.error_budget / 10.0;
+        let seconds = clock.elapsed().as_secs_f64();
+        Ok(Tracing { tracer, rays, settings: settings.clone(), acc, boost: 1.2, cap, target, seconds })
+    }
+
+    /// The noise (RMSE over the mask) of what has been traced so far.
+    pub fn noise(&self) -> f64 {
+        noise_of(&self.acc)
+    }
+
+    /// Add samples until the noise is at most `target` (or every pixel is at the cap).
+    pub fn refine(&mut self, target: f64) {
+        let clock = std::time::Instant::now();
+        self.target = target;
+        let w = self.settings.width as usize;
+        loop {
+            let noise = noise_of(&self.acc);
+            // No pixel more than doubles past what 1/N says the whole image needs.
+            let growth = (2.0 * (noise / target).powi(2)).max(2.0);
+            if noise <= target || !allocate(&mut self.acc, w, target, self.boost, self.cap, growth) {
+                break;
+            }
+            run_round(&self.tracer, &self.rays, &self.settings, &mut self.acc, false);
+            // The allocation assumed 1/N; where the next estimate misses, aim further.
+            let after = noise_of(&self.acc);
+            if after > target {
+                self.boost *= (after / target).powi(2).min(16.0);
+            }
+        }
+        self.seconds += clock.elapsed().as_secs_f64();
+    }
+
+    /// The traced term so far, with its noise against the last target.
+    pub fn truth(&self) -> Truth {
+        let acc = &self.acc;
+        let noise = noise_of(acc);
+        let reflection = acc
+            .iter()
+            .map(|p| if p.kind == 0 { [0.0; 3] } else { ((p.a + p.b) / (2.0 * f64::from(p.n.max(1)))).as_vec3().to_array() })
+            .collect();
+        let sampled: Vec<&Acc> = acc.iter().filter(|p| p.kind == 2).collect();
+        Truth {
+            width: self.settings.width,
+            height: self.settings.height,
+            reflection,
+            mask: acc.iter().map(|p| p.kind != 0).collect(),
+            samples: 2 * sampled.iter().map(|p| p.n).max().unwrap_or(0),
+            mean_samples: 2.0 * sampled.iter().map(|p| f64::from(p.n)).sum::<f64>() / sampled.len().max(1) as f64,
+            noise_rmse: noise,
+            noise_target: self.target,
+            converged: noise <= self.target,
+            exact_pixels: acc.iter().filter(|p| p.kind == 1).count(),
+            sampled_pixels: sampled.len(),
+            seeds: [self.settings.seed, second_seed(self.settings.seed)],
+            seconds: self.seconds,
+        }
+    }
 }
 
 /// Per-pixel sample counts for the next round: proportional to each

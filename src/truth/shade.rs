@@ -54,6 +54,13 @@ fn srgb_to_linear(c: f64) -> f64 {
     if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
 }
 
+/// [`srgb_to_linear`] of every 8-bit value: texels are decoded by table, since
+/// `powf` per texel was an eighth of the truth's time.
+fn srgb_table() -> &'static [f64; 256] {
+    static TABLE: std::sync::OnceLock<[f64; 256]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| std::array::from_fn(|i| srgb_to_linear(i as f64 / 255.0)))
+}
+
 fn wrap(i: i64, n: i64, mode: Wrap) -> usize {
     (match mode {
         Wrap::Repeat => i.rem_euclid(n),
@@ -75,7 +82,10 @@ pub fn sample(scene: &Scene, tex: Option<TextureRef>, uv: DVec2) -> [f64; 4] {
         let i = (wrap(y, h, t.sampler.wrap_v) * img.width as usize + wrap(x, w, t.sampler.wrap_u)) * 4;
         let c: [f64; 4] = std::array::from_fn(|k| f64::from(img.rgba8[i + k]) / 255.0);
         match t.color_space {
-            ColorSpace::Srgb => [srgb_to_linear(c[0]), srgb_to_linear(c[1]), srgb_to_linear(c[2]), c[3]],
+            ColorSpace::Srgb => {
+                let lin = srgb_table();
+                [lin[usize::from(img.rgba8[i])], lin[usize::from(img.rgba8[i + 1])], lin[usize::from(img.rgba8[i + 2])], c[3]]
+            }
             ColorSpace::Linear => c,
         }
     };

@@ -42,6 +42,13 @@
 // a rough floor blurs it as the prefiltered cube blurs the static room, and
 // lerped over the static reflection by alpha.
 //
+// DYN_CUBE (a non-planar reflector's draw, in a frame whose dynamic cube
+// pass ran; src/passes/dynamic.rs): a small cube at the probe's capture
+// point holding only the dynamic objects, coverage in alpha. It is looked up
+// along the same box-projected direction as the static cube, at the same
+// roughness-to-LOD over its own mip chain, and lerped over the static
+// reflection by alpha.
+//
 // @variants keys
 
 override ALPHA_MODE: u32 = 0u;
@@ -168,6 +175,10 @@ fn env_brdf_approx(f0: vec3<f32>, roughness: f32, n_v: f32) -> vec3<f32> {
 #if PLANAR
 @group(3) @binding(0) var planar_tex: texture_2d<f32>;
 @group(3) @binding(1) var planar_smp: sampler;
+#endif
+#if DYN_CUBE
+@group(3) @binding(2) var dyn_cube: texture_cube<f32>;
+@group(3) @binding(3) var dyn_cube_smp: sampler;
 #endif
 
 struct VsIn {
@@ -397,6 +408,10 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     let screen = in.clip.xy / vec2<f32>(frame.light_count.yz);
     let planar_dyn = textureSampleLevel(planar_tex, planar_smp, screen, roughness_to_lod(roughness, textureNumLevels(planar_tex)));
     radiance = mix(radiance, planar_dyn.rgb, clamp(planar_dyn.a, 0.0, 1.0));
+#endif
+#if DYN_CUBE
+    let cube_dyn = textureSampleLevel(dyn_cube, dyn_cube_smp, dir, roughness_to_lod(roughness, textureNumLevels(dyn_cube)));
+    radiance = mix(radiance, cube_dyn.rgb, clamp(cube_dyn.a, 0.0, 1.0));
 #endif
     color += radiance * env_brdf_approx(f0, roughness, n_v) * material.extra.x * ao;
 #endif

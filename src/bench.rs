@@ -73,6 +73,12 @@ fn features(scene: &Scene, settings: &RenderSettings, r: &ForwardRenderer<'_>) -
         Some(g) => format!("dynamic:{}", g.names().join("+")),
         None => format!("dynamic:none ({})", reason.unwrap_or("pruned")),
     });
+    let two = r.probe_count() > 1;
+    f.push(match crate::passes::dynamic::choose_cube(scene, settings, c.probe_cubes > 0, two) {
+        Ok(_) if c.cube_images > 0 => format!("dynamic_cube:{}", settings.dynamic_cube.name()),
+        Ok(_) => "dynamic_cube:none (pruned)".into(),
+        Err(why) => format!("dynamic_cube:none ({why})"),
+    });
     f.push(format!("dynamic_images:{}", c.dynamic_images));
     f.push(format!("dynamic_pipelines:{}", c.dynamic_pipelines));
     f

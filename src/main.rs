@@ -124,6 +124,18 @@ pub struct ReflArgs {
     /// The planar reflection pass's resolution, a fraction of the frame's (0.125 to 1).
     #[arg(long, default_value_t = 0.5, value_parser = parse_scale)]
     dynamic_scale: f32,
+    /// The dynamic cube of non-planar reflectors (the chrome sphere): all six
+    /// faces each frame, one face per frame (time-sliced; the default, as
+    /// engines ship it), or none.
+    #[arg(long, value_enum, default_value_t = CubeArg::OneFace)]
+    dynamic_cube: CubeArg,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
+enum CubeArg {
+    EveryFrame,
+    OneFace,
+    Off,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
@@ -181,6 +193,11 @@ impl ReflArgs {
         s.tonemap_subpass = self.tonemap_subpass;
         s.dynamic = self.dynamic == OnOff::On;
         s.dynamic_scale = self.dynamic_scale;
+        s.dynamic_cube = match self.dynamic_cube {
+            CubeArg::EveryFrame => refllab::passes::dynamic::CubeUpdate::EveryFrame,
+            CubeArg::OneFace => refllab::passes::dynamic::CubeUpdate::OneFace,
+            CubeArg::Off => refllab::passes::dynamic::CubeUpdate::Off,
+        };
         s.prefilter = match self.prefilter {
             PrefilterArg::Gaussian => Prefilter::Gaussian,
             PrefilterArg::Ggx => Prefilter::Ggx { samples: self.ggx_samples },

@@ -48,6 +48,8 @@ pub struct RenderSettings {
     pub dynamic: bool,
     /// The planar pass's resolution as a fraction of the frame's (`--dynamic-scale`).
     pub dynamic_scale: f32,
+    /// How the dynamic cube of non-planar reflectors is updated (`--dynamic-cube`).
+    pub dynamic_cube: crate::passes::dynamic::CubeUpdate,
 }
 
 impl Default for RenderSettings {
@@ -70,6 +72,7 @@ impl Default for RenderSettings {
             scene_order: false,
             dynamic: true,
             dynamic_scale: 0.5,
+            dynamic_cube: crate::passes::dynamic::CubeUpdate::OneFace,
             cubemap: None,
         }
     }

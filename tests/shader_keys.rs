@@ -152,6 +152,7 @@ fn the_binding_scan_sees_every_texture_of_a_fully_textured_module() {
         debug_second: false,
         tonemapped: false,
         planar: false,
+        dyn_cube: false,
     };
     let b = bindings(mesh_module(&k).expect("module").spirv);
     for s in Slot::ALL {
@@ -180,14 +181,18 @@ fn every_canonical_allowed_key_was_compiled_and_the_count_is_bounded() {
         debug_second: false,
         tonemapped: true,
         planar: true,
+        dyn_cube: false,
     };
     assert!(!dbg.canonical().planar, "a direction debug module has no reflection colour to combine");
     assert_eq!(dbg.canonical().textures, 1 << Slot::Normal as u8);
     assert!(all.contains(&dbg.canonical()));
     // The planar bit adds 512 keys (opaque and masked, local and contained,
-    // main pass only) to the 2182 without it.
-    assert!(all.len() < 2800, "{} modules", all.len());
+    // main pass only) to the 2182 without either, and the dynamic-cube bit
+    // (never with planar) 512 more.
+    assert!(all.len() < 3300, "{} modules", all.len());
     assert_eq!(all.iter().filter(|k| k.planar).count(), 512);
+    assert_eq!(all.iter().filter(|k| k.dyn_cube).count(), 512);
+    assert!(!all.iter().any(|k| k.planar && k.dyn_cube));
 }
 
 #[test]
@@ -202,6 +207,7 @@ fn only_planar_modules_bind_the_planar_image() {
         debug_second: false,
         tonemapped: true,
         planar: true,
+        dyn_cube: false,
     };
     let with = bindings(mesh_module(&k).expect("planar module").spirv);
     assert!(with.contains(&(3, 0)) && with.contains(&(3, 1)), "{with:?}");
@@ -211,5 +217,30 @@ fn only_planar_modules_bind_the_planar_image() {
     // Where it cannot change the output the bit is dropped, so no such module exists.
     for other in [ShaderKey { reflect: Reflect::Infinite, ..k }, ShaderKey { multiview: true, ..k }, ShaderKey { alpha: 2, ..k }] {
         assert!(!other.canonical().planar, "{other:?}");
+    }
+}
+
+#[test]
+fn only_dynamic_cube_modules_bind_the_dynamic_cube() {
+    let k = ShaderKey {
+        textures: 0,
+        vertex_colors: false,
+        alpha: 0,
+        reflect: Reflect::Local,
+        multiview: false,
+        debug_direction: false,
+        debug_second: false,
+        tonemapped: true,
+        planar: false,
+        dyn_cube: true,
+    };
+    let with = bindings(mesh_module(&k).expect("dynamic cube module").spirv);
+    assert!(with.contains(&(3, 2)) && with.contains(&(3, 3)), "{with:?}");
+    assert!(!with.contains(&(3, 0)), "no planar image in a cube module: {with:?}");
+    // The control: the same key without the bit has no set 3 at all.
+    let without = bindings(mesh_module(&ShaderKey { dyn_cube: false, ..k }).expect("module").spirv);
+    assert!(without.iter().all(|(set, _)| *set != 3), "{without:?}");
+    for other in [ShaderKey { reflect: Reflect::Local2, ..k }, ShaderKey { multiview: true, ..k }, ShaderKey { planar: true, ..k }] {
+        assert!(!other.canonical().dyn_cube, "{other:?}");
     }
 }

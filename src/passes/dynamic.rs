@@ -9,6 +9,22 @@
 //! roughness as the prefiltered cube is blurred); the main pass samples it.
 //! The frame graph derives the layouts and barriers between the three.
 //!
+//! Non-planar reflectors (the room's chrome sphere) take the dynamic objects
+//! from a small runtime cube instead ([`cube_pass`]): the bake's face pass,
+//! run at the probe's capture point over the dynamic objects alone into a
+//! [`DYNAMIC_CUBE_SIZE`]² RGBA16F cube whose alpha is coverage, then its mip
+//! chain. The reflector looks it up along the static cube's box-projected
+//! direction (the same WGSL function) and lerps it over the static reflection
+//! by alpha. Why 64²: the cube is sampled along a box-projected direction
+//! that treats the dynamic object as lying on the box's walls, so it is a
+//! soft, approximate reflection by nature; 64² (24 K texels for six faces)
+//! costs about a 1/40 of a 720p frame's pixels and still resolves a
+//! torus-sized object across the room. [`CubeUpdate`] chooses how many
+//! faces a frame redraws.
+//!
+//! Every combination the frame may need (planar pass or not, cube pass or
+//! not) is one [`dynamic_frame`]: the graph derives its barriers.
+//!
 //! Tile rules (the audit checks them): the colour is CLEAR then STORE (it is
 //! sampled later), the depth CLEAR, DONT_CARE and transient; nothing loads.
 
@@ -63,14 +79,125 @@ pub fn planar_pass(depth_format: Format) -> RenderPassDesc {
 /// The frame with the planar pass: planar, its mip chain, then the main
 /// pass (`main`) sampling it. `scale` is `--dynamic-scale`.
 pub fn planar_frame(planar: RenderPassDesc, main: RenderPassDesc, probe: bool, scale: f32) -> Result<FrameGraph, GraphError> {
+    dynamic_frame(Some((planar, scale)), None, main, probe)
+}
+
+/// The dynamic cube pass's step name (and its row in `profile`).
+pub const CUBE_PASS: &str = "dynamic cube";
+/// The blit step that makes the dynamic cube's mip chain.
+pub const CUBE_MIPS: &str = "dynamic cube mips";
+/// The dynamic cube's colour, as the frame graph names it.
+pub const CUBE_IMAGE: &str = "dynamic cube color";
+pub const CUBE_DEPTH: &str = "dynamic cube depth";
+/// The dynamic cube's face size (see the module docs for why).
+pub const DYNAMIC_CUBE_SIZE: u32 = 64;
+
+/// How the dynamic cube is kept up to date (`--dynamic-cube`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CubeUpdate {
+    /// All six faces every frame.
+    EveryFrame,
+    /// Face `frame % 6` each frame (time-sliced, as engines ship it): a
+    /// sixth of the cost, the cube's faces up to five frames old. The first
+    /// frame draws all six, since the cube has no content yet.
+    #[default]
+    OneFace,
+    /// No dynamic cube.
+    Off,
+}
+
+impl CubeUpdate {
+    /// The faces frame `frame` redraws, as (first layer, count); `fresh`: the
+    /// cube has never been drawn.
+    pub fn faces(self, frame: u64, fresh: bool) -> (u32, u32) {
+        match self {
+            CubeUpdate::OneFace if !fresh => ((frame % 6) as u32, 1),
+            CubeUpdate::Off => (0, 0),
+            _ => (0, 6),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            CubeUpdate::EveryFrame => "every-frame",
+            CubeUpdate::OneFace => "one-face",
+            CubeUpdate::Off => "off",
+        }
+    }
+}
+
+/// The dynamic cube's face pass: the bake's (`passes::bake::bake_pass`, one
+/// view), its attachments named for the frame graph.
+pub fn cube_pass() -> RenderPassDesc {
+    let mut d = super::bake::bake_pass(1);
+    d.name = CUBE_PASS;
+    d.attachments[0].name = CUBE_IMAGE;
+    d.attachments[1].name = CUBE_DEPTH;
+    d.subpasses[0].name = "dynamic objects";
+    d
+}
+
+/// The bandwidth model's scale of the cube step: `faces` faces of
+/// [`DYNAMIC_CUBE_SIZE`]² against a `width`×`height` frame, as a linear factor.
+pub fn cube_scale(faces: u32, width: u32, height: u32) -> f32 {
+    let texels = faces as f32 * (DYNAMIC_CUBE_SIZE * DYNAMIC_CUBE_SIZE) as f32;
+    (texels / (width.max(1) * height.max(1)) as f32).sqrt()
+}
+
+/// A frame with the dynamic passes that apply: the planar pass and its mip
+/// chain (with its `--dynamic-scale`), the cube pass and its mip chain (with
+/// its bandwidth scale), then the main pass (`main`) sampling what they made.
+pub fn dynamic_frame(
+    planar: Option<(RenderPassDesc, f32)>,
+    cube: Option<(RenderPassDesc, f32)>,
+    main: RenderPassDesc,
+    probe: bool,
+) -> Result<FrameGraph, GraphError> {
     let mut main = main_step(main, probe);
-    main.reads.push(PLANAR_IMAGE);
-    let steps = vec![
-        Step::from_desc(planar, &[], scale),
-        Step { name: PLANAR_MIPS, kind: StepKind::MipChain { image: PLANAR_IMAGE }, reads: vec![], writes: vec![], scale },
-        main,
-    ];
+    let mut steps = Vec::new();
+    for (pass, mips, image, made) in [(PLANAR_PASS, PLANAR_MIPS, PLANAR_IMAGE, planar), (CUBE_PASS, CUBE_MIPS, CUBE_IMAGE, cube)] {
+        let Some((desc, scale)) = made else { continue };
+        debug_assert_eq!(desc.name, pass);
+        main.reads.push(image);
+        steps.push(Step::from_desc(desc, &[], scale));
+        steps.push(Step { name: mips, kind: StepKind::MipChain { image }, reads: vec![], writes: vec![], scale });
+    }
+    steps.push(main);
     FrameGraph::build(steps, &[PROBE_IMAGE])
+}
+
+/// The instances that sample the dynamic cube, or why there are none (what
+/// `-v` logs and the profile's features report): static, reflective enough
+/// for a dynamic reflection (`reflect::planar::reflective`), not flat (a flat
+/// one is a planar reflector's business), in a one-probe scene (the cube
+/// sits at that probe's capture point).
+pub fn choose_cube(scene: &Scene, settings: &RenderSettings, has_probe: bool, two_probes: bool) -> Result<Vec<usize>, &'static str> {
+    if settings.dynamic_cube == CubeUpdate::Off {
+        return Err("--dynamic-cube off");
+    }
+    if !settings.dynamic {
+        return Err("--dynamic off");
+    }
+    if !scene.has_dynamic() {
+        return Err("the scene has no dynamic object");
+    }
+    if settings.reflections != ReflectionMode::Local || !has_probe || settings.debug_directions {
+        return Err("reflections are not local (the cube combines with the box-projected probe)");
+    }
+    if two_probes {
+        return Err("the scene has several probes (the dynamic cube serves one)");
+    }
+    let targets: Vec<usize> = (0..scene.instances.len())
+        .filter(|&i| {
+            !scene.instances[i].is_dynamic()
+                && crate::reflect::planar::reflective(scene, i).is_some()
+                && crate::reflect::planar::plane_of(scene, i).is_none()
+        })
+        .collect();
+    if targets.is_empty() {
+        return Err("the scene has no non-planar reflector");
+    }
+    Ok(targets)
 }
 
 /// The reflector the planar pass serves, or why there is none (what `-v`
@@ -163,6 +290,52 @@ mod tests {
         still.instances.iter_mut().for_each(|i| i.motion = None);
         if !still.has_dynamic() {
             assert_eq!(choose_reflector(&still, &on, true), Err("the scene has no dynamic object"));
+        }
+    }
+
+    #[test]
+    fn the_cube_pass_passes_the_tile_audit_and_the_full_frame_orders_both_passes() {
+        let c = cube_pass();
+        assert_eq!(c.audit(), vec![]);
+        let (col, dep) = (&c.attachments[0], &c.attachments[1]);
+        assert_eq!((col.load, col.store, col.consumer), (LoadOp::Clear, StoreOp::Store, Consumer::Sampled));
+        assert_eq!((dep.load, dep.store, dep.transient), (LoadOp::Clear, StoreOp::DontCare, true));
+        let mut loaded = c.clone();
+        loaded.attachments[1].load = LoadOp::Load;
+        assert!(!loaded.audit().is_empty());
+        let g = dynamic_frame(Some((planar_pass(Format::Depth32Float), 0.5)), Some((c.clone(), 0.1)), main(), true).unwrap();
+        assert_eq!(g.names(), vec![PLANAR_PASS, PLANAR_MIPS, CUBE_PASS, CUBE_MIPS, "forward"]);
+        assert_eq!(g.final_layouts[2], vec![Layout::TransferSrc, Layout::DepthAttachment]);
+        let into_main: Vec<&str> = g.before[4].iter().map(|b| b.image).collect();
+        assert_eq!(into_main, vec![PROBE_IMAGE, PLANAR_IMAGE, CUBE_IMAGE].into_iter().filter(|i| *i != PROBE_IMAGE).collect::<Vec<_>>());
+        let cube_only = dynamic_frame(None, Some((c, 0.1)), main(), true).unwrap();
+        assert_eq!(cube_only.names(), vec![CUBE_PASS, CUBE_MIPS, "forward"]);
+    }
+
+    #[test]
+    fn one_face_walks_the_faces_after_a_full_first_frame() {
+        assert_eq!(CubeUpdate::OneFace.faces(7, true), (0, 6));
+        let faces: Vec<u32> = (0..12).map(|f| CubeUpdate::OneFace.faces(f, false).0).collect();
+        assert_eq!(faces, vec![0, 1, 2, 3, 4, 5, 0, 1, 2, 3, 4, 5]);
+        assert_eq!(CubeUpdate::EveryFrame.faces(3, false), (0, 6));
+        assert_eq!(CubeUpdate::Off.faces(3, true), (0, 0));
+    }
+
+    #[test]
+    fn the_chrome_sphere_takes_the_cube_and_the_floor_does_not() {
+        let room = crate::scene::builtin::room();
+        let on = RenderSettings::default();
+        let targets = choose_cube(&room, &on, true, false).expect("the room's sphere");
+        let names: Vec<&str> = targets.iter().map(|&i| room.instances[i].node.as_str()).collect();
+        assert!(names.contains(&"builtin:chrome_sphere"), "{names:?}");
+        assert!(!names.contains(&"builtin:floor") && !names.contains(&"builtin:torus_dynamic"), "{names:?}");
+        let off = RenderSettings { dynamic_cube: CubeUpdate::Off, ..on.clone() };
+        assert_eq!(choose_cube(&room, &off, true, false), Err("--dynamic-cube off"));
+        assert!(choose_cube(&room, &on, true, true).is_err());
+        let mut still = room.clone();
+        still.instances.iter_mut().for_each(|i| i.motion = None);
+        if !still.has_dynamic() {
+            assert_eq!(choose_cube(&still, &on, true, false), Err("the scene has no dynamic object"));
         }
     }
 

@@ -255,6 +255,9 @@ pub struct PipelineKey {
     /// The draw is the planar reflector whose dynamic pass ran this frame
     /// (set per frame by the renderer; `keys::ShaderKey::planar`).
     pub planar: bool,
+    /// The draw samples the dynamic cube, whose pass ran this frame
+    /// (set per frame by the renderer; `keys::ShaderKey::dyn_cube`).
+    pub dyn_cube: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -313,6 +316,7 @@ pub fn draw_list(scene: &Scene, t: f32, contained: &dyn Fn(usize, &Mat4) -> bool
                 textures: texture_bits(mat),
                 vertex_colors: has_vertex_colors(mesh),
                 planar: false,
+                dyn_cube: false,
             };
             (Draw { instance: i, mesh: inst.mesh, material: mesh.material, key, model }, depth)
         })

@@ -77,6 +77,11 @@ pub struct ShaderKey {
     /// reflection pass's image (set 3) is sampled in screen space and lerped
     /// over the probe's reflection by its coverage alpha.
     pub planar: bool,
+    /// A non-planar reflector's draw while the dynamic cube pass ran: the
+    /// runtime cube of dynamic objects (set 3, bindings 2 and 3) is sampled
+    /// along the box-projected direction and lerped over the probe's
+    /// reflection by its coverage alpha.
+    pub dyn_cube: bool,
 }
 
 impl ShaderKey {
@@ -114,6 +119,10 @@ impl ShaderKey {
         if !matches!(k.reflect, Reflect::Local | Reflect::Contained) || k.multiview || k.debug_direction || k.alpha == 2 {
             k.planar = false;
         }
+        // The same for the dynamic cube; a planar reflector takes the planar image instead.
+        if !matches!(k.reflect, Reflect::Local | Reflect::Contained) || k.multiview || k.debug_direction || k.alpha == 2 || k.planar {
+            k.dyn_cube = false;
+        }
         k
     }
 
@@ -136,6 +145,7 @@ impl ShaderKey {
             | (self.tonemapped as u32) << 13
             | (self.debug_second as u32) << 14
             | (self.planar as u32) << 15
+            | (self.dyn_cube as u32) << 16
     }
 
     /// The preprocessor constants mesh.wgsl is compiled with.
@@ -150,6 +160,7 @@ impl ShaderKey {
             ("VERTEX_COLORS", self.vertex_colors as u8 as f64),
             ("TONEMAP", self.tonemapped as u8 as f64),
             ("PLANAR", self.planar as u8 as f64),
+            ("DYN_CUBE", self.dyn_cube as u8 as f64),
             ("UVS", (self.textures != 0) as u8 as f64),
         ];
         c.extend(Slot::ALL.iter().map(|&s| (s.constant(), self.has(s) as u8 as f64)));
@@ -169,6 +180,7 @@ impl ShaderKey {
             (self.debug_second, "b"),
             (self.tonemapped, "tm"),
             (self.planar, "pl"),
+            (self.dyn_cube, "dc"),
             (self.vertex_colors, "vc"),
         ] {
             if on {
@@ -197,7 +209,7 @@ pub fn all() -> Vec<ShaderKey> {
                     for multiview in [false, true] {
                         for (debug_direction, debug_second) in [(false, false), (true, false), (true, true)] {
                             for tonemapped in [false, true] {
-                                for planar in [false, true] {
+                                for (planar, dyn_cube) in [(false, false), (true, false), (false, true)] {
                                     let k = ShaderKey {
                                         textures,
                                         vertex_colors,
@@ -208,6 +220,7 @@ pub fn all() -> Vec<ShaderKey> {
                                         debug_second,
                                         tonemapped,
                                         planar,
+                                        dyn_cube,
                                     };
                                     if k.allowed() && k.canonical() == k {
                                         keys.push(k);

@@ -70,6 +70,7 @@ pub fn shader_key(key: &PipelineKey, v: &MeshVariant) -> keys::ShaderKey {
         debug_second: v.debug_second_probe,
         tonemapped: v.tonemapped,
         planar: key.planar,
+        dyn_cube: key.dyn_cube,
     }
     .canonical()
 }

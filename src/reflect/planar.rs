@@ -78,8 +78,9 @@ pub struct Reflector {
     pub roughness: f32,
 }
 
-/// Whether `instance`'s material reflects enough for a planar pass.
-fn reflective(scene: &Scene, instance: usize) -> Option<f32> {
+/// Whether `instance`'s material reflects enough for a dynamic reflection
+/// (the planar pass, or the dynamic cube): its roughness if so.
+pub fn reflective(scene: &Scene, instance: usize) -> Option<f32> {
     let mesh = &scene.meshes[scene.instances[instance].mesh];
     let m = &scene.materials[mesh.material];
     // Declared planar (`Mesh::planar`): the author asked for the pass at any roughness.

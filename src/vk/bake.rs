@@ -161,18 +161,15 @@ fn face_sets(ctx: &Context, alloc: &mut Allocator, scene: &Scene, probe: &Probe,
         vk::BufferUsageFlags::UNIFORM_BUFFER,
         MemoryLocation::CpuToGpu,
     )?;
-    let extent = probe.bounds.extent().min_element().max(1e-6);
-    let znear = (extent * 1e-3).max(1e-5);
     {
         let dst = ubo.mapped_mut().ok_or_else(|| GpuError::Unsupported("uniforms not host-visible".into()))?;
         let origin = scene.shading_origin();
-        let capture = (probe.capture.as_dvec3() - origin.as_dvec3()).as_vec3();
         // Geometry on the box's faces is inside: a margin of 1/1000 of the box.
         let margin = Vec3::splat(probe.bounds.extent().max_element() * 1e-3);
         let rel = |v: Vec3| (v.as_dvec3() - origin.as_dvec3()).as_vec3();
         let bake_box = Some((rel(probe.bounds.min) - margin, rel(probe.bounds.max) + margin));
         for face in 0..6 {
-            let m = face_proj(znear) * face_view(face, capture);
+            let (m, capture) = face_camera(probe, origin, face);
             let frame = draw::frame_uniforms(scene, m, capture, origin, bake_box);
             let at = face * frame_stride as usize;
             dst[at..at + frame.len()].copy_from_slice(&frame);
@@ -221,6 +218,16 @@ fn face_sets(ctx: &Context, alloc: &mut Allocator, scene: &Scene, probe: &Probe,
         ctx.set_name(set, &format!("probe view set {}", FACE_NAMES[face]));
     }
     Ok(FaceSets { layout, sets })
+}
+
+/// Face `face`'s view-projection and eye (the capture point), relative to
+/// `origin`: shared by the bake and the dynamic cube, which sees the
+/// dynamic objects from the same point through the same faces.
+pub fn face_camera(probe: &Probe, origin: Vec3, face: usize) -> (glam::Mat4, Vec3) {
+    let extent = probe.bounds.extent().min_element().max(1e-6);
+    let znear = (extent * 1e-3).max(1e-5);
+    let capture = (probe.capture.as_dvec3() - origin.as_dvec3()).as_vec3();
+    (face_proj(znear) * face_view(face, capture), capture)
 }
 
 struct FaceSets {

@@ -85,7 +85,8 @@ pub struct DrawTarget<'a> {
     /// Set 2 (the probes), for pipelines that reflect: the sets, and which
     /// set each scene instance uses.
     pub probes: Option<ProbeBinding<'a>>,
-    /// Set 3 (the planar reflection image), bound for draws whose key is `planar`.
+    /// Set 3 (the planar reflection image and the dynamic cube), bound for
+    /// draws whose key is `planar` or `dyn_cube`.
     pub planar: Option<vk::DescriptorSet>,
 }
 
@@ -128,7 +129,7 @@ pub fn record_draws(ctx: &Context, cmd: vk::CommandBuffer, scene: &GpuScene, dra
                     bound_probe = Some(set);
                 }
             }
-            if let Some(set) = t.planar.filter(|_| draw.key.planar && !bound_planar) {
+            if let Some(set) = t.planar.filter(|_| (draw.key.planar || draw.key.dyn_cube) && !bound_planar) {
                 d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, t.layout, 3, &[set], &[]);
                 bound_planar = true;
             }

@@ -45,7 +45,9 @@ pub struct GraphImage {
     pub raw: vk::Image,
     pub aspect: vk::ImageAspectFlags,
     pub levels: u32,
-    pub layers: u32,
+    /// The array layers this frame touches: (first, count); the dynamic
+    /// cube's one-face update barriers one face.
+    pub layers: (u32, u32),
 }
 
 /// Record `barriers` (one step's) as a single vkCmdPipelineBarrier. A
@@ -84,8 +86,8 @@ pub fn record_barriers(ctx: &Context, cmd: vk::CommandBuffer, barriers: &[Barrie
                         // A mip-chain step takes level 0 from its writer; its own
                         // recording moves the other levels.
                         level_count: if b.to == Use::MipChain { 1 } else { img.levels },
-                        base_array_layer: 0,
-                        layer_count: img.layers,
+                        base_array_layer: img.layers.0,
+                        layer_count: img.layers.1,
                     }),
             );
         }

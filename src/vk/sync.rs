@@ -45,10 +45,24 @@ pub fn image_barrier(
 /// SHADER_READ_ONLY_OPTIMAL and visible to fragment shaders. Used by texture
 /// uploads and by the probe bake's raw chain.
 pub fn record_mip_chain(device: &ash::Device, cmd: vk::CommandBuffer, image: vk::Image, extent: (u32, u32), levels: u32, layers: u32) {
+    record_mip_chain_of(device, cmd, image, extent, levels, (0, layers));
+}
+
+/// [`record_mip_chain`] over the array layers `layers` (first, count) only:
+/// the dynamic cube's one-face update rebuilds one face's chain.
+pub fn record_mip_chain_of(
+    device: &ash::Device,
+    cmd: vk::CommandBuffer,
+    image: vk::Image,
+    extent: (u32, u32),
+    levels: u32,
+    (first, layers): (u32, u32),
+) {
+    let range = |base_mip, mips| vk::ImageSubresourceRange { base_array_layer: first, ..color_range(base_mip, mips, layers) };
     let sub = |mip_level| vk::ImageSubresourceLayers {
         aspect_mask: vk::ImageAspectFlags::COLOR,
         mip_level,
-        base_array_layer: 0,
+        base_array_layer: first,
         layer_count: layers,
     };
     let (mut w, mut h) = (extent.0.max(1) as i32, extent.1.max(1) as i32);
@@ -73,7 +87,7 @@ pub fn record_mip_chain(device: &ash::Device, cmd: vk::CommandBuffer, image: vk:
             );
             let next = image_barrier(
                 image,
-                color_range(level, 1, layers),
+                range(level, 1),
                 vk::ImageLayout::TRANSFER_DST_OPTIMAL,
                 vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
                 vk::AccessFlags::TRANSFER_WRITE,
@@ -92,7 +106,7 @@ pub fn record_mip_chain(device: &ash::Device, cmd: vk::CommandBuffer, image: vk:
         }
         let to_read = image_barrier(
             image,
-            color_range(0, levels, layers),
+            range(0, levels),
             vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
             vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
             // Each level's writes were made available by its own barrier above.

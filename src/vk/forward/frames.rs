@@ -36,6 +36,7 @@ impl ForwardRenderer<'_> {
         draw::set_exposure(&mut bytes, self.settings.exposure);
         draw::set_screen(&mut bytes, self.settings.width, self.settings.height);
         self.plan_planar(slot, scene, aspect)?;
+        self.plan_cube(slot);
         let dst = self.frame_ubos[slot].mapped_mut().ok_or_else(|| GpuError::Unsupported("frame uniforms not host-visible".into()))?;
         dst[..bytes.len()].copy_from_slice(&bytes);
         Ok(())

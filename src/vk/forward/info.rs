@@ -15,9 +15,9 @@ impl ForwardRenderer<'_> {
         &self.graph
     }
 
-    /// The frame with the dynamic passes, when the scene needs them.
+    /// The fullest frame with dynamic passes, when the scene needs them.
     pub fn dynamic_graph(&self) -> Option<&FrameGraph> {
-        self.dynamic_graph.as_ref()
+        self.dynamic_graphs.iter().rev().flatten().next()
     }
 
     /// The passes the last recorded frame ran, in order.
@@ -28,10 +28,19 @@ impl ForwardRenderer<'_> {
 
     /// The graph slot `s` recorded.
     pub(super) fn slot_graph(&self, s: usize) -> &FrameGraph {
-        match (&self.dynamic_graph, self.planar_active.get(s)) {
-            (Some(g), Some(true)) => g,
-            _ => &self.graph,
+        let planar = self.planar_active.get(s).copied().unwrap_or(false);
+        let cube = self.cube_faces.get(s).is_some_and(|f| f.1 > 0);
+        match usize::from(planar) | usize::from(cube) << 1 {
+            0 => &self.graph,
+            i => self.dynamic_graphs[i - 1].as_ref().unwrap_or(&self.graph),
         }
+    }
+
+    /// The faces (first, count) the last recorded frame drew into the
+    /// dynamic cube; (0, 0) without a cube pass.
+    pub fn last_cube_faces(&self) -> (u32, u32) {
+        let s = ((self.frame + FRAMES_IN_FLIGHT as u64 - 1) % FRAMES_IN_FLIGHT as u64) as usize;
+        self.cube_faces[s]
     }
 
     pub fn config(&self) -> &ForwardConfig {
@@ -64,9 +73,14 @@ impl ForwardRenderer<'_> {
             probe_sets,
             mesh_set_layouts: self.mesh_set_layouts,
             mesh_pipelines: self.pipelines.len(),
-            descriptor_sets: self.frame_sets.len() + 1 + probe_sets + self.planar.as_ref().map_or(0, |p| p.frame_sets.len() + 1),
-            dynamic_images: if self.planar.is_some() { 2 } else { 0 },
-            dynamic_pipelines: self.planar.as_ref().map_or(0, |p| p.pipelines.len()),
+            descriptor_sets: self.frame_sets.len()
+                + 1
+                + probe_sets
+                + self.planar.as_ref().map_or(0, |p| p.frame_sets.len() + 1)
+                + self.cube.as_ref().map_or(0, |c| c.set_count()),
+            dynamic_images: 2 * (usize::from(self.planar.is_some()) + usize::from(self.cube.is_some())),
+            dynamic_pipelines: self.planar.as_ref().map_or(0, |p| p.pipelines.len()) + self.cube.as_ref().map_or(0, |c| c.pipelines.len()),
+            cube_images: if self.cube.is_some() { 2 } else { 0 },
         }
     }
 

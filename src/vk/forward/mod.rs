@@ -47,6 +47,7 @@ mod info;
 mod overlay;
 mod present;
 pub use present::PresentedFrame;
+mod dyncube;
 mod planar;
 mod record;
 mod tonemap;
@@ -71,6 +72,8 @@ pub struct ResourceCounts {
     pub dynamic_images: usize,
     /// Pipelines of the dynamic passes (the planar pass's dynamic draws).
     pub dynamic_pipelines: usize,
+    /// Of `dynamic_images`, the dynamic cube's (its cube and depth).
+    pub cube_images: usize,
 }
 
 pub struct ForwardRenderer<'c> {
@@ -86,9 +89,15 @@ pub struct ForwardRenderer<'c> {
     pub readback_desc: Option<RenderPassDesc>,
     /// The frame as declared passes: what is recorded, timed and modelled.
     graph: FrameGraph,
-    /// The frame with the planar pass (None: pruned, see `planar::choose`).
-    dynamic_graph: Option<FrameGraph>,
+    /// The frames with dynamic passes, by `dynamic_index`: 1 planar, 2 the
+    /// cube, 3 both (None: pruned, see `planar::choose`, `dyncube::choose`).
+    dynamic_graphs: [Option<FrameGraph>; 3],
     planar: Option<planar::PlanarPass>,
+    cube: Option<dyncube::DynamicCube>,
+    /// Per slot: the faces (first, count) its last frame drew into the cube.
+    cube_faces: Vec<(u32, u32)>,
+    /// Set 3 of the mesh layout, when a dynamic pass exists.
+    dynamic_layout: Option<vk::DescriptorSetLayout>,
     /// Per scene instance: drawn by the planar pass.
     dynamic_instances: Vec<bool>,
     /// Per slot: whether its last frame recorded the planar pass.
@@ -220,7 +229,10 @@ impl<'c> ForwardRenderer<'c> {
             mode => Some(ProbeResources::new(ctx, &mut alloc, &gpu_scene, scene, settings, mode)?),
         };
         let reflector = planar::choose(scene, settings, probe.is_some());
-        let sample_layout = reflector.as_ref().map(|_| planar::sample_layout(ctx)).transpose()?;
+        let cube_targets = dyncube::choose(scene, settings, probe.is_some(), probe.as_ref().is_some_and(|p| p.two_probes));
+        let sample_layout = (reflector.is_some() || cube_targets.is_some())
+            .then(|| planar::dynamic_set_layout(ctx, reflector.is_some(), cube_targets.is_some()))
+            .transpose()?;
         let mut mesh_sets = vec![frame_layout, gpu_scene.material_layout];
         mesh_sets.extend(probe.as_ref().map(|p| p.layout));
         mesh_sets.extend(sample_layout);
@@ -245,6 +257,10 @@ impl<'c> ForwardRenderer<'c> {
             // The reflector samples the planar image only in frames whose pass ran.
             if reflector.as_ref().is_some_and(|r| r.instance == d.instance) {
                 keys.push(PipelineKey { planar: true, ..d.key });
+            }
+            // A non-planar reflector samples the dynamic cube only in frames whose cube pass ran.
+            if cube_targets.as_ref().is_some_and(|t| t.contains(&d.instance)) {
+                keys.push(PipelineKey { dyn_cube: true, ..d.key });
             }
         }
         keys.sort();
@@ -279,13 +295,17 @@ impl<'c> ForwardRenderer<'c> {
             variant,
             keys: &dynamic_keys,
         };
-        let (planar, dynamic_graph) = match (reflector, sample_layout) {
+        let (planar, planar_graph) = match (reflector, sample_layout) {
             (Some(r), Some(l)) => {
                 let (p, g) = planar::setup(ctx, &mut alloc, r, l, settings, &planar_setup, &mut modules)?;
                 (Some(p), Some(g))
             }
             _ => (None, None),
         };
+        let cube_inputs =
+            CubeInputs { planar: planar.as_ref(), planar_setup: &planar_setup, probe: probe.as_ref(), set_layout: sample_layout };
+        let (cube, cube_graphs) = build_cube(ctx, &mut alloc, scene, settings, cube_targets, &cube_inputs, &mut modules)?;
+        let dynamic_graphs = [planar_graph, cube_graphs.0, cube_graphs.1];
         log::info!(
             "mesh modules: {} for {} pipeline(s) (of {} built); {}",
             modules.len() - usize::from(tonemap_pipeline.is_some()),
@@ -328,7 +348,7 @@ impl<'c> ForwardRenderer<'c> {
         if ctx.timestamps {
             for i in 0..FRAMES_IN_FLIGHT {
                 // A pair per step of the frame, at its render-pass boundaries.
-                let steps = dynamic_graph.as_ref().map_or(0, |g| g.steps.len()).max(graph.steps.len());
+                let steps = dynamic_graphs.iter().flatten().map(|g| g.steps.len()).max().unwrap_or(0).max(graph.steps.len());
                 let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2 * steps as u32);
                 // SAFETY: valid device.
                 let q =
@@ -356,8 +376,11 @@ impl<'c> ForwardRenderer<'c> {
             desc,
             readback_desc,
             graph,
-            dynamic_graph,
+            dynamic_graphs,
             planar,
+            cube,
+            cube_faces: vec![(0, 0); FRAMES_IN_FLIGHT],
+            dynamic_layout: sample_layout,
             dynamic_instances: scene.instances.iter().map(|i| i.is_dynamic()).collect(),
             planar_active: vec![false; FRAMES_IN_FLIGHT],
             dynamic_on: true,
@@ -530,6 +553,68 @@ impl Drop for ForwardRenderer<'_> {
         if let Some(p) = self.planar.take() {
             p.destroy(ctx, &mut alloc);
         }
+        if let Some(c) = self.cube.take() {
+            c.destroy(ctx, &mut alloc);
+        }
+        if let Some(l) = self.dynamic_layout.take() {
+            // SAFETY: the pipeline layouts and sets using it are gone with the passes above.
+            unsafe { ctx.device.destroy_descriptor_set_layout(l, None) };
+        }
         drop(alloc);
     }
+}
+
+/// What [`build_cube`] takes from the renderer's build besides the planar pass's inputs.
+struct CubeInputs<'a> {
+    planar: Option<&'a planar::PlanarPass>,
+    planar_setup: &'a planar::PlanarInputs<'a>,
+    probe: Option<&'a ProbeResources>,
+    set_layout: Option<vk::DescriptorSetLayout>,
+}
+
+/// The dynamic cube's resources and its two frames (cube alone, planar and
+/// cube), or nothing when no instance samples it.
+#[allow(clippy::type_complexity)]
+fn build_cube(
+    ctx: &Context,
+    alloc: &mut Allocator,
+    scene: &Scene,
+    settings: &RenderSettings,
+    targets: Option<Vec<usize>>,
+    i: &CubeInputs<'_>,
+    modules: &mut Vec<vk::ShaderModule>,
+) -> Result<(Option<dyncube::DynamicCube>, (Option<FrameGraph>, Option<FrameGraph>)), GpuError> {
+    let (Some(targets), Some(probe), Some(layout)) = (targets, i.probe.and_then(|p| p.baked.first()), i.set_layout) else {
+        return Ok((None, (None, None)));
+    };
+    use crate::passes::dynamic::{cube_pass, cube_scale, dynamic_frame, planar_pass};
+    let p = i.planar_setup;
+    let faces = if settings.dynamic_cube == crate::passes::dynamic::CubeUpdate::EveryFrame { 6 } else { 1 };
+    let scale = cube_scale(faces, settings.width, settings.height);
+    let alone = dynamic_frame(None, Some((cube_pass(), scale)), p.main.clone(), p.has_probe)?;
+    let both = i
+        .planar
+        .map(|_| {
+            dynamic_frame(
+                Some((planar_pass(p.depth_format), settings.dynamic_scale)),
+                Some((cube_pass(), scale)),
+                p.main.clone(),
+                p.has_probe,
+            )
+        })
+        .transpose()?;
+    let setup = dyncube::CubeSetup {
+        update: settings.dynamic_cube,
+        targets,
+        probe: &probe.probe,
+        final_layouts: &alone.final_layouts[0],
+        frame_layout: p.frame_layout,
+        set: (layout, i.planar.map(|p| p.sample_set)),
+        layout: p.layout,
+        variant: p.variant,
+        keys: p.keys,
+    };
+    let c = dyncube::DynamicCube::new(ctx, alloc, scene, setup, modules)?;
+    log::info!("dynamic cube frame: {}; {} cube pipeline(s), {} mips", both.as_ref().unwrap_or(&alone), c.pipelines.len(), c.levels);
+    Ok((Some(c), (Some(alone), both)))
 }

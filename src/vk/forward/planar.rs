@@ -49,8 +49,8 @@ pub(super) struct PlanarPass {
     pub ubos: Vec<Buffer>,
     pub frame_sets: Vec<vk::DescriptorSet>,
     pool: vk::DescriptorPool,
-    /// Set 3 of the mesh layout: the planar image for the reflector's draws.
-    pub sample_layout: vk::DescriptorSetLayout,
+    /// Set 3 of the mesh layout (`dynamic_set_layout`, owned by the
+    /// renderer): the planar image for the reflector's draws.
     pub sample_set: vk::DescriptorSet,
     sampler: vk::Sampler,
 }
@@ -66,14 +66,45 @@ pub(super) struct PlanarSetup<'a> {
     pub sample_layout: vk::DescriptorSetLayout,
 }
 
-/// The set-3 layout the reflector's draws bind: the planar image and its sampler.
-pub(super) fn sample_layout(ctx: &Context) -> Result<vk::DescriptorSetLayout, GpuError> {
+/// The set-3 layout the reflectors' draws bind: the planar image and its
+/// sampler (bindings 0, 1) where there is a planar pass, the dynamic cube and
+/// its sampler (2, 3) where there is a cube; one set serves both, so a
+/// module with either feature binds the same set.
+pub(super) fn dynamic_set_layout(ctx: &Context, planar: bool, cube: bool) -> Result<vk::DescriptorSetLayout, GpuError> {
     let f = vk::ShaderStageFlags::FRAGMENT;
-    pipeline::set_layout(
-        ctx,
-        "planar set layout",
-        &[pipeline::binding(0, vk::DescriptorType::SAMPLED_IMAGE, f), pipeline::binding(1, vk::DescriptorType::SAMPLER, f)],
-    )
+    let mut b = Vec::new();
+    for (on, first) in [(planar, 0), (cube, 2)] {
+        if on {
+            b.push(pipeline::binding(first, vk::DescriptorType::SAMPLED_IMAGE, f));
+            b.push(pipeline::binding(first + 1, vk::DescriptorType::SAMPLER, f));
+        }
+    }
+    pipeline::set_layout(ctx, "dynamic reflection set layout", &b)
+}
+
+/// Point bindings `first` and `first + 1` of `set` at `view` (in
+/// SHADER_READ_ONLY) and `sampler`.
+pub(super) fn write_sampled(ctx: &Context, set: vk::DescriptorSet, first: u32, view: vk::ImageView, sampler: vk::Sampler) {
+    let image_info = [vk::DescriptorImageInfo {
+        sampler: vk::Sampler::null(),
+        image_view: view,
+        image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+    }];
+    let sampler_info = [vk::DescriptorImageInfo { sampler, image_view: vk::ImageView::null(), image_layout: vk::ImageLayout::UNDEFINED }];
+    let writes = [
+        vk::WriteDescriptorSet::default()
+            .dst_set(set)
+            .dst_binding(first)
+            .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+            .image_info(&image_info),
+        vk::WriteDescriptorSet::default()
+            .dst_set(set)
+            .dst_binding(first + 1)
+            .descriptor_type(vk::DescriptorType::SAMPLER)
+            .image_info(&sampler_info),
+    ];
+    // SAFETY: the set is not yet used by any command buffer.
+    unsafe { ctx.device.update_descriptor_sets(&writes, &[]) };
 }
 
 impl PlanarPass {
@@ -127,27 +158,7 @@ impl PlanarPass {
         let sampler = pass_util::cube_sampler(ctx, "planar sampler")?;
         let (pool, frame_sets, sample_set) = Self::sets(ctx, setup.frame_layout, setup.sample_layout)?;
         let ubos = super::frame_uniform_buffers(ctx, alloc, &frame_sets, "planar frame")?;
-        let image_info = [vk::DescriptorImageInfo {
-            sampler: vk::Sampler::null(),
-            image_view: color.view,
-            image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-        }];
-        let sampler_info =
-            [vk::DescriptorImageInfo { sampler, image_view: vk::ImageView::null(), image_layout: vk::ImageLayout::UNDEFINED }];
-        let writes = [
-            vk::WriteDescriptorSet::default()
-                .dst_set(sample_set)
-                .dst_binding(0)
-                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
-                .image_info(&image_info),
-            vk::WriteDescriptorSet::default()
-                .dst_set(sample_set)
-                .dst_binding(1)
-                .descriptor_type(vk::DescriptorType::SAMPLER)
-                .image_info(&sampler_info),
-        ];
-        // SAFETY: the set is not yet used by any command buffer.
-        unsafe { ctx.device.update_descriptor_sets(&writes, &[]) };
+        write_sampled(ctx, sample_set, 0, color.view, sampler);
         Ok(PlanarPass {
             reflector: setup.reflector,
             desc: setup.desc,
@@ -162,7 +173,6 @@ impl PlanarPass {
             ubos,
             frame_sets,
             pool,
-            sample_layout: setup.sample_layout,
             sample_set,
             sampler,
         })
@@ -203,10 +213,8 @@ impl PlanarPass {
         variant: crate::passes::forward::MeshVariant,
         modules: &mut Vec<vk::ShaderModule>,
     ) -> Result<(), GpuError> {
-        let variant = crate::passes::forward::MeshVariant { tonemapped: false, ..variant };
         let target = MeshTarget { name: "planar mesh", layout, render_pass: self.render_pass, samples: 1, variant };
-        let flipped: Vec<PipelineKey> = keys.iter().map(|k| mirrored(*k)).collect();
-        mesh_pipelines::create(ctx, flipped, &target, modules, &mut self.pipelines)
+        dynamic_pipelines(ctx, keys, &target, modules, &mut self.pipelines)
     }
 
     /// Write slot `s`'s uniforms (the mirrored camera's frame).
@@ -228,7 +236,6 @@ impl PlanarPass {
             ctx.device.destroy_sampler(self.sampler, None);
             ctx.device.destroy_descriptor_pool(self.pool, None);
             ctx.device.destroy_render_pass(self.render_pass, None);
-            ctx.device.destroy_descriptor_set_layout(self.sample_layout, None);
         }
         resources::destroy_image(ctx, alloc, self.color);
         resources::destroy_image(ctx, alloc, self.depth);
@@ -238,12 +245,27 @@ impl PlanarPass {
     }
 }
 
-/// A key with its winding flipped: the mirror reverses every triangle.
+/// A key with its winding flipped: the mirror (and a cube face's
+/// left-handed view) reverses every triangle.
 pub(super) fn mirrored(k: PipelineKey) -> PipelineKey {
-    PipelineKey { mirrored: !k.mirrored, planar: false, ..k }
+    PipelineKey { mirrored: !k.mirrored, planar: false, dyn_cube: false, ..k }
 }
 
-/// The planar pass's draws: the dynamic ones of the main pass, flipped.
+/// The pipelines of a dynamic pass (`t`, planar or cube) for `keys`, the
+/// dynamic draws' main-pass keys: the same shading without the tone map
+/// (both write HDR for a later pass), winding flipped.
+pub(super) fn dynamic_pipelines(
+    ctx: &Context,
+    keys: &[PipelineKey],
+    t: &MeshTarget<'_>,
+    modules: &mut Vec<vk::ShaderModule>,
+    out: &mut HashMap<PipelineKey, vk::Pipeline>,
+) -> Result<(), GpuError> {
+    let target = MeshTarget { variant: crate::passes::forward::MeshVariant { tonemapped: false, ..t.variant }, ..*t };
+    mesh_pipelines::create(ctx, keys.iter().map(|k| mirrored(*k)), &target, modules, out)
+}
+
+/// The dynamic passes' draws (planar and cube): the dynamic ones of the main pass, flipped.
 pub(super) fn planar_draws(draws: &[Draw], dynamic: &[bool]) -> Vec<Draw> {
     draws.iter().filter(|d| dynamic.get(d.instance).copied().unwrap_or(false)).map(|d| Draw { key: mirrored(d.key), ..*d }).collect()
 }
@@ -373,38 +395,50 @@ impl super::ForwardRenderer<'_> {
         Ok(())
     }
 
-    /// The planar image's mip chain: level 0 arrives in TRANSFER_SRC (the
-    /// pass's final layout, the graph's barrier made its writes visible);
-    /// the other levels are moved to TRANSFER_DST here, after the previous
-    /// frame's main pass read them.
+    /// The planar image's mip chain (see [`record_mips`]).
     pub(super) fn record_planar_mips(&self, cmd: vk::CommandBuffer) -> Result<(), GpuError> {
-        let ctx = self.ctx;
         let p = self.planar.as_ref().ok_or_else(|| GpuError::Unsupported("planar mips recorded without the planar pass".into()))?;
-        ctx.begin_label(cmd, "planar mips");
-        if p.levels > 1 {
-            let b = crate::vk::sync::image_barrier(
-                p.color.raw,
-                crate::vk::sync::color_range(1, p.levels - 1, 1),
-                vk::ImageLayout::UNDEFINED,
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                vk::AccessFlags::empty(),
-                vk::AccessFlags::TRANSFER_WRITE,
-            );
-            // SAFETY: cmd is recording outside a render pass; the image is ours.
-            unsafe {
-                ctx.device.cmd_pipeline_barrier(
-                    cmd,
-                    vk::PipelineStageFlags::FRAGMENT_SHADER,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::DependencyFlags::empty(),
-                    &[],
-                    &[],
-                    &[b],
-                )
-            };
-        }
-        crate::vk::sync::record_mip_chain(&ctx.device, cmd, p.color.raw, (p.extent.width, p.extent.height), p.levels, 1);
-        ctx.end_label(cmd);
+        record_mips(self.ctx, cmd, (p.color.raw, (p.extent.width, p.extent.height)), p.levels, (0, 1), "planar mips");
         Ok(())
     }
+}
+
+/// A dynamic image's mip chain over `layers` (first, count): level 0
+/// arrives in TRANSFER_SRC (its pass's final layout; the graph's barrier made
+/// its writes visible); the other levels are moved to TRANSFER_DST here,
+/// after the previous frame's main pass read them.
+pub(super) fn record_mips(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    (image, extent): (vk::Image, (u32, u32)),
+    levels: u32,
+    layers: (u32, u32),
+    label: &str,
+) {
+    ctx.begin_label(cmd, label);
+    if levels > 1 {
+        let range = vk::ImageSubresourceRange { base_array_layer: layers.0, ..crate::vk::sync::color_range(1, levels - 1, layers.1) };
+        let b = crate::vk::sync::image_barrier(
+            image,
+            range,
+            vk::ImageLayout::UNDEFINED,
+            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            vk::AccessFlags::empty(),
+            vk::AccessFlags::TRANSFER_WRITE,
+        );
+        // SAFETY: cmd is recording outside a render pass; the image is the caller's.
+        unsafe {
+            ctx.device.cmd_pipeline_barrier(
+                cmd,
+                vk::PipelineStageFlags::FRAGMENT_SHADER,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::DependencyFlags::empty(),
+                &[],
+                &[],
+                &[b],
+            )
+        };
+    }
+    crate::vk::sync::record_mip_chain_of(&ctx.device, cmd, image, extent, levels, layers);
+    ctx.end_label(cmd);
 }

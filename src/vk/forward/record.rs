@@ -7,7 +7,7 @@
 use ash::vk;
 
 use super::ForwardRenderer;
-use crate::passes::dynamic::{PLANAR_IMAGE, PLANAR_MIPS, PLANAR_PASS};
+use crate::passes::dynamic::{CUBE_IMAGE, CUBE_MIPS, CUBE_PASS, PLANAR_IMAGE, PLANAR_MIPS, PLANAR_PASS};
 use crate::passes::forward::{Draw, MAIN_PASS, PipelineKey};
 use crate::vk::draw::{self, DrawTarget};
 use crate::vk::error::{Check, GpuError};
@@ -54,8 +54,15 @@ impl ForwardRenderer<'_> {
         let planar_on = graph.step(PLANAR_PASS).is_some();
         // The reflector samples the planar image only in frames that made it.
         let reflector = self.planar.as_ref().filter(|_| planar_on).map(|p| p.reflector.instance);
-        let main_draws: Vec<Draw> =
-            draws.iter().map(|d| Draw { key: PipelineKey { planar: Some(d.instance) == reflector, ..d.key }, ..*d }).collect();
+        // The cube's reflectors sample it only in frames that drew into it.
+        let cube_targets = self.cube.as_ref().filter(|_| graph.step(CUBE_PASS).is_some()).map_or(&[][..], |c| &c.targets[..]);
+        let main_draws: Vec<Draw> = draws
+            .iter()
+            .map(|d| {
+                let (planar, dyn_cube) = (Some(d.instance) == reflector, cube_targets.contains(&d.instance));
+                Draw { key: PipelineKey { planar, dyn_cube, ..d.key }, ..*d }
+            })
+            .collect();
         let query = self.queries.get(s).copied();
         // SAFETY: cmd is recording (begin_slot); the pool is this slot's, sized 2 per step.
         unsafe {
@@ -63,7 +70,7 @@ impl ForwardRenderer<'_> {
                 d.cmd_reset_query_pool(cmd, q, 0, 2 * steps);
             }
         }
-        let images = |name: &str| self.graph_image(name);
+        let images = |name: &str| self.graph_image(s, name);
         for (i, step) in graph.steps.iter().enumerate() {
             record_barriers(ctx, cmd, &graph.before[i], &images);
             // SAFETY: as above; timestamps only at render-pass boundaries.
@@ -76,6 +83,8 @@ impl ForwardRenderer<'_> {
                 MAIN_PASS => self.record_main(s, &main_draws, readback.is_some(), framebuffer)?,
                 PLANAR_PASS => self.record_planar(s, draws)?,
                 PLANAR_MIPS => self.record_planar_mips(cmd)?,
+                CUBE_PASS => self.record_cube(s, draws)?,
+                CUBE_MIPS => self.record_cube_mips(s)?,
                 other => return Err(GpuError::Unsupported(format!("no recorder for pass {other:?}"))),
             }
             // SAFETY: as above.
@@ -93,11 +102,15 @@ impl ForwardRenderer<'_> {
         Ok(())
     }
 
-    /// The image a frame-graph step names: one of the main pass's targets
-    /// (by attachment name).
-    fn graph_image(&self, name: &str) -> Option<GraphImage> {
+    /// The image a frame-graph step of slot `s` names: a dynamic pass's, or
+    /// one of the main pass's targets (by attachment name).
+    fn graph_image(&self, s: usize, name: &str) -> Option<GraphImage> {
         if let Some(p) = self.planar.as_ref().filter(|_| name == PLANAR_IMAGE) {
-            return Some(GraphImage { raw: p.color.raw, aspect: vk::ImageAspectFlags::COLOR, levels: p.levels, layers: 1 });
+            return Some(GraphImage { raw: p.color.raw, aspect: vk::ImageAspectFlags::COLOR, levels: p.levels, layers: (0, 1) });
+        }
+        if let Some(c) = self.cube.as_ref().filter(|_| name == CUBE_IMAGE) {
+            let layers = self.cube_faces[s];
+            return Some(GraphImage { raw: c.cube.raw, aspect: vk::ImageAspectFlags::COLOR, levels: c.levels, layers });
         }
         let targets = self.targets.as_ref()?;
         let i = self.desc.attachments.iter().position(|a| a.name == name)?;
@@ -107,7 +120,7 @@ impl ForwardRenderer<'_> {
             raw: img.raw,
             aspect: if depth { vk::ImageAspectFlags::DEPTH } else { vk::ImageAspectFlags::COLOR },
             levels: 1,
-            layers: 1,
+            layers: (0, 1),
         })
     }
 
@@ -148,7 +161,7 @@ impl ForwardRenderer<'_> {
                 frame_set: self.frame_sets[s],
                 origin: self.origin,
                 probes: self.probe.as_ref().map(|p| p.binding()),
-                planar: self.planar.as_ref().map(|p| p.sample_set),
+                planar: self.planar.as_ref().map(|p| p.sample_set).or(self.cube.as_ref().and_then(|c| c.own_set)),
             };
             draw::record_draws(ctx, cmd, scene, draws, &target);
             ctx.end_label(cmd);

@@ -1,9 +1,12 @@
 //! Dynamic-object reflections on lavapipe, under validation (synchronisation
 //! validation included): where the planar pass puts a reflection, that the
 //! oblique near plane keeps what is below the floor out of it, which passes
-//! and resources the renderer chooses, and the rough floor's blur.
+//! and resources the renderer chooses, and the rough floor's blur; the
+//! dynamic cube's reflection in the chrome sphere, and that one-face
+//! time-slicing converges to every-frame for a still pose.
 
 use glam::{Mat4, Vec3};
+use refllab::passes::dynamic::CubeUpdate;
 use refllab::reflect::planar::find_reflectors;
 use refllab::render::RenderSettings;
 use refllab::scene::{Instance, Material, Motion, Scene, shapes};
@@ -59,8 +62,10 @@ fn render(s: &Scene, settings: &RenderSettings) -> (Vec<u8>, Vec<&'static str>) 
     (out.ldr_rgba8, passes)
 }
 
+/// The planar pass's tests: the dynamic cube off (the shell's dado rail
+/// would take it), so the frame is the planar pass's alone.
 fn settings() -> RenderSettings {
-    RenderSettings { width: W, height: H, ..RenderSettings::default() }
+    RenderSettings { width: W, height: H, dynamic_cube: CubeUpdate::Off, ..RenderSettings::default() }
 }
 
 /// Where a world point lands in the image (naga flips Y: NDC +Y is up).
@@ -180,18 +185,25 @@ fn pruning_follows_the_scene_and_the_view() {
     r.render(&bx).expect("render");
     let c = r.resource_counts();
     assert_eq!((c.dynamic_images, c.dynamic_pipelines, r.dynamic_graph().is_some()), (0, 0, false), "{c:?}");
+    // Nor a dynamic cube (the default one-face is on): no cube, no set 3 in the mesh layout, no cube module.
+    assert_eq!((c.cube_images, c.mesh_set_layouts), (0, 3), "{c:?}");
+    assert!(r.mesh_modules().iter().all(|m| !m.contains("_dc")), "{:?}", r.mesh_modules());
     assert_eq!(r.last_frame_passes(), ["forward"]);
     drop(r);
     // The room has them (the control) ...
     let room = refllab::load_scene(None).expect("room");
     let (_, passes) = render(&room, &settings());
     assert_eq!(passes, ["planar", "planar mips", "forward"]);
-    // ... and a camera turned away from the floor (looking up at the ceiling) drops the pass from that frame.
+    // ... and a camera turned away from the floor (looking up at the ceiling)
+    // drops the planar pass from that frame; the cube, which does not depend
+    // on the view, stays.
     let mut up = room.clone();
     let eye = up.camera.position();
     up.camera.view = Mat4::look_at_rh(eye, eye + Vec3::new(0.0, 1.0, -0.05), Vec3::Z);
     let (_, passes) = render(&up, &settings());
     assert_eq!(passes, ["forward"]);
+    let (_, passes) = render(&up, &RenderSettings { dynamic_cube: CubeUpdate::OneFace, ..settings() });
+    assert_eq!(passes, ["dynamic cube", "dynamic cube mips", "forward"]);
     // So does a camera below the floor (the reflector seen from behind).
     let mut below = room.clone();
     let floor = find_reflectors(&room).into_iter().find(|r| room.instances[r.instance].node == "builtin:floor").expect("floor");
@@ -216,34 +228,122 @@ fn cli_render(file: &str, extra: &[&str]) -> std::path::PathBuf {
     out
 }
 
-/// The room with the torus's reflection in the floor, against its golden
-/// reference and against the same frame with `--dynamic off`: they differ
-/// only in the floor (measured: 0 differing pixels above the floor's
-/// horizon, about 1400 below it at 640×360).
+/// Pixels where two 640×360 renders differ (any channel by more than 8),
+/// counted above row 180 (the floor's horizon), below it, and inside `bbox`
+/// (x0, y0, x1, y1).
+fn differing(a: &std::path::Path, b: &std::path::Path, bbox: (u32, u32, u32, u32)) -> (u32, u32, u32) {
+    let (a, b) = (image::open(a).expect("a").to_rgb8(), image::open(b).expect("b").to_rgb8());
+    let (mut above, mut below, mut inside) = (0, 0, 0);
+    for (x, y, p) in a.enumerate_pixels() {
+        if p.0.iter().zip(b.get_pixel(x, y).0).any(|(u, v)| u.abs_diff(v) > 8) {
+            if y < 180 {
+                above += 1
+            } else {
+                below += 1
+            }
+            if (bbox.0..bbox.2).contains(&x) && (bbox.1..bbox.3).contains(&y) {
+                inside += 1;
+            }
+        }
+    }
+    (above, below, inside)
+}
+
+/// The chrome sphere's screen box in the room's 640×360 frame (from its
+/// centre and radius through the room's camera).
+fn sphere_box(room: &Scene) -> (u32, u32, u32, u32) {
+    let i = room.instances.iter().find(|i| i.node == "builtin:chrome_sphere").expect("sphere");
+    let (c, r) = (i.world.w_axis.truncate(), 0.4);
+    let vp = room.camera.view_proj(640.0 / 360.0);
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for k in 0..8 {
+        let p = c + r * Vec3::new([-1.0, 1.0][k & 1], [-1.0, 1.0][(k >> 1) & 1], [-1.0, 1.0][(k >> 2) & 1]);
+        let q = vp * p.extend(1.0);
+        let n = q.truncate() / q.w;
+        let px = Vec3::new((n.x * 0.5 + 0.5) * 640.0, (0.5 - n.y * 0.5) * 360.0, 0.0);
+        (lo, hi) = (lo.min(px), hi.max(px));
+    }
+    (lo.x.max(0.0) as u32, lo.y.max(0.0) as u32, hi.x.min(640.0) as u32, hi.y.min(360.0) as u32)
+}
+
+/// The room at frame 1, where the torus is reflected in the floor (the
+/// planar pass) and in the chrome sphere (the dynamic cube), against its
+/// golden reference, and against the same frame without each: the planar
+/// pass changes only the floor (measured: 0 differing pixels above the
+/// floor's horizon, about 1400 below it), the cube changes the sphere and
+/// leaves it alone without it (the control).
 #[test]
-fn golden_room_with_the_torus_reflected_in_the_floor() {
+fn golden_room_with_the_torus_reflected_in_the_floor_and_the_sphere() {
     let on = cli_render("room-dynamic", &[]);
+    let no_cube = cli_render("room-dynamic-nocube", &["--dynamic-cube", "off"]);
     let off = cli_render("room-dynamic-off", &["--dynamic", "off"]);
     let on_mean = common::compare_golden("room-dynamic", &on, 0.02);
     common::compare_golden("room-dynamic-off", &off, 0.02);
+    common::compare_golden("room-dynamic-nocube", &no_cube, 0.02);
     eprintln!("room-dynamic: mean FLIP {on_mean:.5}");
-    let (a, b) = (image::open(&on).expect("on").to_rgb8(), image::open(&off).expect("off").to_rgb8());
-    let (mut above, mut below) = (0, 0);
-    for (x, y, p) in a.enumerate_pixels() {
-        let q = b.get_pixel(x, y);
-        if p.0.iter().zip(q.0).any(|(u, v)| u.abs_diff(v) > 8) {
-            if y < 180 { above += 1 } else { below += 1 }
-        }
-    }
-    eprintln!("room-dynamic vs off: {above} differing pixels above row 180, {below} below");
-    assert_eq!(above, 0, "the dynamic pass changed pixels outside the floor");
+    let sphere = sphere_box(&refllab::load_scene(None).expect("room"));
+    let (above, below, in_sphere) = differing(&no_cube, &off, sphere);
+    eprintln!("planar pass vs off: {above} differing pixels above row 180, {below} below, {in_sphere} in the sphere {sphere:?}");
+    assert_eq!(above, 0, "the planar pass changed pixels outside the floor");
     assert!(below > 300, "the torus's reflection is missing from the floor ({below} px differ)");
-    // The control: the frame without the pass fails the dynamic reference where the two differ.
+    let (_, _, cube_sphere) = differing(&on, &no_cube, sphere);
+    eprintln!("dynamic cube vs --dynamic-cube off: {cube_sphere} differing pixels in the sphere");
+    assert!(cube_sphere > 20, "the torus's reflection is missing from the sphere ({cube_sphere} px differ)");
+    let (_, on_below, _) = differing(&on, &off, sphere);
+    assert!(on_below > 300, "the floor's reflection is missing with the cube on ({on_below} px)");
+    // The control: the frame without the passes fails the dynamic reference where the two differ.
     if !common::blessing() {
         let (mean, selected, _) = common::golden_flip("room-dynamic", &off, common::Region::WhereDiffers("room-dynamic-off"));
         eprintln!("room-dynamic: control (--dynamic off) mean FLIP {mean:.5} over {selected} px");
         assert!(mean > 0.02, "--dynamic off passes the dynamic golden where they differ: {mean}");
+        let (mean, selected, _) = common::golden_flip("room-dynamic", &no_cube, common::Region::WhereDiffers("room-dynamic-nocube"));
+        eprintln!("room-dynamic: control (--dynamic-cube off) mean FLIP {mean:.5} over {selected} px");
+        assert!(mean > 0.02, "--dynamic-cube off passes the dynamic golden where they differ: {mean}");
     }
+}
+
+/// Render the room (`still`: the torus held at its rest pose, still dynamic)
+/// for 8 frames with `update`, a quarter second a frame; the image, the
+/// faces the last frame drew, and its passes.
+fn room_cube(still: bool, update: CubeUpdate) -> (Vec<u8>, (u32, u32), Vec<&'static str>) {
+    let mut room = refllab::load_scene(None).expect("room");
+    room.clock = refllab::scene::Clock::fixed(4.0).expect("clock");
+    if still {
+        room.instances.iter_mut().filter(|i| i.is_dynamic()).for_each(|i| i.motion = Some(Motion::Declared));
+    }
+    let ctx = ctx();
+    let settings = RenderSettings { width: W, height: H, frames: 8, dynamic_cube: update, ..RenderSettings::default() };
+    let mut r = ForwardRenderer::new(&ctx, &room, &settings).expect("renderer");
+    let out = r.render(&room).expect("render");
+    let (faces, passes) = (r.last_cube_faces(), r.last_frame_passes());
+    drop(r);
+    assert_eq!(ctx.debug_log().error_count(), 0, "{:#?}", ctx.debug_log().messages());
+    (out.ldr_rgba8, faces, passes)
+}
+
+/// One-face redraws face `frame % 6` (all six on the first frame): after
+/// six frames of a still pose every face is current, so frame 8 equals
+/// every-frame's exactly. The control: with the torus moving (a quarter
+/// second a frame) the stale faces show it where it was, and the two differ.
+#[test]
+fn one_face_matches_every_frame_for_a_still_pose_and_lags_a_moving_one() {
+    let (every, faces, passes) = room_cube(true, CubeUpdate::EveryFrame);
+    assert_eq!(faces, (0, 6));
+    assert_eq!(passes, ["planar", "planar mips", "dynamic cube", "dynamic cube mips", "forward"]);
+    let (one, faces, _) = room_cube(true, CubeUpdate::OneFace);
+    assert_eq!(faces, (7 % 6, 1), "frame 7 redraws face 1");
+    let max = every.iter().zip(&one).map(|(a, b)| a.abs_diff(*b)).max();
+    assert_eq!(max, Some(0), "one-face after 8 frames of a still pose differs from every-frame");
+    let (every, _, _) = room_cube(false, CubeUpdate::EveryFrame);
+    let (one, _, _) = room_cube(false, CubeUpdate::OneFace);
+    let differ = every.chunks(4).zip(one.chunks(4)).filter(|(a, b)| a.iter().zip(b.iter()).any(|(u, v)| u.abs_diff(*v) > 8)).count();
+    eprintln!("moving torus: one-face vs every-frame differ in {differ} px");
+    assert!(differ > 10, "one-face kept no stale face ({differ} px differ)");
+    // And without the cube nothing of this changes: the sphere's reflection is the static one.
+    let (off, faces, passes) = room_cube(false, CubeUpdate::Off);
+    assert_eq!((faces, passes), ((0, 0), vec!["planar", "planar mips", "forward"]));
+    let differ_off = every.chunks(4).zip(off.chunks(4)).filter(|(a, b)| a.iter().zip(b.iter()).any(|(u, v)| u.abs_diff(*v) > 8)).count();
+    assert!(differ_off > 10, "every-frame drew nothing into the sphere ({differ_off} px differ from off)");
 }
 
 /// The spread (radius of gyration, px) of the magenta that `img` adds to

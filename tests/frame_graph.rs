@@ -29,14 +29,21 @@ fn passes_of(scene: &refllab::scene::Scene, settings: &RenderSettings) -> (Vec<V
 }
 
 #[test]
-fn the_room_records_planar_mips_and_main_pass_and_dynamic_off_is_the_old_frame() {
+fn the_room_records_its_dynamic_passes_and_dynamic_off_is_the_old_frame() {
     let scene = refllab::load_scene(None).expect("room");
     let settings = RenderSettings { width: 64, height: 36, frames: 3, ..RenderSettings::default() };
     let (on, counts) = passes_of(&scene, &settings);
     for f in &on {
+        assert_eq!(f, &["planar", "planar mips", "dynamic cube", "dynamic cube mips", "forward"], "{on:?}");
+    }
+    // Planar colour and depth, the dynamic cube and its depth.
+    assert_eq!((counts.dynamic_images, counts.cube_images, counts.dynamic_pipelines > 0), (4, 2, true), "{counts:?}");
+    let planar_only = RenderSettings { dynamic_cube: refllab::passes::dynamic::CubeUpdate::Off, ..settings.clone() };
+    let (on, counts) = passes_of(&scene, &planar_only);
+    for f in &on {
         assert_eq!(f, &["planar", "planar mips", "forward"], "{on:?}");
     }
-    assert_eq!((counts.dynamic_images, counts.dynamic_pipelines > 0), (2, true), "{counts:?}");
+    assert_eq!((counts.dynamic_images, counts.cube_images), (2, 0), "{counts:?}");
     let (off, counts) = passes_of(&scene, &RenderSettings { dynamic: false, ..settings });
     for f in &off {
         assert_eq!(f, &["forward"], "{off:?}");

@@ -70,12 +70,21 @@ fn pruned_features_do_not_appear() {
     assert!(count(&local.meta.features, "pipelines") >= 1, "{:?}", local.meta.features);
     assert_eq!(count(&local.meta.features, "dynamic_images"), 0, "{:?}", local.meta.features);
     assert!(local.meta.features.iter().any(|f| f == "dynamic:none (--dynamic off)"), "{:?}", local.meta.features);
-    // With the dynamic pass (the default): its set layout, images and pipelines, and its rows.
+    // With the dynamic passes (the default): their set layout, images (planar
+    // colour and depth, the dynamic cube and its depth) and pipelines, and their rows.
     let dynamic = profile(&[], "dynamic");
     let f = &dynamic.meta.features;
-    assert_eq!((count(f, "set_layouts"), count(f, "dynamic_images")), (4, 2), "{f:?}");
-    assert!(count(f, "dynamic_pipelines") >= 1 && f.iter().any(|x| x == "dynamic:planar+planar mips+forward"), "{f:?}");
-    assert!(dynamic.frames.iter().all(|fr| fr.passes.iter().map(|p| p.name.as_str()).eq(["planar", "planar mips", "forward"])));
+    assert_eq!((count(f, "set_layouts"), count(f, "dynamic_images")), (4, 4), "{f:?}");
+    let all = "dynamic:planar+planar mips+dynamic cube+dynamic cube mips+forward";
+    assert!(count(f, "dynamic_pipelines") >= 1 && f.iter().any(|x| x == all), "{f:?}");
+    assert!(f.iter().any(|x| x == "dynamic_cube:one-face"), "{f:?}");
+    let rows = ["planar", "planar mips", "dynamic cube", "dynamic cube mips", "forward"];
+    assert!(dynamic.frames.iter().all(|fr| fr.passes.iter().map(|p| p.name.as_str()).eq(rows)));
+    // Without the cube: the planar pass alone, and the features say why.
+    let no_cube = profile(&["--dynamic-cube", "off"], "nocube");
+    let f = &no_cube.meta.features;
+    assert_eq!(count(f, "dynamic_images"), 2, "{f:?}");
+    assert!(f.iter().any(|x| x == "dynamic_cube:none (--dynamic-cube off)"), "{f:?}");
     // The compare view reads both files back.
     let out = out_dir();
     let o = run(refllab().args(["profile", "--compare"]).arg(out.join("profile-off.json")).arg(out.join("profile-local.json")));

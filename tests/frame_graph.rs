@@ -69,3 +69,30 @@ fn every_render_pass_the_binary_builds_is_audited_where_it_is_made() {
     // The probe bake's passes (faces, filter) come through the same place.
     assert!(seen.len() >= 5, "{seen:?}");
 }
+
+/// The negative control of the derived barriers: with one derived handover
+/// left out (the planar image's, from its pass to the mip-chain blits; a
+/// debug-only hook), synchronisation validation reports the hazard; the same
+/// frame with it has no error (the test above).
+#[cfg(debug_assertions)]
+#[test]
+fn dropping_a_derived_handover_is_a_sync_hazard() {
+    let scene = refllab::load_scene(None).expect("room");
+    let settings = RenderSettings {
+        width: 64,
+        height: 36,
+        frames: 2,
+        dynamic_cube: refllab::passes::dynamic::CubeUpdate::Off,
+        ..RenderSettings::default()
+    };
+    let ctx = ctx(true);
+    refllab::vk::drop_handover_for_test(Some(refllab::passes::dynamic::PLANAR_IMAGE));
+    let made = ForwardRenderer::new(&ctx, &scene, &settings).and_then(|mut r| r.render(&scene).map(|_| ()));
+    refllab::vk::drop_handover_for_test(None);
+    made.expect("render");
+    let hazards: Vec<String> =
+        ctx.debug_log().messages().into_iter().map(|m| format!("{} {}", m.id, m.text)).filter(|m| m.contains("SYNC-HAZARD")).collect();
+    eprintln!("{} hazard(s); first: {:?}", hazards.len(), hazards.first());
+    assert!(!hazards.is_empty(), "no SYNC-HAZARD without the planar handover: {:#?}", ctx.debug_log().messages());
+    assert!(hazards.iter().any(|m| m.contains("planar")), "the hazard names the planar image: {hazards:#?}");
+}

@@ -39,6 +39,30 @@ pub fn scope(u: Use) -> (vk::PipelineStageFlags, vk::AccessFlags) {
     }
 }
 
+#[cfg(debug_assertions)]
+thread_local! {
+    static DROPPED: std::cell::Cell<Option<&'static str>> = const { std::cell::Cell::new(None) };
+}
+
+/// Debug builds only, the negative control of synchronisation validation:
+/// renderers built and frames recorded on this thread leave out the derived
+/// handover of `image` (the frame graph's barriers on it, and the outgoing
+/// dependency its writer's render pass declares for the next use), so a test
+/// can show that the layer reports the hazard the graph's derivation prevents.
+#[cfg(debug_assertions)]
+pub fn drop_handover_for_test(image: Option<&'static str>) {
+    DROPPED.with(|d| d.set(image));
+}
+
+/// The image whose handover [`drop_handover_for_test`] removes (always None
+/// in release builds).
+pub(crate) fn dropped_handover() -> Option<&'static str> {
+    #[cfg(debug_assertions)]
+    return DROPPED.with(|d| d.get());
+    #[cfg(not(debug_assertions))]
+    None
+}
+
 /// An image the graph names, as the recorder holds it.
 #[derive(Clone, Copy, Debug)]
 pub struct GraphImage {
@@ -61,7 +85,8 @@ pub fn record_barriers(ctx: &Context, cmd: vk::CommandBuffer, barriers: &[Barrie
     let mut dst = vk::PipelineStageFlags::empty();
     let mut memory = Vec::new();
     let mut images = Vec::new();
-    for b in barriers {
+    let dropped = dropped_handover();
+    for b in barriers.iter().filter(|b| Some(b.image) != dropped) {
         let (s, sa) = scope(b.from);
         let (d, da) = scope(b.to);
         if b.old_layout == b.new_layout {

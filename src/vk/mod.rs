@@ -51,5 +51,7 @@ pub use error::GpuError;
 pub use floor::{floor_pass, run_floor};
 pub use forward::{ForwardRenderer, PresentedFrame, ResourceCounts};
 pub use frame::{DeletionQueue, FRAMES_IN_FLIGHT};
+#[cfg(debug_assertions)]
+pub use graph::drop_handover_for_test;
 pub use prefilter::{PrefilterOptions, PrefilterTimings, gaussian_half_res, prefilter_cube};
 pub use swapchain::{PresentMode, PresentStatus, Swapchain};

@@ -139,7 +139,9 @@ pub fn create_render_pass_in(ctx: &Context, desc: &RenderPassDesc, final_layouts
                 .dst_access_mask(vk::AccessFlags::TRANSFER_READ),
         );
     }
-    if consumers.contains(&Consumer::Sampled) {
+    // The sync-validation control (`graph::drop_handover_for_test`) removes this dependency for one image.
+    let dropped = desc.attachments.iter().any(|a| Some(a.name) == super::graph::dropped_handover() && a.consumer == Consumer::Sampled);
+    if consumers.contains(&Consumer::Sampled) && !dropped {
         // A frame graph may hand a sampled image to a transfer first (a mip chain).
         let to_transfer = final_layouts.is_some_and(|f| f.contains(&Layout::TransferSrc));
         let (stage, access) = if to_transfer {

@@ -135,6 +135,50 @@ fn the_reflected_sphere_lies_where_its_mirror_image_projects() {
     assert!(found[0].is_some() && found[1].is_none(), "{found:?}");
 }
 
+/// A resize remakes the planar image at `--dynamic-scale` of the new frame
+/// (through the deletion queue, under validation), and the reflection still
+/// lies where the mirror image projects at the new size.
+#[test]
+fn after_a_resize_the_planar_image_has_the_new_size_and_the_reflection_lines_up() {
+    let (mut s, floor) = mirror_room(0.03);
+    let (eye, target) = (Vec3::new(0.0, 1.7, 3.0), Vec3::new(0.0, 0.2, -1.0));
+    s.camera.view = Mat4::look_at_rh(eye + Vec3::Y * floor, target + Vec3::Y * floor, Vec3::Y);
+    let c = Vec3::new(0.0, floor + 0.45, -1.0);
+    sphere(&mut s, c, 0.15, [4.0, 0.0, 4.0]);
+    let ctx = ctx();
+    let mut r = ForwardRenderer::new(&ctx, &s, &RenderSettings { width: 320, height: 180, frames: 2, ..settings() }).expect("renderer");
+    r.render(&s).expect("render before the resize");
+    assert_eq!(r.planar_extent(), Some((160, 90)));
+    r.resize(W, H).expect("resize");
+    assert_eq!(r.planar_extent(), Some((W / 2, H / 2)), "the planar image follows the frame");
+    assert!(r.pending_deletions() >= 2, "the old targets wait in the deletion queue: {}", r.pending_deletions());
+    let out = r.render(&s).expect("render after the resize");
+    assert_eq!(r.last_frame_passes(), ["planar", "planar mips", "forward"]);
+    assert_eq!(r.pending_deletions(), 0, "the old planar target was freed once its frames were done");
+    drop(r);
+    assert_eq!(ctx.debug_log().error_count(), 0, "{:#?}", ctx.debug_log().messages());
+    let (direct, mirrored) = (pixel(&s, c), pixel(&s, Vec3::new(c.x, 2.0 * floor - c.y, c.z)));
+    let found = centroids(&out.ldr_rgba8, &[direct, mirrored], &is_magenta);
+    let d = found[0].unwrap_or_else(|| panic!("no direct sphere near {direct:?}"));
+    assert!((d.0 - direct.0).hypot(d.1 - direct.1) < 2.0, "direct {d:?} vs {direct:?}");
+    let m = found[1].unwrap_or_else(|| panic!("no reflection near {mirrored:?}"));
+    let err = (m.0 - mirrored.0).hypot(m.1 - mirrored.1);
+    println!("after the resize: reflection centroid {m:?}, analytic {mirrored:?}, {err:.2} px");
+    assert!(err < 2.0, "reflection {m:?} vs analytic {mirrored:?}: {err:.2} px");
+    // The room, whose dynamic cube shares the planar pass's set: the new set
+    // carries the cube too (an unwritten binding would be a validation error).
+    let room = refllab::load_scene(None).expect("room");
+    let ctx = self::ctx();
+    let mut r =
+        ForwardRenderer::new(&ctx, &room, &RenderSettings { width: 96, height: 54, frames: 2, ..RenderSettings::default() }).expect("room");
+    r.render(&room).expect("room before");
+    r.resize(128, 72).expect("resize");
+    r.render(&room).expect("room after");
+    assert_eq!(r.last_frame_passes(), ["planar", "planar mips", "dynamic cube", "dynamic cube mips", "forward"]);
+    drop(r);
+    assert_eq!(ctx.debug_log().error_count(), 0, "{:#?}", ctx.debug_log().messages());
+}
+
 #[test]
 fn nothing_below_the_floor_leaks_into_its_reflection() {
     let (mut s, floor) = mirror_room(0.03);

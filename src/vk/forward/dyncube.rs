@@ -30,7 +30,7 @@ use crate::passes::bake::{FACE_NAMES, mip_count};
 use crate::passes::desc::RenderPassDesc;
 use crate::passes::dynamic::{CubeUpdate, DYNAMIC_CUBE_SIZE};
 use crate::passes::forward::{Draw, MeshVariant, PipelineKey};
-use crate::passes::graph::Layout;
+use crate::passes::graph::{FrameGraph, Layout};
 use crate::reflect::Probe;
 use crate::scene::Scene;
 use crate::vk::bake::{CUBE_FORMAT, face_camera};
@@ -58,7 +58,7 @@ pub(super) struct DynamicCube {
     pool: vk::DescriptorPool,
     /// The set-3 set when there is no planar pass to share one with.
     pub own_set: Option<vk::DescriptorSet>,
-    sampler: vk::Sampler,
+    pub sampler: vk::Sampler,
     /// Whether any frame has drawn the faces yet (one-face draws all six first).
     pub drawn: bool,
 }
@@ -290,4 +290,59 @@ impl super::ForwardRenderer<'_> {
         record_mips(self.ctx, self.slots[s].cmd, (c.cube.raw, size), c.levels, self.cube_faces[s], "dynamic cube mips");
         Ok(())
     }
+}
+
+/// What [`build_cube`] takes from the renderer's build besides the planar pass's inputs.
+pub(super) struct CubeInputs<'a> {
+    pub planar: Option<&'a super::planar::PlanarPass>,
+    pub planar_setup: &'a super::planar::PlanarInputs<'a>,
+    pub probe: Option<&'a crate::vk::probes::ProbeResources>,
+    pub set_layout: Option<vk::DescriptorSetLayout>,
+}
+
+/// The dynamic cube's resources and its two frames (cube alone, planar and
+/// cube), or nothing when no instance samples it.
+#[allow(clippy::type_complexity)]
+pub(super) fn build_cube(
+    ctx: &Context,
+    alloc: &mut Allocator,
+    scene: &Scene,
+    settings: &crate::render::RenderSettings,
+    targets: Option<Vec<usize>>,
+    i: &CubeInputs<'_>,
+    modules: &mut Vec<vk::ShaderModule>,
+) -> Result<(Option<DynamicCube>, (Option<FrameGraph>, Option<FrameGraph>)), GpuError> {
+    let (Some(targets), Some(probe), Some(layout)) = (targets, i.probe.and_then(|p| p.baked.first()), i.set_layout) else {
+        return Ok((None, (None, None)));
+    };
+    use crate::passes::dynamic::{cube_pass, cube_scale, dynamic_frame, planar_pass};
+    let p = i.planar_setup;
+    let faces = if settings.dynamic_cube == crate::passes::dynamic::CubeUpdate::EveryFrame { 6 } else { 1 };
+    let scale = cube_scale(faces, settings.width, settings.height);
+    let alone = dynamic_frame(None, Some((cube_pass(), scale)), p.main.clone(), p.has_probe)?;
+    let both = i
+        .planar
+        .map(|_| {
+            dynamic_frame(
+                Some((planar_pass(p.depth_format), settings.dynamic_scale)),
+                Some((cube_pass(), scale)),
+                p.main.clone(),
+                p.has_probe,
+            )
+        })
+        .transpose()?;
+    let setup = CubeSetup {
+        update: settings.dynamic_cube,
+        targets,
+        probe: &probe.probe,
+        final_layouts: &alone.final_layouts[0],
+        frame_layout: p.frame_layout,
+        set: (layout, i.planar.map(|p| p.sample_set)),
+        layout: p.layout,
+        variant: p.variant,
+        keys: p.keys,
+    };
+    let c = DynamicCube::new(ctx, alloc, scene, setup, modules)?;
+    log::info!("dynamic cube frame: {}; {} cube pipeline(s), {} mips", both.as_ref().unwrap_or(&alone), c.pipelines.len(), c.levels);
+    Ok((Some(c), (Some(alone), both)))
 }

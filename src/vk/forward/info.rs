@@ -36,6 +36,11 @@ impl ForwardRenderer<'_> {
         }
     }
 
+    /// The planar pass's image size (None: no planar pass).
+    pub fn planar_extent(&self) -> Option<(u32, u32)> {
+        self.planar.as_ref().map(|p| (p.target.extent.width, p.target.extent.height))
+    }
+
     /// The faces (first, count) the last recorded frame drew into the
     /// dynamic cube; (0, 0) without a cube pass.
     pub fn last_cube_faces(&self) -> (u32, u32) {

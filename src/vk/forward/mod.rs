@@ -40,15 +40,19 @@ enum Garbage {
     Targets(Targets),
     DescriptorSet(vk::DescriptorSet),
     Wireframe(Wireframe),
+    /// A planar target and its set-3 set, retired by a resize.
+    Planar(planar_target::PlanarTarget, vk::DescriptorSet),
 }
 
 mod frames;
 mod info;
+mod lifecycle;
 mod overlay;
 mod present;
 pub use present::PresentedFrame;
 mod dyncube;
 mod planar;
+mod planar_target;
 mod record;
 mod tonemap;
 
@@ -303,8 +307,8 @@ impl<'c> ForwardRenderer<'c> {
             _ => (None, None),
         };
         let cube_inputs =
-            CubeInputs { planar: planar.as_ref(), planar_setup: &planar_setup, probe: probe.as_ref(), set_layout: sample_layout };
-        let (cube, cube_graphs) = build_cube(ctx, &mut alloc, scene, settings, cube_targets, &cube_inputs, &mut modules)?;
+            dyncube::CubeInputs { planar: planar.as_ref(), planar_setup: &planar_setup, probe: probe.as_ref(), set_layout: sample_layout };
+        let (cube, cube_graphs) = dyncube::build_cube(ctx, &mut alloc, scene, settings, cube_targets, &cube_inputs, &mut modules)?;
         let dynamic_graphs = [planar_graph, cube_graphs.0, cube_graphs.1];
         log::info!(
             "mesh modules: {} for {} pipeline(s) (of {} built); {}",
@@ -416,57 +420,6 @@ impl<'c> ForwardRenderer<'c> {
             view_proj: glam::Mat4::IDENTITY,
         })
     }
-
-    fn free(&self, g: Garbage, alloc: &mut Allocator) {
-        match g {
-            Garbage::Targets(t) => targets::destroy_targets(self.ctx, alloc, t),
-            Garbage::Wireframe(w) => w.destroy(self.ctx),
-            // SAFETY: the set's last use has completed (deletion-queue contract).
-            Garbage::DescriptorSet(set) => unsafe {
-                let _ = self.ctx.device.free_descriptor_sets(self.pool, &[set]);
-            },
-        }
-    }
-
-    /// Change the render size. The old attachments and tone-map set may still
-    /// be in use by the frames in flight, so they go to the deletion queue
-    /// instead of being destroyed; no wait happens here.
-    pub fn resize(&mut self, width: u32, height: u32) -> Result<(), GpuError> {
-        self.retarget(width, height, &[])
-    }
-
-    /// [`Self::resize`], with the swapchain's views as the presented output.
-    fn retarget(&mut self, width: u32, height: u32, present_views: &[vk::ImageView]) -> Result<(), GpuError> {
-        let ctx = self.ctx;
-        let alloc = self.alloc.as_mut().ok_or_else(|| GpuError::Unsupported("allocator missing".into()))?;
-        let extent = vk::Extent2D { width, height };
-        let target_desc = self.readback_desc.as_ref().unwrap_or(&self.desc);
-        let rp = self.readback_pass.unwrap_or(self.render_pass);
-        let new = targets::create_targets_presenting(ctx, alloc, target_desc, rp, extent, present_views)?;
-        let set = match self.idx.hdr_resolved {
-            Some(hdr) => {
-                let layouts = [self.tonemap_layout];
-                let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&layouts);
-                // SAFETY: the pool keeps a spare set for exactly this.
-                let set =
-                    unsafe { ctx.device.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "tonemap (resize)".into())?[0];
-                write_input_set(ctx, set, new.images[hdr].view);
-                Some(set)
-            }
-            None => None,
-        };
-        // The last frame recorded used the old objects.
-        let last = self.frame.saturating_sub(1);
-        if let Some(old) = self.targets.replace(new) {
-            self.garbage.defer(last, Garbage::Targets(old));
-        }
-        if let Some(old) = std::mem::replace(&mut self.tonemap_set, set) {
-            self.garbage.defer(last, Garbage::DescriptorSet(old));
-        }
-        self.settings.width = width;
-        self.settings.height = height;
-        Ok(())
-    }
 }
 
 /// One host-visible frame uniform buffer per set, bound at binding 0 of
@@ -494,127 +447,4 @@ fn frame_uniform_buffers(ctx: &Context, alloc: &mut Allocator, sets: &[vk::Descr
         ubos.push(b);
     }
     Ok(ubos)
-}
-
-impl Drop for ForwardRenderer<'_> {
-    fn drop(&mut self) {
-        let ctx = self.ctx;
-        for s in &self.slots {
-            // SAFETY: waiting on our own fences before destroying what they guard.
-            let _ = unsafe { ctx.device.wait_for_fences(&[s.fence], true, u64::MAX) };
-        }
-        let Some(mut alloc) = self.alloc.take() else { return };
-        for g in self.garbage.drain() {
-            self.free(g, &mut alloc);
-        }
-        if let Some(w) = self.wireframe.take() {
-            w.destroy(ctx);
-        }
-        frame::destroy_slots(ctx, std::mem::take(&mut self.slots));
-        // SAFETY: every submission has completed (fences above), so nothing below is in use.
-        unsafe {
-            for q in self.queries.drain(..).chain(self.stats_queries.drain(..)) {
-                ctx.device.destroy_query_pool(q, None);
-            }
-            for p in self.pipelines.values() {
-                ctx.device.destroy_pipeline(*p, None);
-            }
-            if let Some(p) = self.tonemap_pipeline {
-                ctx.device.destroy_pipeline(p, None);
-            }
-            ctx.device.destroy_pipeline_layout(self.mesh_pl, None);
-            ctx.device.destroy_pipeline_layout(self.tonemap_pl, None);
-            ctx.device.destroy_descriptor_pool(self.pool, None);
-            ctx.device.destroy_descriptor_set_layout(self.frame_layout, None);
-            ctx.device.destroy_descriptor_set_layout(self.tonemap_layout, None);
-            for m in self.modules.drain(..) {
-                ctx.device.destroy_shader_module(m, None);
-            }
-        }
-        for b in self.frame_ubos.drain(..) {
-            resources::destroy_buffer(ctx, &mut alloc, b);
-        }
-        if let Some(t) = self.targets.take() {
-            targets::destroy_targets(ctx, &mut alloc, t);
-        }
-        // SAFETY: no framebuffer uses the render pass any more.
-        unsafe {
-            ctx.device.destroy_render_pass(self.render_pass, None);
-            if let Some(rp) = self.readback_pass {
-                ctx.device.destroy_render_pass(rp, None);
-            }
-        }
-        if let Some(scene) = self.scene.take() {
-            scene.destroy(ctx, &mut alloc);
-        }
-        if let Some(p) = self.probe.take() {
-            p.destroy(ctx, &mut alloc);
-        }
-        if let Some(p) = self.planar.take() {
-            p.destroy(ctx, &mut alloc);
-        }
-        if let Some(c) = self.cube.take() {
-            c.destroy(ctx, &mut alloc);
-        }
-        if let Some(l) = self.dynamic_layout.take() {
-            // SAFETY: the pipeline layouts and sets using it are gone with the passes above.
-            unsafe { ctx.device.destroy_descriptor_set_layout(l, None) };
-        }
-        drop(alloc);
-    }
-}
-
-/// What [`build_cube`] takes from the renderer's build besides the planar pass's inputs.
-struct CubeInputs<'a> {
-    planar: Option<&'a planar::PlanarPass>,
-    planar_setup: &'a planar::PlanarInputs<'a>,
-    probe: Option<&'a ProbeResources>,
-    set_layout: Option<vk::DescriptorSetLayout>,
-}
-
-/// The dynamic cube's resources and its two frames (cube alone, planar and
-/// cube), or nothing when no instance samples it.
-#[allow(clippy::type_complexity)]
-fn build_cube(
-    ctx: &Context,
-    alloc: &mut Allocator,
-    scene: &Scene,
-    settings: &RenderSettings,
-    targets: Option<Vec<usize>>,
-    i: &CubeInputs<'_>,
-    modules: &mut Vec<vk::ShaderModule>,
-) -> Result<(Option<dyncube::DynamicCube>, (Option<FrameGraph>, Option<FrameGraph>)), GpuError> {
-    let (Some(targets), Some(probe), Some(layout)) = (targets, i.probe.and_then(|p| p.baked.first()), i.set_layout) else {
-        return Ok((None, (None, None)));
-    };
-    use crate::passes::dynamic::{cube_pass, cube_scale, dynamic_frame, planar_pass};
-    let p = i.planar_setup;
-    let faces = if settings.dynamic_cube == crate::passes::dynamic::CubeUpdate::EveryFrame { 6 } else { 1 };
-    let scale = cube_scale(faces, settings.width, settings.height);
-    let alone = dynamic_frame(None, Some((cube_pass(), scale)), p.main.clone(), p.has_probe)?;
-    let both = i
-        .planar
-        .map(|_| {
-            dynamic_frame(
-                Some((planar_pass(p.depth_format), settings.dynamic_scale)),
-                Some((cube_pass(), scale)),
-                p.main.clone(),
-                p.has_probe,
-            )
-        })
-        .transpose()?;
-    let setup = dyncube::CubeSetup {
-        update: settings.dynamic_cube,
-        targets,
-        probe: &probe.probe,
-        final_layouts: &alone.final_layouts[0],
-        frame_layout: p.frame_layout,
-        set: (layout, i.planar.map(|p| p.sample_set)),
-        layout: p.layout,
-        variant: p.variant,
-        keys: p.keys,
-    };
-    let c = dyncube::DynamicCube::new(ctx, alloc, scene, setup, modules)?;
-    log::info!("dynamic cube frame: {}; {} cube pipeline(s), {} mips", both.as_ref().unwrap_or(&alone), c.pipelines.len(), c.levels);
-    Ok((Some(c), (Some(alone), both)))
 }

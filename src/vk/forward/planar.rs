@@ -10,49 +10,47 @@
 //! reflector's draws bind. None of it exists when the scene has no dynamic
 //! object or no planar reflector: [`PlanarPass::new`] is never called.
 //!
-//! The image keeps the size it was made at: after a resize the main pass
-//! still samples it by normalised screen position (the framebuffer size in
-//! `Frame.light_count.yz`), so it stays aligned, at a different resolution.
+//! A resize remakes the frame-sized half (`planar_target`) at the new size,
+//! through the deletion queue: the main pass samples the image by normalised
+//! screen position (the framebuffer size in `Frame.light_count.yz`), at
+//! `--dynamic-scale` of the new frame's resolution.
 
 use std::collections::HashMap;
 
 use ash::vk;
 use gpu_allocator::vulkan::Allocator;
 
+use super::planar_target::{PlanarTarget, scaled_extent};
 use crate::passes::desc::RenderPassDesc;
-use crate::passes::dynamic::{PLANAR_FORMAT, mip_levels};
 use crate::passes::forward::{Draw, PipelineKey};
 use crate::passes::graph::Layout;
 use crate::reflect::planar::Reflector;
 use crate::vk::context::Context;
-use crate::vk::conv;
 use crate::vk::error::{Check, GpuError};
 use crate::vk::frame::FRAMES_IN_FLIGHT;
 use crate::vk::mesh_pipelines::{self, MeshTarget};
 use crate::vk::pass_util;
 use crate::vk::pipeline;
 use crate::vk::renderpass::create_render_pass_in;
-use crate::vk::resources::{self, Buffer, Image, ImageDesc};
+use crate::vk::resources::{self, Buffer};
 
 pub(super) struct PlanarPass {
     pub reflector: Reflector,
     pub desc: RenderPassDesc,
     pub render_pass: vk::RenderPass,
-    pub color: Image,
-    /// Level 0 alone: the framebuffer's view (the sampled view has every level).
-    level0: vk::ImageView,
-    depth: Image,
-    pub framebuffer: vk::Framebuffer,
-    pub extent: vk::Extent2D,
-    pub levels: u32,
+    /// The frame-sized images and framebuffer (remade by a resize).
+    pub target: PlanarTarget,
+    /// `--dynamic-scale`: the target's size as a fraction of the frame's.
+    pub scale: f32,
     pub pipelines: HashMap<PipelineKey, vk::Pipeline>,
     pub ubos: Vec<Buffer>,
     pub frame_sets: Vec<vk::DescriptorSet>,
-    pool: vk::DescriptorPool,
+    pub(super) pool: vk::DescriptorPool,
     /// Set 3 of the mesh layout (`dynamic_set_layout`, owned by the
     /// renderer): the planar image for the reflector's draws.
     pub sample_set: vk::DescriptorSet,
-    sampler: vk::Sampler,
+    pub(super) sample_layout: vk::DescriptorSetLayout,
+    pub(super) sampler: vk::Sampler,
 }
 
 /// What [`PlanarPass::new`] needs from the renderer.
@@ -109,71 +107,25 @@ pub(super) fn write_sampled(ctx: &Context, set: vk::DescriptorSet, first: u32, v
 
 impl PlanarPass {
     pub fn new(ctx: &Context, alloc: &mut Allocator, setup: PlanarSetup<'_>) -> Result<PlanarPass, GpuError> {
-        let scaled = |v: u32| ((v as f32 * setup.scale).round() as u32).max(1);
-        let extent = vk::Extent2D { width: scaled(setup.frame_extent.width), height: scaled(setup.frame_extent.height) };
-        let levels = mip_levels(extent.width, extent.height);
         let render_pass = create_render_pass_in(ctx, &setup.desc, Some(setup.final_layouts))?;
-        let color = resources::create_image(
-            ctx,
-            alloc,
-            &ImageDesc {
-                name: "planar color",
-                format: conv::format(PLANAR_FORMAT),
-                extent,
-                mip_levels: levels,
-                samples: 1,
-                usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
-                    | vk::ImageUsageFlags::SAMPLED
-                    | vk::ImageUsageFlags::TRANSFER_SRC
-                    | vk::ImageUsageFlags::TRANSFER_DST,
-                aspect: vk::ImageAspectFlags::COLOR,
-                lazy: false,
-                layers: 1,
-            },
-        )?;
-        let depth_format = setup.desc.attachments[1].format;
-        let depth = resources::create_image(
-            ctx,
-            alloc,
-            &ImageDesc {
-                name: "planar depth",
-                format: conv::format(depth_format),
-                extent,
-                mip_levels: 1,
-                samples: 1,
-                usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
-                aspect: vk::ImageAspectFlags::DEPTH,
-                lazy: true,
-                layers: 1,
-            },
-        )?;
-        let vi = vk::ImageViewCreateInfo::default()
-            .image(color.raw)
-            .view_type(vk::ImageViewType::TYPE_2D)
-            .format(conv::format(PLANAR_FORMAT))
-            .subresource_range(crate::vk::sync::color_range(0, 1, 1));
-        // SAFETY: the image was just made with this format and level 0.
-        let level0 = unsafe { ctx.device.create_image_view(&vi, None) }.check("vkCreateImageView", || "planar color level 0".into())?;
-        let framebuffer = pass_util::framebuffer(ctx, render_pass, &[level0, depth.view], extent, "planar framebuffer")?;
+        let extent = scaled_extent(setup.frame_extent, setup.scale);
+        let target = PlanarTarget::new(ctx, alloc, render_pass, setup.desc.attachments[1].format, extent)?;
         let sampler = pass_util::cube_sampler(ctx, "planar sampler")?;
         let (pool, frame_sets, sample_set) = Self::sets(ctx, setup.frame_layout, setup.sample_layout)?;
         let ubos = super::frame_uniform_buffers(ctx, alloc, &frame_sets, "planar frame")?;
-        write_sampled(ctx, sample_set, 0, color.view, sampler);
+        write_sampled(ctx, sample_set, 0, target.color.view, sampler);
         Ok(PlanarPass {
             reflector: setup.reflector,
             desc: setup.desc,
             render_pass,
-            color,
-            level0,
-            depth,
-            framebuffer,
-            extent,
-            levels,
+            target,
+            scale: setup.scale,
             pipelines: HashMap::new(),
             ubos,
             frame_sets,
             pool,
             sample_set,
+            sample_layout: setup.sample_layout,
             sampler,
         })
     }
@@ -185,12 +137,17 @@ impl PlanarPass {
         sample_layout: vk::DescriptorSetLayout,
     ) -> Result<(vk::DescriptorPool, Vec<vk::DescriptorSet>, vk::DescriptorSet), GpuError> {
         let n = FRAMES_IN_FLIGHT as u32;
+        // Two set-3 sets (one retired by a resize while its frames finish),
+        // each with the planar image and sampler, and the cube's where it shares the set.
         let sizes = [
             vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: n },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLED_IMAGE, descriptor_count: 1 },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLER, descriptor_count: 1 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLED_IMAGE, descriptor_count: 4 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLER, descriptor_count: 4 },
         ];
-        let pi = vk::DescriptorPoolCreateInfo::default().max_sets(n + 1).pool_sizes(&sizes);
+        let pi = vk::DescriptorPoolCreateInfo::default()
+            .flags(vk::DescriptorPoolCreateFlags::FREE_DESCRIPTOR_SET)
+            .max_sets(n + 2)
+            .pool_sizes(&sizes);
         // SAFETY: valid device.
         let pool = unsafe { ctx.device.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "planar".into())?;
         ctx.set_name(pool, "planar descriptor pool");
@@ -231,14 +188,11 @@ impl PlanarPass {
             for p in self.pipelines.values() {
                 ctx.device.destroy_pipeline(*p, None);
             }
-            ctx.device.destroy_framebuffer(self.framebuffer, None);
-            ctx.device.destroy_image_view(self.level0, None);
             ctx.device.destroy_sampler(self.sampler, None);
             ctx.device.destroy_descriptor_pool(self.pool, None);
             ctx.device.destroy_render_pass(self.render_pass, None);
         }
-        resources::destroy_image(ctx, alloc, self.color);
-        resources::destroy_image(ctx, alloc, self.depth);
+        self.target.destroy(ctx, alloc);
         for b in self.ubos {
             resources::destroy_buffer(ctx, alloc, b);
         }
@@ -329,9 +283,9 @@ pub(super) fn setup(
     log::info!(
         "dynamic frame: {graph}; {} planar pipeline(s), {}×{} with {} mips",
         p.pipelines.len(),
-        p.extent.width,
-        p.extent.height,
-        p.levels
+        p.target.extent.width,
+        p.target.extent.height,
+        p.target.levels
     );
     Ok((p, graph))
 }
@@ -379,7 +333,7 @@ impl super::ForwardRenderer<'_> {
         let scene = self.scene.as_ref().ok_or_else(|| GpuError::Unsupported("no scene".into()))?;
         let clears = super::record::clear_values(&p.desc, [0.0; 4]);
         ctx.begin_label(cmd, "planar");
-        pass_util::begin_pass(ctx, cmd, p.render_pass, p.framebuffer, p.extent, &clears);
+        pass_util::begin_pass(ctx, cmd, p.render_pass, p.target.framebuffer, p.target.extent, &clears);
         let target = crate::vk::draw::DrawTarget {
             layout: self.mesh_pl,
             pipelines: &p.pipelines,
@@ -398,7 +352,8 @@ impl super::ForwardRenderer<'_> {
     /// The planar image's mip chain (see [`record_mips`]).
     pub(super) fn record_planar_mips(&self, cmd: vk::CommandBuffer) -> Result<(), GpuError> {
         let p = self.planar.as_ref().ok_or_else(|| GpuError::Unsupported("planar mips recorded without the planar pass".into()))?;
-        record_mips(self.ctx, cmd, (p.color.raw, (p.extent.width, p.extent.height)), p.levels, (0, 1), "planar mips");
+        let t = &p.target;
+        record_mips(self.ctx, cmd, (t.color.raw, (t.extent.width, t.extent.height)), t.levels, (0, 1), "planar mips");
         Ok(())
     }
 }

@@ -106,7 +106,12 @@ impl ForwardRenderer<'_> {
     /// one of the main pass's targets (by attachment name).
     fn graph_image(&self, s: usize, name: &str) -> Option<GraphImage> {
         if let Some(p) = self.planar.as_ref().filter(|_| name == PLANAR_IMAGE) {
-            return Some(GraphImage { raw: p.color.raw, aspect: vk::ImageAspectFlags::COLOR, levels: p.levels, layers: (0, 1) });
+            return Some(GraphImage {
+                raw: p.target.color.raw,
+                aspect: vk::ImageAspectFlags::COLOR,
+                levels: p.target.levels,
+                layers: (0, 1),
+            });
         }
         if let Some(c) = self.cube.as_ref().filter(|_| name == CUBE_IMAGE) {
             let layers = self.cube_faces[s];

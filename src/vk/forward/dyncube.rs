@@ -39,7 +39,7 @@ use crate::vk::error::{Check, GpuError};
 use crate::vk::mesh_pipelines::MeshTarget;
 use crate::vk::pass_util;
 use crate::vk::renderpass::create_render_pass_in;
-use crate::vk::resources::{self, Buffer, Image, ImageDesc};
+use crate::vk::resources::{self, Buffer, Image};
 
 pub(super) struct DynamicCube {
     pub update: CubeUpdate,
@@ -96,21 +96,7 @@ impl DynamicCube {
             | vk::ImageUsageFlags::TRANSFER_DST;
         let cube = resources::create_cube(ctx, alloc, "dynamic cube", CUBE_FORMAT, size, levels, usage)?;
         let extent = vk::Extent2D { width: size, height: size };
-        let depth = resources::create_image(
-            ctx,
-            alloc,
-            &ImageDesc {
-                name: "dynamic cube depth",
-                format: crate::vk::conv::format(desc.attachments[1].format),
-                extent,
-                mip_levels: 1,
-                samples: 1,
-                usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
-                aspect: vk::ImageAspectFlags::DEPTH,
-                lazy: true,
-                layers: 1,
-            },
-        )?;
+        let depth = super::planar_target::transient_depth(ctx, alloc, "dynamic cube depth", desc.attachments[1].format, extent)?;
         let mut face_views = Vec::new();
         let mut framebuffers = Vec::new();
         for (face, name) in FACE_NAMES.iter().enumerate() {

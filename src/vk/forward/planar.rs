@@ -291,11 +291,12 @@ pub(super) fn setup(
 }
 
 impl super::ForwardRenderer<'_> {
-    /// Turn the planar pass on or off from the next frame (the window's T key),
-    /// keeping its resources; false when the scene has no planar pass to turn.
+    /// Turn the dynamic passes (planar and cube) on or off from the next frame
+    /// (the window's T key), keeping their resources; false when the scene has
+    /// neither to turn.
     pub fn set_dynamic(&mut self, on: bool) -> bool {
         self.dynamic_on = on;
-        self.planar.is_some()
+        self.planar.is_some() || self.cube.is_some()
     }
 
     /// Decide whether slot `s`'s frame records the planar pass (the

@@ -37,6 +37,32 @@ pub(super) fn scaled_extent(frame: vk::Extent2D, scale: f32) -> vk::Extent2D {
     vk::Extent2D { width: scaled(frame.width), height: scaled(frame.height) }
 }
 
+/// A dynamic pass's depth: one layer, transient (lazily allocated where the
+/// device can, so a tiler keeps it on chip).
+pub(super) fn transient_depth(
+    ctx: &Context,
+    alloc: &mut Allocator,
+    name: &str,
+    format: crate::passes::desc::Format,
+    extent: vk::Extent2D,
+) -> Result<Image, GpuError> {
+    resources::create_image(
+        ctx,
+        alloc,
+        &ImageDesc {
+            name,
+            format: conv::format(format),
+            extent,
+            mip_levels: 1,
+            samples: 1,
+            usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
+            aspect: vk::ImageAspectFlags::DEPTH,
+            lazy: true,
+            layers: 1,
+        },
+    )
+}
+
 impl PlanarTarget {
     pub fn new(
         ctx: &Context,
@@ -64,21 +90,7 @@ impl PlanarTarget {
                 layers: 1,
             },
         )?;
-        let depth = resources::create_image(
-            ctx,
-            alloc,
-            &ImageDesc {
-                name: "planar depth",
-                format: conv::format(depth_format),
-                extent,
-                mip_levels: 1,
-                samples: 1,
-                usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
-                aspect: vk::ImageAspectFlags::DEPTH,
-                lazy: true,
-                layers: 1,
-            },
-        )?;
+        let depth = transient_depth(ctx, alloc, "planar depth", depth_format, extent)?;
         let level0 = resources::create_view(
             ctx,
             color.raw,

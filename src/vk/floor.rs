@@ -111,20 +111,10 @@ impl Handles {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn run(
-    ctx: &Context,
-    alloc: &mut Allocator,
-    width: u32,
-    height: u32,
-    frames: u32,
-    images: &mut Vec<Image>,
-    targets_made: &mut Option<Targets>,
-    slots: &mut Vec<FrameSlot>,
-    h: &mut Handles,
-) -> Result<Vec<FrameStats>, GpuError> {
-    let d = &ctx.device;
-    // A 512² checker texture with a full mip chain, as in the reference fill.
+/// The 512² checker texture with a full mip chain, as in the reference fill,
+/// pushed to `images` (which the teardown destroys) even if the upload's
+/// submit then fails.
+fn upload_texture(ctx: &Context, alloc: &mut Allocator, images: &mut Vec<Image>) -> Result<(), GpuError> {
     let texels: Vec<u8> = (0..512u32 * 512)
         .flat_map(|i| if ((i % 512) / 32 + (i / 512) / 32) % 2 == 0 { [230, 220, 200, 255] } else { [40, 60, 90, 255] })
         .collect();
@@ -143,13 +133,13 @@ fn run(
     );
     let finished = batch.finish(ctx, alloc);
     images.push(made?);
-    finished?;
-    let desc = floor_pass();
-    let rp = create_render_pass(ctx, &desc)?;
-    h.render_pass = Some(rp);
-    let extent = vk::Extent2D { width, height };
-    *targets_made = Some(targets::create_targets(ctx, alloc, &desc, rp, extent)?);
-    let fb = targets_made.as_ref().map(|t| t.framebuffer).unwrap_or_default();
+    finished
+}
+
+/// The floor's set layout, pipeline layout, shader module and pipeline, for
+/// subpass 0 of `rp`. Each handle goes into `h` as soon as it exists, so a
+/// failure part-way leaves nothing unowned.
+fn build_pipeline(ctx: &Context, rp: vk::RenderPass, h: &mut Handles) -> Result<(), GpuError> {
     let frag = vk::ShaderStageFlags::FRAGMENT;
     let set_layout = pipeline::set_layout(
         ctx,
@@ -175,6 +165,17 @@ fn run(
         },
     )?;
     h.pipeline = Some(pipe);
+    Ok(())
+}
+
+/// The descriptor set binding `view` and a linear sampler (both owned by `h`).
+fn bind_texture(
+    ctx: &Context,
+    set_layout: vk::DescriptorSetLayout,
+    view: vk::ImageView,
+    h: &mut Handles,
+) -> Result<vk::DescriptorSet, GpuError> {
+    let d = &ctx.device;
     let sizes = [
         vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLED_IMAGE, descriptor_count: 1 },
         vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLER, descriptor_count: 1 },
@@ -191,7 +192,7 @@ fn run(
     h.sampler = Some(sampler);
     let img = [vk::DescriptorImageInfo {
         sampler: vk::Sampler::null(),
-        image_view: images[0].view,
+        image_view: view,
         image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
     }];
     let smp = [vk::DescriptorImageInfo { sampler, image_view: vk::ImageView::null(), image_layout: vk::ImageLayout::UNDEFINED }];
@@ -201,25 +202,109 @@ fn run(
     ];
     // SAFETY: the set is new and not in use.
     unsafe { d.update_descriptor_sets(&w, &[]) };
-    *slots = frame::create_slots(ctx)?;
-    if ctx.timestamps {
-        for i in 0..FRAMES_IN_FLIGHT {
-            // SAFETY: valid device.
-            let q = unsafe {
-                d.create_query_pool(&vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2), None)
-            }
-            .check("vkCreateQueryPool", || format!("floor frame {i}"))?;
-            h.queries.push(q);
+    Ok(set)
+}
+
+/// One timestamp pair per frame in flight, where the queue has timestamps.
+fn create_queries(ctx: &Context, h: &mut Handles) -> Result<(), GpuError> {
+    if !ctx.timestamps {
+        return Ok(());
+    }
+    for i in 0..FRAMES_IN_FLIGHT {
+        // SAFETY: valid device.
+        let q = unsafe {
+            ctx.device.create_query_pool(&vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2), None)
+        }
+        .check("vkCreateQueryPool", || format!("floor frame {i}"))?;
+        h.queries.push(q);
+    }
+    Ok(())
+}
+
+/// The pass's GPU time in ms from a signalled slot's timestamp pair.
+fn read_pass_ms(ctx: &Context, q: vk::QueryPool) -> Result<f64, GpuError> {
+    let period = f64::from(ctx.limits().timestamp_period) / 1e6;
+    let mut t = [0u64; 2];
+    // SAFETY: the slot's fence signalled, so both queries are written.
+    unsafe { ctx.device.get_query_pool_results(q, 0, &mut t, vk::QueryResultFlags::TYPE_64) }
+        .check("vkGetQueryPoolResults", || "floor".into())?;
+    Ok((t[1].wrapping_sub(t[0]) & ctx.timestamp_mask()) as f64 * period)
+}
+
+/// Frame `done`'s GPU time, once its slot's fence has signalled.
+fn store_gpu_ms(ctx: &Context, stats: &mut [FrameStats], done: Option<u64>, q: Option<&vk::QueryPool>) -> Result<(), GpuError> {
+    if let (Some(done), Some(&q)) = (done, q) {
+        let g = read_pass_ms(ctx, q)?;
+        if let Some(st) = stats.get_mut(done as usize) {
+            st.gpu_ms = Some(g);
+            st.passes = vec![("floor".into(), g)];
         }
     }
-    let period = f64::from(ctx.limits().timestamp_period) / 1e6;
-    let read = |q: vk::QueryPool| -> Result<f64, GpuError> {
-        let mut t = [0u64; 2];
-        // SAFETY: the slot's fence signalled, so both queries are written.
-        unsafe { d.get_query_pool_results(q, 0, &mut t, vk::QueryResultFlags::TYPE_64) }
-            .check("vkGetQueryPoolResults", || "floor".into())?;
-        Ok((t[1].wrapping_sub(t[0]) & ctx.timestamp_mask()) as f64 * period)
-    };
+    Ok(())
+}
+
+/// What one frame's command buffer draws: the timestamps around one pass of
+/// one full-screen triangle.
+struct FloorFrame {
+    rp: vk::RenderPass,
+    fb: vk::Framebuffer,
+    extent: vk::Extent2D,
+    pipe: vk::Pipeline,
+    layout: vk::PipelineLayout,
+    set: vk::DescriptorSet,
+}
+
+impl FloorFrame {
+    fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, q: Option<vk::QueryPool>) -> Result<(), GpuError> {
+        let d = &ctx.device;
+        ctx.begin_label(cmd, "floor");
+        // SAFETY: cmd is recording; every handle lives until teardown after the last fence.
+        unsafe {
+            if let Some(q) = q {
+                d.cmd_reset_query_pool(cmd, q, 0, 2);
+                d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, q, 0);
+            }
+            begin_pass(ctx, cmd, self.rp, self.fb, self.extent, &[]);
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipe);
+            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, self.layout, 0, &[self.set], &[]);
+            d.cmd_draw(cmd, 3, 1, 0, 0);
+            d.cmd_end_render_pass(cmd);
+            if let Some(q) = q {
+                d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, q, 1);
+            }
+        }
+        ctx.end_label(cmd);
+        // SAFETY: recording ends here.
+        unsafe { d.end_command_buffer(cmd) }.check("vkEndCommandBuffer", || "floor".into())
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run(
+    ctx: &Context,
+    alloc: &mut Allocator,
+    width: u32,
+    height: u32,
+    frames: u32,
+    images: &mut Vec<Image>,
+    targets_made: &mut Option<Targets>,
+    slots: &mut Vec<FrameSlot>,
+    h: &mut Handles,
+) -> Result<Vec<FrameStats>, GpuError> {
+    let d = &ctx.device;
+    upload_texture(ctx, alloc, images)?;
+    let desc = floor_pass();
+    let rp = create_render_pass(ctx, &desc)?;
+    h.render_pass = Some(rp);
+    let extent = vk::Extent2D { width, height };
+    *targets_made = Some(targets::create_targets(ctx, alloc, &desc, rp, extent)?);
+    let fb = targets_made.as_ref().map(|t| t.framebuffer).unwrap_or_default();
+    build_pipeline(ctx, rp, h)?;
+    let (set_layout, layout, pipe) = (h.set_layout.unwrap_or_default(), h.layout.unwrap_or_default(), h.pipeline.unwrap_or_default());
+    let set = bind_texture(ctx, set_layout, images[0].view, h)?;
+    *slots = frame::create_slots(ctx)?;
+    create_queries(ctx, h)?;
+    let floor = FloorFrame { rp, fb, extent, pipe, layout, set };
     let mut stats: Vec<FrameStats> = Vec::with_capacity(frames as usize);
     let mut last = Instant::now();
     for f in 0..frames as usize {
@@ -227,34 +312,10 @@ fn run(
         let tw = Instant::now();
         frame::begin_slot(ctx, &mut slots[s])?;
         let waited = tw.elapsed().as_secs_f64() * 1e3;
-        if let (Some(done), Some(&q)) = (slots[s].submitted, h.queries.get(s)) {
-            let g = read(q)?;
-            if let Some(st) = stats.get_mut(done as usize) {
-                st.gpu_ms = Some(g);
-                st.passes = vec![("floor".into(), g)];
-            }
-        }
+        store_gpu_ms(ctx, &mut stats, slots[s].submitted, h.queries.get(s))?;
         let tr = Instant::now();
         let cmd = slots[s].cmd;
-        ctx.begin_label(cmd, "floor");
-        // SAFETY: cmd is recording; every handle lives until teardown after the last fence.
-        unsafe {
-            if let Some(&q) = h.queries.get(s) {
-                d.cmd_reset_query_pool(cmd, q, 0, 2);
-                d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, q, 0);
-            }
-            begin_pass(ctx, cmd, rp, fb, extent, &[]);
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipe);
-            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, layout, 0, &[set], &[]);
-            d.cmd_draw(cmd, 3, 1, 0, 0);
-            d.cmd_end_render_pass(cmd);
-            if let Some(&q) = h.queries.get(s) {
-                d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, q, 1);
-            }
-        }
-        ctx.end_label(cmd);
-        // SAFETY: recording ends here.
-        unsafe { d.end_command_buffer(cmd) }.check("vkEndCommandBuffer", || "floor".into())?;
+        floor.record(ctx, cmd, h.queries.get(s).copied())?;
         let recorded = tr.elapsed().as_secs_f64() * 1e3;
         let ts = Instant::now();
         let cmds = [cmd];
@@ -276,16 +337,10 @@ fn run(
         });
         last = now;
     }
-    for (slot, q) in slots.iter().zip(h.queries.iter().map(Some).chain(std::iter::repeat(None))) {
+    for (s, slot) in slots.iter().enumerate() {
         // SAFETY: waiting on our own fences.
         unsafe { d.wait_for_fences(&[slot.fence], true, u64::MAX) }.check("vkWaitForFences", || "floor".into())?;
-        if let (Some(done), Some(&q)) = (slot.submitted, q) {
-            let g = read(q)?;
-            if let Some(st) = stats.get_mut(done as usize) {
-                st.gpu_ms = Some(g);
-                st.passes = vec![("floor".into(), g)];
-            }
-        }
+        store_gpu_ms(ctx, &mut stats, slot.submitted, h.queries.get(s))?;
     }
     Ok(stats)
 }

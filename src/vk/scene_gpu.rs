@@ -2,9 +2,11 @@
 //! textures with mip chains, samplers, and one descriptor set per material.
 //!
 //! Why one buffer for all meshes: draws then differ only by offsets, so the
-//! forward pass binds geometry once. Why default textures instead of shader
-//! branches for missing maps: a 1×1 white (or flat-normal) texture costs one
-//! cached texel fetch, while a branch per map would multiply variants.
+//! forward pass binds geometry once. Why every set has all five texture
+//! slots, with 1×1 defaults (white, flat normal) where a material lacks a
+//! map: one set layout serves every shader variant; a variant without a slot
+//! (src/passes/keys.rs) declares no binding for it and never fetches the
+//! default, so the default costs a descriptor, not a fetch.
 
 use std::collections::HashMap;
 
@@ -55,118 +57,16 @@ const FLAT_NORMAL: usize = 1;
 impl GpuScene {
     pub fn upload(ctx: &Context, alloc: &mut Allocator, scene: &Scene) -> Result<GpuScene, GpuError> {
         let mut batch = UploadBatch::begin(ctx)?;
-        // Geometry.
-        let mut all_v: Vec<Vertex> = Vec::new();
-        let mut all_i: Vec<u32> = Vec::new();
-        let mut meshes = Vec::with_capacity(scene.meshes.len());
-        for m in &scene.meshes {
-            meshes.push(MeshRange {
-                first_index: all_i.len() as u32,
-                index_count: m.indices.len() as u32,
-                vertex_offset: all_v.len() as i32,
-            });
-            all_v.extend_from_slice(&m.vertices);
-            all_i.extend_from_slice(&m.indices);
-        }
-        if all_v.is_empty() {
-            all_v.push(Vertex::default());
-        }
-        if all_i.is_empty() {
-            all_i.push(0);
-        }
-        let index_bytes: Vec<u8> = all_i.iter().flat_map(|i| i.to_le_bytes()).collect();
-        let vertices = batch.buffer(ctx, alloc, "scene vertices", Vertex::as_bytes(&all_v), vk::BufferUsageFlags::VERTEX_BUFFER)?;
-        let indices = batch.buffer(ctx, alloc, "scene indices", &index_bytes, vk::BufferUsageFlags::INDEX_BUFFER)?;
-
-        // Textures: two defaults, then one image per scene texture.
-        let mut images = vec![
-            batch.texture(ctx, alloc, &one_texel("default white", &[255; 4]))?,
-            batch.texture(ctx, alloc, &one_texel("default flat normal", &[128, 128, 255, 255]))?,
-        ];
-        for (i, t) in scene.textures.iter().enumerate() {
-            let img = scene.images.get(t.image).ok_or_else(|| GpuError::Unsupported(format!("texture {i} names a missing image")))?;
-            let format = match t.color_space {
-                ColorSpace::Srgb => vk::Format::R8G8B8A8_SRGB,
-                ColorSpace::Linear => vk::Format::R8G8B8A8_UNORM,
-            };
-            let name = format!("texture {i}: {} ({:?})", img.name, t.color_space);
-            images.push(batch.texture(
-                ctx,
-                alloc,
-                &TextureUpload {
-                    name: &name,
-                    format,
-                    width: img.width,
-                    height: img.height,
-                    rgba8: &img.rgba8,
-                    mipmapped: t.sampler.mipmap.is_some(),
-                },
-            )?);
-        }
-
-        // Samplers, deduplicated by state.
-        let mut sampler_index: HashMap<SamplerDesc, usize> = HashMap::new();
-        let mut samplers = Vec::new();
-        let mut sampler_for = |desc: SamplerDesc| -> Result<vk::Sampler, GpuError> {
-            if let Some(&i) = sampler_index.get(&desc) {
-                return Ok(samplers[i]);
-            }
-            let s = create_sampler(ctx, &desc)?;
-            sampler_index.insert(desc, samplers.len());
-            samplers.push(s);
-            Ok(s)
-        };
-
-        // Materials.
-        let align = ctx.limits().min_uniform_buffer_offset_alignment.max(16);
-        let stride = (std::mem::size_of::<MaterialUniform>() as u64).div_ceil(align) * align;
-        let count = scene.materials.len().max(1);
-        let mut ubo_bytes = vec![0u8; stride as usize * count];
-        for (i, m) in scene.materials.iter().enumerate() {
-            let u = MaterialUniform {
-                base_color: m.base_color_factor,
-                // Without a normal map the normal scale is 0, so the flat default texel (128/255 is not exactly 0.5) cannot tilt the normal.
-                emissive: [
-                    m.emissive_factor[0],
-                    m.emissive_factor[1],
-                    m.emissive_factor[2],
-                    if m.normal_texture.is_some() { m.normal_scale } else { 0.0 },
-                ],
-                params: [m.metallic_factor, m.roughness_factor, m.alpha_cutoff, m.occlusion_strength],
-                extra: [m.reflection.unwrap_or(1.0), 0.0, 0.0, 0.0],
-            };
-            let fields: Vec<f32> = u.base_color.iter().chain(&u.emissive).chain(&u.params).chain(&u.extra).copied().collect();
-            for (j, f) in fields.iter().enumerate() {
-                let at = i * stride as usize + j * 4;
-                ubo_bytes[at..at + 4].copy_from_slice(&f.to_le_bytes());
-            }
-        }
+        let (vertices, indices, meshes) = upload_geometry(ctx, alloc, &mut batch, scene)?;
+        let images = upload_textures(ctx, alloc, &mut batch, scene)?;
+        let (ubo_bytes, stride) = material_uniforms(ctx, scene);
         let material_ubo = batch.buffer(ctx, alloc, "material uniforms", &ubo_bytes, vk::BufferUsageFlags::UNIFORM_BUFFER)?;
         batch.finish(ctx, alloc)?;
 
-        let frag = vk::ShaderStageFlags::FRAGMENT;
-        let mut bindings = vec![binding(0, vk::DescriptorType::UNIFORM_BUFFER, frag)];
-        for slot in 0..5 {
-            bindings.push(binding(1 + slot * 2, vk::DescriptorType::SAMPLED_IMAGE, frag));
-            bindings.push(binding(2 + slot * 2, vk::DescriptorType::SAMPLER, frag));
-        }
-        let material_layout = set_layout(ctx, "material set layout", &bindings)?;
-        let sizes = [
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: count as u32 },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLED_IMAGE, descriptor_count: 5 * count as u32 },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLER, descriptor_count: 5 * count as u32 },
-        ];
-        let pi = vk::DescriptorPoolCreateInfo::default().max_sets(count as u32).pool_sizes(&sizes);
-        // SAFETY: valid device; arrays outlive the call.
-        let pool = unsafe { ctx.device.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "materials".into())?;
-        ctx.set_name(pool, "material descriptor pool");
-        let layouts = vec![material_layout; count];
-        let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
-        // SAFETY: the pool was sized for exactly these sets.
-        let material_sets = unsafe { ctx.device.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "materials".into())?;
-
-        let default_sampler = sampler_for(SamplerDesc { mipmap: None, ..SamplerDesc::default() })?;
         let materials = if scene.materials.is_empty() { vec![crate::scene::Material::default()] } else { scene.materials.clone() };
+        let (material_layout, pool, material_sets) = material_descriptors(ctx, materials.len())?;
+        let mut samplers = SamplerCache::default();
+        let default_sampler = samplers.get(ctx, SamplerDesc { mipmap: None, ..SamplerDesc::default() })?;
         for (i, m) in materials.iter().enumerate() {
             ctx.set_name(material_sets[i], &format!("material {i}: {}", m.name));
             let slot = |r: Option<TextureRef>, default: usize| -> (usize, Option<&Texture>) {
@@ -182,55 +82,22 @@ impl GpuScene {
                 slot(m.occlusion_texture, WHITE),
                 slot(m.emissive_texture, WHITE),
             ];
-            let mut image_infos = Vec::new();
-            let mut sampler_infos = Vec::new();
-            for (img, tex) in slots {
-                image_infos.push([vk::DescriptorImageInfo {
-                    sampler: vk::Sampler::null(),
-                    image_view: images[img].view,
-                    image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                }]);
-                let s = match tex {
-                    Some(t) => sampler_for(t.sampler)?,
+            let mut bound = [(vk::ImageView::null(), default_sampler); TEXTURE_SLOTS];
+            for (b, (img, tex)) in bound.iter_mut().zip(slots) {
+                let sampler = match tex {
+                    Some(t) => samplers.get(ctx, t.sampler)?,
                     None => default_sampler,
                 };
-                sampler_infos.push([vk::DescriptorImageInfo {
-                    sampler: s,
-                    image_view: vk::ImageView::null(),
-                    image_layout: vk::ImageLayout::UNDEFINED,
-                }]);
+                *b = (images[img].view, sampler);
             }
-            let buf = [vk::DescriptorBufferInfo {
+            let ubo = vk::DescriptorBufferInfo {
                 buffer: material_ubo.raw,
                 offset: i as u64 * stride,
                 range: std::mem::size_of::<MaterialUniform>() as u64,
-            }];
-            let mut writes = vec![
-                vk::WriteDescriptorSet::default()
-                    .dst_set(material_sets[i])
-                    .dst_binding(0)
-                    .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
-                    .buffer_info(&buf),
-            ];
-            for s in 0..5 {
-                writes.push(
-                    vk::WriteDescriptorSet::default()
-                        .dst_set(material_sets[i])
-                        .dst_binding(1 + 2 * s as u32)
-                        .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
-                        .image_info(&image_infos[s]),
-                );
-                writes.push(
-                    vk::WriteDescriptorSet::default()
-                        .dst_set(material_sets[i])
-                        .dst_binding(2 + 2 * s as u32)
-                        .descriptor_type(vk::DescriptorType::SAMPLER)
-                        .image_info(&sampler_infos[s]),
-                );
-            }
-            // SAFETY: the set is not in use by any command buffer yet.
-            unsafe { ctx.device.update_descriptor_sets(&writes, &[]) };
+            };
+            write_material_set(ctx, material_sets[i], ubo, &bound);
         }
+        let samplers = samplers.samplers;
         Ok(GpuScene { vertices, indices, meshes, images, samplers, material_ubo, material_layout, pool, material_sets })
     }
 
@@ -279,4 +146,201 @@ fn create_sampler(ctx: &Context, desc: &SamplerDesc) -> Result<vk::Sampler, GpuE
     let s = unsafe { ctx.device.create_sampler(&info, None) }.check("vkCreateSampler", || format!("{desc:?}"))?;
     ctx.set_name(s, &format!("sampler {:?}/{:?} {:?}", desc.min, desc.mipmap, desc.wrap_u));
     Ok(s)
+}
+
+/// The texture slots of a material set: base colour, metallic-roughness,
+/// normal, occlusion, emissive (bindings 1.. in pairs of image and sampler).
+const TEXTURE_SLOTS: usize = 5;
+
+/// Every mesh in one vertex and one index buffer, and where each one lies.
+fn upload_geometry(
+    ctx: &Context,
+    alloc: &mut Allocator,
+    batch: &mut UploadBatch,
+    scene: &Scene,
+) -> Result<(Buffer, Buffer, Vec<MeshRange>), GpuError> {
+    let mut all_v: Vec<Vertex> = Vec::new();
+    let mut all_i: Vec<u32> = Vec::new();
+    let mut meshes = Vec::with_capacity(scene.meshes.len());
+    for m in &scene.meshes {
+        meshes.push(MeshRange { first_index: all_i.len() as u32, index_count: m.indices.len() as u32, vertex_offset: all_v.len() as i32 });
+        all_v.extend_from_slice(&m.vertices);
+        all_i.extend_from_slice(&m.indices);
+    }
+    if all_v.is_empty() {
+        all_v.push(Vertex::default());
+    }
+    if all_i.is_empty() {
+        all_i.push(0);
+    }
+    let index_bytes: Vec<u8> = all_i.iter().flat_map(|i| i.to_le_bytes()).collect();
+    let vertices = batch.buffer(ctx, alloc, "scene vertices", Vertex::as_bytes(&all_v), vk::BufferUsageFlags::VERTEX_BUFFER)?;
+    let indices = batch.buffer(ctx, alloc, "scene indices", &index_bytes, vk::BufferUsageFlags::INDEX_BUFFER)?;
+    Ok((vertices, indices, meshes))
+}
+
+/// The two defaults (WHITE, FLAT_NORMAL), then one image per scene texture.
+fn upload_textures(ctx: &Context, alloc: &mut Allocator, batch: &mut UploadBatch, scene: &Scene) -> Result<Vec<Image>, GpuError> {
+    let mut images = vec![
+        batch.texture(ctx, alloc, &one_texel("default white", &[255; 4]))?,
+        batch.texture(ctx, alloc, &one_texel("default flat normal", &[128, 128, 255, 255]))?,
+    ];
+    for (i, t) in scene.textures.iter().enumerate() {
+        let img = scene.images.get(t.image).ok_or_else(|| GpuError::Unsupported(format!("texture {i} names a missing image")))?;
+        let format = match t.color_space {
+            ColorSpace::Srgb => vk::Format::R8G8B8A8_SRGB,
+            ColorSpace::Linear => vk::Format::R8G8B8A8_UNORM,
+        };
+        let name = format!("texture {i}: {} ({:?})", img.name, t.color_space);
+        images.push(batch.texture(
+            ctx,
+            alloc,
+            &TextureUpload {
+                name: &name,
+                format,
+                width: img.width,
+                height: img.height,
+                rgba8: &img.rgba8,
+                mipmapped: t.sampler.mipmap.is_some(),
+            },
+        )?);
+    }
+    Ok(images)
+}
+
+/// Every material's uniform, each at a multiple of the device's uniform
+/// offset alignment (the stride, returned with the bytes); one default
+/// material when the scene has none.
+fn material_uniforms(ctx: &Context, scene: &Scene) -> (Vec<u8>, u64) {
+    let align = ctx.limits().min_uniform_buffer_offset_alignment.max(16);
+    let stride = (std::mem::size_of::<MaterialUniform>() as u64).div_ceil(align) * align;
+    let count = scene.materials.len().max(1);
+    let mut ubo_bytes = vec![0u8; stride as usize * count];
+    for (i, m) in scene.materials.iter().enumerate() {
+        let u = MaterialUniform {
+            base_color: m.base_color_factor,
+            // Without a normal map the normal scale is 0, so the flat default texel (128/255 is not exactly 0.5) cannot tilt the normal.
+            emissive: [
+                m.emissive_factor[0],
+                m.emissive_factor[1],
+                m.emissive_factor[2],
+                if m.normal_texture.is_some() { m.normal_scale } else { 0.0 },
+            ],
+            params: [m.metallic_factor, m.roughness_factor, m.alpha_cutoff, m.occlusion_strength],
+            extra: [m.reflection.unwrap_or(1.0), 0.0, 0.0, 0.0],
+        };
+        let fields: Vec<f32> = u.base_color.iter().chain(&u.emissive).chain(&u.params).chain(&u.extra).copied().collect();
+        for (j, f) in fields.iter().enumerate() {
+            let at = i * stride as usize + j * 4;
+            ubo_bytes[at..at + 4].copy_from_slice(&f.to_le_bytes());
+        }
+    }
+    (ubo_bytes, stride)
+}
+
+/// The material set layout (the uniform, then an image and a sampler per
+/// texture slot), a pool sized for `count` sets, and the sets.
+fn material_descriptors(
+    ctx: &Context,
+    count: usize,
+) -> Result<(vk::DescriptorSetLayout, vk::DescriptorPool, Vec<vk::DescriptorSet>), GpuError> {
+    let frag = vk::ShaderStageFlags::FRAGMENT;
+    let mut bindings = vec![binding(0, vk::DescriptorType::UNIFORM_BUFFER, frag)];
+    for slot in 0..TEXTURE_SLOTS as u32 {
+        bindings.push(binding(1 + slot * 2, vk::DescriptorType::SAMPLED_IMAGE, frag));
+        bindings.push(binding(2 + slot * 2, vk::DescriptorType::SAMPLER, frag));
+    }
+    let material_layout = set_layout(ctx, "material set layout", &bindings)?;
+    let n = count as u32;
+    let sizes = [
+        vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: n },
+        vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLED_IMAGE, descriptor_count: TEXTURE_SLOTS as u32 * n },
+        vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLER, descriptor_count: TEXTURE_SLOTS as u32 * n },
+    ];
+    let pi = vk::DescriptorPoolCreateInfo::default().max_sets(n).pool_sizes(&sizes);
+    // SAFETY: valid device; arrays outlive the call.
+    let pool = match unsafe { ctx.device.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "materials".into()) {
+        Ok(p) => p,
+        Err(e) => {
+            // SAFETY: the layout was just made and nothing uses it.
+            unsafe { ctx.device.destroy_descriptor_set_layout(material_layout, None) };
+            return Err(e);
+        }
+    };
+    ctx.set_name(pool, "material descriptor pool");
+    let layouts = vec![material_layout; count];
+    let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
+    // SAFETY: the pool was sized for exactly these sets.
+    match unsafe { ctx.device.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "materials".into()) {
+        Ok(sets) => Ok((material_layout, pool, sets)),
+        Err(e) => {
+            // SAFETY: both were just made and nothing uses them.
+            unsafe {
+                ctx.device.destroy_descriptor_pool(pool, None);
+                ctx.device.destroy_descriptor_set_layout(material_layout, None);
+            }
+            Err(e)
+        }
+    }
+}
+
+/// Point one material set at its uniform range and its slots' views and samplers.
+fn write_material_set(
+    ctx: &Context,
+    set: vk::DescriptorSet,
+    ubo: vk::DescriptorBufferInfo,
+    slots: &[(vk::ImageView, vk::Sampler); TEXTURE_SLOTS],
+) {
+    let buf = [ubo];
+    let image_infos = slots.map(|(view, _)| {
+        [vk::DescriptorImageInfo {
+            sampler: vk::Sampler::null(),
+            image_view: view,
+            image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+        }]
+    });
+    let sampler_infos = slots.map(|(_, sampler)| {
+        [vk::DescriptorImageInfo { sampler, image_view: vk::ImageView::null(), image_layout: vk::ImageLayout::UNDEFINED }]
+    });
+    let mut writes = vec![
+        vk::WriteDescriptorSet::default().dst_set(set).dst_binding(0).descriptor_type(vk::DescriptorType::UNIFORM_BUFFER).buffer_info(&buf),
+    ];
+    for s in 0..TEXTURE_SLOTS {
+        let at = 1 + 2 * s as u32;
+        writes.push(
+            vk::WriteDescriptorSet::default()
+                .dst_set(set)
+                .dst_binding(at)
+                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                .image_info(&image_infos[s]),
+        );
+        writes.push(
+            vk::WriteDescriptorSet::default()
+                .dst_set(set)
+                .dst_binding(at + 1)
+                .descriptor_type(vk::DescriptorType::SAMPLER)
+                .image_info(&sampler_infos[s]),
+        );
+    }
+    // SAFETY: the set is not in use by any command buffer yet; the infos outlive the call.
+    unsafe { ctx.device.update_descriptor_sets(&writes, &[]) };
+}
+
+/// Samplers deduplicated by state: a scene's textures share a handful.
+#[derive(Default)]
+struct SamplerCache {
+    index: HashMap<SamplerDesc, usize>,
+    samplers: Vec<vk::Sampler>,
+}
+
+impl SamplerCache {
+    fn get(&mut self, ctx: &Context, desc: SamplerDesc) -> Result<vk::Sampler, GpuError> {
+        if let Some(&i) = self.index.get(&desc) {
+            return Ok(self.samplers[i]);
+        }
+        let s = create_sampler(ctx, &desc)?;
+        self.index.insert(desc, self.samplers.len());
+        self.samplers.push(s);
+        Ok(s)
+    }
 }

@@ -116,9 +116,59 @@ fn at_turned(x: f32, y: f32, z: f32, degrees: f32) -> Mat4 {
 
 /// The built-in ReflLab-style room; see the module docs for why it looks so.
 pub fn room() -> Scene {
-    use ColorSpace::{Linear, Srgb};
     let mut b = Builder::default();
+    let m = room_materials(&mut b);
+    room_shell(&mut b, &m);
+    room_props(&mut b, &m);
 
+    let light = Light {
+        kind: LightKind::Point { position: Vec3::new(0.0, 2.9, -0.5), range: None },
+        color: Vec3::new(1.0, 0.9, 0.78),
+        intensity: 30.0,
+    };
+    let camera = Camera {
+        name: "builtin:camera".into(),
+        view: Mat4::look_at_rh(CAMERA_EYE, CAMERA_TARGET, Vec3::Y),
+        projection: Projection::Perspective { yfov: 60f32.to_radians(), aspect: None, znear: 0.05, zfar: None },
+    };
+    Scene {
+        source: "builtin:room".into(),
+        meshes: b.meshes,
+        materials: b.materials,
+        images: b.images,
+        textures: b.textures,
+        instances: b.instances,
+        lights: vec![light],
+        camera,
+        probes: Vec::new(),
+        warnings: Vec::new(),
+        clock: super::Clock::default(),
+    }
+}
+
+/// The room's materials (factors linear), over its procedural textures.
+struct RoomMaterials {
+    far: usize,
+    back: usize,
+    left: usize,
+    right: usize,
+    ceiling: usize,
+    floor: usize,
+    rail: usize,
+    door: usize,
+    window: usize,
+    panel: usize,
+    pillar: usize,
+    crate_wood: usize,
+    cabinet: usize,
+    bench: usize,
+    pedestal: usize,
+    chrome: usize,
+    torus: usize,
+}
+
+fn room_materials(b: &mut Builder) -> RoomMaterials {
+    use ColorSpace::{Linear, Srgb};
     // Images: neutral wall albedos tinted per wall by the material factor.
     let (brick_albedo, brick_normal) = textures::bricks(BIG);
     let bricks = b.texture(brick_albedo, Srgb, Wrap::Repeat);
@@ -160,6 +210,30 @@ pub fn room() -> Scene {
     });
     let m_torus = b.material(dielectric("torus_dynamic_orange", [1.0, 0.35, 0.05], None, 0.3));
 
+    RoomMaterials {
+        far: m_far,
+        back: m_back,
+        left: m_left,
+        right: m_right,
+        ceiling: m_ceiling,
+        floor: m_floor,
+        rail: m_rail,
+        door: m_door,
+        window: m_window,
+        panel: m_panel,
+        pillar: m_pillar,
+        crate_wood: m_crate,
+        cabinet: m_cabinet,
+        bench: m_bench,
+        pedestal: m_pedestal,
+        chrome: m_chrome,
+        torus: m_torus,
+    }
+}
+
+/// The shell: inward-facing quads exactly on the room's bounds, and the
+/// wall features just inside them.
+fn room_shell(b: &mut Builder, m: &RoomMaterials) {
     // The shell: inward-facing quads exactly on the room's bounds. For each,
     // `hu` is "right" and `hv` "up" seen from inside, so hu × hv points in.
     let (lo, hi) = (ROOM_MIN, ROOM_MAX);
@@ -168,12 +242,12 @@ pub fn room() -> Scene {
     let brick_tile = Vec2::splat(1.2);
     let panel_tile = Vec2::new(1.2, (hi.y - lo.y) / 3.0); // three panels floor to ceiling
     let shell = [
-        ("floor", Vec3::new(c.x, lo.y, c.z), hx, -hz, Vec2::ONE, m_floor), // 0.5 m tiles
-        ("ceiling", Vec3::new(c.x, hi.y, c.z), hx, hz, Vec2::splat(1.2), m_ceiling),
-        ("wall_far", Vec3::new(c.x, c.y, lo.z), hx, hy, brick_tile, m_far),
-        ("wall_back", Vec3::new(c.x, c.y, hi.z), -hx, hy, brick_tile, m_back),
-        ("wall_left", Vec3::new(lo.x, c.y, c.z), -hz, hy, panel_tile, m_left),
-        ("wall_right", Vec3::new(hi.x, c.y, c.z), hz, hy, panel_tile, m_right),
+        ("floor", Vec3::new(c.x, lo.y, c.z), hx, -hz, Vec2::ONE, m.floor), // 0.5 m tiles
+        ("ceiling", Vec3::new(c.x, hi.y, c.z), hx, hz, Vec2::splat(1.2), m.ceiling),
+        ("wall_far", Vec3::new(c.x, c.y, lo.z), hx, hy, brick_tile, m.far),
+        ("wall_back", Vec3::new(c.x, c.y, hi.z), -hx, hy, brick_tile, m.back),
+        ("wall_left", Vec3::new(lo.x, c.y, c.z), -hz, hy, panel_tile, m.left),
+        ("wall_right", Vec3::new(hi.x, c.y, c.z), hz, hy, panel_tile, m.right),
     ];
     for (node, center, hu, hv, tile, m) in shell {
         // Subdivided: six views of the room in a probe bake would otherwise be
@@ -188,37 +262,41 @@ pub fn room() -> Scene {
         .iter()
         .map(|&(node, center, hu, hv, _, _)| {
             let c = in_from(Vec3::new(center.x, rail_y, center.z), hu, hv, 0.005);
-            shapes::quad(node, c, hu, hv.normalize() * 0.075, Vec2::ONE, m_rail)
+            shapes::quad(node, c, hu, hv.normalize() * 0.075, Vec2::ONE, m.rail)
         })
         .collect();
-    b.fixed(shapes::merge("dado_rail", &rails, m_rail), "dado_rail");
+    b.fixed(shapes::merge("dado_rail", &rails, m.rail), "dado_rail");
     let door = Vec3::new(2.6, 1.05, lo.z + 0.015);
-    b.fixed(shapes::subdivide(shapes::quad("door", door, Vec3::X * 0.5, Vec3::Y * 1.05, Vec2::new(1.0, 2.1), m_door), 1), "door");
-    let side_window = b.mesh(shapes::quad("window_side", Vec3::ZERO, -Vec3::Z * 0.7, Vec3::Y * 0.6, Vec2::new(1.4, 1.2), m_window));
+    b.fixed(shapes::subdivide(shapes::quad("door", door, Vec3::X * 0.5, Vec3::Y * 1.05, Vec2::new(1.0, 2.1), m.door), 1), "door");
+    let side_window = b.mesh(shapes::quad("window_side", Vec3::ZERO, -Vec3::Z * 0.7, Vec3::Y * 0.6, Vec2::new(1.4, 1.2), m.window));
     for (i, z) in [-1.5f32, 2.8].into_iter().enumerate() {
         b.place(side_window, at(lo.x + 0.01, 1.8, z), &format!("window_left_{i}"), None);
     }
     let back_window = Vec3::new(-1.5, 1.8, hi.z - 0.01);
-    let back = shapes::quad("window_back", back_window, -Vec3::X * 0.8, Vec3::Y * 0.7, Vec2::new(1.6, 1.4), m_window);
+    let back = shapes::quad("window_back", back_window, -Vec3::X * 0.8, Vec3::Y * 0.7, Vec2::new(1.6, 1.4), m.window);
     b.fixed(back, "window_back");
-    let panel = b.mesh(shapes::quad("light_panel", Vec3::ZERO, Vec3::X * 0.6, Vec3::Z * 0.3, Vec2::ONE, m_panel));
+    let panel = b.mesh(shapes::quad("light_panel", Vec3::ZERO, Vec3::X * 0.6, Vec3::Z * 0.3, Vec2::ONE, m.panel));
     for (i, z) in [-3.0f32, 2.0].into_iter().enumerate() {
         b.place(panel, at(0.0, hi.y - 0.01, z), &format!("ceiling_light_{i}"), None);
     }
+}
 
+/// What stands in the room: pillars, boxes, the chrome sphere on its
+/// pedestal and the one dynamic object.
+fn room_props(b: &mut Builder, m: &RoomMaterials) {
     // Floor-to-ceiling pillars: two round at the far end, two square nearer.
-    let pillar_h = (hi.y - lo.y) * 0.5;
-    let round = b.mesh(shapes::cylinder("pillar_round", 0.3, pillar_h, 32, 1.2, m_pillar));
-    let square = b.mesh(shapes::cuboid("pillar_square", Vec3::new(0.25, pillar_h, 0.25), 1.2, Facing::Outward, m_pillar));
+    let pillar_h = (ROOM_MAX.y - ROOM_MIN.y) * 0.5;
+    let round = b.mesh(shapes::cylinder("pillar_round", 0.3, pillar_h, 32, 1.2, m.pillar));
+    let square = b.mesh(shapes::cuboid("pillar_square", Vec3::new(0.25, pillar_h, 0.25), 1.2, Facing::Outward, m.pillar));
     for (i, (mesh, x, z)) in [(round, -2.8, -3.5), (round, 2.8, -3.5), (square, -2.8, 0.5), (square, 2.8, 0.5)].into_iter().enumerate() {
         b.place(mesh, at(x, pillar_h, z), &format!("pillar_{i}"), None);
     }
 
     // Boxes of different sizes and colours, each resting on the floor.
     let boxes = [
-        ("crate", Vec3::splat(0.4), (-1.9, -0.6, 20.0), m_crate),
-        ("cabinet", Vec3::new(0.35, 0.7, 0.3), (3.9, -5.0, -10.0), m_cabinet),
-        ("bench", Vec3::new(0.8, 0.22, 0.35), (1.7, 1.9, 30.0), m_bench),
+        ("crate", Vec3::splat(0.4), (-1.9, -0.6, 20.0), m.crate_wood),
+        ("cabinet", Vec3::new(0.35, 0.7, 0.3), (3.9, -5.0, -10.0), m.cabinet),
+        ("bench", Vec3::new(0.8, 0.22, 0.35), (1.7, 1.9, 30.0), m.bench),
     ];
     for (node, half, (x, z, deg), m) in boxes {
         let i = b.mesh(shapes::cuboid(node, half, 0.6, Facing::Outward, m));
@@ -226,42 +304,18 @@ pub fn room() -> Scene {
     }
 
     // The mirror-like prop: a chrome sphere on a stone pedestal.
-    let pedestal = b.mesh(shapes::cylinder("pedestal", 0.3, 0.45, 32, 0.6, m_pedestal));
+    let pedestal = b.mesh(shapes::cylinder("pedestal", 0.3, 0.45, 32, 0.6, m.pedestal));
     b.place(pedestal, at(-1.0, 0.45, -2.6), "pedestal", None);
-    let sphere = b.mesh(shapes::uv_sphere("chrome_sphere", 0.4, 48, 24, m_chrome));
+    let sphere = b.mesh(shapes::uv_sphere("chrome_sphere", 0.4, 48, 24, m.chrome));
     b.place(sphere, at(-1.0, 1.3, -2.6), "chrome_sphere", None);
 
     // The one dynamic object: a ring standing upright (axis along Z), so
     // spinning about +Y tumbles it like a coin instead of turning it in place.
-    let mut ring = shapes::torus("torus", 0.45, 0.12, 48, 16, m_torus);
+    let mut ring = shapes::torus("torus", 0.45, 0.12, 48, 16, m.torus);
     shapes::transform(&mut ring, Mat4::from_rotation_x(90f32.to_radians()));
     let ring = b.mesh(ring);
     let spin = Motion::SpinBob { speed: 0.8, amplitude: 0.15, bob_hz: 0.5 };
     b.place(ring, at(0.7, 1.25, -1.0), "torus_dynamic", Some(spin));
-
-    let light = Light {
-        kind: LightKind::Point { position: Vec3::new(0.0, 2.9, -0.5), range: None },
-        color: Vec3::new(1.0, 0.9, 0.78),
-        intensity: 30.0,
-    };
-    let camera = Camera {
-        name: "builtin:camera".into(),
-        view: Mat4::look_at_rh(CAMERA_EYE, CAMERA_TARGET, Vec3::Y),
-        projection: Projection::Perspective { yfov: 60f32.to_radians(), aspect: None, znear: 0.05, zfar: None },
-    };
-    Scene {
-        source: "builtin:room".into(),
-        meshes: b.meshes,
-        materials: b.materials,
-        images: b.images,
-        textures: b.textures,
-        instances: b.instances,
-        lights: vec![light],
-        camera,
-        probes: Vec::new(),
-        warnings: Vec::new(),
-        clock: super::Clock::default(),
-    }
 }
 
 #[cfg(test)]

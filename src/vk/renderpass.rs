@@ -34,8 +34,30 @@ pub fn create_render_pass_in(ctx: &Context, desc: &RenderPassDesc, final_layouts
     for v in &violations {
         log::error!("tile audit: {v}");
     }
-    let attachments: Vec<vk::AttachmentDescription> = desc
-        .attachments
+    let attachments = attachment_descriptions(desc, final_layouts);
+    let refs = SubpassRefs::new(desc);
+    let subpasses = refs.descriptions(desc);
+    let deps = dependencies(desc, final_layouts);
+    let masks = vec![(1u32 << desc.views) - 1; desc.subpasses.len()];
+    let correlation = [(1u32 << desc.views) - 1];
+    let mut multiview = vk::RenderPassMultiviewCreateInfo::default().view_masks(&masks).correlation_masks(&correlation);
+    let mut info = vk::RenderPassCreateInfo::default().attachments(&attachments).subpasses(&subpasses).dependencies(&deps);
+    if desc.views > 1 {
+        if !ctx.multiview {
+            return Err(GpuError::Unsupported(format!("{}: needs the multiview feature (required by Vulkan 1.1)", desc.name)));
+        }
+        info = info.push_next(&mut multiview);
+    }
+    // SAFETY: all arrays referenced by `info` are locals alive for the call.
+    let rp = unsafe { ctx.device.create_render_pass(&info, None) }.check("vkCreateRenderPass", || desc.name.into())?;
+    ctx.set_name(rp, desc.name);
+    Ok(rp)
+}
+
+/// Each attachment's formats, ops and layouts; `final_layouts` (from a frame
+/// graph) overrides the layout its consumer implies.
+fn attachment_descriptions(desc: &RenderPassDesc, final_layouts: Option<&[Layout]>) -> Vec<vk::AttachmentDescription> {
+    desc.attachments
         .iter()
         .enumerate()
         .map(|(i, a)| {
@@ -53,50 +75,72 @@ pub fn create_render_pass_in(ctx: &Context, desc: &RenderPassDesc, final_layouts
                     None => conv::final_layout(a.consumer, depth),
                 })
         })
-        .collect();
+        .collect()
+}
 
-    let refs = |idx: &[usize], layout| idx.iter().map(|&i| vk::AttachmentReference { attachment: i as u32, layout }).collect::<Vec<_>>();
-    let color_refs: Vec<Vec<vk::AttachmentReference>> =
-        desc.subpasses.iter().map(|s| refs(&s.colors, vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)).collect();
-    let input_refs: Vec<Vec<vk::AttachmentReference>> =
-        desc.subpasses.iter().map(|s| refs(&s.inputs, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)).collect();
-    let resolve_refs: Vec<Vec<vk::AttachmentReference>> = desc
-        .subpasses
-        .iter()
-        .map(|s| {
-            s.resolves
-                .iter()
-                .map(|r| match r {
-                    Some(i) => vk::AttachmentReference { attachment: *i as u32, layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL },
-                    None => vk::AttachmentReference { attachment: vk::ATTACHMENT_UNUSED, layout: vk::ImageLayout::UNDEFINED },
-                })
-                .collect()
-        })
-        .collect();
-    let depth_refs: Vec<Option<vk::AttachmentReference>> = desc
-        .subpasses
-        .iter()
-        .map(|s| {
-            s.depth.map(|d| vk::AttachmentReference { attachment: d as u32, layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL })
-        })
-        .collect();
+/// The attachment references of every subpass, kept alive while a
+/// `vk::SubpassDescription` points into them.
+struct SubpassRefs {
+    colors: Vec<Vec<vk::AttachmentReference>>,
+    inputs: Vec<Vec<vk::AttachmentReference>>,
+    resolves: Vec<Vec<vk::AttachmentReference>>,
+    depths: Vec<Option<vk::AttachmentReference>>,
+}
 
-    let subpasses: Vec<vk::SubpassDescription> = (0..desc.subpasses.len())
-        .map(|i| {
-            let mut s = vk::SubpassDescription::default()
-                .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
-                .color_attachments(&color_refs[i])
-                .input_attachments(&input_refs[i]);
-            if desc.subpasses[i].resolves.iter().any(Option::is_some) {
-                s = s.resolve_attachments(&resolve_refs[i]);
-            }
-            if let Some(d) = &depth_refs[i] {
-                s = s.depth_stencil_attachment(d);
-            }
-            s
-        })
-        .collect();
+impl SubpassRefs {
+    fn new(desc: &RenderPassDesc) -> Self {
+        let refs =
+            |idx: &[usize], layout| idx.iter().map(|&i| vk::AttachmentReference { attachment: i as u32, layout }).collect::<Vec<_>>();
+        let colors: Vec<Vec<vk::AttachmentReference>> =
+            desc.subpasses.iter().map(|s| refs(&s.colors, vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)).collect();
+        let inputs: Vec<Vec<vk::AttachmentReference>> =
+            desc.subpasses.iter().map(|s| refs(&s.inputs, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)).collect();
+        let resolves: Vec<Vec<vk::AttachmentReference>> = desc
+            .subpasses
+            .iter()
+            .map(|s| {
+                s.resolves
+                    .iter()
+                    .map(|r| match r {
+                        Some(i) => vk::AttachmentReference { attachment: *i as u32, layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL },
+                        None => vk::AttachmentReference { attachment: vk::ATTACHMENT_UNUSED, layout: vk::ImageLayout::UNDEFINED },
+                    })
+                    .collect()
+            })
+            .collect();
+        let depths: Vec<Option<vk::AttachmentReference>> = desc
+            .subpasses
+            .iter()
+            .map(|s| {
+                s.depth.map(|d| vk::AttachmentReference { attachment: d as u32, layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL })
+            })
+            .collect();
+        SubpassRefs { colors, inputs, resolves, depths }
+    }
 
+    fn descriptions<'a>(&'a self, desc: &RenderPassDesc) -> Vec<vk::SubpassDescription<'a>> {
+        (0..desc.subpasses.len())
+            .map(|i| {
+                let mut s = vk::SubpassDescription::default()
+                    .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
+                    .color_attachments(&self.colors[i])
+                    .input_attachments(&self.inputs[i]);
+                if desc.subpasses[i].resolves.iter().any(Option::is_some) {
+                    s = s.resolve_attachments(&self.resolves[i]);
+                }
+                if let Some(d) = &self.depths[i] {
+                    s = s.depth_stencil_attachment(d);
+                }
+                s
+            })
+            .collect()
+    }
+}
+
+/// The dependencies: the previous frame's use of the attachments before
+/// subpass 0, input reads between subpasses, and the hand-off after the last
+/// subpass to a readback copy or to sampling (or to a mip-chain transfer).
+fn dependencies(desc: &RenderPassDesc, final_layouts: Option<&[Layout]>) -> Vec<vk::SubpassDependency> {
     let mut deps = Vec::new();
     let attachment_stages = vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT
         | vk::PipelineStageFlags::EARLY_FRAGMENT_TESTS
@@ -157,29 +201,13 @@ pub fn create_render_pass_in(ctx: &Context, desc: &RenderPassDesc, final_layouts
                 .dst_access_mask(access),
         );
     }
-
-    let masks = vec![(1u32 << desc.views) - 1; desc.subpasses.len()];
-    let correlation = [(1u32 << desc.views) - 1];
-    let mut multiview = vk::RenderPassMultiviewCreateInfo::default().view_masks(&masks).correlation_masks(&correlation);
-    let mut info = vk::RenderPassCreateInfo::default().attachments(&attachments).subpasses(&subpasses).dependencies(&deps);
     if desc.views > 1 {
-        if !ctx.multiview {
-            return Err(GpuError::Unsupported(format!("{}: needs the multiview feature (required by Vulkan 1.1)", desc.name)));
-        }
         // Dependencies between views of one subpass stay within each view.
         for d in &mut deps {
             if d.src_subpass != vk::SUBPASS_EXTERNAL && d.dst_subpass != vk::SUBPASS_EXTERNAL {
                 d.dependency_flags |= vk::DependencyFlags::VIEW_LOCAL;
             }
         }
-        info = vk::RenderPassCreateInfo::default()
-            .attachments(&attachments)
-            .subpasses(&subpasses)
-            .dependencies(&deps)
-            .push_next(&mut multiview);
     }
-    // SAFETY: all arrays referenced by `info` are locals alive for the call.
-    let rp = unsafe { ctx.device.create_render_pass(&info, None) }.check("vkCreateRenderPass", || desc.name.into())?;
-    ctx.set_name(rp, desc.name);
-    Ok(rp)
+    deps
 }

@@ -273,33 +273,7 @@ pub(super) fn record(
     gaussian_half: bool,
 ) -> Result<(), GpuError> {
     let d = &ctx.device;
-    // Source 0: the raw chain, every level; source 1 + m: the filtered mip m alone.
-    let mut views = vec![raw_view];
-    for m in 0..mips {
-        let v = resources::create_view(
-            ctx,
-            out,
-            CUBE_FORMAT,
-            vk::ImageViewType::CUBE,
-            (m, 1),
-            (0, 6),
-            &format!("prefiltered mip {m} (source)"),
-        )?;
-        sc.views.push(v);
-        views.push(v);
-    }
-    // The Gaussian's mip 0 (8°, σ = 4°: eleven texels at 256²) is filtered at
-    // half resolution and upsampled, a quarter of the taps for an error far
-    // below the filter's own: see `gaussian_half_res`.
-    let mut half = None;
-    if filter == Prefilter::Gaussian && gaussian_half {
-        let h = size / 2;
-        let usage = vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::SAMPLED;
-        let img = resources::create_cube(ctx, alloc, "gaussian mip 0 at half resolution", CUBE_FORMAT, h, 1, usage)?;
-        views.push(img.view);
-        half = Some((h, img.raw));
-        sc.images.push(img);
-    }
+    let (views, half) = source_views(ctx, alloc, sc, raw_view, out, size, mips, filter == Prefilter::Gaussian && gaussian_half)?;
     let sets = f.source_sets(ctx, sc, &views, "prefilter descriptor pool")?;
     let p = f.pipeline(
         ctx,
@@ -332,28 +306,8 @@ pub(super) fn record(
         // SAFETY: as above; the set's pool lives in `sc`.
         unsafe { d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, f.layout, 0, &[set], &[]) };
         if let (0, Some((h, half_img))) = (m, half) {
-            for face in 0..6u32 {
-                f.face_pass(
-                    ctx,
-                    cmd,
-                    sc,
-                    half_img,
-                    h,
-                    0,
-                    face,
-                    &push_constants(face, param, source_lod, size, samples),
-                    "gaussian half-res",
-                )?;
-            }
-            let up = f.pipeline(ctx, sc, "fs_resample")?;
-            // SAFETY: as above.
-            unsafe {
-                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, up);
-                d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, f.layout, 0, &[sets[views.len() - 1]], &[]);
-            }
-            for face in 0..6u32 {
-                f.face_pass(ctx, cmd, sc, out, size, 0, face, &push_constants(face, 0.0, 0.0, size, 0), "prefiltered")?;
-            }
+            let filter_params = (param, source_lod, samples);
+            record_half_res_mip0(ctx, cmd, sc, f, (half_img, h), (out, size), sets[views.len() - 1], filter_params)?;
             // SAFETY: as above.
             unsafe { d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p) };
             continue;
@@ -363,6 +317,82 @@ pub(super) fn record(
         }
     }
     ctx.end_label(cmd);
+    Ok(())
+}
+
+/// The Gaussian's half-resolution mip 0: its size and image.
+type HalfRes = (u32, vk::Image);
+
+/// The prefilter's sources: 0 the raw chain, every level; 1 + m the filtered
+/// mip m alone; and with `half_res`, last, the Gaussian's mip 0 at half
+/// resolution (8°, σ = 4°: eleven texels at 256², filtered at half size and
+/// upsampled, a quarter of the taps for an error far below the filter's own:
+/// see `gaussian_half_res`), returned with its size. Everything made is
+/// parked in `sc`.
+#[allow(clippy::too_many_arguments)]
+fn source_views(
+    ctx: &Context,
+    alloc: &mut Allocator,
+    sc: &mut Scratch,
+    raw_view: vk::ImageView,
+    out: vk::Image,
+    size: u32,
+    mips: u32,
+    half_res: bool,
+) -> Result<(Vec<vk::ImageView>, Option<HalfRes>), GpuError> {
+    let mut views = vec![raw_view];
+    for m in 0..mips {
+        let v = resources::create_view(
+            ctx,
+            out,
+            CUBE_FORMAT,
+            vk::ImageViewType::CUBE,
+            (m, 1),
+            (0, 6),
+            &format!("prefiltered mip {m} (source)"),
+        )?;
+        sc.views.push(v);
+        views.push(v);
+    }
+    let mut half = None;
+    if half_res {
+        let h = size / 2;
+        let usage = vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::SAMPLED;
+        let img = resources::create_cube(ctx, alloc, "gaussian mip 0 at half resolution", CUBE_FORMAT, h, 1, usage)?;
+        views.push(img.view);
+        half = Some((h, img.raw));
+        sc.images.push(img);
+    }
+    Ok((views, half))
+}
+
+/// The Gaussian's mip 0 through its half-resolution cube: filter into
+/// `half` with the bound pipeline and set (and `(param, source_lod,
+/// samples)` as push constants, with the full size), then resample into mip 0
+/// of `out` from `half_set`. Leaves the resample pipeline bound.
+#[allow(clippy::too_many_arguments)]
+fn record_half_res_mip0(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    sc: &mut Scratch,
+    f: &Filters,
+    (half_img, h): (vk::Image, u32),
+    (out, size): (vk::Image, u32),
+    half_set: vk::DescriptorSet,
+    (param, source_lod, samples): (f32, f32, u32),
+) -> Result<(), GpuError> {
+    for face in 0..6u32 {
+        f.face_pass(ctx, cmd, sc, half_img, h, 0, face, &push_constants(face, param, source_lod, size, samples), "gaussian half-res")?;
+    }
+    let up = f.pipeline(ctx, sc, "fs_resample")?;
+    // SAFETY: cmd is recording outside a render pass; the pipeline and the set's pool live in `sc`.
+    unsafe {
+        ctx.device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, up);
+        ctx.device.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, f.layout, 0, &[half_set], &[]);
+    }
+    for face in 0..6u32 {
+        f.face_pass(ctx, cmd, sc, out, size, 0, face, &push_constants(face, 0.0, 0.0, size, 0), "prefiltered")?;
+    }
     Ok(())
 }
 

@@ -40,14 +40,19 @@ enum Garbage {
     Targets(Targets),
     DescriptorSet(vk::DescriptorSet),
     Wireframe(Wireframe),
+    /// A planar target and its set-3 set, retired by a resize.
+    Planar(planar_target::PlanarTarget, vk::DescriptorSet),
 }
 
 mod frames;
 mod info;
+mod lifecycle;
 mod overlay;
 mod present;
 pub use present::PresentedFrame;
+mod dyncube;
 mod planar;
+mod planar_target;
 mod record;
 mod tonemap;
 
@@ -71,6 +76,8 @@ pub struct ResourceCounts {
     pub dynamic_images: usize,
     /// Pipelines of the dynamic passes (the planar pass's dynamic draws).
     pub dynamic_pipelines: usize,
+    /// Of `dynamic_images`, the dynamic cube's (its cube and depth).
+    pub cube_images: usize,
 }
 
 pub struct ForwardRenderer<'c> {
@@ -86,9 +93,15 @@ pub struct ForwardRenderer<'c> {
     pub readback_desc: Option<RenderPassDesc>,
     /// The frame as declared passes: what is recorded, timed and modelled.
     graph: FrameGraph,
-    /// The frame with the planar pass (None: pruned, see `planar::choose`).
-    dynamic_graph: Option<FrameGraph>,
+    /// The frames with dynamic passes, by `dynamic_index`: 1 planar, 2 the
+    /// cube, 3 both (None: pruned, see `planar::choose`, `dyncube::choose`).
+    dynamic_graphs: [Option<FrameGraph>; 3],
     planar: Option<planar::PlanarPass>,
+    cube: Option<dyncube::DynamicCube>,
+    /// Per slot: the faces (first, count) its last frame drew into the cube.
+    cube_faces: Vec<(u32, u32)>,
+    /// Set 3 of the mesh layout, when a dynamic pass exists.
+    dynamic_layout: Option<vk::DescriptorSetLayout>,
     /// Per scene instance: drawn by the planar pass.
     dynamic_instances: Vec<bool>,
     /// Per slot: whether its last frame recorded the planar pass.
@@ -220,7 +233,10 @@ impl<'c> ForwardRenderer<'c> {
             mode => Some(ProbeResources::new(ctx, &mut alloc, &gpu_scene, scene, settings, mode)?),
         };
         let reflector = planar::choose(scene, settings, probe.is_some());
-        let sample_layout = reflector.as_ref().map(|_| planar::sample_layout(ctx)).transpose()?;
+        let cube_targets = dyncube::choose(scene, settings, probe.is_some(), probe.as_ref().is_some_and(|p| p.two_probes));
+        let sample_layout = (reflector.is_some() || cube_targets.is_some())
+            .then(|| planar::dynamic_set_layout(ctx, reflector.is_some(), cube_targets.is_some()))
+            .transpose()?;
         let mut mesh_sets = vec![frame_layout, gpu_scene.material_layout];
         mesh_sets.extend(probe.as_ref().map(|p| p.layout));
         mesh_sets.extend(sample_layout);
@@ -245,6 +261,10 @@ impl<'c> ForwardRenderer<'c> {
             // The reflector samples the planar image only in frames whose pass ran.
             if reflector.as_ref().is_some_and(|r| r.instance == d.instance) {
                 keys.push(PipelineKey { planar: true, ..d.key });
+            }
+            // A non-planar reflector samples the dynamic cube only in frames whose cube pass ran.
+            if cube_targets.as_ref().is_some_and(|t| t.contains(&d.instance)) {
+                keys.push(PipelineKey { dyn_cube: true, ..d.key });
             }
         }
         keys.sort();
@@ -279,13 +299,17 @@ impl<'c> ForwardRenderer<'c> {
             variant,
             keys: &dynamic_keys,
         };
-        let (planar, dynamic_graph) = match (reflector, sample_layout) {
+        let (planar, planar_graph) = match (reflector, sample_layout) {
             (Some(r), Some(l)) => {
                 let (p, g) = planar::setup(ctx, &mut alloc, r, l, settings, &planar_setup, &mut modules)?;
                 (Some(p), Some(g))
             }
             _ => (None, None),
         };
+        let cube_inputs =
+            dyncube::CubeInputs { planar: planar.as_ref(), planar_setup: &planar_setup, probe: probe.as_ref(), set_layout: sample_layout };
+        let (cube, cube_graphs) = dyncube::build_cube(ctx, &mut alloc, scene, settings, cube_targets, &cube_inputs, &mut modules)?;
+        let dynamic_graphs = [planar_graph, cube_graphs.0, cube_graphs.1];
         log::info!(
             "mesh modules: {} for {} pipeline(s) (of {} built); {}",
             modules.len() - usize::from(tonemap_pipeline.is_some()),
@@ -328,7 +352,7 @@ impl<'c> ForwardRenderer<'c> {
         if ctx.timestamps {
             for i in 0..FRAMES_IN_FLIGHT {
                 // A pair per step of the frame, at its render-pass boundaries.
-                let steps = dynamic_graph.as_ref().map_or(0, |g| g.steps.len()).max(graph.steps.len());
+                let steps = dynamic_graphs.iter().flatten().map(|g| g.steps.len()).max().unwrap_or(0).max(graph.steps.len());
                 let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2 * steps as u32);
                 // SAFETY: valid device.
                 let q =
@@ -356,8 +380,11 @@ impl<'c> ForwardRenderer<'c> {
             desc,
             readback_desc,
             graph,
-            dynamic_graph,
+            dynamic_graphs,
             planar,
+            cube,
+            cube_faces: vec![(0, 0); FRAMES_IN_FLIGHT],
+            dynamic_layout: sample_layout,
             dynamic_instances: scene.instances.iter().map(|i| i.is_dynamic()).collect(),
             planar_active: vec![false; FRAMES_IN_FLIGHT],
             dynamic_on: true,
@@ -393,57 +420,6 @@ impl<'c> ForwardRenderer<'c> {
             view_proj: glam::Mat4::IDENTITY,
         })
     }
-
-    fn free(&self, g: Garbage, alloc: &mut Allocator) {
-        match g {
-            Garbage::Targets(t) => targets::destroy_targets(self.ctx, alloc, t),
-            Garbage::Wireframe(w) => w.destroy(self.ctx),
-            // SAFETY: the set's last use has completed (deletion-queue contract).
-            Garbage::DescriptorSet(set) => unsafe {
-                let _ = self.ctx.device.free_descriptor_sets(self.pool, &[set]);
-            },
-        }
-    }
-
-    /// Change the render size. The old attachments and tone-map set may still
-    /// be in use by the frames in flight, so they go to the deletion queue
-    /// instead of being destroyed; no wait happens here.
-    pub fn resize(&mut self, width: u32, height: u32) -> Result<(), GpuError> {
-        self.retarget(width, height, &[])
-    }
-
-    /// [`Self::resize`], with the swapchain's views as the presented output.
-    fn retarget(&mut self, width: u32, height: u32, present_views: &[vk::ImageView]) -> Result<(), GpuError> {
-        let ctx = self.ctx;
-        let alloc = self.alloc.as_mut().ok_or_else(|| GpuError::Unsupported("allocator missing".into()))?;
-        let extent = vk::Extent2D { width, height };
-        let target_desc = self.readback_desc.as_ref().unwrap_or(&self.desc);
-        let rp = self.readback_pass.unwrap_or(self.render_pass);
-        let new = targets::create_targets_presenting(ctx, alloc, target_desc, rp, extent, present_views)?;
-        let set = match self.idx.hdr_resolved {
-            Some(hdr) => {
-                let layouts = [self.tonemap_layout];
-                let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&layouts);
-                // SAFETY: the pool keeps a spare set for exactly this.
-                let set =
-                    unsafe { ctx.device.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "tonemap (resize)".into())?[0];
-                write_input_set(ctx, set, new.images[hdr].view);
-                Some(set)
-            }
-            None => None,
-        };
-        // The last frame recorded used the old objects.
-        let last = self.frame.saturating_sub(1);
-        if let Some(old) = self.targets.replace(new) {
-            self.garbage.defer(last, Garbage::Targets(old));
-        }
-        if let Some(old) = std::mem::replace(&mut self.tonemap_set, set) {
-            self.garbage.defer(last, Garbage::DescriptorSet(old));
-        }
-        self.settings.width = width;
-        self.settings.height = height;
-        Ok(())
-    }
 }
 
 /// One host-visible frame uniform buffer per set, bound at binding 0 of
@@ -471,65 +447,4 @@ fn frame_uniform_buffers(ctx: &Context, alloc: &mut Allocator, sets: &[vk::Descr
         ubos.push(b);
     }
     Ok(ubos)
-}
-
-impl Drop for ForwardRenderer<'_> {
-    fn drop(&mut self) {
-        let ctx = self.ctx;
-        for s in &self.slots {
-            // SAFETY: waiting on our own fences before destroying what they guard.
-            let _ = unsafe { ctx.device.wait_for_fences(&[s.fence], true, u64::MAX) };
-        }
-        let Some(mut alloc) = self.alloc.take() else { return };
-        for g in self.garbage.drain() {
-            self.free(g, &mut alloc);
-        }
-        if let Some(w) = self.wireframe.take() {
-            w.destroy(ctx);
-        }
-        frame::destroy_slots(ctx, std::mem::take(&mut self.slots));
-        // SAFETY: every submission has completed (fences above), so nothing below is in use.
-        unsafe {
-            for q in self.queries.drain(..).chain(self.stats_queries.drain(..)) {
-                ctx.device.destroy_query_pool(q, None);
-            }
-            for p in self.pipelines.values() {
-                ctx.device.destroy_pipeline(*p, None);
-            }
-            if let Some(p) = self.tonemap_pipeline {
-                ctx.device.destroy_pipeline(p, None);
-            }
-            ctx.device.destroy_pipeline_layout(self.mesh_pl, None);
-            ctx.device.destroy_pipeline_layout(self.tonemap_pl, None);
-            ctx.device.destroy_descriptor_pool(self.pool, None);
-            ctx.device.destroy_descriptor_set_layout(self.frame_layout, None);
-            ctx.device.destroy_descriptor_set_layout(self.tonemap_layout, None);
-            for m in self.modules.drain(..) {
-                ctx.device.destroy_shader_module(m, None);
-            }
-        }
-        for b in self.frame_ubos.drain(..) {
-            resources::destroy_buffer(ctx, &mut alloc, b);
-        }
-        if let Some(t) = self.targets.take() {
-            targets::destroy_targets(ctx, &mut alloc, t);
-        }
-        // SAFETY: no framebuffer uses the render pass any more.
-        unsafe {
-            ctx.device.destroy_render_pass(self.render_pass, None);
-            if let Some(rp) = self.readback_pass {
-                ctx.device.destroy_render_pass(rp, None);
-            }
-        }
-        if let Some(scene) = self.scene.take() {
-            scene.destroy(ctx, &mut alloc);
-        }
-        if let Some(p) = self.probe.take() {
-            p.destroy(ctx, &mut alloc);
-        }
-        if let Some(p) = self.planar.take() {
-            p.destroy(ctx, &mut alloc);
-        }
-        drop(alloc);
-    }
 }

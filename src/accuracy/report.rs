@@ -126,6 +126,8 @@ pub struct Report {
     /// The smallest RMSE of any row, and the truth's noise over it (at most 0.1 is the budget).
     pub smallest_rmse: f64,
     pub noise_ratio: f64,
+    /// The roughest surface the rows judge (the truth's mask).
+    pub max_roughness: f64,
     /// The error of no reflection at all (an all-zero term): the scale the rows' errors sit on.
     pub no_reflection_rmse: f64,
     pub far: Vec<FarRow>,
@@ -137,7 +139,8 @@ impl Report {
         let smallest_rmse = rows.iter().map(|r| r.error.rmse).fold(f64::INFINITY, f64::min);
         let noise_ratio = truth.noise_rmse / smallest_rmse.max(1e-30);
         let notes = vec![
-            "local+dyn: local with the dynamic-object pass (--dynamic on, --dynamic-scale 0.5); the local and infinite rows have it off"
+            "local+dyn: local with the dynamic-object passes (--dynamic on: the planar pass at --dynamic-scale 0.5 and the \
+             dynamic cube, --dynamic-cube one-face); the local and infinite rows have them off"
                 .into(),
         ];
         Report {
@@ -153,6 +156,7 @@ impl Report {
             smallest_rmse,
             noise_ratio,
             no_reflection_rmse: f64::NAN,
+            max_roughness: o.truth.max_roughness,
             far,
             notes,
         }
@@ -170,11 +174,13 @@ impl Report {
         let _ = writeln!(s, "# Reflection accuracy: {}\n", self.scene);
         let _ = writeln!(
             s,
-            "Error at {}x{} against the ray-traced truth (reflection term, linear HDR, over {} reflective pixels); cost at {}x{} \
+            "Error at {}x{} against the ray-traced truth (reflection term, linear HDR, over {} reflective pixels of roughness up to \
+             {}); cost at {}x{} \
              on {} (median of {} frames after {}). Sorted by frame time; **bold**: the Pareto front of RMSE against frame time.\n",
             self.error_size[0],
             self.error_size[1],
             self.rows.first().map_or(0, |r| r.error.pixels),
+            self.max_roughness,
             self.cost_size[0],
             self.cost_size[1],
             self.device,

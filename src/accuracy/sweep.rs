@@ -14,6 +14,7 @@
 
 use std::collections::HashMap;
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use glam::DVec3;
 
@@ -45,6 +46,9 @@ pub struct SweepOptions {
     pub warmup: u32,
     pub frames: u32,
     pub truth: TruthSettings,
+    /// Wall seconds the truth may spend settling after the renders; past them,
+    /// rows judge the smooth surfaces only, and the report says so.
+    pub truth_seconds: f64,
     /// The scene moved this far from the origin (along x, y and z) is
     /// measured with [`SweepOptions::far_config`] too.
     pub offsets: Vec<f64>,
@@ -76,6 +80,7 @@ impl SweepOptions {
             warmup: 3,
             frames: 20,
             truth: super::sweep_truth_settings(256, 144),
+            truth_seconds: 240.0,
             offsets: vec![1e5, 1e6],
             far_config: Config::new(Technique::Local, 256, Prefilter::GGX),
         }
@@ -94,6 +99,7 @@ impl SweepOptions {
             warmup: 3,
             frames: 10,
             truth: TruthSettings { max_roughness: super::MASK_ROUGHNESS, ..super::sweep_truth_settings(128, 72) },
+            truth_seconds: 60.0,
             offsets: Vec::new(),
             far_config: Config::new(Technique::Local, 128, Prefilter::GGX),
         }
@@ -122,10 +128,14 @@ pub type Progress<'a> = &'a mut dyn FnMut(usize, &str);
 
 /// The truth at the options' error size, traced to the options' budget (see [`settle`]).
 pub fn start_truth<'s>(scene: &'s Scene, opts: &SweepOptions) -> Result<Tracing<'s>, Error> {
-    let settings = TruthSettings { width: opts.error_size.0, height: opts.error_size.1, ..opts.truth.clone() };
+    let settings = tracing_settings(opts);
     let mut t = Tracing::start(scene, &settings)?;
     t.refine(settings.error_budget / 10.0);
     Ok(t)
+}
+
+fn tracing_settings(opts: &SweepOptions) -> TruthSettings {
+    TruthSettings { width: opts.error_size.0, height: opts.error_size.1, ..opts.truth.clone() }
 }
 
 /// Refinements [`settle`] tries at most.
@@ -139,7 +149,7 @@ const SETTLE_ROUNDS: usize = 3;
 /// budget: the smallest error is known only once measured, and a budget
 /// set low enough for any scene made the built-in room's truth take longer
 /// than the whole sweep may.
-pub fn settle(tracing: &mut Tracing<'_>, terms: &[Vec<[f32; 3]>]) -> Result<(Truth, Vec<Metrics>), Error> {
+pub fn settle(tracing: &mut Tracing<'_>, terms: &[Vec<[f32; 3]>], deadline: Option<Instant>) -> Result<(Truth, Vec<Metrics>), Error> {
     for round in 0.. {
         let truth = tracing.truth();
         let metrics = terms.iter().map(|t| error_of(&truth, t)).collect::<Result<Vec<_>, _>>()?;
@@ -147,10 +157,11 @@ pub fn settle(tracing: &mut Tracing<'_>, terms: &[Vec<[f32; 3]>]) -> Result<(Tru
         let noise = truth.noise_rmse;
         // A floor on the target: identical images would ask for no noise at all.
         let need = ((smallest * smallest - noise * noise).max(0.0).sqrt() / 10.0).max(1e-5);
-        if noise <= need || round == SETTLE_ROUNDS || truth.noise_target <= need {
+        let late = deadline.is_some_and(|d| Instant::now() > d);
+        if noise <= need || round == SETTLE_ROUNDS || truth.noise_target <= need || late {
             return Ok((truth, metrics));
         }
-        tracing.refine(0.9 * need);
+        tracing.refine_until(0.9 * need, deadline);
     }
     unreachable!("the loop returns")
 }
@@ -220,7 +231,25 @@ pub fn run(ctx: &Context, scene: &Scene, opts: &SweepOptions, progress: Progress
         costs.push(cost);
     }
     progress(1 + configs.len(), "refining the truth");
-    let (truth, metrics) = settle(&mut tracing, &terms)?;
+    let deadline = Instant::now() + Duration::from_secs_f64(opts.truth_seconds);
+    let (mut truth, mut metrics) = settle(&mut tracing, &terms, Some(deadline))?;
+    let (mut notes, mut judged) = (Vec::new(), opts.truth.max_roughness);
+    let smallest = metrics.iter().map(|m| m.rmse).fold(f64::INFINITY, f64::min);
+    let smooth = opts.truth.max_roughness.min(super::MASK_ROUGHNESS);
+    if truth.noise_rmse > smallest / 10.0 && opts.truth.max_roughness > smooth {
+        // The rough lobes' truth did not settle in time: judge the smooth surfaces, whose truth costs seconds.
+        notes.push(format!(
+            "the truth over every surface up to roughness {} reached noise {:.1e} in {:.0} s, over a tenth of the smallest error \
+             {smallest:.4}: the rows judge surfaces up to roughness {smooth} instead",
+            opts.truth.max_roughness, truth.noise_rmse, truth.seconds
+        ));
+        drop(tracing);
+        let settings = TruthSettings { max_roughness: smooth, ..tracing_settings(opts) };
+        let mut t = Tracing::start(scene, &settings)?;
+        t.refine(settings.error_budget / 10.0);
+        (truth, metrics) = settle(&mut t, &terms, None)?;
+        judged = smooth;
+    }
     drop(terms);
     let no_reflection = error_of(&truth, &vec![[0.0; 3]; truth.reflection.len()])?.rmse;
     let mut rows: Vec<Row> = configs.iter().zip(&metrics).zip(costs).map(|((c, m), cost)| Row::new(*c, m, cost)).collect();
@@ -242,7 +271,9 @@ pub fn run(ctx: &Context, scene: &Scene, opts: &SweepOptions, progress: Progress
         o.origin_rmse = Some(o.rmse);
     }
     progress(opts.steps(), "done");
-    Ok(Report { no_reflection_rmse: no_reflection, ..Report::new(scene, ctx, opts, TruthSummary::from(&truth), rows, far) })
+    let mut report = Report::new(scene, ctx, opts, TruthSummary::from(&truth), rows, far);
+    report.notes.extend(notes);
+    Ok(Report { no_reflection_rmse: no_reflection, max_roughness: judged, ..report })
 }
 
 /// The far-from-origin configuration on `scene` moved by `offset` (already
@@ -256,7 +287,7 @@ fn far_row(ctx: &Context, scene: &Scene, opts: &SweepOptions, offset: f64) -> Re
     t.refine(settings.error_budget / 10.0);
     let g = GpuTerm::with_bounces(ctx, scene, opts.error_size.0, opts.error_size.1, opts.truth.bounces)?;
     let term = g.term(scene, &opts.far_config.apply(g.base()))?;
-    let (t, m) = settle(&mut t, std::slice::from_ref(&term))?;
+    let (t, m) = settle(&mut t, std::slice::from_ref(&term), None)?;
     Ok(FarRow {
         offset,
         label: opts.far_config.label(),

@@ -90,6 +90,7 @@ pub(crate) fn synthetic_report() -> Report {
         smallest_rmse: 0.1,
         noise_ratio: 0.01,
         no_reflection_rmse: 0.5,
+        max_roughness: 1.0,
         far: Vec::new(),
         notes: Vec::new(),
     }

@@ -326,6 +326,11 @@ impl<'s> Tracing<'s> {
 
     /// Add samples until the noise is at most `target` (or every pixel is at the cap).
     pub fn refine(&mut self, target: f64) {
+        self.refine_until(target, None);
+    }
+
+    /// [`Tracing::refine`], stopping after the first round that ends past `deadline`.
+    pub fn refine_until(&mut self, target: f64, deadline: Option<std::time::Instant>) {
         let clock = std::time::Instant::now();
         self.target = target;
         let w = self.settings.width as usize;
@@ -341,6 +346,9 @@ impl<'s> Tracing<'s> {
             let after = noise_of(&self.acc);
             if after > target {
                 self.boost *= (after / target).powi(2).min(16.0);
+            }
+            if deadline.is_some_and(|d| std::time::Instant::now() > d) {
+                break;
             }
         }
         self.seconds += clock.elapsed().as_secs_f64();

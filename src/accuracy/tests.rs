@@ -17,19 +17,24 @@ fn the_sweep_covers_every_size_filter_and_technique() {
     let room = crate::scene::builtin::room();
     let full = SweepOptions::full(&room);
     let c = full.configs();
-    // The judged surfaces (roughness up to 0.1) are smooth: one GGX count plus gaussian for local, one infinite per size.
-    assert!(!super::sweep::roughness_matters(&room, super::MASK_ROUGHNESS));
-    assert!(super::sweep::roughness_matters(&room, 1.0), "the walls are rough");
-    assert_eq!(c.len(), 5 * (1 + 1 + 1 + 1));
+    // The default sweep judges every reflective pixel, and the walls are rough: GGX 16, 64 and 256 plus gaussian
+    // for local, one infinite and one local+dyn per size. Only the smooth surfaces (the quick mask) would not.
+    assert!(!super::sweep::roughness_matters(&room, super::MASK_ROUGHNESS), "the floor and chrome are smooth");
+    assert!(super::sweep::roughness_matters(&room, super::SWEEP_ROUGHNESS), "the walls are rough");
+    assert_eq!(c.len(), 5 * (1 + 1 + 3 + 1));
     for size in [32, 64, 128, 256, 512] {
         assert!(c.contains(&Config::new(Technique::Infinite, size, Prefilter::GGX)));
         assert!(c.contains(&Config::new(Technique::Local, size, Prefilter::Gaussian)));
-        assert!(c.contains(&Config::new(Technique::Local, size, Prefilter::GGX)));
+        for samples in [16, 64, 256] {
+            assert!(c.contains(&Config::new(Technique::Local, size, Prefilter::Ggx { samples })));
+        }
         assert!(c.contains(&Config::new(Technique::LocalDynamic, size, Prefilter::GGX)));
     }
-    assert_eq!(full.steps(), 1 + c.len() + 2);
-    let quick = SweepOptions::quick(&room).configs();
-    assert_eq!(quick.len(), 3 * 4);
+    // The truth, each configuration, the truth's refinement, the two offsets.
+    assert_eq!(full.steps(), 2 + c.len() + 2);
+    let quick = SweepOptions::quick(&room);
+    assert_eq!(quick.configs().len(), 3 * 4);
+    assert_eq!(quick.truth.max_roughness, super::MASK_ROUGHNESS);
 }
 
 #[test]

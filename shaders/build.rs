@@ -21,6 +21,12 @@
 //!   a draw's key with are the rules the build enumerates), and generates
 //!   `MESH_KEYS`, sorted by key code, for the renderer's lookup. The keys
 //!   compile on every core: there are a couple of thousand.
+//! - **Specialization constants.** naga cannot write them, so a module
+//!   constant named in `SPEC_CONSTANTS` holds a marker value and its
+//!   OpConstant is rewritten to an OpSpecConstant with a SpecId: the mesh
+//!   shader's light count, which the pipeline sets per scene so the light
+//!   loop's trip count is a constant (a key bit per count would multiply the
+//!   modules instead).
 //! - **Input attachments.** WGSL and naga have no subpass inputs, but the
 //!   tone-map subpass must read the HDR attachment on tile. A global
 //!   `input_attachment_N: texture_2d<f32>` read with
@@ -248,12 +254,55 @@ fn compile(text: &str, path: &Path, constants: &BTreeMap<String, f64>) -> Compil
         let binding = var.binding.as_ref().ok_or_else(|| format!("{shown}: {name} has no @group/@binding"))?;
         patch_input_attachment(&mut words, binding.group, binding.binding, index).map_err(|e| format!("{shown}: {name}: {e}"))?;
     }
+    for (name, id, default) in SPEC_CONSTANTS {
+        if let Some((_, c)) = module.constants.iter().find(|(_, c)| c.name.as_deref() == Some(name)) {
+            let naga::Expression::Literal(naga::Literal::U32(marker)) = module.global_expressions[c.init] else {
+                return Err(format!("{shown}: {name} must be a u32 literal"));
+            };
+            patch_spec_constant(&mut words, marker, id, default).map_err(|e| format!("{shown}: {name}: {e}"))?;
+        }
+    }
     let entry_points = module.entry_points.iter().map(|e| e.name.clone()).collect();
     Ok((words, entry_points))
 }
 
+/// Module constants that become specialization constants: (name, SpecId,
+/// default). naga's SPIR-V writer emits none, so a `const NAME: u32` with a
+/// marker value is compiled as an ordinary constant and its OpConstant is
+/// rewritten here. The marker must be used only where the specialized value
+/// belongs (it is found by value), which a test checks by its SpecId.
+const SPEC_CONSTANTS: [(&str, u32, u32); 1] = [("LIGHT_COUNT", 0, 1)];
+
+/// Turn the one u32 OpConstant whose value is `marker` into OpSpecConstant
+/// `id` with `default`.
+fn patch_spec_constant(words: &mut Vec<u32>, marker: u32, id: u32, default: u32) -> Result<(), String> {
+    let insts = instructions(words)?;
+    let is_u32 = |ty: u32| {
+        insts.iter().any(|&(at, op, n)| op == op::TYPE_INT && n == 4 && words[at + 1] == ty && words[at + 2] == 32 && words[at + 3] == 0)
+    };
+    let hits: Vec<usize> = insts
+        .iter()
+        .filter(|&&(at, op, n)| op == op::CONSTANT && n == 4 && words[at + 3] == marker && is_u32(words[at + 1]))
+        .map(|i| i.0)
+        .collect();
+    let [at] = hits[..] else {
+        // naga leaves out a constant nothing uses; more than one cannot happen.
+        return if hits.is_empty() { Ok(()) } else { Err(format!("{} constants hold the marker", hits.len())) };
+    };
+    let result = words[at + 2];
+    words[at] = (4 << 16) | op::SPEC_CONSTANT as u32;
+    words[at + 3] = default;
+    let first_dec = insts.iter().find(|i| i.1 == op::DECORATE).ok_or("module has no decorations")?.0;
+    words.splice(first_dec..first_dec, [(4 << 16) | op::DECORATE as u32, result, op::DEC_SPEC_ID, id]);
+    Ok(())
+}
+
 mod op {
     pub const CAPABILITY: u16 = 17;
+    pub const TYPE_INT: u16 = 21;
+    pub const CONSTANT: u16 = 43;
+    pub const SPEC_CONSTANT: u16 = 50;
+    pub const DEC_SPEC_ID: u32 = 1;
     pub const TYPE_IMAGE: u16 = 25;
     pub const TYPE_SAMPLED_IMAGE: u16 = 27;
     pub const TYPE_POINTER: u16 = 32;

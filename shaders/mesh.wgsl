@@ -48,6 +48,11 @@ override ALPHA_MODE: u32 = 0u;
 
 const PI: f32 = 3.14159265358979;
 const MAX_LIGHTS: u32 = 4u;
+// The scene's light count (at most MAX_LIGHTS), a specialization constant:
+// build.rs turns this marker value into OpSpecConstant SpecId 0 (default 1)
+// and the pipeline sets it at load, so the loop has a constant trip count
+// and unrolls (lavapipe: a dynamic bound cost 8% of the room's frame).
+const LIGHT_COUNT: u32 = 0x4C430000u;
 
 struct Light {
     // xyz: position (point) or the direction the light travels (directional).
@@ -59,7 +64,7 @@ struct Frame {
     view_proj: mat4x4<f32>,
     camera_pos: vec4<f32>,
     ambient: vec4<f32>,        // rgb: ambient radiance; w: exposure (TONEMAP)
-    light_count: vec4<u32>,    // x: number of lights in use; yz: framebuffer size (main pass)
+    light_count: vec4<u32>,    // x: lights in use (= LIGHT_COUNT); yz: framebuffer size (main pass)
     lights: array<Light, MAX_LIGHTS>,
     // A probe bake's view: xyz the probe's box relative to the shading
     // origin, grown by a margin; bake_box_min.w = 1. Zero in the main pass.
@@ -321,7 +326,7 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     let diffuse_color = base.rgb * (1.0 - metallic);
 
     var color = frame.ambient.rgb * diffuse_color * ao + emissive;
-    for (var i = 0u; i < min(frame.light_count.x, MAX_LIGHTS); i += 1u) {
+    for (var i = 0u; i < LIGHT_COUNT; i += 1u) {
         let light = frame.lights[i];
         var l: vec3<f32>;
         var radiance = light.color.rgb;

@@ -44,6 +44,7 @@ fn pass_setups() -> Vec<MeshVariant> {
         debug_second_probe,
         multiview: false,
         tonemapped: false,
+        lights: 1,
     };
     let mut v = vec![debug(false, false), debug(true, false), debug(true, true)];
     for reflections in [ReflectionMode::Off, ReflectionMode::Infinite, ReflectionMode::Local] {
@@ -56,6 +57,7 @@ fn pass_setups() -> Vec<MeshVariant> {
                     debug_second_probe: false,
                     multiview: false,
                     tonemapped,
+                    lights: 1,
                 });
             }
             // The bake reflects only locally (keys::ShaderKey::allowed).
@@ -67,6 +69,7 @@ fn pass_setups() -> Vec<MeshVariant> {
                     debug_second_probe: false,
                     multiview: true,
                     tonemapped: false,
+                    lights: 1,
                 });
             }
         }
@@ -211,5 +214,46 @@ fn only_planar_modules_bind_the_planar_image() {
     // Where it cannot change the output the bit is dropped, so no such module exists.
     for other in [ShaderKey { reflect: Reflect::Infinite, ..k }, ShaderKey { multiview: true, ..k }, ShaderKey { alpha: 2, ..k }] {
         assert!(!other.canonical().planar, "{other:?}");
+    }
+}
+
+#[test]
+fn every_mesh_module_loops_over_the_light_count_specialization() {
+    // build.rs rewrites LIGHT_COUNT's marker constant into OpSpecConstant
+    // SpecId 0 (default 1); the loop's bound compares against it. The
+    // control is the marker itself: no module may still hold it.
+    const MARKER: u32 = 0x4C43_0000;
+    const OP_SPEC_CONSTANT: u32 = 50;
+    const OP_CONSTANT: u32 = 43;
+    const OP_ULESS_THAN: u32 = 176;
+    const DEC_SPEC_ID: u32 = 1;
+    for (_, m) in refllab::shaders::MESH_KEYS {
+        let w: Vec<u32> = m.spirv.chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+        let mut insts = Vec::new();
+        let mut at = 5;
+        while at < w.len() {
+            let (n, op) = ((w[at] >> 16) as usize, w[at] & 0xffff);
+            assert!(n > 0, "malformed SPIR-V");
+            insts.push((op, &w[at + 1..at + n]));
+            at += n;
+        }
+        let spec: Vec<u32> = insts
+            .iter()
+            .filter(|(op, a)| *op == OP_DECORATE && a.len() == 3 && a[1] == DEC_SPEC_ID && a[2] == 0)
+            .map(|(_, a)| a[0])
+            .collect();
+        assert_eq!(spec.len(), 1, "{}: SpecId 0 decorations", m.name);
+        let id = spec[0];
+        assert!(
+            insts.iter().any(|(op, a)| *op == OP_SPEC_CONSTANT && a.len() == 3 && a[1] == id && a[2] == 1),
+            "{}: no OpSpecConstant {id} = 1",
+            m.name
+        );
+        assert!(!insts.iter().any(|(op, a)| *op == OP_CONSTANT && a.len() == 3 && a[2] == MARKER), "{}: the marker survived", m.name);
+        assert!(
+            insts.iter().any(|(op, a)| *op == OP_ULESS_THAN && a.len() == 4 && a[3] == id),
+            "{}: no loop bound reads the light count",
+            m.name
+        );
     }
 }

@@ -41,6 +41,9 @@ pub struct MeshVariant {
     pub multiview: bool,
     /// Exposure and tone map in the mesh shader (the one-subpass frame).
     pub tonemapped: bool,
+    /// The scene's light count (`vk::draw::light_count`): not part of the
+    /// key but the module's LIGHT_COUNT specialization, set per pipeline.
+    pub lights: u32,
 }
 
 /// The feature key of a draw in a pass. `contained` (see `PipelineKey`)

@@ -262,6 +262,7 @@ fn bake_pipelines(
         debug_second_probe: false,
         multiview,
         tonemapped: false,
+        lights: draw::light_count(scene),
     };
     let target = MeshTarget { name: "probe bake", layout: mesh_pl, render_pass: bake_rp, samples: 1, variant };
     let made = mesh_pipelines::create(ctx, draws.iter().map(|d| d.key), &target, &mut sc.modules, &mut pipelines);

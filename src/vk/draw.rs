@@ -17,6 +17,13 @@ use crate::scene::{LightKind, Scene};
 pub const FRAME_UBO_SIZE: u64 = 64 + 16 + 16 + 16 + 4 * 32 + 32;
 const MAX_LIGHTS: usize = 4;
 
+/// How many lights [`frame_uniforms`] writes for `scene` (a scene without
+/// lights gets one default key light): the mesh pipelines' LIGHT_COUNT
+/// specialization, so the shader's light loop has a constant trip count.
+pub fn light_count(scene: &Scene) -> u32 {
+    scene.lights.len().clamp(1, MAX_LIGHTS) as u32
+}
+
 /// The `Frame` uniform block for a view, as bytes. `bake_box` (relative to
 /// the shading origin, already grown by its margin) marks a probe bake's
 /// view: fragments outside it write coverage alpha 2 instead of 1 (an
@@ -43,7 +50,7 @@ pub fn frame_uniforms(scene: &Scene, view_proj: Mat4, eye: Vec3, origin: Vec3, b
         (l, [0.1, 0.1, 0.11])
     };
     floats.extend_from_slice(&[ambient[0], ambient[1], ambient[2], 0.0]);
-    floats.extend_from_slice(&[f32::from_bits(lights.len() as u32), 0.0, 0.0, 0.0]);
+    floats.extend_from_slice(&[f32::from_bits(light_count(scene)), 0.0, 0.0, 0.0]);
     for i in 0..MAX_LIGHTS {
         let (p, c) = lights.get(i).copied().unwrap_or_default();
         floats.extend_from_slice(&p.to_array());

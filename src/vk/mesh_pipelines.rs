@@ -72,7 +72,7 @@ pub fn create(
             if key.double_sided { " double-sided" } else { "" },
             if key.mirrored { " mirrored" } else { "" }
         );
-        let p = pipeline::graphics_pipeline(
+        let p = pipeline::graphics_pipeline_specialized(
             ctx,
             &PipelineDesc {
                 name: &name,
@@ -84,6 +84,8 @@ pub fn create(
                 samples: t.samples,
                 mesh: Some(key),
             },
+            vk::PrimitiveTopology::TRIANGLE_LIST,
+            &[t.variant.lights],
         )?;
         pipelines.insert(key, p);
     }

@@ -77,10 +77,29 @@ pub fn graphics_pipeline(ctx: &Context, d: &PipelineDesc<'_>) -> Result<vk::Pipe
 
 /// [`graphics_pipeline`] for another primitive topology (the wireframe's lines).
 pub fn graphics_pipeline_drawing(ctx: &Context, d: &PipelineDesc<'_>, topology: vk::PrimitiveTopology) -> Result<vk::Pipeline, GpuError> {
-    let stages = [
-        vk::PipelineShaderStageCreateInfo::default().stage(vk::ShaderStageFlags::VERTEX).module(d.vertex.0).name(d.vertex.1),
-        vk::PipelineShaderStageCreateInfo::default().stage(vk::ShaderStageFlags::FRAGMENT).module(d.fragment.0).name(d.fragment.1),
-    ];
+    graphics_pipeline_specialized(ctx, d, topology, &[])
+}
+
+/// [`graphics_pipeline_drawing`] with the fragment stage's u32
+/// specialization constants: `spec[i]` is SpecId i (build.rs
+/// `SPEC_CONSTANTS`; the mesh shader's LIGHT_COUNT is 0).
+pub fn graphics_pipeline_specialized(
+    ctx: &Context,
+    d: &PipelineDesc<'_>,
+    topology: vk::PrimitiveTopology,
+    spec: &[u32],
+) -> Result<vk::Pipeline, GpuError> {
+    let entries: Vec<vk::SpecializationMapEntry> =
+        (0..spec.len() as u32).map(|i| vk::SpecializationMapEntry { constant_id: i, offset: 4 * i, size: 4 }).collect();
+    let data: Vec<u8> = spec.iter().flat_map(|v| v.to_ne_bytes()).collect();
+    let spec_info = vk::SpecializationInfo::default().map_entries(&entries).data(&data);
+    let mut fragment =
+        vk::PipelineShaderStageCreateInfo::default().stage(vk::ShaderStageFlags::FRAGMENT).module(d.fragment.0).name(d.fragment.1);
+    if !spec.is_empty() {
+        fragment = fragment.specialization_info(&spec_info);
+    }
+    let stages =
+        [vk::PipelineShaderStageCreateInfo::default().stage(vk::ShaderStageFlags::VERTEX).module(d.vertex.0).name(d.vertex.1), fragment];
     let vb = [vk::VertexInputBindingDescription { binding: 0, stride: Vertex::SIZE as u32, input_rate: vk::VertexInputRate::VERTEX }];
     let attr = |location, format, offset| vk::VertexInputAttributeDescription { location, binding: 0, format, offset };
     let va = [

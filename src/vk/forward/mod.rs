@@ -258,6 +258,7 @@ impl<'c> ForwardRenderer<'c> {
             debug_second_probe: settings.debug_second_probe,
             multiview: false,
             tonemapped: config.one_subpass,
+            lights: crate::vk::draw::light_count(scene),
         };
         let target = MeshTarget { name: "mesh", layout: mesh_pl, render_pass, samples: settings.msaa, variant };
         mesh_pipelines::create(ctx, keys, &target, &mut modules, &mut pipelines)?;

@@ -138,12 +138,12 @@ fn the_light_count_specialization_is_the_scenes() {
     // and the second 0.
     let ctx = ctx();
     let room = refllab::load_scene(None).expect("room");
-    let a = room.lights[0].clone();
-    let mut b = a.clone();
+    let a = room.lights[0];
+    let mut b = a;
     b.kind = refllab::scene::LightKind::Point { position: glam::Vec3::new(2.0, 1.5, 1.5), range: None };
     b.color = glam::Vec3::new(0.2, 0.4, 1.0);
-    let (ab, only_b) = (hdr_with_lights(&ctx, &[a.clone(), b.clone()]), hdr_with_lights(&ctx, &[b]));
-    let (aa, only_a) = (hdr_with_lights(&ctx, &[a.clone(), a.clone()]), hdr_with_lights(&ctx, &[a]));
+    let (ab, only_b) = (hdr_with_lights(&ctx, &[a, b]), hdr_with_lights(&ctx, &[b]));
+    let (aa, only_a) = (hdr_with_lights(&ctx, &[a, a]), hdr_with_lights(&ctx, &[a]));
     let (mut worst, mut share) = (0.0f32, 0.0f32);
     for i in 0..ab.len() {
         for c in 0..3 {

@@ -39,13 +39,39 @@ pub fn scope(u: Use) -> (vk::PipelineStageFlags, vk::AccessFlags) {
     }
 }
 
+#[cfg(debug_assertions)]
+thread_local! {
+    static DROPPED: std::cell::Cell<Option<&'static str>> = const { std::cell::Cell::new(None) };
+}
+
+/// Debug builds only, the negative control of synchronisation validation:
+/// renderers built and frames recorded on this thread leave out the derived
+/// handover of `image` (the frame graph's barriers on it, and the outgoing
+/// dependency its writer's render pass declares for the next use), so a test
+/// can show that the layer reports the hazard the graph's derivation prevents.
+#[cfg(debug_assertions)]
+pub fn drop_handover_for_test(image: Option<&'static str>) {
+    DROPPED.with(|d| d.set(image));
+}
+
+/// The image whose handover [`drop_handover_for_test`] removes (always None
+/// in release builds).
+pub(crate) fn dropped_handover() -> Option<&'static str> {
+    #[cfg(debug_assertions)]
+    return DROPPED.with(|d| d.get());
+    #[cfg(not(debug_assertions))]
+    None
+}
+
 /// An image the graph names, as the recorder holds it.
 #[derive(Clone, Copy, Debug)]
 pub struct GraphImage {
     pub raw: vk::Image,
     pub aspect: vk::ImageAspectFlags,
     pub levels: u32,
-    pub layers: u32,
+    /// The array layers this frame touches: (first, count); the dynamic
+    /// cube's one-face update barriers one face.
+    pub layers: (u32, u32),
 }
 
 /// Record `barriers` (one step's) as a single vkCmdPipelineBarrier. A
@@ -59,7 +85,8 @@ pub fn record_barriers(ctx: &Context, cmd: vk::CommandBuffer, barriers: &[Barrie
     let mut dst = vk::PipelineStageFlags::empty();
     let mut memory = Vec::new();
     let mut images = Vec::new();
-    for b in barriers {
+    let dropped = dropped_handover();
+    for b in barriers.iter().filter(|b| Some(b.image) != dropped) {
         let (s, sa) = scope(b.from);
         let (d, da) = scope(b.to);
         if b.old_layout == b.new_layout {
@@ -84,8 +111,8 @@ pub fn record_barriers(ctx: &Context, cmd: vk::CommandBuffer, barriers: &[Barrie
                         // A mip-chain step takes level 0 from its writer; its own
                         // recording moves the other levels.
                         level_count: if b.to == Use::MipChain { 1 } else { img.levels },
-                        base_array_layer: 0,
-                        layer_count: img.layers,
+                        base_array_layer: img.layers.0,
+                        layer_count: img.layers.1,
                     }),
             );
         }

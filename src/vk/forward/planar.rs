@@ -10,49 +10,47 @@
 //! reflector's draws bind. None of it exists when the scene has no dynamic
 //! object or no planar reflector: [`PlanarPass::new`] is never called.
 //!
-//! The image keeps the size it was made at: after a resize the main pass
-//! still samples it by normalised screen position (the framebuffer size in
-//! `Frame.light_count.yz`), so it stays aligned, at a different resolution.
+//! A resize remakes the frame-sized half (`planar_target`) at the new size,
+//! through the deletion queue: the main pass samples the image by normalised
+//! screen position (the framebuffer size in `Frame.light_count.yz`), at
+//! `--dynamic-scale` of the new frame's resolution.
 
 use std::collections::HashMap;
 
 use ash::vk;
 use gpu_allocator::vulkan::Allocator;
 
+use super::planar_target::{PlanarTarget, scaled_extent};
 use crate::passes::desc::RenderPassDesc;
-use crate::passes::dynamic::{PLANAR_FORMAT, mip_levels};
 use crate::passes::forward::{Draw, PipelineKey};
 use crate::passes::graph::Layout;
 use crate::reflect::planar::Reflector;
 use crate::vk::context::Context;
-use crate::vk::conv;
 use crate::vk::error::{Check, GpuError};
 use crate::vk::frame::FRAMES_IN_FLIGHT;
 use crate::vk::mesh_pipelines::{self, MeshTarget};
 use crate::vk::pass_util;
 use crate::vk::pipeline;
 use crate::vk::renderpass::create_render_pass_in;
-use crate::vk::resources::{self, Buffer, Image, ImageDesc};
+use crate::vk::resources::{self, Buffer};
 
 pub(super) struct PlanarPass {
     pub reflector: Reflector,
     pub desc: RenderPassDesc,
     pub render_pass: vk::RenderPass,
-    pub color: Image,
-    /// Level 0 alone: the framebuffer's view (the sampled view has every level).
-    level0: vk::ImageView,
-    depth: Image,
-    pub framebuffer: vk::Framebuffer,
-    pub extent: vk::Extent2D,
-    pub levels: u32,
+    /// The frame-sized images and framebuffer (remade by a resize).
+    pub target: PlanarTarget,
+    /// `--dynamic-scale`: the target's size as a fraction of the frame's.
+    pub scale: f32,
     pub pipelines: HashMap<PipelineKey, vk::Pipeline>,
     pub ubos: Vec<Buffer>,
     pub frame_sets: Vec<vk::DescriptorSet>,
-    pool: vk::DescriptorPool,
-    /// Set 3 of the mesh layout: the planar image for the reflector's draws.
-    pub sample_layout: vk::DescriptorSetLayout,
+    pub(super) pool: vk::DescriptorPool,
+    /// Set 3 of the mesh layout (`dynamic_set_layout`, owned by the
+    /// renderer): the planar image for the reflector's draws.
     pub sample_set: vk::DescriptorSet,
-    sampler: vk::Sampler,
+    pub(super) sample_layout: vk::DescriptorSetLayout,
+    pub(super) sampler: vk::Sampler,
 }
 
 /// What [`PlanarPass::new`] needs from the renderer.
@@ -66,104 +64,68 @@ pub(super) struct PlanarSetup<'a> {
     pub sample_layout: vk::DescriptorSetLayout,
 }
 
-/// The set-3 layout the reflector's draws bind: the planar image and its sampler.
-pub(super) fn sample_layout(ctx: &Context) -> Result<vk::DescriptorSetLayout, GpuError> {
+/// The set-3 layout the reflectors' draws bind: the planar image and its
+/// sampler (bindings 0, 1) where there is a planar pass, the dynamic cube and
+/// its sampler (2, 3) where there is a cube; one set serves both, so a
+/// module with either feature binds the same set.
+pub(super) fn dynamic_set_layout(ctx: &Context, planar: bool, cube: bool) -> Result<vk::DescriptorSetLayout, GpuError> {
     let f = vk::ShaderStageFlags::FRAGMENT;
-    pipeline::set_layout(
-        ctx,
-        "planar set layout",
-        &[pipeline::binding(0, vk::DescriptorType::SAMPLED_IMAGE, f), pipeline::binding(1, vk::DescriptorType::SAMPLER, f)],
-    )
+    let mut b = Vec::new();
+    for (on, first) in [(planar, 0), (cube, 2)] {
+        if on {
+            b.push(pipeline::binding(first, vk::DescriptorType::SAMPLED_IMAGE, f));
+            b.push(pipeline::binding(first + 1, vk::DescriptorType::SAMPLER, f));
+        }
+    }
+    pipeline::set_layout(ctx, "dynamic reflection set layout", &b)
+}
+
+/// Point bindings `first` and `first + 1` of `set` at `view` (in
+/// SHADER_READ_ONLY) and `sampler`.
+pub(super) fn write_sampled(ctx: &Context, set: vk::DescriptorSet, first: u32, view: vk::ImageView, sampler: vk::Sampler) {
+    let image_info = [vk::DescriptorImageInfo {
+        sampler: vk::Sampler::null(),
+        image_view: view,
+        image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+    }];
+    let sampler_info = [vk::DescriptorImageInfo { sampler, image_view: vk::ImageView::null(), image_layout: vk::ImageLayout::UNDEFINED }];
+    let writes = [
+        vk::WriteDescriptorSet::default()
+            .dst_set(set)
+            .dst_binding(first)
+            .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+            .image_info(&image_info),
+        vk::WriteDescriptorSet::default()
+            .dst_set(set)
+            .dst_binding(first + 1)
+            .descriptor_type(vk::DescriptorType::SAMPLER)
+            .image_info(&sampler_info),
+    ];
+    // SAFETY: the set is not yet used by any command buffer.
+    unsafe { ctx.device.update_descriptor_sets(&writes, &[]) };
 }
 
 impl PlanarPass {
     pub fn new(ctx: &Context, alloc: &mut Allocator, setup: PlanarSetup<'_>) -> Result<PlanarPass, GpuError> {
-        let scaled = |v: u32| ((v as f32 * setup.scale).round() as u32).max(1);
-        let extent = vk::Extent2D { width: scaled(setup.frame_extent.width), height: scaled(setup.frame_extent.height) };
-        let levels = mip_levels(extent.width, extent.height);
         let render_pass = create_render_pass_in(ctx, &setup.desc, Some(setup.final_layouts))?;
-        let color = resources::create_image(
-            ctx,
-            alloc,
-            &ImageDesc {
-                name: "planar color",
-                format: conv::format(PLANAR_FORMAT),
-                extent,
-                mip_levels: levels,
-                samples: 1,
-                usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
-                    | vk::ImageUsageFlags::SAMPLED
-                    | vk::ImageUsageFlags::TRANSFER_SRC
-                    | vk::ImageUsageFlags::TRANSFER_DST,
-                aspect: vk::ImageAspectFlags::COLOR,
-                lazy: false,
-                layers: 1,
-            },
-        )?;
-        let depth_format = setup.desc.attachments[1].format;
-        let depth = resources::create_image(
-            ctx,
-            alloc,
-            &ImageDesc {
-                name: "planar depth",
-                format: conv::format(depth_format),
-                extent,
-                mip_levels: 1,
-                samples: 1,
-                usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
-                aspect: vk::ImageAspectFlags::DEPTH,
-                lazy: true,
-                layers: 1,
-            },
-        )?;
-        let vi = vk::ImageViewCreateInfo::default()
-            .image(color.raw)
-            .view_type(vk::ImageViewType::TYPE_2D)
-            .format(conv::format(PLANAR_FORMAT))
-            .subresource_range(crate::vk::sync::color_range(0, 1, 1));
-        // SAFETY: the image was just made with this format and level 0.
-        let level0 = unsafe { ctx.device.create_image_view(&vi, None) }.check("vkCreateImageView", || "planar color level 0".into())?;
-        let framebuffer = pass_util::framebuffer(ctx, render_pass, &[level0, depth.view], extent, "planar framebuffer")?;
+        let extent = scaled_extent(setup.frame_extent, setup.scale);
+        let target = PlanarTarget::new(ctx, alloc, render_pass, setup.desc.attachments[1].format, extent)?;
         let sampler = pass_util::cube_sampler(ctx, "planar sampler")?;
         let (pool, frame_sets, sample_set) = Self::sets(ctx, setup.frame_layout, setup.sample_layout)?;
         let ubos = super::frame_uniform_buffers(ctx, alloc, &frame_sets, "planar frame")?;
-        let image_info = [vk::DescriptorImageInfo {
-            sampler: vk::Sampler::null(),
-            image_view: color.view,
-            image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-        }];
-        let sampler_info =
-            [vk::DescriptorImageInfo { sampler, image_view: vk::ImageView::null(), image_layout: vk::ImageLayout::UNDEFINED }];
-        let writes = [
-            vk::WriteDescriptorSet::default()
-                .dst_set(sample_set)
-                .dst_binding(0)
-                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
-                .image_info(&image_info),
-            vk::WriteDescriptorSet::default()
-                .dst_set(sample_set)
-                .dst_binding(1)
-                .descriptor_type(vk::DescriptorType::SAMPLER)
-                .image_info(&sampler_info),
-        ];
-        // SAFETY: the set is not yet used by any command buffer.
-        unsafe { ctx.device.update_descriptor_sets(&writes, &[]) };
+        write_sampled(ctx, sample_set, 0, target.color.view, sampler);
         Ok(PlanarPass {
             reflector: setup.reflector,
             desc: setup.desc,
             render_pass,
-            color,
-            level0,
-            depth,
-            framebuffer,
-            extent,
-            levels,
+            target,
+            scale: setup.scale,
             pipelines: HashMap::new(),
             ubos,
             frame_sets,
             pool,
-            sample_layout: setup.sample_layout,
             sample_set,
+            sample_layout: setup.sample_layout,
             sampler,
         })
     }
@@ -175,12 +137,17 @@ impl PlanarPass {
         sample_layout: vk::DescriptorSetLayout,
     ) -> Result<(vk::DescriptorPool, Vec<vk::DescriptorSet>, vk::DescriptorSet), GpuError> {
         let n = FRAMES_IN_FLIGHT as u32;
+        // Two set-3 sets (one retired by a resize while its frames finish),
+        // each with the planar image and sampler, and the cube's where it shares the set.
         let sizes = [
             vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: n },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLED_IMAGE, descriptor_count: 1 },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLER, descriptor_count: 1 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLED_IMAGE, descriptor_count: 4 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLER, descriptor_count: 4 },
         ];
-        let pi = vk::DescriptorPoolCreateInfo::default().max_sets(n + 1).pool_sizes(&sizes);
+        let pi = vk::DescriptorPoolCreateInfo::default()
+            .flags(vk::DescriptorPoolCreateFlags::FREE_DESCRIPTOR_SET)
+            .max_sets(n + 2)
+            .pool_sizes(&sizes);
         // SAFETY: valid device.
         let pool = unsafe { ctx.device.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "planar".into())?;
         ctx.set_name(pool, "planar descriptor pool");
@@ -203,10 +170,8 @@ impl PlanarPass {
         variant: crate::passes::forward::MeshVariant,
         modules: &mut Vec<vk::ShaderModule>,
     ) -> Result<(), GpuError> {
-        let variant = crate::passes::forward::MeshVariant { tonemapped: false, ..variant };
         let target = MeshTarget { name: "planar mesh", layout, render_pass: self.render_pass, samples: 1, variant };
-        let flipped: Vec<PipelineKey> = keys.iter().map(|k| mirrored(*k)).collect();
-        mesh_pipelines::create(ctx, flipped, &target, modules, &mut self.pipelines)
+        dynamic_pipelines(ctx, keys, &target, modules, &mut self.pipelines)
     }
 
     /// Write slot `s`'s uniforms (the mirrored camera's frame).
@@ -223,27 +188,38 @@ impl PlanarPass {
             for p in self.pipelines.values() {
                 ctx.device.destroy_pipeline(*p, None);
             }
-            ctx.device.destroy_framebuffer(self.framebuffer, None);
-            ctx.device.destroy_image_view(self.level0, None);
             ctx.device.destroy_sampler(self.sampler, None);
             ctx.device.destroy_descriptor_pool(self.pool, None);
             ctx.device.destroy_render_pass(self.render_pass, None);
-            ctx.device.destroy_descriptor_set_layout(self.sample_layout, None);
         }
-        resources::destroy_image(ctx, alloc, self.color);
-        resources::destroy_image(ctx, alloc, self.depth);
+        self.target.destroy(ctx, alloc);
         for b in self.ubos {
             resources::destroy_buffer(ctx, alloc, b);
         }
     }
 }
 
-/// A key with its winding flipped: the mirror reverses every triangle.
+/// A key with its winding flipped: the mirror (and a cube face's
+/// left-handed view) reverses every triangle.
 pub(super) fn mirrored(k: PipelineKey) -> PipelineKey {
-    PipelineKey { mirrored: !k.mirrored, planar: false, ..k }
+    PipelineKey { mirrored: !k.mirrored, planar: false, dyn_cube: false, ..k }
 }
 
-/// The planar pass's draws: the dynamic ones of the main pass, flipped.
+/// The pipelines of a dynamic pass (`t`, planar or cube) for `keys`, the
+/// dynamic draws' main-pass keys: the same shading without the tone map
+/// (both write HDR for a later pass), winding flipped.
+pub(super) fn dynamic_pipelines(
+    ctx: &Context,
+    keys: &[PipelineKey],
+    t: &MeshTarget<'_>,
+    modules: &mut Vec<vk::ShaderModule>,
+    out: &mut HashMap<PipelineKey, vk::Pipeline>,
+) -> Result<(), GpuError> {
+    let target = MeshTarget { variant: crate::passes::forward::MeshVariant { tonemapped: false, ..t.variant }, ..*t };
+    mesh_pipelines::create(ctx, keys.iter().map(|k| mirrored(*k)), &target, modules, out)
+}
+
+/// The dynamic passes' draws (planar and cube): the dynamic ones of the main pass, flipped.
 pub(super) fn planar_draws(draws: &[Draw], dynamic: &[bool]) -> Vec<Draw> {
     draws.iter().filter(|d| dynamic.get(d.instance).copied().unwrap_or(false)).map(|d| Draw { key: mirrored(d.key), ..*d }).collect()
 }
@@ -307,19 +283,20 @@ pub(super) fn setup(
     log::info!(
         "dynamic frame: {graph}; {} planar pipeline(s), {}×{} with {} mips",
         p.pipelines.len(),
-        p.extent.width,
-        p.extent.height,
-        p.levels
+        p.target.extent.width,
+        p.target.extent.height,
+        p.target.levels
     );
     Ok((p, graph))
 }
 
 impl super::ForwardRenderer<'_> {
-    /// Turn the planar pass on or off from the next frame (the window's T key),
-    /// keeping its resources; false when the scene has no planar pass to turn.
+    /// Turn the dynamic passes (planar and cube) on or off from the next frame
+    /// (the window's T key), keeping their resources; false when the scene has
+    /// neither to turn.
     pub fn set_dynamic(&mut self, on: bool) -> bool {
         self.dynamic_on = on;
-        self.planar.is_some()
+        self.planar.is_some() || self.cube.is_some()
     }
 
     /// Decide whether slot `s`'s frame records the planar pass (the
@@ -357,7 +334,7 @@ impl super::ForwardRenderer<'_> {
         let scene = self.scene.as_ref().ok_or_else(|| GpuError::Unsupported("no scene".into()))?;
         let clears = super::record::clear_values(&p.desc, [0.0; 4]);
         ctx.begin_label(cmd, "planar");
-        pass_util::begin_pass(ctx, cmd, p.render_pass, p.framebuffer, p.extent, &clears);
+        pass_util::begin_pass(ctx, cmd, p.render_pass, p.target.framebuffer, p.target.extent, &clears);
         let target = crate::vk::draw::DrawTarget {
             layout: self.mesh_pl,
             pipelines: &p.pipelines,
@@ -373,38 +350,51 @@ impl super::ForwardRenderer<'_> {
         Ok(())
     }
 
-    /// The planar image's mip chain: level 0 arrives in TRANSFER_SRC (the
-    /// pass's final layout, the graph's barrier made its writes visible);
-    /// the other levels are moved to TRANSFER_DST here, after the previous
-    /// frame's main pass read them.
+    /// The planar image's mip chain (see [`record_mips`]).
     pub(super) fn record_planar_mips(&self, cmd: vk::CommandBuffer) -> Result<(), GpuError> {
-        let ctx = self.ctx;
         let p = self.planar.as_ref().ok_or_else(|| GpuError::Unsupported("planar mips recorded without the planar pass".into()))?;
-        ctx.begin_label(cmd, "planar mips");
-        if p.levels > 1 {
-            let b = crate::vk::sync::image_barrier(
-                p.color.raw,
-                crate::vk::sync::color_range(1, p.levels - 1, 1),
-                vk::ImageLayout::UNDEFINED,
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                vk::AccessFlags::empty(),
-                vk::AccessFlags::TRANSFER_WRITE,
-            );
-            // SAFETY: cmd is recording outside a render pass; the image is ours.
-            unsafe {
-                ctx.device.cmd_pipeline_barrier(
-                    cmd,
-                    vk::PipelineStageFlags::FRAGMENT_SHADER,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::DependencyFlags::empty(),
-                    &[],
-                    &[],
-                    &[b],
-                )
-            };
-        }
-        crate::vk::sync::record_mip_chain(&ctx.device, cmd, p.color.raw, (p.extent.width, p.extent.height), p.levels, 1);
-        ctx.end_label(cmd);
+        let t = &p.target;
+        record_mips(self.ctx, cmd, (t.color.raw, (t.extent.width, t.extent.height)), t.levels, (0, 1), "planar mips");
         Ok(())
     }
+}
+
+/// A dynamic image's mip chain over `layers` (first, count): level 0
+/// arrives in TRANSFER_SRC (its pass's final layout; the graph's barrier made
+/// its writes visible); the other levels are moved to TRANSFER_DST here,
+/// after the previous frame's main pass read them.
+pub(super) fn record_mips(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    (image, extent): (vk::Image, (u32, u32)),
+    levels: u32,
+    layers: (u32, u32),
+    label: &str,
+) {
+    ctx.begin_label(cmd, label);
+    if levels > 1 {
+        let range = vk::ImageSubresourceRange { base_array_layer: layers.0, ..crate::vk::sync::color_range(1, levels - 1, layers.1) };
+        let b = crate::vk::sync::image_barrier(
+            image,
+            range,
+            vk::ImageLayout::UNDEFINED,
+            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            vk::AccessFlags::empty(),
+            vk::AccessFlags::TRANSFER_WRITE,
+        );
+        // SAFETY: cmd is recording outside a render pass; the image is the caller's.
+        unsafe {
+            ctx.device.cmd_pipeline_barrier(
+                cmd,
+                vk::PipelineStageFlags::FRAGMENT_SHADER,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::DependencyFlags::empty(),
+                &[],
+                &[],
+                &[b],
+            )
+        };
+    }
+    crate::vk::sync::record_mip_chain_of(&ctx.device, cmd, image, extent, levels, layers);
+    ctx.end_label(cmd);
 }

@@ -58,7 +58,7 @@ const MAX_LIGHTS: u32 = 4u;
 // The scene's light count (at most MAX_LIGHTS), a specialization constant:
 // build.rs turns this marker value into OpSpecConstant SpecId 0 (default 1)
 // and the pipeline sets it at load, so the loop has a constant trip count
-// and unrolls (lavapipe: a dynamic bound cost 8% of the room's frame).
+// and unrolls (lavapipe: the uniform bound cost 14 to 21% of the room's frame).
 const LIGHT_COUNT: u32 = 0x4C430000u;
 
 struct Light {

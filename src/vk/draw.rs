@@ -156,3 +156,22 @@ pub fn record_draws(ctx: &Context, cmd: vk::CommandBuffer, scene: &GpuScene, dra
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_light_count_specialization_matches_the_lights_the_frame_writes() {
+        let mut scene = crate::scene::builtin::room();
+        let one = scene.lights[0];
+        for (n, expected) in [(0, 1), (1, 1), (3, 3), (6, 4)] {
+            scene.lights = vec![one; n];
+            assert_eq!(light_count(&scene), expected, "{n} lights");
+            // Frame.light_count.x, after view_proj (16), camera_pos and ambient (4 each).
+            let bytes = frame_uniforms(&scene, Mat4::IDENTITY, Vec3::ZERO, Vec3::ZERO, None);
+            let x = u32::from_le_bytes(bytes[96..100].try_into().expect("4 bytes"));
+            assert_eq!(x, expected, "{n} lights: the uniform's count");
+        }
+    }
+}

@@ -63,31 +63,34 @@ fn golden_with_control(name: &str, scene: Option<&str>, size: &str, extra: &[&st
 }
 
 // Each test's measured mean FLIP (real render, control) is next to it; the
-// threshold is 0.02 throughout.
+// threshold is 0.02 throughout. The room's references were blessed again on
+// 2026-12-17 with the dynamic-object passes on (the default): the torus in
+// the floor and in the chrome sphere. Before that they held a floor without
+// it, and the whole-frame FLIP (0.0065) let that pass unnoticed.
 #[test]
 fn builtin_room() {
     // Control: the uncorrected (infinite) lookup instead of the box
-    // projection (measured: 0.0000, 0.0686).
+    // projection (measured: 0.0000, 0.1473).
     golden_with_control("room", None, "256x144", &[], None, &["--reflections", "infinite"]);
 }
 
 #[test]
 fn builtin_room_without_reflections() {
-    // Control: reflections left on (measured: 0.0050, 0.1646).
+    // Control: reflections left on (measured: 0.0000, 0.2212).
     golden_with_control("room-reflections-off", None, "256x144", &["--reflections", "off"], None, &[]);
 }
 
 #[test]
 fn builtin_room_with_infinite_reflections() {
     // Control: the box projection, where the infinite lookup was asked for
-    // (measured: 0.0000, 0.0686).
+    // (measured: 0.0000, 0.1473).
     golden_with_control("room-reflections-infinite", None, "256x144", &["--reflections", "infinite"], None, &[]);
 }
 
 #[test]
 fn builtin_room_with_ggx_prefilter() {
     // Control: the Gaussian chain where GGX was asked for (measured: 0.0000,
-    // 0.0559).
+    // 0.0863).
     golden_with_control("room-ggx", None, "256x144", &["--prefilter", "ggx"], None, &["--prefilter", "gaussian"]);
 }
 
@@ -98,7 +101,7 @@ fn builtin_room_with_the_talks_gaussian_prefilter() {
 }
 
 /// Also the README's picture. Control: the infinite lookup (measured:
-/// 0.0000, 0.0693).
+/// 0.0000, 0.1413).
 #[test]
 fn builtin_room_640x360() {
     golden_with_control("room-640x360", None, "640x360", &[], None, &["--reflections", "infinite"]);
@@ -114,9 +117,9 @@ fn builtin_room_msaa4() {
     control_fails("room-msaa4", "room-msaa4-control-plain", None, "256x144", &[], region, MSAA_THRESHOLD);
 }
 
-/// Measured over the edges (1517 pixels at 256×144): the MSAA render 0.0000
-/// (0.0067 against the reference before it was re-blessed with bake bounces:
-/// the noise floor), a plain render (the control) 0.1225.
+/// Measured over the edges (1477 pixels at 256×144): the MSAA render 0.0000
+/// (0.0110 against the reference before the dynamic passes' re-bless), a
+/// plain render (the control) 0.1156.
 const MSAA_THRESHOLD: f32 = 0.02;
 
 /// Pooled over the ring's path (where frame 1, the room's golden, and frame
@@ -130,9 +133,10 @@ fn builtin_room_animated_frame() {
     control_fails("room-frame30", "room-frame30-control-frozen", None, "256x144", &["--frames", "1"], region, ANIMATION_THRESHOLD);
 }
 
-/// Measured over the ring's path (433 pixels at 256×144): frame 30 0.0000
-/// (0.0042 before the re-bless), frame 1 (the control, a frozen animation)
-/// 0.6497.
+/// Measured over the ring's path and its reflections (820 pixels at
+/// 256×144): frame 30 0.0000, frame 1 (the control, a frozen animation)
+/// 0.4300. The reference from before the dynamic passes, which had no ring
+/// in the floor, read 0.0769 here once the room's reference had one.
 const ANIMATION_THRESHOLD: f32 = 0.02;
 
 const BOX: &str = "tests/data/khronos/Box.gltf";

@@ -54,8 +54,12 @@ fn resize_retires_old_targets_through_the_deletion_queue() {
     let a = r.render(&scene).expect("render");
     assert_eq!((a.width, a.height, a.ldr_rgba8.len()), (48, 32, 48 * 32 * 4));
     r.resize(64, 40).expect("resize");
-    // Attachments and the tone-map set (the two-subpass frame's) wait for the frames that used them.
-    assert_eq!(r.pending_deletions(), if r.config().one_subpass { 1 } else { 2 });
+    // Attachments and the tone-map set (the two-subpass frame's) wait for the
+    // frames that used them, and so does the planar pass's frame-sized target
+    // (the room has one; a resize remakes it at the new size).
+    let planar = usize::from(r.planar_extent().is_some());
+    assert_eq!(planar, 1, "the room has a planar pass");
+    assert_eq!(r.pending_deletions(), if r.config().one_subpass { 1 } else { 2 } + planar);
     let b = r.render(&scene).expect("render after resize");
     assert_eq!((b.width, b.height, b.ldr_rgba8.len()), (64, 40, 64 * 40 * 4));
     assert_eq!(r.pending_deletions(), 0, "freed once the frames that used them completed");

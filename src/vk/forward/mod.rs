@@ -72,9 +72,10 @@ pub struct ResourceCounts {
     pub mesh_pipelines: usize,
     /// Descriptor sets allocated: per-frame, tone map, probe and planar sets.
     pub descriptor_sets: usize,
-    /// Images made for the dynamic reflection passes (planar colour and depth).
+    /// Images made for the dynamic reflection passes (planar colour and
+    /// depth, the dynamic cube and its depth).
     pub dynamic_images: usize,
-    /// Pipelines of the dynamic passes (the planar pass's dynamic draws).
+    /// Pipelines of the dynamic passes (their dynamic draws).
     pub dynamic_pipelines: usize,
     /// Of `dynamic_images`, the dynamic cube's (its cube and depth).
     pub cube_images: usize,
@@ -93,8 +94,9 @@ pub struct ForwardRenderer<'c> {
     pub readback_desc: Option<RenderPassDesc>,
     /// The frame as declared passes: what is recorded, timed and modelled.
     graph: FrameGraph,
-    /// The frames with dynamic passes, by `dynamic_index`: 1 planar, 2 the
-    /// cube, 3 both (None: pruned, see `planar::choose`, `dyncube::choose`).
+    /// The frames with dynamic passes, at index (planar | cube << 1) − 1:
+    /// the planar pass, the cube, both (None: pruned, see `planar::choose`,
+    /// `dyncube::choose`; `slot_graph` picks a slot's).
     dynamic_graphs: [Option<FrameGraph>; 3],
     planar: Option<planar::PlanarPass>,
     cube: Option<dyncube::DynamicCube>,
@@ -102,7 +104,7 @@ pub struct ForwardRenderer<'c> {
     cube_faces: Vec<(u32, u32)>,
     /// Set 3 of the mesh layout, when a dynamic pass exists.
     dynamic_layout: Option<vk::DescriptorSetLayout>,
-    /// Per scene instance: drawn by the planar pass.
+    /// Per scene instance: drawn by the dynamic passes (planar and cube).
     dynamic_instances: Vec<bool>,
     /// Per slot: whether its last frame recorded the planar pass.
     planar_active: Vec<bool>,

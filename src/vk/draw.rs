@@ -17,6 +17,13 @@ use crate::scene::{LightKind, Scene};
 pub const FRAME_UBO_SIZE: u64 = 64 + 16 + 16 + 16 + 4 * 32 + 32;
 const MAX_LIGHTS: usize = 4;
 
+/// How many lights [`frame_uniforms`] writes for `scene` (a scene without
+/// lights gets one default key light): the mesh pipelines' LIGHT_COUNT
+/// specialization, so the shader's light loop has a constant trip count.
+pub fn light_count(scene: &Scene) -> u32 {
+    scene.lights.len().clamp(1, MAX_LIGHTS) as u32
+}
+
 /// The `Frame` uniform block for a view, as bytes. `bake_box` (relative to
 /// the shading origin, already grown by its margin) marks a probe bake's
 /// view: fragments outside it write coverage alpha 2 instead of 1 (an
@@ -43,7 +50,7 @@ pub fn frame_uniforms(scene: &Scene, view_proj: Mat4, eye: Vec3, origin: Vec3, b
         (l, [0.1, 0.1, 0.11])
     };
     floats.extend_from_slice(&[ambient[0], ambient[1], ambient[2], 0.0]);
-    floats.extend_from_slice(&[f32::from_bits(lights.len() as u32), 0.0, 0.0, 0.0]);
+    floats.extend_from_slice(&[f32::from_bits(light_count(scene)), 0.0, 0.0, 0.0]);
     for i in 0..MAX_LIGHTS {
         let (p, c) = lights.get(i).copied().unwrap_or_default();
         floats.extend_from_slice(&p.to_array());
@@ -146,6 +153,25 @@ pub fn record_draws(ctx: &Context, cmd: vk::CommandBuffer, scene: &GpuScene, dra
             d.cmd_push_constants(cmd, t.layout, vk::ShaderStageFlags::VERTEX, 0, &pc);
             let m = scene.meshes[draw.mesh];
             d.cmd_draw_indexed(cmd, m.index_count, 1, m.first_index, m.vertex_offset, 0);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_light_count_specialization_matches_the_lights_the_frame_writes() {
+        let mut scene = crate::scene::builtin::room();
+        let one = scene.lights[0];
+        for (n, expected) in [(0, 1), (1, 1), (3, 3), (6, 4)] {
+            scene.lights = vec![one; n];
+            assert_eq!(light_count(&scene), expected, "{n} lights");
+            // Frame.light_count.x, after view_proj (16), camera_pos and ambient (4 each).
+            let bytes = frame_uniforms(&scene, Mat4::IDENTITY, Vec3::ZERO, Vec3::ZERO, None);
+            let x = u32::from_le_bytes(bytes[96..100].try_into().expect("4 bytes"));
+            assert_eq!(x, expected, "{n} lights: the uniform's count");
         }
     }
 }

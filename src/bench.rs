@@ -89,7 +89,8 @@ pub struct Profiled {
     pub run: ProfileRun,
     /// The probe bake at load, when reflections are on.
     pub bake: Option<BakeTimings>,
-    /// The frame's passes, for the bandwidth model.
+    /// The fullest frame's passes (the dynamic ones included), for the
+    /// bandwidth model.
     pub graph: crate::passes::graph::FrameGraph,
 }
 
@@ -154,7 +155,10 @@ pub fn profile(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup: 
         overdraw(&out.frames[warmup.min(out.frames.len() as u32) as usize..], s.width, s.height).map(|o| format!("overdraw:{o:.2}")),
     );
     let bake = r.probe().map(|p| p.timings);
-    Ok(Profiled { run: ProfileRun::new(meta, samples(&out.frames, warmup)), bake, graph: r.graph().clone() })
+    // The bandwidth model reads the fullest frame the renderer records (with
+    // its dynamic passes, when the scene has them), not only the static one.
+    let graph = r.dynamic_graph().unwrap_or(r.graph()).clone();
+    Ok(Profiled { run: ProfileRun::new(meta, samples(&out.frames, warmup)), bake, graph })
 }
 
 /// Fragments shaded per pixel, the median over `frames` (None without

@@ -165,3 +165,34 @@ fn the_breakdown_names_every_variant_and_its_draws_add_up() {
     let table = b.table();
     assert!(table.contains("base+normal opaque") && table.contains("empty pass"), "{table}");
 }
+
+/// The rows of the bandwidth table `refllab profile` prints, with their
+/// tiler MiB per frame.
+fn bandwidth_rows(args: &[&str]) -> Vec<(String, f64)> {
+    let o = run(refllab().args(["profile", "--size", "96x54", "--frames", "2", "--warmup", "1"]).args(args));
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout).to_string();
+    let table = stdout.lines().skip_while(|l| !l.starts_with("bandwidth")).skip(1);
+    let rows = table.take_while(|l| !l.starts_with("total")).map(|l| {
+        let cols: Vec<&str> = l.split_whitespace().collect();
+        let mib: f64 = cols[cols.len() - 4].parse().unwrap_or_else(|_| panic!("{l}"));
+        (cols[..cols.len() - 4].join(" "), mib)
+    });
+    rows.collect()
+}
+
+/// The bandwidth model reads the frame the renderer records: the dynamic
+/// passes are rows of it when they run, and absent when they are pruned.
+#[test]
+fn the_bandwidth_model_lists_the_dynamic_passes_it_records() {
+    let on = bandwidth_rows(&[]);
+    let names: Vec<&str> = on.iter().map(|r| r.0.as_str()).collect();
+    assert_eq!(names, ["planar", "dynamic cube", "forward"], "{on:?}");
+    assert!(on.iter().all(|r| r.1 > 0.0), "{on:?}");
+    // Six faces a frame store six times what one face does.
+    let every = bandwidth_rows(&["--dynamic-cube", "every-frame"]);
+    let (one, six) = (on[1].1, every[1].1);
+    assert!((six / one - 6.0).abs() < 0.5, "one face {one} MiB, six faces {six} MiB");
+    let off = bandwidth_rows(&["--dynamic", "off"]);
+    assert_eq!(off.iter().map(|r| r.0.as_str()).collect::<Vec<_>>(), ["forward"], "{off:?}");
+}

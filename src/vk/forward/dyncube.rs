@@ -332,3 +332,37 @@ pub(super) fn build_cube(
     log::info!("dynamic cube frame: {}; {} cube pipeline(s), {} mips", both.as_ref().unwrap_or(&alone), c.pipelines.len(), c.levels);
     Ok((Some(c), (Some(alone), both)))
 }
+
+/// What the renderer chose for the dynamic passes before making them: the
+/// planar reflector, the instances that sample the cube, and the set layout
+/// both passes' images are sampled through.
+pub(super) struct DynamicChoice {
+    pub reflector: Option<crate::reflect::planar::Reflector>,
+    pub cube_targets: Option<Vec<usize>>,
+    pub set_layout: Option<vk::DescriptorSetLayout>,
+}
+
+/// The planar pass and the dynamic cube (each where chosen), and the frames
+/// with them: planar alone, cube alone, planar and cube.
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+pub(super) fn build_dynamic(
+    ctx: &Context,
+    alloc: &mut Allocator,
+    scene: &Scene,
+    settings: &crate::render::RenderSettings,
+    chosen: DynamicChoice,
+    planar_setup: &super::planar::PlanarInputs<'_>,
+    probe: Option<&crate::vk::probes::ProbeResources>,
+    modules: &mut Vec<vk::ShaderModule>,
+) -> Result<(Option<super::planar::PlanarPass>, Option<DynamicCube>, [Option<FrameGraph>; 3]), GpuError> {
+    let (planar, planar_graph) = match (chosen.reflector, chosen.set_layout) {
+        (Some(r), Some(l)) => {
+            let (p, g) = super::planar::setup(ctx, alloc, r, l, settings, planar_setup, modules)?;
+            (Some(p), Some(g))
+        }
+        _ => (None, None),
+    };
+    let inputs = CubeInputs { planar: planar.as_ref(), planar_setup, probe, set_layout: chosen.set_layout };
+    let (cube, (cube_graph, both_graph)) = build_cube(ctx, alloc, scene, settings, chosen.cube_targets, &inputs, modules)?;
+    Ok((planar, cube, [planar_graph, cube_graph, both_graph]))
+}

@@ -14,7 +14,7 @@ use ash::vk;
 use gpu_allocator::MemoryLocation;
 use gpu_allocator::vulkan::Allocator;
 
-use crate::passes::desc::{Consumer, Format, RenderPassDesc};
+use crate::passes::desc::RenderPassDesc;
 use crate::passes::forward::{ForwardAttachments, ForwardConfig, MeshVariant, PipelineKey, ReflectionMode, draw_list, forward_pass};
 use crate::passes::graph::FrameGraph;
 use crate::render::RenderSettings;
@@ -22,7 +22,7 @@ use crate::scene::Scene;
 use crate::shaders;
 use crate::vk::context::Context;
 use crate::vk::draw::FRAME_UBO_SIZE;
-use crate::vk::error::{Check, GpuError};
+use crate::vk::error::GpuError;
 use crate::vk::frame::{self, DeletionQueue, FRAMES_IN_FLIGHT, FrameSlot};
 use crate::vk::mesh_pipelines::{self, MeshTarget};
 use crate::vk::pipeline;
@@ -31,7 +31,7 @@ use crate::vk::renderpass::{create_render_pass, create_render_pass_in};
 use crate::vk::resources::{self, Buffer};
 use crate::vk::scene_gpu::GpuScene;
 use crate::vk::swapchain::Swapchain;
-use crate::vk::targets::{self, Targets, pick_format};
+use crate::vk::targets::{self, Targets};
 use crate::vk::wireframe::Wireframe;
 use tonemap::write_input_set;
 
@@ -54,6 +54,7 @@ mod dyncube;
 mod planar;
 mod planar_target;
 mod record;
+mod setup;
 mod tonemap;
 
 /// What the renderer holds, counted from its own objects rather than read
@@ -165,41 +166,7 @@ impl<'c> ForwardRenderer<'c> {
 
     fn build(ctx: &'c Context, scene: &Scene, settings: &RenderSettings, present: Option<&Swapchain>) -> Result<Self, GpuError> {
         let mut alloc = resources::new_allocator(ctx)?;
-        let hdr_features = vk::FormatFeatureFlags::COLOR_ATTACHMENT | vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND;
-        let candidates = match settings.hdr_format {
-            // Lookup directions are signed and compared with the CPU twin: full floats.
-            _ if settings.debug_directions => vec![Format::Rgba32Float],
-            Some(f) => vec![f],
-            None => vec![Format::B10G11R11Float, Format::Rgba16Float],
-        };
-        let hdr_format = pick_format(ctx, &candidates, hdr_features)
-            .ok_or_else(|| GpuError::Unsupported("no renderable HDR format (B10G11R11 or RGBA16F)".into()))?;
-        let depth_format =
-            pick_format(ctx, &[Format::Depth32Float, Format::Depth24S8, Format::Depth16], vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT)
-                .ok_or_else(|| GpuError::Unsupported("no depth format".into()))?;
-        let config = ForwardConfig {
-            msaa: settings.msaa,
-            hdr_format,
-            depth_format,
-            output_format: present.map_or(Format::Rgba8Srgb, |sc| sc.format()),
-            output_consumer: if present.is_some() { Consumer::Present } else { Consumer::Readback },
-            hdr_readback: settings.hdr_readback,
-            // A swapchain keeps the tone-map subpass: a UNORM surface needs its
-            // encoding pass, and the probe-box overlay draws in that subpass.
-            one_subpass: !settings.tonemap_subpass
-                && present.is_none()
-                && ForwardConfig::one_subpass_applies(scene, settings.hdr_readback, settings.debug_directions),
-        };
-        // With nothing to draw the HDR frame is the clear colour: no stored
-        // variant (it would store an attachment no pipeline touched).
-        let nothing_drawn = draw_list(scene, 0.0, &|_, _| false).is_empty();
-        // Nor one subpass: its output would be touched by no pipeline at all (Arm's
-        // redundant-attachment check), where the tone-map triangle writes every pixel.
-        let config = ForwardConfig {
-            hdr_readback: config.hdr_readback && !nothing_drawn,
-            one_subpass: config.one_subpass && !nothing_drawn,
-            ..config
-        };
+        let (config, hdr_format, depth_format) = setup::choose_config(ctx, scene, settings, present)?;
         let (desc, idx) = forward_pass(&ForwardConfig { hdr_readback: false, ..config });
         let readback_desc = config.hdr_readback.then(|| forward_pass(&config).0);
         let gpu_scene = GpuScene::upload(ctx, &mut alloc, scene)?;
@@ -217,23 +184,9 @@ impl<'c> ForwardRenderer<'c> {
         let targets =
             targets::create_targets_presenting(ctx, &mut alloc, target_desc, readback_pass.unwrap_or(render_pass), extent, views)?;
 
-        let vf = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
-        let frame_layout = pipeline::set_layout(ctx, "frame set layout", &[pipeline::binding(0, vk::DescriptorType::UNIFORM_BUFFER, vf)])?;
-        let tonemap_layout = pipeline::set_layout(
-            ctx,
-            "tonemap set layout",
-            &[pipeline::binding(0, vk::DescriptorType::INPUT_ATTACHMENT, vk::ShaderStageFlags::FRAGMENT)],
-        )?;
+        let (frame_layout, tonemap_layout) = setup::frame_set_layouts(ctx)?;
         // Reflections: bake the probe now, at load, and describe it to the shader.
-        // Pruning: a scene with no static geometry has nothing to bake, so no probe.
-        if nothing_static && settings.reflections != ReflectionMode::Off {
-            log::info!("no static geometry to bake: reflections off");
-        }
-        let probe = match settings.reflections {
-            _ if nothing_static => None,
-            ReflectionMode::Off => None,
-            mode => Some(ProbeResources::new(ctx, &mut alloc, &gpu_scene, scene, settings, mode)?),
-        };
+        let probe = setup::probe(ctx, &mut alloc, &gpu_scene, scene, settings, nothing_static)?;
         let reflector = planar::choose(scene, settings, probe.is_some());
         let cube_targets = dyncube::choose(scene, settings, probe.is_some(), probe.as_ref().is_some_and(|p| p.two_probes));
         let sample_layout = (reflector.is_some() || cube_targets.is_some())
@@ -246,51 +199,16 @@ impl<'c> ForwardRenderer<'c> {
         let mesh_pl = pipeline::pipeline_layout(ctx, "mesh pipeline layout", &mesh_sets, 128, vk::ShaderStageFlags::VERTEX)?;
         let tonemap_pl = pipeline::pipeline_layout(ctx, "tonemap pipeline layout", &[tonemap_layout], 4, vk::ShaderStageFlags::FRAGMENT)?;
 
-        // Only the variants this scene's draws need.
-        // A dynamic draw may move in and out of its probe's box: both variants.
-        let contained = |i: usize, m: &glam::Mat4| probe.as_ref().is_some_and(|p| p.contained(scene, i, m));
-        let mut keys: Vec<PipelineKey> = Vec::new();
-        let mut dynamic_keys: Vec<PipelineKey> = Vec::new();
-        for d in draw_list(scene, 0.0, &contained) {
-            let n = keys.len();
-            keys.push(d.key);
-            if scene.instances[d.instance].is_dynamic() && probe.as_ref().is_some_and(|p| p.may_contain(d.instance)) {
-                keys.push(PipelineKey { contained: !d.key.contained, ..d.key });
-            }
-            if scene.instances[d.instance].is_dynamic() {
-                dynamic_keys.extend_from_slice(&keys[n..]);
-            }
-            // The reflector samples the planar image only in frames whose pass ran.
-            if reflector.as_ref().is_some_and(|r| r.instance == d.instance) {
-                keys.push(PipelineKey { planar: true, ..d.key });
-            }
-            // A non-planar reflector samples the dynamic cube only in frames whose cube pass ran.
-            if cube_targets.as_ref().is_some_and(|t| t.contains(&d.instance)) {
-                keys.push(PipelineKey { dyn_cube: true, ..d.key });
-            }
-        }
-        keys.sort();
-        keys.dedup();
+        let (keys, dynamic_keys) = setup::pipeline_keys(scene, probe.as_ref(), reflector.as_ref(), cube_targets.as_ref());
         let mut modules = Vec::new();
         let mut pipelines = HashMap::new();
-        let variant = MeshVariant {
-            reflections: settings.reflections,
-            two_probes: probe.as_ref().is_some_and(|p| p.two_probes),
-            debug_directions: settings.debug_directions,
-            debug_second_probe: settings.debug_second_probe,
-            multiview: false,
-            tonemapped: config.one_subpass,
-            lights: crate::vk::draw::light_count(scene),
-        };
+        let variant = setup::mesh_variant(scene, settings, probe.as_ref(), &config);
         let target = MeshTarget { name: "mesh", layout: mesh_pl, render_pass, samples: settings.msaa, variant };
         mesh_pipelines::create(ctx, keys, &target, &mut modules, &mut pipelines)?;
         let tonemap_pipeline = if config.one_subpass {
             None
         } else {
-            let tm = pipeline::shader_module(ctx, &shaders::TONEMAP)?;
-            modules.push(tm);
-            let encode = present.is_some_and(|sc| sc.shader_encodes());
-            Some(tonemap::pipeline(ctx, tm, tonemap_pl, render_pass, encode)?)
+            Some(tonemap::subpass_pipeline(ctx, tonemap_pl, render_pass, present.is_some_and(|sc| sc.shader_encodes()), &mut modules)?)
         };
         let planar_setup = planar::PlanarInputs {
             depth_format,
@@ -302,17 +220,9 @@ impl<'c> ForwardRenderer<'c> {
             variant,
             keys: &dynamic_keys,
         };
-        let (planar, planar_graph) = match (reflector, sample_layout) {
-            (Some(r), Some(l)) => {
-                let (p, g) = planar::setup(ctx, &mut alloc, r, l, settings, &planar_setup, &mut modules)?;
-                (Some(p), Some(g))
-            }
-            _ => (None, None),
-        };
-        let cube_inputs =
-            dyncube::CubeInputs { planar: planar.as_ref(), planar_setup: &planar_setup, probe: probe.as_ref(), set_layout: sample_layout };
-        let (cube, cube_graphs) = dyncube::build_cube(ctx, &mut alloc, scene, settings, cube_targets, &cube_inputs, &mut modules)?;
-        let dynamic_graphs = [planar_graph, cube_graphs.0, cube_graphs.1];
+        let chosen = dyncube::DynamicChoice { reflector, cube_targets, set_layout: sample_layout };
+        let (planar, cube, dynamic_graphs) =
+            dyncube::build_dynamic(ctx, &mut alloc, scene, settings, chosen, &planar_setup, probe.as_ref(), &mut modules)?;
         log::info!(
             "mesh modules: {} for {} pipeline(s) (of {} built); {}",
             modules.len() - usize::from(tonemap_pipeline.is_some()),
@@ -321,51 +231,17 @@ impl<'c> ForwardRenderer<'c> {
             if config.one_subpass { "tone map in the mesh shader, one subpass" } else { "tone map subpass" }
         );
 
-        // Descriptors: one frame set per slot, one tonemap set.
-        let sizes = [
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: FRAMES_IN_FLIGHT as u32 },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::INPUT_ATTACHMENT, descriptor_count: 2 },
-        ];
-        // Room for a second tone-map set while a resize retires the first.
-        let pi = vk::DescriptorPoolCreateInfo::default()
-            .flags(vk::DescriptorPoolCreateFlags::FREE_DESCRIPTOR_SET)
-            .max_sets(FRAMES_IN_FLIGHT as u32 + 2)
-            .pool_sizes(&sizes);
-        // SAFETY: valid device.
-        let pool = unsafe { ctx.device.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "frame".into())?;
-        ctx.set_name(pool, "frame descriptor pool");
-        let mut layouts = vec![frame_layout; FRAMES_IN_FLIGHT];
-        layouts.push(tonemap_layout);
-        let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
-        // SAFETY: the pool has room for exactly these sets.
-        let mut sets = unsafe { ctx.device.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "frame".into())?;
-        let tonemap_set = sets.pop().ok_or_else(|| GpuError::Unsupported("descriptor allocation returned too few sets".into()))?;
-        let tonemap_set = match idx.hdr_resolved {
-            Some(hdr) => {
-                write_input_set(ctx, tonemap_set, targets.images[hdr].view);
-                Some(tonemap_set)
-            }
-            None => None,
-        };
-        let frame_sets = sets;
+        let (pool, frame_sets, tonemap_set) = setup::frame_descriptors(ctx, frame_layout, tonemap_layout)?;
+        let tonemap_set = idx.hdr_resolved.map(|hdr| {
+            write_input_set(ctx, tonemap_set, targets.images[hdr].view);
+            tonemap_set
+        });
         let frame_ubos = frame_uniform_buffers(ctx, &mut alloc, &frame_sets, "frame")?;
 
         let slots = frame::create_slots(ctx)?;
-        let mut queries = Vec::new();
-        if ctx.timestamps {
-            for i in 0..FRAMES_IN_FLIGHT {
-                // A pair per step of the frame, at its render-pass boundaries.
-                let steps = dynamic_graphs.iter().flatten().map(|g| g.steps.len()).max().unwrap_or(0).max(graph.steps.len());
-                let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2 * steps as u32);
-                // SAFETY: valid device.
-                let q =
-                    unsafe { ctx.device.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || format!("frame {i} timestamps"))?;
-                ctx.set_name(q, &format!("frame {i} timestamps"));
-                queries.push(q);
-            }
-        } else {
-            log::warn!("the graphics queue has no timestamps: reporting CPU times only");
-        }
+        // A pair per step of the fullest frame, at its render-pass boundaries.
+        let steps = dynamic_graphs.iter().flatten().map(|g| g.steps.len()).max().unwrap_or(0).max(graph.steps.len());
+        let queries = setup::timestamp_queries(ctx, steps)?;
         let stats_queries = tonemap::fragment_queries(ctx)?;
         log::info!(
             "forward pass: {}×{} msaa {} hdr {:?} depth {:?}, {} pipeline variant(s)",

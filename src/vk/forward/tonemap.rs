@@ -72,3 +72,17 @@ pub(super) fn fragment_queries(ctx: &Context) -> Result<Vec<vk::QueryPool>, GpuE
     }
     Ok(v)
 }
+
+/// The tone-map subpass's pipeline; its shader module goes to `modules`,
+/// which the renderer destroys with the rest.
+pub(super) fn subpass_pipeline(
+    ctx: &Context,
+    layout: vk::PipelineLayout,
+    render_pass: vk::RenderPass,
+    encode: bool,
+    modules: &mut Vec<vk::ShaderModule>,
+) -> Result<vk::Pipeline, GpuError> {
+    let module = pipeline::shader_module(ctx, &crate::shaders::TONEMAP)?;
+    modules.push(module);
+    self::pipeline(ctx, module, layout, render_pass, encode)
+}

@@ -1,0 +1,199 @@
+//! The choices [`ForwardRenderer::build`](super::ForwardRenderer) makes before
+//! it creates anything, and the frame-wide objects it makes in one piece:
+//! split out so that the constructor reads as the order of creation.
+//!
+//! Why the keys are chosen here, from the draw list: the pipelines are made at
+//! load for exactly the variants this scene's draws can use (a dynamic draw
+//! both contained and not, since it may leave its probe's box; a reflector's
+//! PLANAR or DYN_CUBE twin only where that pass exists), never in the frame.
+
+use ash::vk;
+use gpu_allocator::vulkan::Allocator;
+
+use crate::passes::desc::{Consumer, Format};
+use crate::passes::forward::{ForwardConfig, MeshVariant, PipelineKey, ReflectionMode, draw_list};
+use crate::reflect::planar::Reflector;
+use crate::render::RenderSettings;
+use crate::scene::Scene;
+use crate::vk::context::Context;
+use crate::vk::error::{Check, GpuError};
+use crate::vk::frame::FRAMES_IN_FLIGHT;
+use crate::vk::pipeline;
+use crate::vk::probes::ProbeResources;
+use crate::vk::scene_gpu::GpuScene;
+use crate::vk::swapchain::Swapchain;
+use crate::vk::targets::pick_format;
+
+/// The frame's shape (one subpass or two, HDR readback), with the HDR and
+/// depth formats the device renders.
+pub(super) fn choose_config(
+    ctx: &Context,
+    scene: &Scene,
+    settings: &RenderSettings,
+    present: Option<&Swapchain>,
+) -> Result<(ForwardConfig, Format, Format), GpuError> {
+    let hdr_features = vk::FormatFeatureFlags::COLOR_ATTACHMENT | vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND;
+    let candidates = match settings.hdr_format {
+        // Lookup directions are signed and compared with the CPU twin: full floats.
+        _ if settings.debug_directions => vec![Format::Rgba32Float],
+        Some(f) => vec![f],
+        None => vec![Format::B10G11R11Float, Format::Rgba16Float],
+    };
+    let hdr_format = pick_format(ctx, &candidates, hdr_features)
+        .ok_or_else(|| GpuError::Unsupported("no renderable HDR format (B10G11R11 or RGBA16F)".into()))?;
+    let depth_format =
+        pick_format(ctx, &[Format::Depth32Float, Format::Depth24S8, Format::Depth16], vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT)
+            .ok_or_else(|| GpuError::Unsupported("no depth format".into()))?;
+    // With nothing to draw the HDR frame is the clear colour: no stored
+    // variant (it would store an attachment no pipeline touched), nor one
+    // subpass: its output would be touched by no pipeline at all (Arm's
+    // redundant-attachment check), where the tone-map triangle writes every pixel.
+    let nothing_drawn = draw_list(scene, 0.0, &|_, _| false).is_empty();
+    let config = ForwardConfig {
+        msaa: settings.msaa,
+        hdr_format,
+        depth_format,
+        output_format: present.map_or(Format::Rgba8Srgb, |sc| sc.format()),
+        output_consumer: if present.is_some() { Consumer::Present } else { Consumer::Readback },
+        hdr_readback: settings.hdr_readback && !nothing_drawn,
+        // A swapchain keeps the tone-map subpass: a UNORM surface needs its
+        // encoding pass, and the probe-box overlay draws in that subpass.
+        one_subpass: !settings.tonemap_subpass
+            && present.is_none()
+            && !nothing_drawn
+            && ForwardConfig::one_subpass_applies(scene, settings.hdr_readback, settings.debug_directions),
+    };
+    Ok((config, hdr_format, depth_format))
+}
+
+/// The pipeline keys the scene's draws need, sorted and unique, and those of
+/// the dynamic draws alone (the planar and cube passes draw only those).
+pub(super) fn pipeline_keys(
+    scene: &Scene,
+    probe: Option<&ProbeResources>,
+    reflector: Option<&Reflector>,
+    cube_targets: Option<&Vec<usize>>,
+) -> (Vec<PipelineKey>, Vec<PipelineKey>) {
+    let contained = |i: usize, m: &glam::Mat4| probe.is_some_and(|p| p.contained(scene, i, m));
+    let mut keys: Vec<PipelineKey> = Vec::new();
+    let mut dynamic_keys: Vec<PipelineKey> = Vec::new();
+    for d in draw_list(scene, 0.0, &contained) {
+        let n = keys.len();
+        keys.push(d.key);
+        let dynamic = scene.instances[d.instance].is_dynamic();
+        // A dynamic draw may move in and out of its probe's box: both variants.
+        if dynamic && probe.is_some_and(|p| p.may_contain(d.instance)) {
+            keys.push(PipelineKey { contained: !d.key.contained, ..d.key });
+        }
+        if dynamic {
+            dynamic_keys.extend_from_slice(&keys[n..]);
+        }
+        // The reflector samples the planar image only in frames whose pass ran.
+        if reflector.is_some_and(|r| r.instance == d.instance) {
+            keys.push(PipelineKey { planar: true, ..d.key });
+        }
+        // A non-planar reflector samples the dynamic cube only in frames whose cube pass ran.
+        if cube_targets.is_some_and(|t| t.contains(&d.instance)) {
+            keys.push(PipelineKey { dyn_cube: true, ..d.key });
+        }
+    }
+    keys.sort();
+    keys.dedup();
+    (keys, dynamic_keys)
+}
+
+/// The frame descriptor pool, one frame set per slot in flight, and one
+/// tone-map set (the pool has room for a second while a resize retires the
+/// first).
+pub(super) fn frame_descriptors(
+    ctx: &Context,
+    frame_layout: vk::DescriptorSetLayout,
+    tonemap_layout: vk::DescriptorSetLayout,
+) -> Result<(vk::DescriptorPool, Vec<vk::DescriptorSet>, vk::DescriptorSet), GpuError> {
+    let sizes = [
+        vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: FRAMES_IN_FLIGHT as u32 },
+        vk::DescriptorPoolSize { ty: vk::DescriptorType::INPUT_ATTACHMENT, descriptor_count: 2 },
+    ];
+    let pi = vk::DescriptorPoolCreateInfo::default()
+        .flags(vk::DescriptorPoolCreateFlags::FREE_DESCRIPTOR_SET)
+        .max_sets(FRAMES_IN_FLIGHT as u32 + 2)
+        .pool_sizes(&sizes);
+    // SAFETY: valid device.
+    let pool = unsafe { ctx.device.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "frame".into())?;
+    ctx.set_name(pool, "frame descriptor pool");
+    let mut layouts = vec![frame_layout; FRAMES_IN_FLIGHT];
+    layouts.push(tonemap_layout);
+    let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
+    // SAFETY: the pool has room for exactly these sets.
+    let mut sets = unsafe { ctx.device.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "frame".into())?;
+    let tonemap_set = sets.pop().ok_or_else(|| GpuError::Unsupported("descriptor allocation returned too few sets".into()))?;
+    Ok((pool, sets, tonemap_set))
+}
+
+/// One timestamp pool per slot in flight, a pair per step of the fullest
+/// frame (at its render-pass boundaries); none where the queue has no
+/// timestamps.
+pub(super) fn timestamp_queries(ctx: &Context, steps: usize) -> Result<Vec<vk::QueryPool>, GpuError> {
+    if !ctx.timestamps {
+        log::warn!("the graphics queue has no timestamps: reporting CPU times only");
+        return Ok(Vec::new());
+    }
+    let mut queries = Vec::new();
+    for i in 0..FRAMES_IN_FLIGHT {
+        let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2 * steps as u32);
+        // SAFETY: valid device.
+        let q = unsafe { ctx.device.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || format!("frame {i} timestamps"))?;
+        ctx.set_name(q, &format!("frame {i} timestamps"));
+        queries.push(q);
+    }
+    Ok(queries)
+}
+
+/// The frame set layout (the frame uniform, both stages) and the tone-map
+/// subpass's (its HDR input attachment).
+pub(super) fn frame_set_layouts(ctx: &Context) -> Result<(vk::DescriptorSetLayout, vk::DescriptorSetLayout), GpuError> {
+    let vf = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
+    let frame = pipeline::set_layout(ctx, "frame set layout", &[pipeline::binding(0, vk::DescriptorType::UNIFORM_BUFFER, vf)])?;
+    let input = pipeline::binding(0, vk::DescriptorType::INPUT_ATTACHMENT, vk::ShaderStageFlags::FRAGMENT);
+    let tonemap = pipeline::set_layout(ctx, "tonemap set layout", &[input])?;
+    Ok((frame, tonemap))
+}
+
+/// The scene's probes, baked now (at load), where reflections are on. A
+/// scene with no static geometry has nothing to bake, so no probe (pruned,
+/// and logged).
+pub(super) fn probe(
+    ctx: &Context,
+    alloc: &mut Allocator,
+    gpu_scene: &GpuScene,
+    scene: &Scene,
+    settings: &RenderSettings,
+    nothing_static: bool,
+) -> Result<Option<ProbeResources>, GpuError> {
+    match settings.reflections {
+        ReflectionMode::Off => Ok(None),
+        _ if nothing_static => {
+            log::info!("no static geometry to bake: reflections off");
+            Ok(None)
+        }
+        mode => ProbeResources::new(ctx, alloc, gpu_scene, scene, settings, mode).map(Some),
+    }
+}
+
+/// The main pass's shader variant: what every draw of this frame shares.
+pub(super) fn mesh_variant(
+    scene: &Scene,
+    settings: &RenderSettings,
+    probe: Option<&ProbeResources>,
+    config: &ForwardConfig,
+) -> MeshVariant {
+    MeshVariant {
+        reflections: settings.reflections,
+        two_probes: probe.is_some_and(|p| p.two_probes),
+        debug_directions: settings.debug_directions,
+        debug_second_probe: settings.debug_second_probe,
+        multiview: false,
+        tonemapped: config.one_subpass,
+        lights: crate::vk::draw::light_count(scene),
+    }
+}

@@ -46,7 +46,8 @@ use crate::passes::bake::Prefilter;
 use crate::passes::desc::Format;
 use crate::passes::forward::ReflectionMode;
 use crate::render::RenderSettings;
-use crate::scene::{LightKind, Scene};
+use crate::scene::animation::Chain;
+use crate::scene::{LightKind, Motion, Scene};
 use crate::truth::metrics::{MetricOptions, Metrics, compare};
 use crate::truth::{Truth, TruthSettings};
 use crate::vk::Context;
@@ -210,25 +211,36 @@ pub struct Cost {
     pub gpu_ms: Option<f64>,
 }
 
-/// `scene` moved by `offset`: every instance, point light, declared probe
-/// and the camera (the view composed in f64), so the picture is the same.
+/// `scene` moved by `offset` the way a glTF file placed there arrives from
+/// the loader: every position (instances, dynamic chains, point lights,
+/// declared probes, the camera) taken to world space in f64, moved, and
+/// stored relative to the anchor the loader would choose
+/// ([`Scene::anchor_for`] of the instances' positions), so what is rounded
+/// to f32 is scene-sized. (Moving the f32 positions themselves, as this did,
+/// snapped them to ulp(1e6) = 1/16 unit.)
 pub fn translated(scene: &Scene, offset: DVec3) -> Scene {
     let mut s = scene.clone();
-    let o = offset.as_vec3();
+    s.anchor = Scene::anchor_for(scene.instances.iter().map(|i| i.world.w_axis.truncate().as_dvec3() + scene.anchor + offset));
+    // Old scene coordinates to new ones, both relative: a small shift.
+    let shift = DMat4::from_translation(scene.anchor + offset - s.anchor);
+    let moved = |m: glam::Mat4| (shift * m.as_dmat4()).as_mat4();
     for i in &mut s.instances {
-        i.world = (DMat4::from_translation(offset) * i.world.as_dmat4()).as_mat4();
+        i.world = moved(i.world);
+        if let Some(Motion::Animated(chain)) = &mut i.motion {
+            *chain = std::sync::Arc::new(Chain { base: moved(chain.base), links: chain.links.clone() });
+        }
     }
+    let point = |p: glam::Vec3| shift.transform_point3(p.as_dvec3()).as_vec3();
     for l in &mut s.lights {
         if let LightKind::Point { position, .. } = &mut l.kind {
-            *position = (position.as_dvec3() + offset).as_vec3();
+            *position = point(*position);
         }
     }
     for p in &mut s.probes {
-        p.capture += o;
-        p.bounds.min += o;
-        p.bounds.max += o;
+        p.capture = point(p.capture);
+        p.bounds = crate::scene::Aabb { min: point(p.bounds.min), max: point(p.bounds.max) };
     }
-    s.camera.view = (scene.camera.view.as_dmat4() * DMat4::from_translation(-offset)).as_mat4();
+    s.camera.view = (scene.camera.view.as_dmat4() * shift.inverse()).as_mat4();
     s
 }
 

@@ -129,3 +129,24 @@ fn the_json_reads_back_and_the_plot_is_a_png_of_its_size() {
     assert_eq!(leftovers, 0);
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn translated_keeps_positions_exact_a_million_units_out() {
+    use glam::DVec3;
+    let room = crate::scene::builtin::room();
+    // Off the anchor's grid, so positions are re-based, not only the anchor moved.
+    let offset = DVec3::new(1e6 + 37.3, -1e6 + 0.7, 1e6 - 11.1);
+    let far = super::translated(&room, offset);
+    // Anchored near the room, as the loader anchors a far file: what is stored in f32 is scene-sized...
+    assert!((far.anchor - offset).abs().max_element() < 64.0, "{}", far.anchor);
+    // ...so every world position is the room's, moved, to f64 rounding (in f32 at 1e6 it snapped to 1/16 unit).
+    let world = |s: &crate::scene::Scene, p: glam::Vec3| p.as_dvec3() + s.anchor;
+    for (a, b) in room.instances.iter().zip(&far.instances) {
+        let e = world(&far, b.world.w_axis.truncate()) - (world(&room, a.world.w_axis.truncate()) + offset);
+        assert!(e.abs().max_element() < 1e-5, "{}: {e}", a.node);
+    }
+    let eye = |s: &crate::scene::Scene| s.camera.view.as_dmat4().inverse().w_axis.truncate() + s.anchor;
+    assert!((eye(&far) - eye(&room) - offset).abs().max_element() < 1e-5);
+    // The shading origin, relative to the anchor, stays scene-sized too.
+    assert!(far.shading_origin().abs().max_element() < 64.0);
+}

@@ -11,7 +11,8 @@
 //! "extras": {"refllab": {"probe": {"box_min": [x, y, z], "box_max": [x, y, z], "size": 256}}}
 //! ```
 //!
-//! The box corners are in world space, in glTF's frame (+Y up: Blender's
+//! The box corners are in world space (stored relative to the scene's
+//! anchor, subtracted in f64: `Scene::anchor_for`), in glTF's frame (+Y up: Blender's
 //! exporter converts node transforms to Y-up but not custom property
 //! values, so author them Y-up). `size` (optional) is the cube face size,
 //! a power of two in [`MIN_SIZE`]..=[`MAX_SIZE`]; without it the renderer's
@@ -139,7 +140,8 @@ pub const FLAT_REL: f32 = 1e-3;
 /// The smallest extent a default probe box gets on any axis (world units).
 pub const MIN_EXTENT: f32 = 1e-6;
 
-/// One reflection probe: a capture position and its box, in world space.
+/// One reflection probe: a capture position and its box, in the scene's
+/// space (world space relative to `Scene::anchor`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Probe {
     /// The declaring node (`/nodes/3`), or `None` for the default probe.
@@ -229,6 +231,7 @@ pub fn probe_from_extras(
     node: &str,
     file: &str,
     world: Mat4,
+    anchor: glam::DVec3,
     warnings: &mut Vec<SceneWarning>,
 ) -> Result<Option<Probe>, SceneError> {
     let Ok(value) = serde_json::from_str::<Value>(extras) else {
@@ -252,10 +255,11 @@ pub fn probe_from_extras(
         let mut out = [0.0f32; 3];
         for (i, c) in arr.iter().enumerate() {
             let x = c.as_f64().ok_or_else(|| err(&at, format!("{name}[{i}] must be a number, found {c}")))?;
-            out[i] = x as f32;
-            if !(out[i].is_finite() && out[i].abs() <= MAX_BOX_COORDINATE) {
+            if !((x as f32).is_finite() && (x as f32).abs() <= MAX_BOX_COORDINATE) {
                 return Err(err(&at, format!("{name}[{i}] = {c} is beyond ±{MAX_BOX_COORDINATE:e}")));
             }
+            // Relative to the scene's anchor (`Scene::anchor_for`), in f64.
+            out[i] = (x - anchor[i]) as f32;
         }
         Ok(Vec3::from(out))
     };

@@ -8,7 +8,7 @@ use crate::scene::{Aabb, SceneError, SceneWarning};
 
 fn parse(extras: &str, world: Mat4) -> (Result<Option<Probe>, SceneError>, Vec<SceneWarning>) {
     let mut w = Vec::new();
-    let r = probe_from_extras(extras, "/nodes/3", "room.gltf", world, &mut w);
+    let r = probe_from_extras(extras, "/nodes/3", "room.gltf", world, glam::DVec3::ZERO, &mut w);
     (r, w)
 }
 

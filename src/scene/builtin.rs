@@ -143,6 +143,7 @@ pub fn room() -> Scene {
         probes: Vec::new(),
         warnings: Vec::new(),
         clock: super::Clock::default(),
+        anchor: glam::DVec3::ZERO,
     }
 }
 

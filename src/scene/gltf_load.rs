@@ -96,6 +96,7 @@ pub fn load_with(path: &Path, options: LoadOptions) -> Result<Scene, SceneError>
         probes: walk.probes,
         warnings,
         clock: super::Clock::default(),
+        anchor: walk.anchor,
     };
     // Without a camera, frame the scene (the renderer recomputes the aspect).
     scene.camera = match walk.camera {

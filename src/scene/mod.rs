@@ -342,6 +342,9 @@ impl Aabb {
     }
 }
 
+/// What [`Scene::anchor_for`] rounds to, in scene units.
+pub const ANCHOR_GRID: f64 = 64.0;
+
 /// A whole scene, ready for upload.
 #[derive(Clone, Debug)]
 pub struct Scene {
@@ -361,6 +364,10 @@ pub struct Scene {
     pub warnings: Vec<SceneWarning>,
     /// Where the frame loop's animation time comes from (`--fps`).
     pub clock: Clock,
+    /// Where this scene's own origin lies in the world, in f64: every
+    /// position above (instances, lights, probes, the camera) is relative
+    /// to it (see [`Scene::anchor_for`]).
+    pub anchor: glam::DVec3,
 }
 
 impl Scene {
@@ -390,6 +397,26 @@ impl Scene {
 
     fn bounds_where(&self, keep: impl Fn(&Instance) -> bool) -> Aabb {
         self.instances.iter().filter(|i| keep(i)).fold(Aabb::EMPTY, |b, i| b.union(self.meshes[i.mesh].bounds.transformed(i.world)))
+    }
+
+    /// The anchor for a scene whose positions (in f64 world space) are
+    /// `points`: the centre of their bounds rounded to a multiple of
+    /// [`ANCHOR_GRID`], else the world origin. Rounded, so that a scene
+    /// near the origin keeps its world coordinates (anchor zero: logs,
+    /// probe boxes and the window's camera read as authored), while f32
+    /// relative to it keeps about 4 µm at the grid's half-width.
+    ///
+    /// Why an anchor (a floating origin): f32 has 24 bits, so a glTF file
+    /// whose nodes lie 1e6 units out would keep its instances, lights,
+    /// probe boxes and camera to 1/16 unit in world-space f32, and the GPU,
+    /// the bake and the truth would all draw that snapped scene. The loader
+    /// composes node transforms in f64 and stores them relative to this
+    /// point, where f32 is exact to micrometres over a room; everything
+    /// downstream works anchor-relative, and only the truth
+    /// (`truth::geometry`) adds the anchor back, in f64.
+    pub fn anchor_for(points: impl IntoIterator<Item = glam::DVec3>) -> glam::DVec3 {
+        let (lo, hi) = points.into_iter().fold((glam::DVec3::INFINITY, glam::DVec3::NEG_INFINITY), |(lo, hi), p| (lo.min(p), hi.max(p)));
+        if lo.cmple(hi).all() { ((lo + hi) * 0.5 / ANCHOR_GRID).round() * ANCHOR_GRID } else { glam::DVec3::ZERO }
     }
 
     pub fn has_dynamic(&self) -> bool {

@@ -1,9 +1,11 @@
 //! The scene as the truth sees it: world-space f64 triangles at one instant,
 //! their vertex attributes, the BVH over them, and camera rays.
 //!
-//! Why f64 world space (not the GPU's shading-origin-relative f32): the truth
-//! must not share the renderer's precision limits, or a scene far from the
-//! origin would be wrong in both and the error would read as zero. Dynamic
+//! Why f64 world space (not the GPU's anchor- and shading-origin-relative
+//! f32): the truth must not share the renderer's precision limits, or a
+//! scene far from the origin would be wrong in both and the error would
+//! read as zero. So the scene's anchor (`Scene::anchor_for`) is added back
+//! here, in f64, to vertices, the camera and (in `shade`) point lights. Dynamic
 //! instances are placed with [`Instance::world_at`] at the frame's time,
 //! like the forward pass draws them.
 
@@ -53,7 +55,7 @@ impl Geometry {
         let (mut tris, mut attrs) = (Vec::new(), Vec::new());
         for inst in &scene.instances {
             let mesh = &scene.meshes[inst.mesh];
-            let m: DMat4 = inst.world_at(t).as_dmat4();
+            let m: DMat4 = DMat4::from_translation(scene.anchor) * inst.world_at(t).as_dmat4();
             let m3 = DMat3::from_mat4(m);
             let nm = m3.inverse().transpose();
             let mirrored = m3.determinant() < 0.0;
@@ -135,7 +137,8 @@ pub struct CameraRays {
 impl CameraRays {
     pub fn new(scene: &Scene, width: u32, height: u32) -> CameraRays {
         let aspect = width as f32 / height as f32;
-        let vp = scene.camera.proj_matrix(aspect).as_dmat4() * scene.camera.view.as_dmat4();
+        let view = scene.camera.view.as_dmat4() * DMat4::from_translation(-scene.anchor);
+        let vp = scene.camera.proj_matrix(aspect).as_dmat4() * view;
         CameraRays { inv: vp.inverse(), width: f64::from(width), height: f64::from(height) }
     }
 

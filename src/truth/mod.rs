@@ -180,7 +180,7 @@ struct Tracer<'a> {
     scene: &'a Scene,
     geom: Geometry,
     bounces: u32,
-    /// The scene's centre (`Scene::shading_origin`), for [`t_min`].
+    /// The scene's centre in world space (`Scene::shading_origin` + anchor), for [`t_min`].
     centre: DVec3,
 }
 
@@ -306,7 +306,7 @@ impl<'s> Tracing<'s> {
             return Err(TruthError::Budget(settings.error_budget));
         }
         let clock = std::time::Instant::now();
-        let centre = scene.shading_origin().as_dvec3();
+        let centre = scene.shading_origin().as_dvec3() + scene.anchor;
         let tracer = Tracer { scene, geom: Geometry::new(scene, settings.time), bounces: settings.bounces, centre };
         let rays = CameraRays::new(scene, w, h);
         // Each (pixel, sample) has its own random stream up to 2²⁴ samples.

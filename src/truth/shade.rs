@@ -190,7 +190,7 @@ pub fn env_brdf_approx(f0: DVec3, roughness: f64, n_v: f64) -> DVec3 {
     f0 * ab_x + DVec3::splat(ab_y)
 }
 
-/// The lights `fs_main` loops over, as (position or travel direction, is point, colour × intensity, range or 0).
+/// The lights `fs_main` loops over, as (world position or travel direction, is point, colour × intensity, range or 0).
 fn lights(scene: &Scene) -> (Vec<(DVec3, bool, DVec3, f64)>, DVec3) {
     if scene.lights.is_empty() {
         let (d, c) = KEY_LIGHT;
@@ -200,7 +200,7 @@ fn lights(scene: &Scene) -> (Vec<(DVec3, bool, DVec3, f64)>, DVec3) {
         let c = (l.color * l.intensity).as_dvec3();
         match l.kind {
             LightKind::Directional { direction } => (direction.as_dvec3(), false, c, 0.0),
-            LightKind::Point { position, range } => (position.as_dvec3(), true, c, f64::from(range.unwrap_or(0.0))),
+            LightKind::Point { position, range } => (position.as_dvec3() + scene.anchor, true, c, f64::from(range.unwrap_or(0.0))),
         }
     });
     (l.collect(), DVec3::from(AMBIENT_LIT))

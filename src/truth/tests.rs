@@ -26,6 +26,7 @@ fn scene(meshes: Vec<crate::scene::Mesh>, materials: Vec<Material>, worlds: Vec<
         probes: Vec::new(),
         warnings: Vec::new(),
         clock: Default::default(),
+        anchor: glam::DVec3::ZERO,
     }
 }
 

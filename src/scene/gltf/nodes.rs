@@ -21,7 +21,7 @@ use std::collections::HashMap;
 use std::collections::hash_map::Entry;
 use std::sync::Arc;
 
-use glam::{Mat4, Quat, Vec3};
+use glam::{DMat4, DVec3, Mat4, Quat, Vec3};
 use gltf::json;
 use json::validation::Checked;
 
@@ -40,6 +40,8 @@ pub struct Walk {
     pub lights: Vec<Light>,
     /// Reflection probes declared in node extras (`extras.refllab.probe`).
     pub probes: Vec<crate::reflect::Probe>,
+    /// Every position above is relative to this ([`anchor`]).
+    pub anchor: DVec3,
 }
 
 /// The nodes to draw: the default scene, else scene 0, else every root node.
@@ -88,10 +90,45 @@ fn local(src: &Source, n: usize, node: &json::Node) -> Result<Mat4, SceneError> 
     Ok(Mat4::from_scale_rotation_translation(Vec3::from(s), Quat::from_array(r), Vec3::from(t)))
 }
 
+/// The scene's anchor (`Scene::anchor_for`): the centre of the f64 world
+/// positions of the nodes that draw a mesh, else of every node. A node's
+/// position, not its mesh's bounds: meshes are not converted yet, and any
+/// point within the scene keeps f32 exact over its extent. (Vertices are
+/// f32 in the file, so a mesh whose own vertices lie far out was snapped
+/// before it was loaded.) Problems are left to [`walk`] to report.
+fn anchor(src: &Source, roots: &[usize], children: &[Vec<usize>]) -> DVec3 {
+    let mut stack: Vec<(usize, DMat4)> = roots.iter().map(|&n| (n, DMat4::IDENTITY)).collect();
+    let (mut meshes, mut all) = (Vec::new(), Vec::new());
+    let mut seen = vec![false; children.len()];
+    while let Some((n, above)) = stack.pop() {
+        let (Some(node), Some(seen)) = (src.root.nodes.get(n), seen.get_mut(n)) else { continue };
+        if std::mem::replace(seen, true) {
+            continue;
+        }
+        let Ok(local) = local(src, n, node) else { continue };
+        let world = above * local.as_dmat4();
+        let p = world.w_axis.truncate();
+        if p.is_finite() {
+            if node.mesh.is_some() {
+                meshes.push(p);
+            }
+            all.push(p);
+        }
+        stack.extend(children.get(n).into_iter().flatten().map(|&c| (c, world)));
+    }
+    crate::scene::Scene::anchor_for(if meshes.is_empty() { all } else { meshes })
+}
+
+/// `b`, relative to `anchor`, back in world space for the coordinate checks.
+fn absolute(b: crate::scene::Aabb, anchor: DVec3) -> ([f32; 3], [f32; 3]) {
+    ((b.min.as_dvec3() + anchor).as_vec3().to_array(), (b.max.as_dvec3() + anchor).as_vec3().to_array())
+}
+
 /// What a node passes down to its children.
 #[derive(Clone)]
 struct Above {
-    world: Mat4,
+    /// Relative to the anchor, composed in f64.
+    world: DMat4,
     /// The animated chain ending at this node, if it or an ancestor is animated.
     chain: Option<Chain>,
     /// It or an ancestor is marked `extras.refllab.dynamic`.
@@ -101,11 +138,13 @@ struct Above {
 pub fn walk(src: &mut Source, mats: &mut Materials, anims: &Animated, warnings: &mut Vec<SceneWarning>) -> Result<Walk, SceneError> {
     let children: Vec<Vec<usize>> = src.root.nodes.iter().map(|n| n.children.iter().flatten().map(|c| c.value()).collect()).collect();
     let parents = validate::node_parents(&children).map_err(|e| src.err(format!("/nodes/{}", e.node), e.problem))?;
-    let top = Above { world: Mat4::IDENTITY, chain: None, declared: false };
-    let mut stack: Vec<(usize, Above)> = roots(src, &parents)?.into_iter().rev().map(|n| (n, top.clone())).collect();
+    let roots = roots(src, &parents)?;
+    let anchor = anchor(src, &roots, &children);
+    let top = Above { world: DMat4::from_translation(-anchor), chain: None, declared: false };
+    let mut stack: Vec<(usize, Above)> = roots.into_iter().rev().map(|n| (n, top.clone())).collect();
     let mut visited = vec![false; parents.len()];
     let mut converted: HashMap<usize, Vec<usize>> = HashMap::new();
-    let mut out = Walk::default();
+    let mut out = Walk { anchor, ..Walk::default() };
     let (mut warned_skin, mut warned_morph) = (false, false);
     while let Some((n, above)) = stack.pop() {
         let ptr = format!("/nodes/{n}");
@@ -118,17 +157,18 @@ pub fn walk(src: &mut Source, mats: &mut Materials, anims: &Animated, warnings: 
             return Err(src.err(ptr, "node does not exist"));
         };
         let local = local(src, n, &node)?;
-        let world = above.world * local;
+        let world64 = above.world * local.as_dmat4();
+        let world = world64.as_mat4();
         if !world.is_finite() {
             return Err(src.err(ptr, "world transform is not finite"));
         }
         let link = anims.get(&n).map_or(Link::Fixed(local), |t| Link::Animated(Arc::clone(t)));
         let chain = match (&above.chain, &link) {
             (Some(c), _) => Some(c.then(link)),
-            (None, Link::Animated(_)) => Some(Chain { base: above.world, links: vec![link] }),
+            (None, Link::Animated(_)) => Some(Chain { base: above.world.as_mat4(), links: vec![link] }),
             (None, Link::Fixed(_)) => None,
         };
-        let here = Above { world, declared: above.declared || declared_dynamic(src, n, &node, warnings), chain };
+        let here = Above { world: world64, declared: above.declared || declared_dynamic(src, n, &node, warnings), chain };
         if let Some(m) = node.mesh.map(|m| m.value()) {
             if node.skin.is_some() && !warned_skin {
                 warned_skin = true;
@@ -153,9 +193,8 @@ pub fn walk(src: &mut Source, mats: &mut Materials, anims: &Animated, warnings: 
             };
             for &mesh in converted.get(&m).into_iter().flatten() {
                 let bounds = out.meshes.get(mesh).map(|x| x.bounds).filter(|b| !b.is_empty());
-                if let Some(b) = bounds.map(|b| b.transformed(world)) {
-                    validate::world_bounds(b.min.to_array(), b.max.to_array())
-                        .map_err(|p| src.err(&ptr, format!("mesh {m} as placed by this node: {p}")))?;
+                if let Some((min, max)) = bounds.map(|b| absolute(b.transformed(world), anchor)) {
+                    validate::world_bounds(min, max).map_err(|p| src.err(&ptr, format!("mesh {m} as placed by this node: {p}")))?;
                 }
                 if let (Some(b), Some(Motion::Animated(chain))) = (bounds, &motion) {
                     animated_bounds(chain, b).map_err(|p| src.err(&ptr, format!("mesh {m} as animated: {p}")))?;
@@ -170,12 +209,12 @@ pub fn walk(src: &mut Source, mats: &mut Materials, anims: &Animated, warnings: 
             }
         }
         if let Some(extras) = node.extras.as_deref() {
-            if let Some(probe) = crate::reflect::probe_from_extras(extras.get(), &ptr, &src.file, world, warnings)? {
+            if let Some(probe) = crate::reflect::probe_from_extras(extras.get(), &ptr, &src.file, world, anchor, warnings)? {
                 out.probes.push(probe);
             }
         }
         if let (None, Some(c)) = (&out.camera, node.camera) {
-            out.camera = Some(camera(src, c.value(), n, world)?);
+            out.camera = Some(camera(src, c.value(), n, world, anchor)?);
         }
         if let Some(l) = node.extensions.as_ref().and_then(|e| e.khr_lights_punctual.as_ref()) {
             if let Some(light) = light(src, l.light.value(), n, world, warnings)? {
@@ -258,7 +297,7 @@ fn convert_mesh(
 /// The camera of node `n`: view is the inverse of its world matrix with the
 /// rotation orthonormalised (cameras under scaled parents are common, and a
 /// scaled or mirrored view matrix would distort the projection).
-fn camera(src: &Source, c: usize, n: usize, world: Mat4) -> Result<Camera, SceneError> {
+fn camera(src: &Source, c: usize, n: usize, world: Mat4, anchor: DVec3) -> Result<Camera, SceneError> {
     let ptr = format!("/cameras/{c}");
     let Some(cam) = src.root.cameras.get(c) else {
         return Err(src.err(format!("/nodes/{n}/camera"), format!("camera {c} does not exist")));
@@ -282,7 +321,7 @@ fn camera(src: &Source, c: usize, n: usize, world: Mat4) -> Result<Camera, Scene
     if z == Vec3::ZERO || x == Vec3::ZERO {
         return Err(src.err(format!("/nodes/{n}"), "camera node's transform is degenerate (zero scale)"));
     }
-    let eye = world.w_axis.truncate().to_array();
+    let eye = (world.w_axis.truncate().as_dvec3() + anchor).as_vec3().to_array();
     validate::world_bounds(eye, eye).map_err(|p| src.err(format!("/nodes/{n}"), format!("camera position: {p}")))?;
     let y = z.cross(x);
     let rigid = Mat4::from_cols(x.extend(0.0), y.extend(0.0), z.extend(0.0), world.w_axis.truncate().extend(1.0));

@@ -301,7 +301,13 @@ pub fn suite(ctx: &Context, scene: &Scene, warmup: u32, frames: u32, sizes: &[(u
             });
         }
     }
-    // The bake's yardstick: a local-reflection frame with the bake's pixel count.
+    let bake_frame = Some(bake_yardstick(ctx, scene, warmup, frames)?);
+    let meta = suite_meta(ctx, scene, warmup, frames);
+    Ok(SuiteResult { meta, rows, bake_ms, bake_frame, corrections })
+}
+
+/// The bake's yardstick: a local-reflection frame with the bake's pixel count.
+fn bake_yardstick(ctx: &Context, scene: &Scene, warmup: u32, frames: u32) -> Result<BakeFrame, Error> {
     let probe_size = RenderSettings::default().probe_size;
     let (w, h) = (3 * probe_size, 2 * probe_size);
     let settings = RenderSettings { width: w, height: h, reflections: ReflectionMode::Local, ..RenderSettings::default() };
@@ -312,8 +318,11 @@ pub fn suite(ctx: &Context, scene: &Scene, warmup: u32, frames: u32, sizes: &[(u
         .map(|p| p.median)
         .or(run.summary.gpu_total.as_ref().map(|g| g.median))
         .unwrap_or(run.summary.frame.median);
-    let bake_frame = Some(BakeFrame { probe_size, width: w, height: h, main_pass_ms: main });
-    let meta = SuiteMeta {
+    Ok(BakeFrame { probe_size, width: w, height: h, main_pass_ms: main })
+}
+
+fn suite_meta(ctx: &Context, scene: &Scene, warmup: u32, frames: u32) -> SuiteMeta {
+    SuiteMeta {
         device: ctx.info.name.clone(),
         driver: format!("{} {}", ctx.info.driver_name, ctx.info.driver_version),
         mesa_version: mesa_version(ctx),
@@ -323,6 +332,5 @@ pub fn suite(ctx: &Context, scene: &Scene, warmup: u32, frames: u32, sizes: &[(u
         frames,
         timestamp_period_ns: ctx.info.timestamp_period_ns,
         timestamps: ctx.info.timestamp_period_ns > 0.0,
-    };
-    Ok(SuiteResult { meta, rows, bake_ms, bake_frame, corrections })
+    }
 }

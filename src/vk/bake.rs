@@ -398,11 +398,7 @@ fn record_and_run(
     let FaceSets { layout: frame_layout, sets } = face_sets(ctx, alloc, scene, probe, sc)?;
     let BakeDraws { layout: mesh_pl, draws, pipelines } = bake_pipelines(ctx, gpu, scene, (frame_layout, bake_rp, multiview), env, sc)?;
     let probes = env.map(|e| e.binding);
-    let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(3);
-    // SAFETY: valid device.
-    let queries = unsafe { d.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || "probe bake timestamps".into())?;
-    sc.queries.push(queries);
-    let face_extent = vk::Extent2D { width: size, height: size };
+    let queries = timestamp_pool(ctx, sc)?;
     let bound = BoundDraws { layout: mesh_pl, pipelines: &pipelines, draws: &draws, sets: &sets, probes };
     let faces_wall_ms = if multiview { None } else { Some(record_faces(ctx, alloc, gpu, scene, (bake_rp, depth_view), &bound, size, sc)?) };
     let batch = UploadBatch::begin(ctx)?;
@@ -416,28 +412,11 @@ fn record_and_run(
             d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, queries, 0);
         }
         ctx.begin_label(cmd, "probe bake");
-        if multiview {
-            // One multiview pass: view i renders layer i (face FACE_NAMES[i]).
-            let v = resources::create_view(
-                ctx,
-                sc.images[1].raw,
-                CUBE_FORMAT,
-                vk::ImageViewType::TYPE_2D_ARRAY,
-                (0, 1),
-                (0, 6),
-                "raw faces (multiview)",
-            )?;
-            sc.views.push(v);
-            let fb = framebuffer(ctx, bake_rp, &[v, depth_view], face_extent, "probe faces")?;
-            sc.framebuffers.push(fb);
-            ctx.begin_label(cmd, &format!("bake faces {}", FACE_NAMES.join(" ")));
-            begin_pass(ctx, cmd, bake_rp, fb, face_extent, &BAKE_CLEARS);
-            draw::record_draws(ctx, cmd, gpu, bound.draws, &bound.target(0, scene));
-            d.cmd_end_render_pass(cmd);
-            ctx.end_label(cmd);
-        }
-        ctx.end_label(cmd);
     }
+    if multiview {
+        record_multiview(ctx, cmd, gpu, scene, (bake_rp, depth_view), &bound, size, sc)?;
+    }
+    ctx.end_label(cmd);
     // Box-filtered chain of the raw bake (read by the filters' LOD choice).
     // Mip 0 is already SHADER_READ_ONLY: the bake pass's final layout, with
     // its dependency to fragment-shader reads.
@@ -471,16 +450,65 @@ fn record_and_run(
     if ts {
         read_timings(ctx, queries, faces_wall_ms, &mut timings)?;
     }
-    log::info!(
-        "probe bake{}: {size}² × 6 faces, {mips} mips, {:?} prefilter: faces {} ms, prefilter {} ms, {:.1} ms wall",
-        probe.node.as_deref().map(|n| format!(" {n}")).unwrap_or_default(),
-        settings.prefilter,
-        timings.faces_ms.map(|v| format!("{v:.2}")).unwrap_or("n/a".into()),
-        timings.prefilter_ms.map(|v| format!("{v:.2}")).unwrap_or("n/a".into()),
-        timings.wall_ms
-    );
+    log_bake(probe, settings, mips, &timings);
     // The prefiltered cube, or for an intermediate bounce the raw one (its
     // whole chain is SHADER_READ_ONLY after record_raw_chain).
     let cube = sc.images.remove(if settings.raw_only { 1 } else { 0 });
     Ok(BakedProbe { cube, size, mips, probe: probe.clone(), timings })
+}
+
+/// The bake's three timestamps: start, after the faces and raw chain, after the prefilter.
+fn timestamp_pool(ctx: &Context, sc: &mut Scratch) -> Result<vk::QueryPool, GpuError> {
+    let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(3);
+    // SAFETY: valid device; the pool is destroyed with `sc`.
+    let queries = unsafe { ctx.device.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || "probe bake timestamps".into())?;
+    sc.queries.push(queries);
+    Ok(queries)
+}
+
+/// The six faces in one multiview pass: view i renders layer i (face FACE_NAMES[i]).
+#[allow(clippy::too_many_arguments)]
+fn record_multiview(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    gpu: &GpuScene,
+    scene: &Scene,
+    (bake_rp, depth_view): (vk::RenderPass, vk::ImageView),
+    bound: &BoundDraws<'_>,
+    size: u32,
+    sc: &mut Scratch,
+) -> Result<(), GpuError> {
+    let face_extent = vk::Extent2D { width: size, height: size };
+    let v = resources::create_view(
+        ctx,
+        sc.images[1].raw,
+        CUBE_FORMAT,
+        vk::ImageViewType::TYPE_2D_ARRAY,
+        (0, 1),
+        (0, 6),
+        "raw faces (multiview)",
+    )?;
+    sc.views.push(v);
+    let fb = framebuffer(ctx, bake_rp, &[v, depth_view], face_extent, "probe faces")?;
+    sc.framebuffers.push(fb);
+    ctx.begin_label(cmd, &format!("bake faces {}", FACE_NAMES.join(" ")));
+    begin_pass(ctx, cmd, bake_rp, fb, face_extent, &BAKE_CLEARS);
+    draw::record_draws(ctx, cmd, gpu, bound.draws, &bound.target(0, scene));
+    // SAFETY: cmd is recording inside the pass begun above.
+    unsafe { ctx.device.cmd_end_render_pass(cmd) };
+    ctx.end_label(cmd);
+    Ok(())
+}
+
+fn log_bake(probe: &Probe, settings: &BakeSettings, mips: u32, timings: &BakeTimings) {
+    let ms = |v: Option<f64>| v.map(|v| format!("{v:.2}")).unwrap_or("n/a".into());
+    log::info!(
+        "probe bake{}: {}² × 6 faces, {mips} mips, {:?} prefilter: faces {} ms, prefilter {} ms, {:.1} ms wall",
+        probe.node.as_deref().map(|n| format!(" {n}")).unwrap_or_default(),
+        settings.size,
+        settings.prefilter,
+        ms(timings.faces_ms),
+        ms(timings.prefilter_ms),
+        timings.wall_ms
+    );
 }

@@ -24,7 +24,7 @@ use super::context::Context;
 use super::draw::{self, DrawTarget, FRAME_UBO_SIZE, ProbeBinding};
 use super::error::{Check, GpuError};
 use super::mesh_pipelines::{self, MeshTarget};
-use super::pass_util::{begin_pass, framebuffer};
+use super::pass_util::{begin_pass, framebuffer, timestamp_pool};
 use super::pipeline::{self, binding};
 use super::renderpass::create_render_pass;
 use super::resources::{self, Image, ImageDesc};
@@ -398,7 +398,9 @@ fn record_and_run(
     let FaceSets { layout: frame_layout, sets } = face_sets(ctx, alloc, scene, probe, sc)?;
     let BakeDraws { layout: mesh_pl, draws, pipelines } = bake_pipelines(ctx, gpu, scene, (frame_layout, bake_rp, multiview), env, sc)?;
     let probes = env.map(|e| e.binding);
-    let queries = timestamp_pool(ctx, sc)?;
+    // Start, after the faces and raw chain, after the prefilter.
+    let queries = timestamp_pool(ctx, 3, "probe bake")?;
+    sc.queries.push(queries);
     let bound = BoundDraws { layout: mesh_pl, pipelines: &pipelines, draws: &draws, sets: &sets, probes };
     let faces_wall_ms = if multiview { None } else { Some(record_faces(ctx, alloc, gpu, scene, (bake_rp, depth_view), &bound, size, sc)?) };
     let batch = UploadBatch::begin(ctx)?;
@@ -455,15 +457,6 @@ fn record_and_run(
     // whole chain is SHADER_READ_ONLY after record_raw_chain).
     let cube = sc.images.remove(if settings.raw_only { 1 } else { 0 });
     Ok(BakedProbe { cube, size, mips, probe: probe.clone(), timings })
-}
-
-/// The bake's three timestamps: start, after the faces and raw chain, after the prefilter.
-fn timestamp_pool(ctx: &Context, sc: &mut Scratch) -> Result<vk::QueryPool, GpuError> {
-    let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(3);
-    // SAFETY: valid device; the pool is destroyed with `sc`.
-    let queries = unsafe { ctx.device.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || "probe bake timestamps".into())?;
-    sc.queries.push(queries);
-    Ok(queries)
 }
 
 /// The six faces in one multiview pass: view i renders layer i (face FACE_NAMES[i]).

@@ -211,12 +211,7 @@ fn create_queries(ctx: &Context, h: &mut Handles) -> Result<(), GpuError> {
         return Ok(());
     }
     for i in 0..FRAMES_IN_FLIGHT {
-        // SAFETY: valid device.
-        let q = unsafe {
-            ctx.device.create_query_pool(&vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2), None)
-        }
-        .check("vkCreateQueryPool", || format!("floor frame {i}"))?;
-        h.queries.push(q);
+        h.queries.push(super::pass_util::timestamp_pool(ctx, 2, &format!("floor frame {i}"))?);
     }
     Ok(())
 }

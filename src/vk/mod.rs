@@ -3,7 +3,7 @@
 //! Everything outside `vk/` speaks in the renderer's own types (scene data,
 //! pass descriptions, settings); this module turns them into Vulkan objects
 //! and command buffers. Design decisions are recorded in each file's docs:
-//! - `context`: Vulkan 1.1 baseline, device ranking, validation.
+//! - `context`: Vulkan 1.1 baseline, validation; `device_choice`: device ranking and `--device`.
 //! - `renderpass`, `targets`: passes from data, derived layouts and
 //!   dependencies, transient attachments; every pass is audited here.
 //! - `graph`: the frame graph's derived barriers as commands.
@@ -22,6 +22,7 @@ mod context;
 mod conv;
 mod cube_io;
 mod debug;
+mod device_choice;
 mod draw;
 mod error;
 mod floor;
@@ -33,6 +34,7 @@ mod pass_util;
 mod pipeline;
 mod pipeline_cache;
 mod prefilter;
+mod prefilter_cube;
 mod probes;
 mod renderpass;
 mod resources;
@@ -45,13 +47,15 @@ mod upload;
 mod wireframe;
 
 pub use bake::{BakeSettings, BakeTimings, BakedProbe};
-pub use context::{Context, ContextOptions, DeviceInfo};
+pub use context::{Context, ContextOptions};
 pub use debug::{ALLOWED_WARNINGS, DebugLog, DebugMessage, Severity, is_allowed};
+pub use device_choice::DeviceInfo;
 pub use error::GpuError;
 pub use floor::{floor_pass, run_floor};
 pub use forward::{ForwardRenderer, PresentedFrame, ResourceCounts};
 pub use frame::{DeletionQueue, FRAMES_IN_FLIGHT};
 #[cfg(debug_assertions)]
 pub use graph::drop_handover_for_test;
-pub use prefilter::{PrefilterOptions, PrefilterTimings, gaussian_half_res, prefilter_cube};
+pub use prefilter::gaussian_half_res;
+pub use prefilter_cube::{PrefilterOptions, PrefilterTimings, prefilter_cube};
 pub use swapchain::{PresentMode, PresentStatus, Swapchain};

@@ -1,6 +1,6 @@
 //! Small helpers shared by passes recorded outside the frame loop (the probe
-//! bake and its prefilter): framebuffers, beginning a full-extent pass, and
-//! the cube sampler.
+//! bake, its prefilter, the fill floor): framebuffers, beginning a
+//! full-extent pass, the cube sampler and timestamp pools.
 
 use ash::vk;
 
@@ -57,4 +57,11 @@ pub fn begin_pass(
         ctx.device.cmd_set_viewport(cmd, 0, &[viewport]);
         ctx.device.cmd_set_scissor(cmd, 0, &[area]);
     }
+}
+
+/// A pool of `count` timestamps; the caller owns (and destroys) it.
+pub fn timestamp_pool(ctx: &Context, count: u32, what: &str) -> Result<vk::QueryPool, GpuError> {
+    let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(count);
+    // SAFETY: valid device; `qi` outlives the call.
+    unsafe { ctx.device.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || format!("{what} timestamps"))
 }

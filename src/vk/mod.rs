@@ -18,6 +18,7 @@
 //! - `conv`: conversions and nothing else.
 
 mod bake;
+mod bake_faces;
 mod context;
 mod conv;
 mod cube_io;

@@ -88,7 +88,7 @@ pub fn run(a: ProfileArgs) -> Result<u8, Error> {
             None => vec![(640, 360), (1280, 720), (2560, 1600)],
         };
         let result = refllab::bench::suite(&ctx, &scene, a.warmup, a.frames, &sizes)?;
-        print!("{}", report::print_suite(&result));
+        print!("{}", refllab::profile::print_suite(&result));
         if let Some(p) = &a.json {
             report::save_json(p, &result).map_err(report_err)?;
         }

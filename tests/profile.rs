@@ -114,9 +114,13 @@ fn the_suite_measures_each_mode_against_the_floor() {
         let last = std::ptr::eq(r, &s.rows[3]);
         assert_eq!((r.dynamic, r.dynamic_pass_ms.is_some_and(|d| d > 0.0)), (Some(last), last), "{r:?}");
     }
-    assert!(report::print_suite(&s).contains("dynamic pass 64x36 reflections local dynamic"), "{}", report::print_suite(&s));
+    assert!(
+        refllab::profile::print_suite(&s).contains("dynamic pass 64x36 reflections local dynamic"),
+        "{}",
+        refllab::profile::print_suite(&s)
+    );
     assert!(s.bake_ms.is_some_and(|b| b > 0.0));
-    assert!(report::print_suite(&s).contains("64x36"));
+    assert!(refllab::profile::print_suite(&s).contains("64x36"));
 }
 
 /// A tablet's run read against a lavapipe run: the tablet's JSON is the

@@ -29,7 +29,9 @@ pub mod bandwidth;
 pub mod plot;
 pub mod report;
 pub mod stats;
+pub mod suite;
 
 pub use bandwidth::BandwidthEstimate;
-pub use report::{BakeFrame, PairedCorrection, ReportError, SuiteMeta, SuiteResult, SuiteRow};
+pub use report::ReportError;
 pub use stats::{FrameSample, PassTiming, ProfileMeta, ProfileRun, RunSummary, Summary};
+pub use suite::{BakeFrame, PairedCorrection, SuiteMeta, SuiteResult, SuiteRow, print_suite};

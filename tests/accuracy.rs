@@ -137,6 +137,43 @@ fn accuracy_quick_on_the_built_in_room_local_beats_infinite_and_the_report_is_co
     assert!(image::open(out.join("pareto.png")).is_ok());
 }
 
+/// At the default sweep's error size the built-in room's full-mask error is not monotone in the probe size
+/// (local GGX 32/128/512: 0.0371, 0.0286, 0.0337). The extra error at 512² lies in the pixels that reflect geometry
+/// off the probe box (`accuracy::on_probe_box`), which the capture point sees from another side: a sharper cube
+/// shows a sharper wrong reflection. Where the reflection lies on the box, error does not grow with the size
+/// within the truth's noise, and FLIP does not grow over the whole mask.
+#[test]
+fn error_does_not_grow_with_the_probe_size_where_the_reflection_lies_on_the_box() {
+    let (w, h) = (256, 144);
+    let ctx = ctx();
+    let room = refllab::load_scene(None).expect("room");
+    let t = refllab::truth::render(&room, &refllab::accuracy::truth_settings(w, h, 0.1)).expect("truth");
+    let on_box = refllab::accuracy::on_probe_box(&room, w, h, 1e-3);
+    let gpu = GpuTerm::with_bounces(&ctx, &room, w, h, refllab::accuracy::BOUNCES).expect("reflection-free frame");
+    let split = |n: u32| {
+        let term = gpu.term(&room, &Config::new(Technique::Local, n, Prefilter::GGX).apply(gpu.base())).expect("term");
+        let over = |keep: bool| {
+            let mask: Vec<bool> = t.mask.iter().zip(&on_box).map(|(m, b)| *m && *b == keep).collect();
+            let o = refllab::truth::metrics::MetricOptions::default();
+            refllab::truth::metrics::compare(&t.reflection, &term, &mask, w, h, &o).expect("metrics")
+        };
+        (over(true), over(false), error_of(&t, &term).expect("metrics"))
+    };
+    let rows: Vec<_> = [32, 128, 512].into_iter().map(split).collect();
+    for (n, (on, off, all)) in [32, 128, 512].iter().zip(&rows) {
+        eprintln!(
+            "local {n}: on the box {} px RMSE {:.4}, off it {} px RMSE {:.4}, all RMSE {:.4} FLIP {:.4}",
+            on.pixels, on.rmse, off.pixels, off.rmse, all.rmse, all.flip_mean
+        );
+    }
+    assert!(rows[0].0.pixels > 5000 && rows[0].1.pixels > 1000, "both parts of the mask are populated");
+    let slack = 3.0 * 2f64.sqrt() * t.noise_rmse;
+    let on: Vec<f64> = rows.iter().map(|r| r.0.rmse).collect();
+    assert!(on[1] <= on[0] + slack && on[2] <= on[1] + slack && on[2] < 0.7 * on[0], "on the box: {on:?}, slack {slack}");
+    let flip: Vec<f64> = rows.iter().map(|r| r.2.flip_mean).collect();
+    assert!(flip[1] <= flip[0] && flip[2] <= flip[1] + 0.002, "FLIP over the mask: {flip:?}");
+}
+
 #[test]
 fn window_resolves_probe_size_auto_before_it_opens() {
     // Without --max-error: a usage error, before any window or device.

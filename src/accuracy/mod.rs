@@ -244,6 +244,33 @@ pub fn translated(scene: &Scene, offset: DVec3) -> Scene {
     s
 }
 
+/// The pixels whose mirror reflection (about the interpolated normal) meets
+/// a surface within `tolerance` of a face of the scene's first probe box:
+/// where a local cubemap is exact but for its texels and filter. Why split
+/// the mask so: geometry off the box (the room's dado rail, 5 mm proud of
+/// the wall, its pillar and furniture) is seen by the capture point from
+/// another side than by the reflecting pixel, so a sharper cube shows a
+/// sharper wrong reflection there and can score a higher RMSE than a blurred
+/// one; on the box, error must not grow with the size.
+pub fn on_probe_box(scene: &Scene, width: u32, height: u32, tolerance: f64) -> Vec<bool> {
+    use crate::truth::geometry::{CameraRays, Geometry};
+    let Some(probe) = crate::reflect::resolve_probes(&scene.probes, scene.static_bounds()).into_iter().next() else {
+        return vec![false; width as usize * height as usize];
+    };
+    let (lo, hi) = (probe.bounds.min.as_dvec3() + scene.anchor, probe.bounds.max.as_dvec3() + scene.anchor);
+    let (geom, rays) = (Geometry::new(scene, 0.0), CameraRays::new(scene, width, height));
+    (0..width * height)
+        .map(|i| {
+            let (o, d) = rays.ray(i % width, i / width);
+            let Some(s) = geom.trace(scene, o, d, 0.0, |_| 1.0) else { return false };
+            let r = d - 2.0 * d.dot(s.normal) * s.normal;
+            let t_min = 1e-7 * (1.0 + (s.position - (lo + hi) * 0.5).abs().max_element());
+            geom.trace(scene, s.position, r, t_min, |_| 1.0)
+                .is_some_and(|h| (h.position - lo).abs().min((h.position - hi).abs()).min_element() < tolerance)
+        })
+        .collect()
+}
+
 /// The roughest surface `--probe-size auto` judges: the polished floor and
 /// the chrome of the built-in room. A probe's size shows only in smooth
 /// reflections (rough lobes read mips blurred past its texels), so rougher

@@ -130,6 +130,14 @@ fn accuracy_quick_on_the_built_in_room_local_beats_infinite_and_the_report_is_co
     assert!(e[1] <= e[0] + slack && e[2] <= e[1] + slack, "{e:?}");
     // ...and really falls from the coarsest to the finest (so the test could fail).
     assert!(e[2] < 0.9 * e[0], "{e:?}");
+    // The same where the reflection lies on the probe box (error_does_not_grow_with_the_probe_size_where_...).
+    let on_box = |n: u32| {
+        let c = Config::new(Technique::Local, n, Prefilter::GGX);
+        r.rows.iter().find(|row| row.config == c).and_then(|row| row.on_box_rmse).expect("on-box RMSE")
+    };
+    let b = [on_box(32), on_box(128), on_box(512)];
+    eprintln!("on the box ({} pixels): local at 32/128/512 {b:.4?}", r.on_box_pixels);
+    assert!(r.on_box_pixels > 0 && b[1] <= b[0] + slack && b[2] <= b[1] + slack && b[2] < 0.9 * b[0], "{b:?}");
     // Negative control: a term that is all zero is far off.
     assert!(r.no_reflection_rmse > 2.0 * e[1], "{}", r.no_reflection_rmse);
     let md = std::fs::read_to_string(out.join("report.md")).expect("report.md");
@@ -148,7 +156,7 @@ fn error_does_not_grow_with_the_probe_size_where_the_reflection_lies_on_the_box(
     let ctx = ctx();
     let room = refllab::load_scene(None).expect("room");
     let t = refllab::truth::render(&room, &refllab::accuracy::truth_settings(w, h, 0.1)).expect("truth");
-    let on_box = refllab::accuracy::on_probe_box(&room, w, h, 1e-3);
+    let on_box = refllab::accuracy::on_probe_box(&room, w, h, refllab::accuracy::sweep::ON_BOX_TOLERANCE);
     let gpu = GpuTerm::with_bounces(&ctx, &room, w, h, refllab::accuracy::BOUNCES).expect("reflection-free frame");
     let split = |n: u32| {
         let term = gpu.term(&room, &Config::new(Technique::Local, n, Prefilter::GGX).apply(gpu.base())).expect("term");

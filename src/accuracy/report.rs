@@ -56,11 +56,15 @@ pub struct Row {
     pub cost: Cost,
     /// On the Pareto front of error (RMSE) against median frame ms.
     pub pareto: bool,
+    /// RMSE over the mask's pixels whose reflection lies on the probe box
+    /// ([`super::on_probe_box`]): where only texels and filter err.
+    #[serde(default)]
+    pub on_box_rmse: Option<f64>,
 }
 
 impl Row {
     pub fn new(config: Config, m: &Metrics, cost: Cost) -> Self {
-        Row { label: config.label(), config, error: m.into(), cost, pareto: false }
+        Row { label: config.label(), config, error: m.into(), cost, pareto: false, on_box_rmse: None }
     }
 }
 
@@ -130,6 +134,9 @@ pub struct Report {
     pub max_roughness: f64,
     /// The error of no reflection at all (an all-zero term): the scale the rows' errors sit on.
     pub no_reflection_rmse: f64,
+    /// Mask pixels whose reflection lies on the probe box (the rows' `on_box_rmse`).
+    #[serde(default)]
+    pub on_box_pixels: usize,
     pub far: Vec<FarRow>,
     pub notes: Vec<String>,
 }
@@ -156,6 +163,7 @@ impl Report {
             smallest_rmse,
             noise_ratio,
             no_reflection_rmse: f64::NAN,
+            on_box_pixels: 0,
             max_roughness: o.truth.max_roughness,
             far,
             notes,
@@ -187,14 +195,21 @@ impl Report {
             self.frames,
             self.warmup
         );
-        s.push_str("| configuration | RMSE | PSNR dB | FLIP mean | FLIP p95 | FLIP > 0.1 | bake ms | frame ms |\n");
-        s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+        let _ = writeln!(
+            s,
+            "RMSE on box: over the {} of those pixels whose reflection lies on the probe box (within 1 mm), where only \
+             texels and filter err; off it the capture point sees geometry from another side than the pixel does.\n",
+            self.on_box_pixels
+        );
+        s.push_str("| configuration | RMSE | RMSE on box | PSNR dB | FLIP mean | FLIP p95 | FLIP > 0.1 | bake ms | frame ms |\n");
+        s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
         for r in self.by_cost() {
             let e = &r.error;
             let psnr = e.psnr_db.map_or("inf".into(), |p| format!("{p:.1}"));
             let cells = [
                 r.label.clone(),
                 format!("{:.4}", e.rmse),
+                r.on_box_rmse.map_or("n/a".into(), |v| format!("{v:.4}")),
                 psnr,
                 format!("{:.4}", e.flip_mean),
                 format!("{:.3}", e.flip_p95),

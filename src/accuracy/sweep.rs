@@ -250,9 +250,21 @@ pub fn run(ctx: &Context, scene: &Scene, opts: &SweepOptions, progress: Progress
         (truth, metrics) = settle(&mut t, &terms, None)?;
         judged = smooth;
     }
+    let on_box: Vec<bool> = super::on_probe_box(scene, truth.width, truth.height, ON_BOX_TOLERANCE)
+        .into_iter()
+        .zip(&truth.mask)
+        .map(|(b, m)| b && *m)
+        .collect();
+    let on_box_rmse: Vec<f64> = terms.iter().map(|t| masked_rmse(&truth.reflection, t, &on_box)).collect();
     drop(terms);
     let no_reflection = error_of(&truth, &vec![[0.0; 3]; truth.reflection.len()])?.rmse;
-    let mut rows: Vec<Row> = configs.iter().zip(&metrics).zip(costs).map(|((c, m), cost)| Row::new(*c, m, cost)).collect();
+    let mut rows: Vec<Row> = configs
+        .iter()
+        .zip(&metrics)
+        .zip(costs)
+        .zip(on_box_rmse)
+        .map(|(((c, m), cost), b)| Row { on_box_rmse: Some(b), ..Row::new(*c, m, cost) })
+        .collect();
     let front = pareto_front(&rows.iter().map(|r| (r.cost.frame_ms, r.error.rmse)).collect::<Vec<_>>());
     for (r, f) in rows.iter_mut().zip(front) {
         r.pareto = f;
@@ -273,7 +285,23 @@ pub fn run(ctx: &Context, scene: &Scene, opts: &SweepOptions, progress: Progress
     progress(opts.steps(), "done");
     let mut report = Report::new(scene, ctx, opts, TruthSummary::from(&truth), rows, far);
     report.notes.extend(notes);
-    Ok(Report { no_reflection_rmse: no_reflection, max_roughness: judged, ..report })
+    let on_box_pixels = on_box.iter().filter(|b| **b).count();
+    Ok(Report { no_reflection_rmse: no_reflection, max_roughness: judged, on_box_pixels, ..report })
+}
+
+/// How close to a face of the probe box a reflected surface must lie for
+/// the report's on-box RMSE: the room's walls lie on it, its dado rail
+/// stands 5 mm proud.
+pub const ON_BOX_TOLERANCE: f64 = 1e-3;
+
+/// RMSE (linear HDR, over the channels) of `test` against `reference` where `mask` is set; 0 for an empty mask.
+fn masked_rmse(reference: &[[f32; 3]], test: &[[f32; 3]], mask: &[bool]) -> f64 {
+    let (mut se, mut n) = (0.0, 0usize);
+    for ((r, t), _) in reference.iter().zip(test).zip(mask).filter(|(_, m)| **m) {
+        se += (0..3).map(|k| (f64::from(r[k]) - f64::from(t[k])).powi(2)).sum::<f64>();
+        n += 3;
+    }
+    if n == 0 { 0.0 } else { (se / n as f64).sqrt() }
 }
 
 /// The far-from-origin configuration on `scene` moved by `offset` (already

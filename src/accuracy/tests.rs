@@ -67,6 +67,7 @@ pub(crate) fn synthetic_report() -> Report {
             error: err,
             cost: Cost { bake_ms: size as f64 / 10.0, frame_ms: frame, gpu_ms: None },
             pareto: false,
+            on_box_rmse: Some(e / 2.0),
         }
     };
     let mut rows = vec![row(Technique::Infinite, 64, 0.3, 1.0), row(Technique::Local, 64, 0.1, 1.2), row(Technique::Local, 256, 0.12, 1.5)];
@@ -95,6 +96,7 @@ pub(crate) fn synthetic_report() -> Report {
         smallest_rmse: 0.1,
         noise_ratio: 0.01,
         no_reflection_rmse: 0.5,
+        on_box_pixels: 50,
         max_roughness: 1.0,
         far: Vec::new(),
         notes: Vec::new(),

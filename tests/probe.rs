@@ -109,7 +109,7 @@ fn angles_against_twin(scene: &Scene, out: &refllab::render::RenderOutput) -> (f
     let (w, h) = (out.width, out.height);
     assert_eq!(out.non_finite_count(), Some(0), "non-finite lookup directions");
     let hdr = out.hdr_rgb.as_ref().expect("directions");
-    let p0 = scene.meshes[0].bounds.center();
+    let p0 = scene.instances[0].world.transform_point3(scene.meshes[0].bounds.center());
     let probe = &scene.probes[0];
     // The twin runs on positions relative to the shading origin, as the
     // shader does: f32 world positions at 1e5 could not even hold the
@@ -273,6 +273,17 @@ fn stiff_boxes_stay_finite_and_close_to_the_twin() {
         assert_eq!(contained, want_contained, "{name}: which variant ran");
         assert!(worst < tol && median < median_tol, "{name}: worst {worst} rad, median {median} rad");
     }
+    // The room-sized box 1e6 from the origin, placed the way the loader places a far file (relative to an f64
+    // anchor, `accuracy::translated`, off the anchor's grid): as close to the twin as at the origin.
+    let room_box = Aabb { min: Vec3::new(-5.0, 0.0, -6.0), max: Vec3::new(5.0, 3.5, 6.0) };
+    let far = refllab::accuracy::translated(
+        &floor_scene(Vec3::ZERO, room_box, Vec3::new(0.0, 1.75, 0.0)),
+        DVec3::new(1e6 + 37.3, 1e6 + 0.7, 1e6 - 11.1),
+    );
+    let (worst, median, covered, _) = worst_angle(&far, 48, 32);
+    eprintln!("anchored 1e6 from the origin: worst angle {worst:.2e} rad, median {median:.2e}, over {covered} pixels");
+    covers_the_view(covered, 48, 32).expect("anchored 1e6 from the origin");
+    assert!(worst < 3e-3 && median < 1e-3, "anchored 1e6 from the origin: worst {worst} rad, median {median} rad");
     // The control: the same floor seen from a camera turned away, which draws
     // almost nothing (what `covered > 0` let pass), fails the coverage share.
     let mut away = floor_scene(Vec3::ZERO, cases[0].2, cases[0].3);

@@ -20,6 +20,8 @@ mod box_projection_tests;
 #[cfg(test)]
 mod contained_tests;
 #[cfg(test)]
+mod lookup_tests;
+#[cfg(test)]
 mod probe_tests;
 #[cfg(test)]
 mod wgsl_tests;

@@ -198,7 +198,7 @@ fn dynamic_ms(frames: &[FrameStats]) -> Option<f64> {
 }
 
 /// The first, second and third quartiles of `v` (linear interpolation).
-fn quartiles(v: &[f64]) -> Option<[f64; 3]> {
+pub(crate) fn quartiles(v: &[f64]) -> Option<[f64; 3]> {
     let mut v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
     if v.is_empty() {
         return None;

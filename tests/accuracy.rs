@@ -99,6 +99,19 @@ fn accuracy_quick_on_the_built_in_room_local_beats_infinite_and_the_report_is_co
     for c in refllab::accuracy::sweep::SweepOptions::quick(&room).configs() {
         assert_eq!(r.rows.iter().filter(|row| row.config == c).count(), 1, "{} missing or repeated", c.label());
     }
+    // Frame ms is timed per frame-cost class (technique and size): rows that differ only in filter share it, with
+    // the class and its spread reported; each class has its own renderer, so the classes differ.
+    let class = |row: &refllab::accuracy::report::Row| row.frame_spread.as_ref().map(|f| f.class.clone()).expect("frame spread");
+    for a in &r.rows {
+        let f = a.frame_spread.as_ref().expect("frame spread");
+        assert_eq!(f.class, format!("{} {}", a.config.technique.name(), a.config.probe_size), "{}", a.label);
+        assert!(f.rounds > 0 && f.q1_ms <= a.cost.frame_ms.max(f.q3_ms) && f.q1_ms <= f.q3_ms, "{}: {f:?}", a.label);
+        for b in r.rows.iter().filter(|b| class(b) == class(a)) {
+            assert_eq!((a.cost.frame_ms, a.cost.gpu_ms), (b.cost.frame_ms, b.cost.gpu_ms), "{} and {}", a.label, b.label);
+        }
+    }
+    let gauss = |n| r.rows.iter().find(|row| row.config == Config::new(Technique::Local, n, Prefilter::Gaussian)).expect("row");
+    assert_ne!(class(gauss(32)), class(gauss(128)));
     let front: Vec<_> = r.rows.iter().filter(|x| x.pareto).collect();
     assert!(!front.is_empty());
     for a in &r.rows {

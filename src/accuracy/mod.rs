@@ -29,9 +29,13 @@
 //! the readback frame. Configurations that bake the same cube (same size
 //! and prefilter; with bounces, the same technique too) share one bake: the
 //! first bakes, the others and the error frames import its cube, and all
-//! report its bake ms (`sweep`).
+//! report its bake ms (`sweep`). Frame ms is measured per frame-cost class
+//! (technique and probe size), the classes' renderers interleaved in rounds,
+//! because the host's speed drifts more between configurations timed one
+//! after another than they differ ([`cost`]).
 
 pub mod auto;
+pub mod cost;
 pub mod plot;
 pub mod report;
 pub mod sweep;
@@ -205,7 +209,9 @@ pub fn error_of(truth: &Truth, term: &[[f32; 3]]) -> Result<Metrics, Error> {
 pub struct Cost {
     /// The probe bake at load (faces + prefilter, every bounce, every probe's first).
     pub bake_ms: f64,
-    /// Median submit-to-submit frame time.
+    /// Median frame time of the configuration's frame-cost class
+    /// ([`cost::CostClass`]) over its interleaved turns: GPU time where the
+    /// device has timestamps, else submit-to-submit ([`cost::frame_cost`]).
     pub frame_ms: f64,
     /// Median GPU time of the frame, where the device has timestamps.
     pub gpu_ms: Option<f64>,

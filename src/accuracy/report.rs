@@ -13,6 +13,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use super::cost::FrameSpread;
 use super::sweep::SweepOptions;
 use super::{Config, Cost};
 use crate::Error;
@@ -22,7 +23,7 @@ use crate::truth::metrics::Metrics;
 use crate::vk::Context;
 
 /// The JSON's `schema` value; bumped when a field changes meaning.
-pub const SCHEMA: &str = "refllab-accuracy/1";
+pub const SCHEMA: &str = "refllab-accuracy/2";
 
 /// The error numbers of one configuration (PSNR `None` when identical).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -60,11 +61,15 @@ pub struct Row {
     /// ([`super::on_probe_box`]): where only texels and filter err.
     #[serde(default)]
     pub on_box_rmse: Option<f64>,
+    /// The frame-cost class `cost.frame_ms` was timed for, and how it spread
+    /// over the interleaved rounds ([`super::cost`]).
+    #[serde(default)]
+    pub frame_spread: Option<FrameSpread>,
 }
 
 impl Row {
     pub fn new(config: Config, m: &Metrics, cost: Cost) -> Self {
-        Row { label: config.label(), config, error: m.into(), cost, pareto: false, on_box_rmse: None }
+        Row { label: config.label(), config, error: m.into(), cost, pareto: false, on_box_rmse: None, frame_spread: None }
     }
 }
 
@@ -184,7 +189,8 @@ impl Report {
             s,
             "Error at {}x{} against the ray-traced truth (reflection term, linear HDR, over {} reflective pixels of roughness up to \
              {}); cost at {}x{} \
-             on {} (median of {} frames after {}). Sorted by frame time; **bold**: the Pareto front of RMSE against frame time.\n",
+             on {} (median of {} frames after {} per frame-cost class, the classes interleaved in rounds). Sorted by frame time; \
+             **bold**: the Pareto front of RMSE against frame time.\n",
             self.error_size[0],
             self.error_size[1],
             self.rows.first().map_or(0, |r| r.error.pixels),
@@ -201,8 +207,24 @@ impl Report {
              texels and filter err; off it the capture point sees geometry from another side than the pixel does.\n",
             self.on_box_pixels
         );
-        s.push_str("| configuration | RMSE | RMSE on box | PSNR dB | FLIP mean | FLIP p95 | FLIP > 0.1 | bake ms | frame ms |\n");
-        s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+        if let Some(f) = self.rows.iter().find_map(|r| r.frame_spread.as_ref()) {
+            let _ = writeln!(
+                s,
+                "Frame ms is the GPU time (timestamps; submit-to-submit without them) per frame-cost class (technique and \
+                 probe size: the filter changes only the bake), one renderer each, timed in {} interleaved rounds of {} \
+                 frames; frame q1–q3 are the quartiles of the class's per-round \
+                 medians, and × {} the quartiles of its round-by-round ratio to that class: a ratio range that holds 1 is \
+                 no measured difference.\n",
+                f.rounds,
+                super::cost::BURST,
+                f.reference
+            );
+        }
+        s.push_str(
+            "| configuration | RMSE | RMSE on box | PSNR dB | FLIP mean | FLIP p95 | FLIP > 0.1 | bake ms | frame ms | frame q1–q3 | \
+             × ref q1–q3 |\n",
+        );
+        s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
         for r in self.by_cost() {
             let e = &r.error;
             let psnr = e.psnr_db.map_or("inf".into(), |p| format!("{p:.1}"));
@@ -216,6 +238,8 @@ impl Report {
                 format!("{:.1}%", e.flip_over * 100.0),
                 format!("{:.1}", r.cost.bake_ms),
                 format!("{:.2}", r.cost.frame_ms),
+                r.frame_spread.as_ref().map_or("n/a".into(), |f| format!("{:.1}–{:.1}", f.q1_ms, f.q3_ms)),
+                r.frame_spread.as_ref().map_or("n/a".into(), |f| format!("{:.2}–{:.2}", f.ratio_q1, f.ratio_q3)),
             ];
             let cells: Vec<String> = if r.pareto { cells.iter().map(|c| format!("**{c}**")).collect() } else { cells.to_vec() };
             let _ = writeln!(s, "| {} |", cells.join(" | "));

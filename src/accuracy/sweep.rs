@@ -19,11 +19,11 @@ use std::time::{Duration, Instant};
 use glam::DVec3;
 
 use super::report::{FarRow, Report, Row, TruthSummary, pareto_front};
-use super::{Config, Cost, FilterKind, GpuTerm, Technique, error_of, translated};
+use super::{Config, Cost, FilterKind, GpuTerm, Technique, cost, error_of, translated};
 use crate::Error;
 use crate::passes::bake::{CubeData, DEFAULT_GGX_SAMPLES, Prefilter};
 use crate::reflect::resolve_probes;
-use crate::render::{RenderSettings, median};
+use crate::render::RenderSettings;
 use crate::scene::Scene;
 use crate::truth::metrics::Metrics;
 use crate::truth::{Tracing, Truth, TruthSettings};
@@ -78,7 +78,7 @@ impl SweepOptions {
             sizes: vec![32, 64, 128, 256, 512],
             ggx_samples: ggx_counts(scene, super::SWEEP_ROUGHNESS),
             warmup: 3,
-            frames: 20,
+            frames: 30,
             truth: super::sweep_truth_settings(256, 144),
             truth_seconds: 240.0,
             offsets: vec![1e5, 1e6],
@@ -117,9 +117,10 @@ impl SweepOptions {
         c
     }
 
-    /// Steps the progress callback counts: the truth, each configuration, the truth's refinement, each offset.
+    /// Steps the progress callback counts: the truth, each configuration, the frame timing, the truth's
+    /// refinement, each offset.
     pub fn steps(&self) -> usize {
-        2 + self.configs().len() + self.offsets.len()
+        3 + self.configs().len() + self.offsets.len()
     }
 }
 
@@ -176,22 +177,31 @@ fn bake_key(c: &Config, bounces: u32) -> BakeKey {
     BakeKey(c.probe_size, c.filter, c.ggx_samples, (bounces > 0).then_some(c.technique == Technique::Infinite))
 }
 
-/// The cost of `c` at the cost size, and its probe cube to render the error
-/// frame with: a bake already made for the same key is imported instead of
-/// baked again (its bake ms is the shared bake's).
-fn measure_cost(
-    ctx: &Context,
+/// A configuration's bake ms, its probe cube and the renderer kept to time its class ([`bake_for`]).
+type Baked<'c> = (f64, Option<Arc<CubeData>>, Option<ForwardRenderer<'c>>);
+
+/// `c`'s bake ms and probe cube (to render the error frame with), and, when
+/// `keep`, the renderer at the cost size to time `c`'s cost class with. A
+/// bake already made for the same key is imported instead of baked again
+/// (its bake ms is the shared bake's); with it known and no renderer to
+/// keep, nothing is built.
+fn bake_for<'c>(
+    ctx: &'c Context,
     scene: &Scene,
     opts: &SweepOptions,
     c: &Config,
+    keep: bool,
     bakes: &mut HashMap<BakeKey, (Arc<CubeData>, f64)>,
-) -> Result<(Cost, Option<Arc<CubeData>>), Error> {
+) -> Result<Baked<'c>, Error> {
     let bounces = opts.truth.bounces;
     let base = RenderSettings { width: opts.cost_size.0, height: opts.cost_size.1, bake_bounces: bounces, ..Default::default() };
     let mut s = c.apply(&base);
     let shares = resolve_probes(&scene.probes, scene.static_bounds()).len() == 1;
     let key = bake_key(c, bounces);
     let known = bakes.get(&key).cloned().filter(|_| shares);
+    if let (Some((cube, ms)), false) = (&known, keep) {
+        return Ok((*ms, Some(cube.clone()), None));
+    }
     s.cubemap = known.as_ref().map(|k| k.0.clone());
     let mut r = ForwardRenderer::new(ctx, scene, &s)?;
     let (cube, bake_ms) = match known {
@@ -208,11 +218,7 @@ fn measure_cost(
             (cube, ms)
         }
     };
-    let stats = r.render_frames(scene, opts.warmup + opts.frames)?;
-    let kept = &stats[(opts.warmup as usize).min(stats.len())..];
-    let frame: Vec<f64> = kept.iter().map(|f| f.frame_ms).collect();
-    let gpu: Vec<f64> = kept.iter().filter_map(|f| f.gpu_ms).collect();
-    Ok((Cost { bake_ms, frame_ms: median(&frame).unwrap_or(0.0), gpu_ms: median(&gpu) }, cube))
+    Ok((bake_ms, cube, keep.then_some(r)))
 }
 
 /// Measure every configuration of `opts` on `scene`.
@@ -222,15 +228,31 @@ pub fn run(ctx: &Context, scene: &Scene, opts: &SweepOptions, progress: Progress
     let mut tracing = start_truth(scene, opts)?;
     let bounces = opts.truth.bounces;
     let gpu = GpuTerm::with_bounces(ctx, scene, opts.error_size.0, opts.error_size.1, bounces)?;
-    let (mut terms, mut costs) = (Vec::new(), Vec::new());
+    let (mut terms, mut bake_ms) = (Vec::new(), Vec::new());
     let mut bakes = HashMap::new();
+    // One renderer per frame-cost class, kept for the interleaved timing (`cost`).
+    let (classes, class_of) = cost::group(&configs);
+    let mut renderers = Vec::with_capacity(classes.len());
     for (i, c) in configs.iter().enumerate() {
         progress(1 + i, &c.label());
-        let (cost, cube) = measure_cost(ctx, scene, opts, c, &mut bakes)?;
+        let keep = renderers.len() == class_of[i];
+        let (ms, cube, r) = bake_for(ctx, scene, opts, c, keep, &mut bakes)?;
+        renderers.extend(r);
         terms.push(gpu.term(scene, &RenderSettings { cubemap: cube, ..c.apply(gpu.base()) })?);
-        costs.push(cost);
+        bake_ms.push(ms);
     }
-    progress(1 + configs.len(), "refining the truth");
+    progress(1 + configs.len(), "timing the frames, interleaved");
+    let timings = cost::time_interleaved(scene, &classes, &mut renderers, opts.warmup, opts.frames)?;
+    drop(renderers);
+    let costs: Vec<(Cost, cost::FrameSpread)> = class_of
+        .iter()
+        .zip(&bake_ms)
+        .map(|(&k, &bake_ms)| {
+            let t = &timings[k];
+            (Cost { bake_ms, frame_ms: t.frame_ms, gpu_ms: t.gpu_ms }, t.spread.clone())
+        })
+        .collect();
+    progress(2 + configs.len(), "refining the truth");
     let deadline = Instant::now() + Duration::from_secs_f64(opts.truth_seconds);
     let (mut truth, mut metrics) = settle(&mut tracing, &terms, Some(deadline))?;
     let (mut notes, mut judged) = (Vec::new(), opts.truth.max_roughness);
@@ -263,7 +285,7 @@ pub fn run(ctx: &Context, scene: &Scene, opts: &SweepOptions, progress: Progress
         .zip(&metrics)
         .zip(costs)
         .zip(on_box_rmse)
-        .map(|(((c, m), cost), b)| Row { on_box_rmse: Some(b), ..Row::new(*c, m, cost) })
+        .map(|(((c, m), (cost, spread)), b)| Row { on_box_rmse: Some(b), frame_spread: Some(spread), ..Row::new(*c, m, cost) })
         .collect();
     let front = pareto_front(&rows.iter().map(|r| (r.cost.frame_ms, r.error.rmse)).collect::<Vec<_>>());
     for (r, f) in rows.iter_mut().zip(front) {
@@ -272,7 +294,7 @@ pub fn run(ctx: &Context, scene: &Scene, opts: &SweepOptions, progress: Progress
     // The far rows' first is the origin, measured the same way (its own truth, the same mask).
     let mut far: Vec<FarRow> = Vec::new();
     for (k, &d) in opts.offsets.iter().enumerate() {
-        progress(2 + configs.len() + k, &format!("the scene moved {d:e} from the origin"));
+        progress(3 + configs.len() + k, &format!("the scene moved {d:e} from the origin"));
         if k == 0 {
             far.push(far_row(ctx, scene, opts, 0.0)?);
         }

@@ -30,8 +30,8 @@ fn the_sweep_covers_every_size_filter_and_technique() {
         }
         assert!(c.contains(&Config::new(Technique::LocalDynamic, size, Prefilter::GGX)));
     }
-    // The truth, each configuration, the truth's refinement, the two offsets.
-    assert_eq!(full.steps(), 2 + c.len() + 2);
+    // The truth, each configuration, the frame timing, the truth's refinement, the two offsets.
+    assert_eq!(full.steps(), 3 + c.len() + 2);
     let quick = SweepOptions::quick(&room);
     assert_eq!(quick.configs().len(), 3 * 4);
     assert_eq!(quick.truth.max_roughness, super::MASK_ROUGHNESS);
@@ -68,6 +68,7 @@ pub(crate) fn synthetic_report() -> Report {
             cost: Cost { bake_ms: size as f64 / 10.0, frame_ms: frame, gpu_ms: None },
             pareto: false,
             on_box_rmse: Some(e / 2.0),
+            frame_spread: None,
         }
     };
     let mut rows = vec![row(Technique::Infinite, 64, 0.3, 1.0), row(Technique::Local, 64, 0.1, 1.2), row(Technique::Local, 256, 0.12, 1.5)];
@@ -151,4 +152,41 @@ fn translated_keeps_positions_exact_a_million_units_out() {
     assert!((eye(&far) - eye(&room) - offset).abs().max_element() < 1e-5);
     // The shading origin, relative to the anchor, stays scene-sized too.
     assert!(far.shading_origin().abs().max_element() < 64.0);
+}
+
+#[test]
+fn configurations_that_differ_only_in_filter_share_a_frame_cost_class() {
+    use super::cost::{CostClass, group};
+    let c = |t, size, p| Config::new(t, size, p);
+    let configs = [
+        c(Technique::Local, 128, Prefilter::Gaussian),
+        c(Technique::Local, 128, Prefilter::Ggx { samples: 16 }),
+        c(Technique::Local, 128, Prefilter::Ggx { samples: 256 }),
+        c(Technique::Infinite, 128, Prefilter::GGX),
+        c(Technique::LocalDynamic, 128, Prefilter::GGX),
+        c(Technique::Local, 256, Prefilter::Gaussian),
+        c(Technique::Infinite, 128, Prefilter::Gaussian),
+    ];
+    let (classes, of) = group(&configs);
+    // The three local 128 filters share one; infinite, local+dyn and the other size each have their own.
+    assert_eq!(of, vec![0, 0, 0, 1, 2, 3, 1]);
+    assert_eq!(classes.len(), 4);
+    assert_eq!(classes[3], CostClass { technique: Technique::Local, probe_size: 256 });
+    assert_eq!(classes[2].label(), "local+dyn 128");
+    // The default sweep: technique × size, 3 × 5 classes for its 30 configurations.
+    let full = SweepOptions::full(&crate::scene::builtin::room()).configs();
+    assert_eq!(group(&full).0.len(), 15);
+}
+
+#[test]
+fn the_spread_is_the_rounds_quartiles_and_the_paired_ratio() {
+    use super::cost::{CostClass, spreads};
+    let k = |size| CostClass { technique: Technique::Local, probe_size: size };
+    // The host halves its speed in round 2: class 1 is always 1.5x class 0, which the paired ratio shows
+    // exactly though each class's own quartiles swing with the host.
+    let turns = vec![vec![10.0, 20.0, 10.0, 10.0, 20.0], vec![15.0, 30.0, 15.0, 15.0, 30.0]];
+    let s = spreads(&[k(32), k(64)], &turns);
+    assert_eq!((s[0].rounds, s[0].q1_ms, s[0].q3_ms), (5, 10.0, 20.0));
+    assert_eq!((s[1].ratio_q1, s[1].ratio_median, s[1].ratio_q3), (1.5, 1.5, 1.5));
+    assert_eq!((s[0].ratio_median, s[1].reference.as_str()), (1.0, "local 32"));
 }

@@ -36,6 +36,7 @@
 
 pub mod auto;
 pub mod cost;
+pub mod placement;
 pub mod plot;
 pub mod report;
 pub mod sweep;

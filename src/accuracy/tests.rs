@@ -190,3 +190,68 @@ fn the_spread_is_the_rounds_quartiles_and_the_paired_ratio() {
     assert_eq!((s[1].ratio_q1, s[1].ratio_median, s[1].ratio_q3), (1.5, 1.5, 1.5));
     assert_eq!((s[0].ratio_median, s[1].reference.as_str()), (1.0, "local 32"));
 }
+
+#[test]
+fn marks_that_would_stack_share_one_label() {
+    use super::placement::{cluster, group_label};
+    // Two columns: three marks a few pixels apart in one, one far off; and a mark beside the column.
+    let p = [(100, 50), (100, 60), (101, 75), (100, 300), (140, 55)];
+    assert_eq!(cluster(&p, 4, 22), vec![vec![0, 1, 2], vec![3], vec![4]]);
+    assert_eq!(group_label(&["L128 gauss", "L128 ggx16", "L128 ggx64", "L128 ggx256"]), "L128 gauss/ggx16/64/256");
+    assert_eq!(group_label(&["L128 ggx64", "D128 ggx64"]), "L128 ggx64, D128 ggx64");
+    assert_eq!(group_label(&["I32 ggx64"]), "I32 ggx64");
+}
+
+#[test]
+fn a_label_takes_a_free_spot_or_moves_out_with_a_leader() {
+    use super::placement::{Rect, place};
+    let bounds = Rect { x: 0, y: 0, w: 400, h: 300 };
+    let mark = Rect { x: 100, y: 100, w: 11, h: 11 };
+    // Nothing in the way: right of the mark, no leader.
+    let p = place(mark, (80, 8), &bounds, &[mark], 200).expect("spot");
+    assert_eq!((p.rect.x, p.leader), (114, None));
+    // Every near spot taken (a wall around the mark): further out, with a leader from the mark's centre.
+    let wall = Rect { x: 0, y: 70, w: 250, h: 70 };
+    let hole = [Rect { x: 0, y: 70, w: 100, h: 70 }, Rect { x: 111, y: 70, w: 139, h: 70 }, Rect { x: 100, y: 70, w: 11, h: 30 }];
+    let p = place(mark, (80, 8), &bounds, &hole, 200).expect("spot");
+    assert!(!p.rect.overlaps(&wall) && p.rect.inside(&bounds), "{p:?}");
+    assert_eq!(p.leader.map(|l| l.0), Some((105, 105)));
+    // No room at all: none.
+    assert!(place(mark, (80, 8), &bounds, &[bounds], 200).is_none());
+}
+
+/// The default sweep's report (tests/data/accuracy): every label of the plot readable, none overlapping another.
+#[test]
+fn the_default_sweeps_plot_has_no_overlapping_labels() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/accuracy/report.json");
+    let report = Report::load(&path).expect("tests/data/accuracy/report.json");
+    assert!(report.rows.len() >= 30, "the default sweep's rows");
+    let (w, h) = (1400, 600);
+    let (_, labels) = super::plot::render(&report, w, h).expect("plot");
+    let m = crate::profile::plot::Metrics::for_height(h);
+    let boxes: Vec<_> = labels.iter().map(|l| super::plot::label_box(l, m)).collect();
+    let image = super::placement::Rect { x: 0, y: 0, w: w as i32, h: h as i32 };
+    for (i, a) in boxes.iter().enumerate() {
+        assert!(a.inside(&image), "{:?} {a:?} leaves the image", labels[i].text);
+        for (j, b) in boxes.iter().enumerate().skip(i + 1) {
+            assert!(!a.overlaps(b), "{:?} {a:?} overlaps {:?} {b:?}", labels[i].text, labels[j].text);
+        }
+    }
+    // Every configuration is named once in each panel, alone or in its group's label ("L128 gauss/ggx16/64").
+    let mut named: Vec<String> = Vec::new();
+    for part in labels.iter().flat_map(|l| l.text.split(", ")) {
+        let Some((prefix, filters)) = part.split_once(' ') else { continue };
+        for f in filters.split('/') {
+            named.push(if f.starts_with(|c: char| c.is_ascii_digit()) { format!("{prefix} ggx{f}") } else { format!("{prefix} {f}") });
+        }
+    }
+    for r in &report.rows {
+        let short = r.label.replace("local+dyn ", "D").replace("local ", "L").replace("infinite ", "I");
+        assert_eq!(named.iter().filter(|n| **n == short).count(), 2, "{short} in {named:?}");
+    }
+    let dir = std::env::temp_dir().join(format!("refllab-pareto-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    super::plot::plot(&report, &dir.join("pareto.png"), w, h).expect("png");
+    assert_eq!(image::open(dir.join("pareto.png")).expect("png").to_rgb8().dimensions(), (w, h));
+    eprintln!("plot of the default sweep: {}", dir.join("pareto.png").display());
+}

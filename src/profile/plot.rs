@@ -61,7 +61,7 @@ fn clean(v: f64) -> f64 {
 
 /// About `target` round ticks (1, 2 or 5 × 10^k apart) within [lo, hi], and
 /// the decimals their labels need.
-fn ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, usize) {
+pub(crate) fn ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, usize) {
     let span = hi - lo;
     if !(span.is_finite() && span > 0.0) {
         return (vec![lo], 1);

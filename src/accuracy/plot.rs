@@ -73,6 +73,7 @@ pub(crate) fn render(report: &Report, width: u32, height: u32) -> Result<(Vec<u8
 }
 
 /// The pixel box a label's glyphs cover (cut at its clip).
+#[cfg(test)]
 pub(crate) fn label_box(l: &Label, m: Metrics) -> Rect {
     let w = (l.text.chars().count() as i32 * m.char_w).min(l.clip.saturating_sub(l.x));
     Rect { x: l.x, y: l.y, w, h: 8 * m.scale }

@@ -154,6 +154,9 @@ pub fn profile(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup: 
     meta.features.extend(
         overdraw(&out.frames[warmup.min(out.frames.len() as u32) as usize..], s.width, s.height).map(|o| format!("overdraw:{o:.2}")),
     );
+    meta.features.extend(
+        shaded(&out.frames[warmup.min(out.frames.len() as u32) as usize..], s.width, s.height, s.msaa).map(|o| format!("shaded:{o:.2}")),
+    );
     let bake = r.probe().map(|p| p.timings);
     // The bandwidth model reads the fullest frame the renderer records (with
     // its dynamic passes, when the scene has them), not only the static one.
@@ -166,6 +169,17 @@ pub fn profile(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup: 
 /// frame adds its tone-map triangle's one per pixel.
 pub fn overdraw(frames: &[FrameStats], width: u32, height: u32) -> Option<f64> {
     let per_pixel: Vec<f64> = frames.iter().filter_map(|f| f.fragments).map(|n| n as f64 / f64::from(width * height)).collect();
+    crate::render::median(&per_pixel)
+}
+
+/// Fragments per pixel that passed the depth test, the median over
+/// `frames` (None without precise occlusion queries): what an early-depth
+/// device shades, so what the draw order can lower. Pixels that show only
+/// the clear colour count 0, so a frame drawn perfectly front to back with
+/// no uncovered pixel reads 1.0.
+pub fn shaded(frames: &[FrameStats], width: u32, height: u32, msaa: u32) -> Option<f64> {
+    let samples = f64::from(width * height) * f64::from(msaa.max(1));
+    let per_pixel: Vec<f64> = frames.iter().filter_map(|f| f.shaded).map(|n| n as f64 / samples).collect();
     crate::render::median(&per_pixel)
 }
 

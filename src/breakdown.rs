@@ -59,8 +59,12 @@ pub struct Breakdown {
     pub empty_ms: f64,
     /// Per pass of the whole frame: (name, median GPU ms).
     pub passes: Vec<(String, f64)>,
-    /// Fragments shaded per pixel in the whole frame.
+    /// Fragment-shader invocations per pixel in the whole frame (on
+    /// lavapipe, counted before the depth test: the depth complexity).
     pub overdraw: Option<f64>,
+    /// Fragments per pixel that passed the depth test (precise occlusion
+    /// query): what an early-depth device shades.
+    pub shaded: Option<f64>,
     pub variants: Vec<VariantCost>,
 }
 
@@ -74,13 +78,14 @@ impl Breakdown {
     pub fn table(&self) -> String {
         let pct = |ms: f64| 100.0 * ms / self.frame_ms;
         let mut s = format!(
-            "breakdown at {}x{}: frame {:.2} ms = {:.1}x the floor ({:.2} ms); overdraw {}\n",
+            "breakdown at {}x{}: frame {:.2} ms = {:.1}x the floor ({:.2} ms); overdraw {}; past the depth test {}\n",
             self.width,
             self.height,
             self.frame_ms,
             self.frame_ms / self.floor_ms,
             self.floor_ms,
-            self.overdraw.map(|o| format!("{o:.2} fragments/pixel")).unwrap_or_else(|| "n/a".into())
+            self.overdraw.map(|o| format!("{o:.2} fragments/pixel")).unwrap_or_else(|| "n/a".into()),
+            self.shaded.map(|o| format!("{o:.2} fragments/pixel")).unwrap_or_else(|| "n/a".into())
         );
         for (name, ms) in &self.passes {
             s += &format!("pass {name}: {ms:.2} ms\n");
@@ -179,6 +184,7 @@ pub fn breakdown(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup
         |stats: &[FrameStats]| median(&stats.iter().filter_map(|f| f.fragments).map(|n| n as f64 / f64::from(w * h)).collect::<Vec<_>>());
     let frame_ms = med(&kept[0]);
     let overdraw = frags(&kept[0]);
+    let shaded = crate::bench::shaded(&kept[0], w, h, settings.msaa);
     let mut names: Vec<String> = kept[0].iter().flat_map(|f| f.passes.iter().map(|(n, _)| n.clone())).collect();
     names.dedup();
     names.sort();
@@ -202,7 +208,7 @@ pub fn breakdown(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup
             fragments_per_pixel: overdraw.zip(frags(stats)).map(|(a, b)| a - b),
         })
         .collect();
-    Ok(Breakdown { width: w, height: h, floor_ms, frame_ms, empty_ms: med(&kept[1]), passes, overdraw, variants })
+    Ok(Breakdown { width: w, height: h, floor_ms, frame_ms, empty_ms: med(&kept[1]), passes, overdraw, shaded, variants })
 }
 
 #[cfg(test)]
@@ -241,6 +247,7 @@ mod tests {
             empty_ms: 2.0,
             passes: vec![],
             overdraw: None,
+            shaded: None,
             variants: vec![v(3.0), v(4.0)],
         };
         assert!((b.rest_ms() - 1.0).abs() < 1e-12);

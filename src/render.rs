@@ -99,6 +99,11 @@ pub struct FrameStats {
     /// Fragment-shader invocations of the forward pass (pipeline statistics,
     /// where the device has them): divided by the pixel count, the overdraw.
     pub fragments: Option<u64>,
+    /// Samples of the forward pass's shading subpass that passed the depth
+    /// test (a precise occlusion query, where the device has it): what an
+    /// early-depth device shades. Divided by pixels × samples, the shaded
+    /// fragments per pixel.
+    pub shaded: Option<u64>,
 }
 
 #[derive(Clone, Debug)]

@@ -116,3 +116,28 @@ fn sorting_front_to_back_changes_no_pixel_and_is_deterministic() {
     eprintln!("sort: FLIP {e:.5} against scene order, {e2:.4} for the 2° control");
     assert!(e2 > 10.0 * e.max(0.001), "a 2° turn only moved FLIP to {e2}");
 }
+
+/// The sort's point, measured: the precise occlusion query counts the
+/// fragments that pass the depth test (what an early-depth device shades).
+/// In the room, front to back with the shell last shades close to one
+/// fragment per pixel; scene order (the control) shades many more. The
+/// pipeline-statistics count (lavapipe counts invocations before its depth
+/// test) is the depth complexity and the same in both orders.
+#[test]
+fn the_sort_lowers_the_fragments_that_pass_the_depth_test() {
+    let ctx = ctx();
+    let scene = refllab::load_scene(None).expect("room");
+    let (w, h) = (320, 180);
+    let base = RenderSettings { width: w, height: h, probe_size: 64, frames: 3, ..RenderSettings::default() };
+    let shaded = |s: &RenderSettings| {
+        let out = ForwardRenderer::new(&ctx, &scene, s).and_then(|mut r| r.render(&scene)).expect("render");
+        let last = out.frames.last().expect("frames").clone();
+        (last.shaded.expect("lavapipe has precise occlusion queries") as f64 / f64::from(w * h), last.fragments)
+    };
+    let (sorted, inv_sorted) = shaded(&base);
+    let (unsorted, inv_unsorted) = shaded(&RenderSettings { scene_order: true, ..base.clone() });
+    eprintln!("shaded fragments per pixel: sorted {sorted:.3}, scene order {unsorted:.3}");
+    assert!(sorted > 0.9 && sorted < 1.05, "sorted: {sorted}");
+    assert!(unsorted > sorted + 0.1, "scene order {unsorted} against sorted {sorted}");
+    assert_eq!(inv_sorted, inv_unsorted, "the invocation count is the depth complexity");
+}

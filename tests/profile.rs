@@ -162,7 +162,11 @@ fn the_breakdown_names_every_variant_and_its_draws_add_up() {
     // Pipeline statistics on lavapipe: the whole frame covers every pixel
     // of the closed room at least once, the empty frame none.
     assert!(b.overdraw.is_some_and(|o| o >= 1.0), "{b:?}");
+    // Past the depth test, sorted front to back: every pixel of the closed
+    // room about once, and never more than the invocations.
+    assert!(b.shaded.zip(b.overdraw).is_some_and(|(s, o)| s > 0.9 && s <= o), "{b:?}");
     let table = b.table();
+    assert!(table.contains("past the depth test"), "{table}");
     assert!(table.contains("base+normal opaque") && table.contains("empty pass"), "{table}");
 }
 

@@ -29,7 +29,7 @@ use glam::Mat4;
 use super::desc::{AttachmentDesc, Consumer, Format, LoadOp, RenderPassDesc, StoreOp, SubpassDesc};
 use super::graph::{FrameGraph, GraphError, Step};
 pub use super::mesh_key::{MeshVariant, has_vertex_colors, shader_key, texture_bits};
-use crate::scene::{AlphaMode, Scene};
+use crate::scene::{Aabb, AlphaMode, Scene};
 
 /// How reflective surfaces use the probe (`--reflections`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -288,8 +288,9 @@ pub struct Draw {
 }
 
 /// The draws of one frame at time `t`, in submission order: opaque and
-/// masked draws front to back by the view depth of their bounds' centre,
-/// so the depth test rejects hidden fragments before they are shaded (the
+/// masked draws front to back by view depth ([`sort_depth`]: the bounds'
+/// centre, or their farthest corner for geometry enclosing the view), so
+/// the depth test rejects hidden fragments before they are shaded (the
 /// cost that matters on lavapipe and on a fill-bound phone; pipeline
 /// changes are cheap next to a fragment shader run per hidden pixel), then
 /// blended draws back to front, as alpha blending needs. Equal depths fall
@@ -298,6 +299,7 @@ pub struct Draw {
 /// `model` takes the contained variant.
 pub fn draw_list(scene: &Scene, t: f32, contained: &dyn Fn(usize, &Mat4) -> bool) -> Vec<Draw> {
     let view = scene.camera.view;
+    let camera = scene.camera.position();
     let mut draws: Vec<(Draw, f32)> = scene
         .instances
         .iter()
@@ -306,8 +308,13 @@ pub fn draw_list(scene: &Scene, t: f32, contained: &dyn Fn(usize, &Mat4) -> bool
             let mesh = &scene.meshes[inst.mesh];
             let mat = &scene.materials[mesh.material];
             let model = inst.world_at(t);
-            let centre = model.transform_point3(mesh.bounds.center());
-            let depth = -(view.transform_point3(centre)).z;
+            let world = mesh.bounds.transformed(model);
+            // Blended draws keep the centre: back to front is for their blending, not for the depth test.
+            let depth = if mat.alpha_mode == AlphaMode::Blend {
+                -view.transform_point3(world.center()).z
+            } else {
+                sort_depth(&view, camera, &world)
+            };
             let key = PipelineKey {
                 alpha: mat.alpha_mode.into(),
                 double_sided: mat.double_sided,
@@ -329,6 +336,33 @@ pub fn draw_list(scene: &Scene, t: f32, contained: &dyn Fn(usize, &Mat4) -> bool
         blend_a.cmp(&blend_b).then_with(|| if blend_a { db.total_cmp(da) } else { da.total_cmp(db) }).then_with(ties)
     });
     draws.into_iter().map(|(d, _)| d).collect()
+}
+
+/// The view depth an opaque draw sorts by, from its world-space bounds.
+/// Geometry that encloses the view (bounds that contain the camera on at
+/// least two axes: a floor or ceiling under or over it, a wall spanning its
+/// width and height) sorts by its farthest corner, anything else by its
+/// centre. By centre alone a room's floor and walls (centres mid-room) come
+/// before the props standing near the far wall, which then shade over
+/// already shaded floor and wall; measured with the occlusion query
+/// (fragments past the depth test per pixel, 1280×720), the built-in room
+/// goes from 1.156 to 1.009 and the peer room from 1.020 to 1.000. Sorting
+/// everything by its farthest corner does as well on rooms but worse on the
+/// Khronos models (BoxAnimated 0.472 → 0.497, OrientationTest 0.226 →
+/// 0.240), whose draws enclose nothing and keep the centre here.
+fn sort_depth(view: &Mat4, camera: glam::Vec3, world: &Aabb) -> f32 {
+    let inside = camera.cmpge(world.min) & camera.cmple(world.max);
+    if inside.bitmask().count_ones() < 2 {
+        return -view.transform_point3(world.center()).z;
+    }
+    (0..8)
+        .map(|i| {
+            let pick = |bit: u32, lo: f32, hi: f32| if i & bit == 0 { lo } else { hi };
+            let p =
+                glam::Vec3::new(pick(1, world.min.x, world.max.x), pick(2, world.min.y, world.max.y), pick(4, world.min.z, world.max.z));
+            -view.transform_point3(p).z
+        })
+        .fold(f32::NEG_INFINITY, f32::max)
 }
 
 /// Undo `draw_list`'s depth sort for opaque and masked draws: scene
@@ -470,7 +504,7 @@ mod tests {
     fn opaque_draws_go_front_to_back_and_the_order_is_deterministic() {
         let room = crate::scene::builtin::room();
         let view = room.camera.view;
-        let depth = |d: &Draw| -view.transform_point3(d.model.transform_point3(room.meshes[d.mesh].bounds.center())).z;
+        let depth = |d: &Draw| sort_depth(&view, room.camera.position(), &room.meshes[d.mesh].bounds.transformed(d.model));
         let a = draw_list(&room, 0.0, &|_, _| false);
         let opaque: Vec<f32> = a.iter().filter(|d| d.key.alpha != AlphaKey::Blend).map(depth).collect();
         assert!(opaque.len() > 3, "{}", opaque.len());
@@ -485,6 +519,41 @@ mod tests {
         assert_eq!(a.iter().map(depth).collect::<Vec<_>>(), b.iter().map(depth).collect::<Vec<_>>());
         assert_eq!(na.len(), nb.len());
         assert_eq!(a, draw_list(&room, 0.0, &|_, _| false));
+    }
+
+    #[test]
+    fn the_room_shell_is_drawn_after_the_props_it_encloses() {
+        let room = crate::scene::builtin::room();
+        let d = draw_list(&room, 0.0, &|_, _| false);
+        let node = |d: &Draw| room.instances[d.instance].node.trim_start_matches("builtin:");
+        let at = |pred: &dyn Fn(&str) -> bool| d.iter().enumerate().filter(|(_, d)| pred(node(d))).map(|(i, _)| i).collect::<Vec<_>>();
+        // The shell in view (the back wall is behind the camera).
+        let shell = at(&|n| ["floor", "ceiling", "wall_far", "wall_left", "wall_right"].contains(&n));
+        let props = at(&|n| ["pillar_", "crate", "cabinet", "bench", "pedestal", "chrome_sphere"].iter().any(|p| n.starts_with(p)));
+        assert_eq!(shell.len(), 5, "{:?}", d.iter().map(node).collect::<Vec<_>>());
+        assert!(props.len() >= 8, "{props:?}");
+        let order = d.iter().map(node).collect::<Vec<_>>();
+        assert!(shell.iter().min() > props.iter().max(), "shell at {shell:?}, props at {props:?}: {order:?}");
+        // By bounds centre alone (the old key) the floor came before the far pillars.
+        let view = room.camera.view;
+        let centre = |n: &str| {
+            let i = room.instances.iter().find(|i| i.node.trim_start_matches("builtin:") == n).expect(n);
+            -view.transform_point3(room.meshes[i.mesh].bounds.transformed(i.world_at(0.0)).center()).z
+        };
+        assert!(centre("floor") < centre("pillar_0"), "the control: the floor's centre is nearer than a far pillar's");
+    }
+
+    #[test]
+    fn enclosing_bounds_sort_by_their_farthest_corner_others_by_their_centre() {
+        // Camera at the origin looking down -Z.
+        let view = Mat4::IDENTITY;
+        let floor = Aabb { min: glam::Vec3::new(-5.0, -1.6, -10.0), max: glam::Vec3::new(5.0, -1.6, 2.0) };
+        assert_eq!(sort_depth(&view, glam::Vec3::ZERO, &floor), 10.0);
+        let prop = Aabb { min: glam::Vec3::new(-0.5, -1.6, -9.0), max: glam::Vec3::new(0.5, -0.6, -8.0) };
+        assert_eq!(sort_depth(&view, glam::Vec3::ZERO, &prop), 8.5);
+        // Inside on one axis only (a pillar beside the camera): still its centre.
+        let pillar = Aabb { min: glam::Vec3::new(2.0, -1.6, -3.0), max: glam::Vec3::new(2.5, 2.4, -2.5) };
+        assert_eq!(sort_depth(&view, glam::Vec3::ZERO, &pillar), 2.75);
     }
 
     #[test]

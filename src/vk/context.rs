@@ -80,6 +80,8 @@ pub struct Context {
     pub(crate) pipeline_cache: vk::PipelineCache,
     /// pipelineStatisticsQuery is on (the overdraw count of `profile -v`).
     pub(crate) pipeline_statistics: bool,
+    /// occlusionQueryPrecise is on (the shaded-fragment count of `profile -v`).
+    pub(crate) occlusion_precise: bool,
 }
 
 fn load_entry() -> Result<ash::Entry, GpuError> {
@@ -261,7 +263,7 @@ impl Context {
         }
         let result = Self::with_instance(&instance, opts);
         match result {
-            Ok((physical, device, queue_family, info, props, memory_props, timestamps, timestamp_bits, (multiview, stats))) => {
+            Ok((physical, device, queue_family, info, props, memory_props, timestamps, timestamp_bits, (multiview, stats, precise))) => {
                 let debug_device = debug_utils.as_ref().map(|_| ash::ext::debug_utils::Device::new(&instance, &device));
                 // SAFETY: queue family and index 0 were requested at device creation.
                 let queue = unsafe { device.get_device_queue(queue_family, 0) };
@@ -287,6 +289,7 @@ impl Context {
                     allocated: std::sync::atomic::AtomicU64::new(0),
                     pipeline_cache,
                     pipeline_statistics,
+                    occlusion_precise: precise,
                 };
                 ctx.set_name(ctx.queue, "graphics queue");
                 Ok(ctx)
@@ -318,7 +321,7 @@ impl Context {
             vk::PhysicalDeviceMemoryProperties,
             bool,
             u32,
-            (bool, bool),
+            (bool, bool, bool),
         ),
         GpuError,
     > {
@@ -356,8 +359,12 @@ impl Context {
             available.robust_buffer_access,
             available.sampler_anisotropy
         );
-        // Pipeline statistics count fragment-shader invocations: the overdraw.
-        let features = vk::PhysicalDeviceFeatures::default().pipeline_statistics_query(available.pipeline_statistics_query == vk::TRUE);
+        // Pipeline statistics count fragment-shader invocations: the overdraw;
+        // a precise occlusion query counts the fragments that pass the depth test.
+        let precise = available.occlusion_query_precise == vk::TRUE;
+        let features = vk::PhysicalDeviceFeatures::default()
+            .pipeline_statistics_query(available.pipeline_statistics_query == vk::TRUE)
+            .occlusion_query_precise(precise);
         let mut mv_query = vk::PhysicalDeviceMultiviewFeatures::default();
         let mut f2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut mv_query);
         // SAFETY: a 1.1 instance on a 1.1+ device: Features2 is core.
@@ -375,7 +382,7 @@ impl Context {
         let device = unsafe { instance.create_device(physical, &info_ci, None) }.check("vkCreateDevice", || info.name.clone())?;
         log::info!("device: {} ({}, Vulkan {}, driver {})", info.name, info.kind, info.api_version, info.driver_version);
         let stats = available.pipeline_statistics_query == vk::TRUE;
-        Ok((physical, device, queue_family, info, props, memory_props, timestamps, timestamp_bits, (multiview, stats)))
+        Ok((physical, device, queue_family, info, props, memory_props, timestamps, timestamp_bits, (multiview, stats, precise)))
     }
 
     /// The messages the validation layer and driver reported.

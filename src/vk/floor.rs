@@ -327,6 +327,7 @@ fn run(
         let now = Instant::now();
         stats.push(FrameStats {
             fragments: None,
+            shaded: None,
             cpu_record_ms: recorded,
             cpu_submit_ms: submitted,
             cpu_wait_ms: waited,

@@ -124,9 +124,9 @@ impl ForwardRenderer<'_> {
                         set_gpu(st, gpu_ms);
                     }
                 }
-                let fragments = self.read_fragments(s)?;
+                let counts = self.read_fragments(s)?;
                 if let Some(st) = done.checked_sub(base).and_then(|i| stats.get_mut(i as usize)) {
-                    st.fragments = fragments;
+                    (st.fragments, st.shaded) = counts;
                 }
             }
             let t = scene.clock.at_frame(f);
@@ -158,6 +158,7 @@ impl ForwardRenderer<'_> {
                 passes: Vec::new(),
                 contained_draws: draws.iter().filter(|d| d.key.contained && self.pipelines.contains_key(&d.key)).count(),
                 fragments: None,
+                shaded: None,
             });
             last_end = now;
             self.frame += 1;
@@ -174,24 +175,27 @@ impl ForwardRenderer<'_> {
                 }
             }
             if let Some(done) = s.submitted {
-                let fragments = self.read_fragments(i)?;
+                let counts = self.read_fragments(i)?;
                 if let Some(st) = done.checked_sub(base).and_then(|d| stats.get_mut(d as usize)) {
-                    st.fragments = fragments;
+                    (st.fragments, st.shaded) = counts;
                 }
             }
         }
         Ok((ldr_buf, hdr_buf, stats))
     }
 
-    /// Fragment-shader invocations of slot `s`'s last frame (None without
-    /// pipeline statistics).
-    fn read_fragments(&self, s: usize) -> Result<Option<u64>, GpuError> {
-        let Some(&q) = self.stats_queries.get(s) else { return Ok(None) };
-        let mut n = [0u64; 1];
-        // SAFETY: the slot's fence has signalled, so the query was written.
-        unsafe { self.ctx.device.get_query_pool_results(q, 0, &mut n, vk::QueryResultFlags::TYPE_64) }
-            .check("vkGetQueryPoolResults", || "fragment statistics".into())?;
-        Ok(Some(n[0]))
+    /// Fragment-shader invocations and samples past the depth test of slot
+    /// `s`'s last frame (each None where the device cannot count it).
+    fn read_fragments(&self, s: usize) -> Result<(Option<u64>, Option<u64>), GpuError> {
+        let read = |pool: &[vk::QueryPool], what: &str| -> Result<Option<u64>, GpuError> {
+            let Some(&q) = pool.get(s) else { return Ok(None) };
+            let mut n = [0u64; 1];
+            // SAFETY: the slot's fence has signalled, so the query was written.
+            unsafe { self.ctx.device.get_query_pool_results(q, 0, &mut n, vk::QueryResultFlags::TYPE_64) }
+                .check("vkGetQueryPoolResults", || what.into())?;
+            Ok(Some(n[0]))
+        };
+        Ok((read(&self.stats_queries, "fragment statistics")?, read(&self.shaded_queries, "shaded fragments")?))
     }
 
     /// GPU milliseconds from the frame's first timestamp to its last.

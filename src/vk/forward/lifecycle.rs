@@ -92,7 +92,7 @@ impl Drop for ForwardRenderer<'_> {
         frame::destroy_slots(ctx, std::mem::take(&mut self.slots));
         // SAFETY: every submission has completed (fences above), so nothing below is in use.
         unsafe {
-            for q in self.queries.drain(..).chain(self.stats_queries.drain(..)) {
+            for q in self.queries.drain(..).chain(self.stats_queries.drain(..)).chain(self.shaded_queries.drain(..)) {
                 ctx.device.destroy_query_pool(q, None);
             }
             for p in self.pipelines.values() {

@@ -132,6 +132,8 @@ pub struct ForwardRenderer<'c> {
     queries: Vec<vk::QueryPool>,
     /// Per slot: fragment-shader invocations (the overdraw), where supported.
     stats_queries: Vec<vk::QueryPool>,
+    /// Per slot: samples passing the depth test (the shaded fragments), where supported.
+    shaded_queries: Vec<vk::QueryPool>,
     garbage: DeletionQueue<Garbage>,
     frame: u64,
     settings: RenderSettings,
@@ -243,6 +245,7 @@ impl<'c> ForwardRenderer<'c> {
         let steps = dynamic_graphs.iter().flatten().map(|g| g.steps.len()).max().unwrap_or(0).max(graph.steps.len());
         let queries = setup::timestamp_queries(ctx, steps)?;
         let stats_queries = tonemap::fragment_queries(ctx)?;
+        let shaded_queries = tonemap::shaded_queries(ctx)?;
         log::info!(
             "forward pass: {}×{} msaa {} hdr {:?} depth {:?}, {} pipeline variant(s)",
             extent.width,
@@ -286,6 +289,7 @@ impl<'c> ForwardRenderer<'c> {
             slots,
             queries,
             stats_queries,
+            shaded_queries,
             garbage: DeletionQueue::default(),
             frame: 0,
             settings: settings.clone(),

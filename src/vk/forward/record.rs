@@ -150,6 +150,10 @@ impl ForwardRenderer<'_> {
                 d.cmd_reset_query_pool(cmd, q, 0, 1);
                 d.cmd_begin_query(cmd, q, 0, vk::QueryControlFlags::empty());
             }
+            let shaded = self.shaded_queries.get(s).copied();
+            if let Some(q) = shaded {
+                d.cmd_reset_query_pool(cmd, q, 0, 1);
+            }
             ctx.begin_label(cmd, "forward");
             let pass = match (readback, self.readback_pass) {
                 (true, Some(rp)) => rp,
@@ -168,7 +172,14 @@ impl ForwardRenderer<'_> {
                 probes: self.probe.as_ref().map(|p| p.binding()),
                 planar: self.planar.as_ref().map(|p| p.sample_set).or(self.cube.as_ref().and_then(|c| c.own_set)),
             };
+            // Only the scene's draws: the query begins and ends in this subpass.
+            if let Some(q) = shaded {
+                d.cmd_begin_query(cmd, q, 0, vk::QueryControlFlags::PRECISE);
+            }
             draw::record_draws(ctx, cmd, scene, draws, &target);
+            if let Some(q) = shaded {
+                d.cmd_end_query(cmd, q, 0);
+            }
             ctx.end_label(cmd);
             if let (Some(p), Some(set)) = (self.tonemap_pipeline, self.tonemap_set) {
                 d.cmd_next_subpass(cmd, vk::SubpassContents::INLINE);

@@ -1,7 +1,11 @@
 //! The tone-map subpass of the two-subpass frame: its pipeline and the
 //! input-attachment set it reads the HDR colour through. The one-subpass
 //! frame makes neither (the mesh shader tone-maps). Also the fragment
-//! counter that tells the two frames' costs apart: the overdraw.
+//! counters: the overdraw that tells the two frames' costs apart, and the
+//! fragments that pass the depth test, which is what an early-depth device
+//! shades and so what the draw order changes (lavapipe counts fragment
+//! shader invocations before its depth test: they are the depth complexity,
+//! the same in any order).
 
 use ash::vk;
 
@@ -68,6 +72,25 @@ pub(super) fn fragment_queries(ctx: &Context) -> Result<Vec<vk::QueryPool>, GpuE
         // SAFETY: valid device with pipelineStatisticsQuery enabled.
         let q = unsafe { ctx.device.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || format!("frame {i} statistics"))?;
         ctx.set_name(q, &format!("frame {i} fragment statistics"));
+        v.push(q);
+    }
+    Ok(v)
+}
+
+/// One precise occlusion query per frame slot counting the samples that pass
+/// the depth test in the shading subpass, or none where the device lacks
+/// occlusionQueryPrecise (an imprecise count may be any non-zero number).
+pub(super) fn shaded_queries(ctx: &Context) -> Result<Vec<vk::QueryPool>, GpuError> {
+    if !ctx.occlusion_precise {
+        log::info!("no precise occlusion queries on this device: no shaded-fragment count");
+        return Ok(Vec::new());
+    }
+    let mut v = Vec::new();
+    for i in 0..FRAMES_IN_FLIGHT {
+        let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::OCCLUSION).query_count(1);
+        // SAFETY: valid device; occlusion queries are core.
+        let q = unsafe { ctx.device.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || format!("frame {i} occlusion"))?;
+        ctx.set_name(q, &format!("frame {i} shaded fragments"));
         v.push(q);
     }
     Ok(v)

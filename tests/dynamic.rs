@@ -452,3 +452,41 @@ fn a_rough_floor_blurs_the_dynamic_reflection() {
     }
     assert!(rows[2].1 > 1.3 * rows[0].1, "{rows:?}");
 }
+
+/// The planar lookup runs only inside the screen rectangle the dynamic
+/// draws' mirrored bounds can reach (grown by the blur): a saving, so it
+/// must change no pixel. On a mirror and on a rough floor (whose blur
+/// reaches farthest) the frame equals, byte for byte, the frame with the
+/// lookup everywhere. Control: an empty rectangle loses the reflection.
+#[test]
+fn the_planar_rectangle_changes_no_pixel() {
+    let (eye, target) = (Vec3::new(0.0, 1.7, 3.0), Vec3::new(0.0, 0.2, -1.0));
+    for roughness in [0.03, 0.6] {
+        let (mut s, floor) = mirror_room(roughness);
+        s.camera.view = Mat4::look_at_rh(eye + Vec3::Y * floor, target + Vec3::Y * floor, Vec3::Y);
+        let c = Vec3::new(0.0, floor + 0.45, -1.0);
+        sphere(&mut s, c, 0.15, [4.0, 0.0, 4.0]);
+        let (rect, passes) = render(&s, &settings());
+        assert_eq!(passes, ["planar", "planar mips", "forward"]);
+        let r = refllab::vk::planar_rect_for_test(Some([0.0, 0.0, 1.0, 1.0])).expect("a computed rectangle");
+        // It must narrow the lookup, or the comparison below is empty: the sphere's reflection is small.
+        assert!((r[2] - r[0]) * (r[3] - r[1]) < 0.05 && r[0] > 0.0 && r[1] > 0.0, "{r:?}");
+        let (everywhere, _) = render(&s, &settings());
+        refllab::vk::planar_rect_for_test(Some([2.0, 2.0, -1.0, -1.0]));
+        let (nowhere, _) = render(&s, &settings());
+        refllab::vk::planar_rect_for_test(None);
+        let differ = |a: &[u8], b: &[u8]| a.chunks_exact(4).zip(b.chunks_exact(4)).filter(|(p, q)| p != q).count();
+        assert_eq!(differ(&rect, &everywhere), 0, "roughness {roughness}: the rectangle changed pixels");
+        let lost = differ(&rect, &nowhere);
+        println!("roughness {roughness}: {lost} px hold the planar reflection");
+        assert!(lost > 50, "roughness {roughness}: the control changed only {lost} px");
+    }
+    // The built-in room (the torus in the polished floor, the dynamic cube on).
+    let room = refllab::scene::builtin::room();
+    let room_settings = RenderSettings { width: 320, height: 180, frames: 2, ..RenderSettings::default() };
+    let (rect, _) = render(&room, &room_settings);
+    refllab::vk::planar_rect_for_test(Some([0.0, 0.0, 1.0, 1.0]));
+    let (everywhere, _) = render(&room, &room_settings);
+    refllab::vk::planar_rect_for_test(None);
+    assert!(rect == everywhere, "the room: the rectangle changed pixels");
+}

@@ -77,9 +77,6 @@ struct Frame {
     // origin, grown by a margin; bake_box_min.w = 1. Zero in the main pass.
     bake_box_min: vec4<f32>,
     bake_box_max: vec4<f32>,
-    // Main pass (PLANAR): where on screen, as (u0, v0, u1, v1), the planar
-    // image can hold anything; (0, 0, 1, 1) elsewhere.
-    planar_rect: vec4<f32>,
 }
 
 struct Material {
@@ -413,19 +410,9 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
 #endif
 #endif
 #if PLANAR
-    // Only where the dynamic draws' mirrored bounds can reach: the CPU's
-    // rectangle grown by the blur, 4 texels of the coarser mip the lookup
-    // reads (1.5 for the bilinear footprint on a texel's block, up to one
-    // more for odd-sized mips' blits, rounded up) plus one for the texel
-    // around a covered centre. Elsewhere the image holds the clear,
-    // coverage 0, and the mix below would keep the static reflection exactly.
     let screen = in.clip.xy / vec2<f32>(frame.light_count.yz);
-    let planar_lod = roughness_to_lod(roughness, textureNumLevels(planar_tex));
-    let reach = (4.0 * exp2(ceil(planar_lod)) + 1.0) / vec2<f32>(textureDimensions(planar_tex));
-    if all(screen >= frame.planar_rect.xy - reach) && all(screen <= frame.planar_rect.zw + reach) {
-        let planar_dyn = textureSampleLevel(planar_tex, planar_smp, screen, planar_lod);
-        radiance = mix(radiance, planar_dyn.rgb, clamp(planar_dyn.a, 0.0, 1.0));
-    }
+    let planar_dyn = textureSampleLevel(planar_tex, planar_smp, screen, roughness_to_lod(roughness, textureNumLevels(planar_tex)));
+    radiance = mix(radiance, planar_dyn.rgb, clamp(planar_dyn.a, 0.0, 1.0));
 #endif
 #if DYN_CUBE
     let cube_dyn = textureSampleLevel(dyn_cube, dyn_cube_smp, dir, roughness_to_lod(roughness, textureNumLevels(dyn_cube)));

@@ -14,7 +14,7 @@ use crate::scene::{LightKind, Scene};
 
 /// std140 `Frame` of mesh.wgsl: view_proj, camera, ambient, light count, 4
 /// lights, and the probe box of a bake view.
-pub const FRAME_UBO_SIZE: u64 = 64 + 16 + 16 + 16 + 4 * 32 + 32 + 16;
+pub const FRAME_UBO_SIZE: u64 = 64 + 16 + 16 + 16 + 4 * 32 + 32;
 const MAX_LIGHTS: usize = 4;
 
 /// How many lights [`frame_uniforms`] writes for `scene` (a scene without
@@ -59,8 +59,6 @@ pub fn frame_uniforms(scene: &Scene, view_proj: Mat4, eye: Vec3, origin: Vec3, b
     let (bmin, bmax, on) = bake_box.map_or((Vec3::ZERO, Vec3::ZERO, 0.0), |(a, b)| (a, b, 1.0));
     floats.extend_from_slice(&bmin.extend(on).to_array());
     floats.extend_from_slice(&bmax.extend(0.0).to_array());
-    // Frame.planar_rect: the whole screen unless the planar pass narrows it.
-    floats.extend_from_slice(&[0.0, 0.0, 1.0, 1.0]);
     floats.iter().flat_map(|f| f.to_le_bytes()).collect()
 }
 
@@ -75,16 +73,6 @@ const SCREEN_OFFSET: usize = 64 + 16 + 16 + 4;
 pub fn set_screen(frame: &mut [u8], width: u32, height: u32) {
     frame[SCREEN_OFFSET..SCREEN_OFFSET + 4].copy_from_slice(&width.to_le_bytes());
     frame[SCREEN_OFFSET + 4..SCREEN_OFFSET + 8].copy_from_slice(&height.to_le_bytes());
-}
-
-/// Where `Frame.planar_rect` sits: last.
-const PLANAR_RECT_OFFSET: usize = FRAME_UBO_SIZE as usize - 16;
-
-/// Set `Frame.planar_rect` (u0, v0, u1, v1) in `Frame` bytes made by
-/// [`frame_uniforms`]: where a PLANAR module's lookup can find anything.
-pub fn set_planar_rect(frame: &mut [u8], rect: [f32; 4]) {
-    let bytes: Vec<u8> = rect.iter().flat_map(|f| f.to_le_bytes()).collect();
-    frame[PLANAR_RECT_OFFSET..PLANAR_RECT_OFFSET + 16].copy_from_slice(&bytes);
 }
 
 /// Set the exposure in `Frame` bytes made by [`frame_uniforms`] (which
@@ -172,18 +160,6 @@ pub fn record_draws(ctx: &Context, cmd: vk::CommandBuffer, scene: &GpuScene, dra
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_planar_rect_is_the_last_field_and_defaults_to_the_whole_screen() {
-        let scene = crate::scene::builtin::room();
-        let mut bytes = frame_uniforms(&scene, Mat4::IDENTITY, Vec3::ZERO, Vec3::ZERO, None);
-        assert_eq!(bytes.len() as u64, FRAME_UBO_SIZE);
-        let rect = |b: &[u8]| (0..4).map(|i| f32::from_le_bytes(b[b.len() - 16 + 4 * i..][..4].try_into().expect("4"))).collect::<Vec<_>>();
-        assert_eq!(rect(&bytes), [0.0, 0.0, 1.0, 1.0]);
-        set_planar_rect(&mut bytes, [0.25, 0.5, 0.75, 1.0]);
-        assert_eq!(rect(&bytes), [0.25, 0.5, 0.75, 1.0]);
-        assert_eq!(bytes.len() as u64, FRAME_UBO_SIZE);
-    }
 
     #[test]
     fn the_light_count_specialization_matches_the_lights_the_frame_writes() {

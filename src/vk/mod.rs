@@ -49,8 +49,6 @@ pub use context::{Context, ContextOptions, DeviceInfo};
 pub use debug::{ALLOWED_WARNINGS, DebugLog, DebugMessage, Severity, is_allowed};
 pub use error::GpuError;
 pub use floor::{floor_pass, run_floor};
-#[cfg(debug_assertions)]
-pub use forward::planar_rect_for_test;
 pub use forward::{ForwardRenderer, PresentedFrame, ResourceCounts};
 pub use frame::{DeletionQueue, FRAMES_IN_FLIGHT};
 #[cfg(debug_assertions)]

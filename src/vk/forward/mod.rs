@@ -49,8 +49,6 @@ mod info;
 mod lifecycle;
 mod overlay;
 mod present;
-#[cfg(debug_assertions)]
-pub use planar::planar_rect_for_test;
 pub use present::PresentedFrame;
 mod dyncube;
 mod planar;

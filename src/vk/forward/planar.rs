@@ -199,55 +199,6 @@ impl PlanarPass {
     }
 }
 
-/// The part of the screen, as (u0, v0, u1, v1) in the framebuffer's [0, 1]
-/// coordinates, where the planar image can hold anything: the projections
-/// of the dynamic draws' bounds (`bounds`, in the space `view_proj` takes)
-/// through the mirrored camera. The image is cleared to coverage 0, so
-/// outside this rectangle (grown in the shader by the blur's reach at the
-/// reflector's LOD) the lookup would return exactly nothing and is skipped.
-/// A corner at or behind the mirrored camera's plane gives the whole screen.
-pub(super) fn planar_rect(view_proj: glam::Mat4, bounds: impl Iterator<Item = crate::scene::Aabb>) -> [f32; 4] {
-    let mut r = [f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY];
-    for b in bounds {
-        for i in 0..8 {
-            let pick = |bit: u32, lo: f32, hi: f32| if i & bit == 0 { lo } else { hi };
-            let p = glam::Vec3::new(pick(1, b.min.x, b.max.x), pick(2, b.min.y, b.max.y), pick(4, b.min.z, b.max.z));
-            let c = view_proj * p.extend(1.0);
-            if c.w <= 1e-6 {
-                return [0.0, 0.0, 1.0, 1.0];
-            }
-            // naga flips Y after the vertex shader: framebuffer v runs down as NDC y runs up.
-            let (u, v) = (0.5 + 0.5 * c.x / c.w, 0.5 - 0.5 * c.y / c.w);
-            r = [r[0].min(u), r[1].min(v), r[2].max(u), r[3].max(v)];
-        }
-    }
-    r
-}
-
-#[cfg(debug_assertions)]
-thread_local! {
-    static RECT_OVERRIDE: std::cell::Cell<Option<[f32; 4]>> = const { std::cell::Cell::new(None) };
-    static LAST_RECT: std::cell::Cell<Option<[f32; 4]>> = const { std::cell::Cell::new(None) };
-}
-
-/// Debug builds only, for the test that the planar rectangle changes no
-/// pixel: frames recorded on this thread use `rect` instead of
-/// [`planar_rect`]'s (the whole screen: the lookup everywhere, as before
-/// the rectangle; an empty one: the negative control). Returns the
-/// rectangle the last frame on this thread computed.
-#[cfg(debug_assertions)]
-pub fn planar_rect_for_test(rect: Option<[f32; 4]>) -> Option<[f32; 4]> {
-    RECT_OVERRIDE.with(|r| r.set(rect));
-    LAST_RECT.with(|r| r.get())
-}
-
-fn rect_override() -> Option<[f32; 4]> {
-    #[cfg(debug_assertions)]
-    return RECT_OVERRIDE.with(|r| r.get());
-    #[cfg(not(debug_assertions))]
-    None
-}
-
 /// A key with its winding flipped: the mirror (and a cube face's
 /// left-handed view) reverses every triangle.
 pub(super) fn mirrored(k: PipelineKey) -> PipelineKey {
@@ -348,16 +299,13 @@ impl super::ForwardRenderer<'_> {
         self.planar.is_some() || self.cube.is_some()
     }
 
-    /// Decide whether slot `s`'s frame at time `t` records the planar pass
-    /// (the reflector faces the camera and may be in view) and, if so, write
-    /// the mirrored camera's uniforms and return the screen rectangle its
-    /// dynamic draws can cover ([`planar_rect`]).
-    pub(super) fn plan_planar(&mut self, s: usize, scene: &crate::scene::Scene, aspect: f32, t: f32) -> Result<Option<[f32; 4]>, GpuError> {
+    /// Decide whether slot `s`'s frame records the planar pass (the
+    /// reflector faces the camera and may be in view) and, if so, write the
+    /// mirrored camera's uniforms.
+    pub(super) fn plan_planar(&mut self, s: usize, scene: &crate::scene::Scene, aspect: f32) -> Result<(), GpuError> {
         let origin = self.origin;
         let turns = self.quarter_turns;
-        let dynamic = &self.dynamic_instances;
-        let Some(p) = self.planar.as_mut() else { return Ok(None) };
-        let mut rect = None;
+        let Some(p) = self.planar.as_mut() else { return Ok(()) };
         let cam = &scene.camera;
         let plane = p.reflector.plane;
         let active = self.dynamic_on
@@ -372,17 +320,9 @@ impl super::ForwardRenderer<'_> {
             }
             let bytes = crate::vk::draw::frame_uniforms(scene, vp, m.eye, origin, None);
             p.write_uniforms(s, &bytes)?;
-            let bounds = scene.instances.iter().enumerate().filter(|(i, _)| dynamic.get(*i).copied().unwrap_or(false)).map(|(_, inst)| {
-                let b = scene.meshes[inst.mesh].bounds.transformed(inst.world_at(t));
-                crate::scene::Aabb { min: b.min - origin, max: b.max - origin }
-            });
-            let computed = planar_rect(vp, bounds);
-            #[cfg(debug_assertions)]
-            LAST_RECT.with(|r| r.set(Some(computed)));
-            rect = Some(rect_override().unwrap_or(computed));
         }
         self.planar_active[s] = active;
-        Ok(rect)
+        Ok(())
     }
 
     /// The planar pass: the dynamic draws, mirrored, into the planar image
@@ -457,35 +397,4 @@ pub(super) fn record_mips(
     }
     crate::vk::sync::record_mip_chain_of(&ctx.device, cmd, image, extent, levels, layers);
     ctx.end_label(cmd);
-}
-
-#[cfg(test)]
-mod tests {
-    use super::planar_rect;
-    use crate::scene::Aabb;
-    use glam::{Mat4, Vec3};
-
-    #[test]
-    fn the_planar_rect_bounds_the_projected_boxes_and_falls_back_behind_the_camera() {
-        let vp = Mat4::perspective_rh(90f32.to_radians(), 1.0, 0.1, 100.0);
-        let ahead = Aabb { min: Vec3::new(-1.0, -1.0, -11.0), max: Vec3::new(1.0, 1.0, -10.0) };
-        let r = planar_rect(vp, std::iter::once(ahead));
-        // |x / z| <= 0.1 at the near face: u and v within 0.5 ± 0.05.
-        for (got, want) in r.iter().zip([0.45, 0.45, 0.55, 0.55]) {
-            assert!((got - want).abs() < 1e-4, "{r:?}");
-        }
-        // Above the view axis is up on screen, where v is small (naga flips Y).
-        let above = Aabb { min: Vec3::new(-1.0, 4.0, -11.0), max: Vec3::new(1.0, 5.0, -10.0) };
-        let up = planar_rect(vp, std::iter::once(above));
-        assert!(up[3] < 0.5 && up[1] > 0.0, "{up:?}");
-        // Two boxes: the union.
-        let both = planar_rect(vp, [ahead, above].into_iter());
-        assert_eq!([both[0], both[1], both[2], both[3]], [r[0].min(up[0]), up[1], r[2].max(up[2]), r[3]]);
-        // A box reaching behind the camera: the whole screen.
-        let behind = Aabb { min: Vec3::new(-1.0, -1.0, -1.0), max: Vec3::new(1.0, 1.0, 1.0) };
-        assert_eq!(planar_rect(vp, std::iter::once(behind)), [0.0, 0.0, 1.0, 1.0]);
-        // No dynamic draws: an empty rectangle (min above max), nothing sampled.
-        let none = planar_rect(vp, std::iter::empty());
-        assert!(none[0] > none[2] && none[1] > none[3]);
-    }
 }

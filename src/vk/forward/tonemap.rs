@@ -63,18 +63,11 @@ pub(super) fn fragment_queries(ctx: &Context) -> Result<Vec<vk::QueryPool>, GpuE
         log::info!("no pipeline statistics on this device: no overdraw count");
         return Ok(Vec::new());
     }
-    let mut v = Vec::new();
-    for i in 0..FRAMES_IN_FLIGHT {
-        let qi = vk::QueryPoolCreateInfo::default()
-            .query_type(vk::QueryType::PIPELINE_STATISTICS)
-            .query_count(1)
-            .pipeline_statistics(vk::QueryPipelineStatisticFlags::FRAGMENT_SHADER_INVOCATIONS);
-        // SAFETY: valid device with pipelineStatisticsQuery enabled.
-        let q = unsafe { ctx.device.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || format!("frame {i} statistics"))?;
-        ctx.set_name(q, &format!("frame {i} fragment statistics"));
-        v.push(q);
-    }
-    Ok(v)
+    let qi = vk::QueryPoolCreateInfo::default()
+        .query_type(vk::QueryType::PIPELINE_STATISTICS)
+        .query_count(1)
+        .pipeline_statistics(vk::QueryPipelineStatisticFlags::FRAGMENT_SHADER_INVOCATIONS);
+    slot_queries(ctx, &qi, "fragment statistics")
 }
 
 /// One precise occlusion query per frame slot counting the samples that pass
@@ -85,12 +78,16 @@ pub(super) fn shaded_queries(ctx: &Context) -> Result<Vec<vk::QueryPool>, GpuErr
         log::info!("no precise occlusion queries on this device: no shaded-fragment count");
         return Ok(Vec::new());
     }
+    slot_queries(ctx, &vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::OCCLUSION).query_count(1), "shaded fragments")
+}
+
+/// A query pool per frame slot from `qi`, named "frame N `what`".
+fn slot_queries(ctx: &Context, qi: &vk::QueryPoolCreateInfo<'_>, what: &str) -> Result<Vec<vk::QueryPool>, GpuError> {
     let mut v = Vec::new();
     for i in 0..FRAMES_IN_FLIGHT {
-        let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::OCCLUSION).query_count(1);
-        // SAFETY: valid device; occlusion queries are core.
-        let q = unsafe { ctx.device.create_query_pool(&qi, None) }.check("vkCreateQueryPool", || format!("frame {i} occlusion"))?;
-        ctx.set_name(q, &format!("frame {i} shaded fragments"));
+        // SAFETY: valid device; the callers checked the query type's feature (occlusion is core).
+        let q = unsafe { ctx.device.create_query_pool(qi, None) }.check("vkCreateQueryPool", || format!("frame {i} {what}"))?;
+        ctx.set_name(q, &format!("frame {i} {what}"));
         v.push(q);
     }
     Ok(v)

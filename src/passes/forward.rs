@@ -24,12 +24,11 @@
 //! one deliberate exception to "transient", and the audit accepts it only
 //! because its consumer is declared.
 
-use glam::Mat4;
-
 use super::desc::{AttachmentDesc, Consumer, Format, LoadOp, RenderPassDesc, StoreOp, SubpassDesc};
+pub use super::draw_list::{AlphaKey, Draw, PipelineKey, draw_list, scene_order};
 use super::graph::{FrameGraph, GraphError, Step};
 pub use super::mesh_key::{MeshVariant, has_vertex_colors, shader_key, texture_bits};
-use crate::scene::{Aabb, AlphaMode, Scene};
+use crate::scene::{AlphaMode, Scene};
 
 /// How reflective surfaces use the probe (`--reflections`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -236,143 +235,6 @@ pub fn static_frame(desc: RenderPassDesc, probe: bool) -> Result<FrameGraph, Gra
     FrameGraph::build(vec![main_step(desc, probe)], &[PROBE_IMAGE])
 }
 
-/// Fixed-function state that selects a pipeline variant.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct PipelineKey {
-    pub alpha: AlphaKey,
-    pub double_sided: bool,
-    /// The instance's transform mirrors, so its front face is clockwise.
-    pub mirrored: bool,
-    /// The draw lies in its probe's box, out of every other probe's reach:
-    /// the shader variant without
-    /// the box projection's fallbacks or the influence fade
-    /// (`reflect::box_projection::contained_applies`).
-    pub contained: bool,
-    /// The material's textures, as `keys::ShaderKey::textures` bits.
-    pub textures: u8,
-    /// The mesh has vertex colours that are not all white.
-    pub vertex_colors: bool,
-    /// The draw is the planar reflector whose dynamic pass ran this frame
-    /// (set per frame by the renderer; `keys::ShaderKey::planar`).
-    pub planar: bool,
-    /// The draw samples the dynamic cube, whose pass ran this frame
-    /// (set per frame by the renderer; `keys::ShaderKey::dyn_cube`).
-    pub dyn_cube: bool,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum AlphaKey {
-    Opaque,
-    Mask,
-    Blend,
-}
-
-impl From<AlphaMode> for AlphaKey {
-    fn from(a: AlphaMode) -> Self {
-        match a {
-            AlphaMode::Opaque => AlphaKey::Opaque,
-            AlphaMode::Mask => AlphaKey::Mask,
-            AlphaMode::Blend => AlphaKey::Blend,
-        }
-    }
-}
-
-/// One draw of the forward pass.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Draw {
-    pub instance: usize,
-    pub mesh: usize,
-    pub material: usize,
-    pub key: PipelineKey,
-    pub model: Mat4,
-}
-
-/// The draws of one frame at time `t`, in submission order: opaque and
-/// masked draws front to back by view depth ([`sort_depth`]: the bounds'
-/// centre, or their farthest corner for geometry enclosing the view), so
-/// the depth test rejects hidden fragments before they are shaded (the
-/// cost that matters on lavapipe and on a fill-bound phone; pipeline
-/// changes are cheap next to a fragment shader run per hidden pixel), then
-/// blended draws back to front, as alpha blending needs. Equal depths fall
-/// back to pipeline, material and instance index, so the order is the
-/// same every run. `contained` says whether instance `i` drawn with
-/// `model` takes the contained variant.
-pub fn draw_list(scene: &Scene, t: f32, contained: &dyn Fn(usize, &Mat4) -> bool) -> Vec<Draw> {
-    let view = scene.camera.view;
-    let camera = scene.camera.position();
-    let mut draws: Vec<(Draw, f32)> = scene
-        .instances
-        .iter()
-        .enumerate()
-        .map(|(i, inst)| {
-            let mesh = &scene.meshes[inst.mesh];
-            let mat = &scene.materials[mesh.material];
-            let model = inst.world_at(t);
-            let world = mesh.bounds.transformed(model);
-            // Blended draws keep the centre: back to front is for their blending, not for the depth test.
-            let depth = if mat.alpha_mode == AlphaMode::Blend {
-                -view.transform_point3(world.center()).z
-            } else {
-                sort_depth(&view, camera, &world)
-            };
-            let key = PipelineKey {
-                alpha: mat.alpha_mode.into(),
-                double_sided: mat.double_sided,
-                mirrored: model.determinant() < 0.0,
-                contained: contained(i, &model),
-                textures: texture_bits(mat),
-                vertex_colors: has_vertex_colors(mesh),
-                planar: false,
-                dyn_cube: false,
-            };
-            (Draw { instance: i, mesh: inst.mesh, material: mesh.material, key, model }, depth)
-        })
-        .filter(|(d, _)| !scene.meshes[d.mesh].indices.is_empty())
-        .collect();
-    draws.sort_by(|(a, da), (b, db)| {
-        let blend_a = a.key.alpha == AlphaKey::Blend;
-        let blend_b = b.key.alpha == AlphaKey::Blend;
-        let ties = || a.key.cmp(&b.key).then(a.material.cmp(&b.material)).then(a.instance.cmp(&b.instance));
-        blend_a.cmp(&blend_b).then_with(|| if blend_a { db.total_cmp(da) } else { da.total_cmp(db) }).then_with(ties)
-    });
-    draws.into_iter().map(|(d, _)| d).collect()
-}
-
-/// The view depth an opaque draw sorts by, from its world-space bounds.
-/// Geometry that encloses the view (bounds that contain the camera on at
-/// least two axes: a floor or ceiling under or over it, a wall spanning its
-/// width and height) sorts by its farthest corner, anything else by its
-/// centre. By centre alone a room's floor and walls (centres mid-room) come
-/// before the props standing near the far wall, which then shade over
-/// already shaded floor and wall; measured with the occlusion query
-/// (fragments past the depth test per pixel, 1280×720), the built-in room
-/// goes from 1.156 to 1.009 and the peer room from 1.020 to 1.000. Sorting
-/// everything by its farthest corner does as well on rooms but worse on the
-/// Khronos models (BoxAnimated 0.472 → 0.497, OrientationTest 0.226 →
-/// 0.240), whose draws enclose nothing and keep the centre here.
-fn sort_depth(view: &Mat4, camera: glam::Vec3, world: &Aabb) -> f32 {
-    let inside = camera.cmpge(world.min) & camera.cmple(world.max);
-    if inside.bitmask().count_ones() < 2 {
-        return -view.transform_point3(world.center()).z;
-    }
-    (0..8)
-        .map(|i| {
-            let pick = |bit: u32, lo: f32, hi: f32| if i & bit == 0 { lo } else { hi };
-            let p =
-                glam::Vec3::new(pick(1, world.min.x, world.max.x), pick(2, world.min.y, world.max.y), pick(4, world.min.z, world.max.z));
-            -view.transform_point3(p).z
-        })
-        .fold(f32::NEG_INFINITY, f32::max)
-}
-
-/// Undo `draw_list`'s depth sort for opaque and masked draws: scene
-/// (instance) order, blended draws still last and back to front. Only for
-/// measuring and testing what the sort buys; the picture must not change.
-pub fn scene_order(draws: &mut [Draw]) {
-    // Stable: the blended draws keep their back-to-front order.
-    draws.sort_by_key(|d| if d.key.alpha == AlphaKey::Blend { (1, 0) } else { (0, d.instance) });
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -445,7 +307,7 @@ mod tests {
         assert_eq!(ForwardConfig::one_subpass_applies(&room, false, false), opaque);
         assert!(!ForwardConfig::one_subpass_applies(&room, true, false));
         assert!(!ForwardConfig::one_subpass_applies(&room, false, true));
-        let blend = two_box_scene(glam::Mat4::IDENTITY, AlphaMode::Blend);
+        let blend = crate::passes::draw_list::tests::two_box_scene(glam::Mat4::IDENTITY, AlphaMode::Blend);
         assert!(!ForwardConfig::one_subpass_applies(&blend, false, false));
     }
 
@@ -453,107 +315,6 @@ mod tests {
     fn tonemap_subpass_fits_the_tile_budget() {
         let (desc, _) = forward_pass(&cfg(1, false));
         assert!(desc.color_bits_per_pixel(0) + desc.color_bits_per_pixel(1) <= 128);
-    }
-
-    fn two_box_scene(second: glam::Mat4, alpha: AlphaMode) -> Scene {
-        let mut s = crate::scene::builtin::room();
-        let mesh = s.instances[0].mesh;
-        s.instances.truncate(0);
-        s.materials.push(crate::scene::Material { alpha_mode: alpha, ..Default::default() });
-        s.meshes[mesh].material = s.materials.len() - 1;
-        for (i, world) in [glam::Mat4::from_translation(glam::Vec3::new(0.0, 1.0, -1.0)), second].into_iter().enumerate() {
-            s.instances.push(crate::scene::Instance {
-                mesh,
-                world,
-                mirrored: world.determinant() < 0.0,
-                motion: None,
-                node: format!("n{i}"),
-            });
-        }
-        s
-    }
-
-    #[test]
-    fn a_mirroring_transform_selects_the_clockwise_variant() {
-        let s = two_box_scene(glam::Mat4::from_scale(glam::Vec3::new(-1.0, 1.0, 1.0)), AlphaMode::Opaque);
-        let d = draw_list(&s, 0.0, &|_, _| false);
-        assert_eq!(d.iter().filter(|d| d.key.mirrored).count(), 1);
-        assert_eq!(d.iter().filter(|d| !d.key.mirrored).count(), 1);
-    }
-
-    #[test]
-    fn blended_draws_come_last_and_back_to_front() {
-        // Camera of the room looks down -Z from z ≈ 4.8: z = -5 is farther than z = -1.
-        let mut s = two_box_scene(glam::Mat4::from_translation(glam::Vec3::new(0.0, 1.0, -5.0)), AlphaMode::Blend);
-        let room = crate::scene::builtin::room();
-        let blend_mesh = s.instances[0].mesh;
-        let extra = room
-            .instances
-            .iter()
-            .find(|i| i.mesh != blend_mesh && room.materials[room.meshes[i.mesh].material].alpha_mode == AlphaMode::Opaque);
-        s.instances.push(extra.expect("an opaque room instance").clone());
-        let d = draw_list(&s, 0.0, &|_, _| false);
-        assert_eq!(d.last().map(|d| d.key.alpha), Some(AlphaKey::Blend));
-        let blended: Vec<_> = d.iter().filter(|d| d.key.alpha == AlphaKey::Blend).collect();
-        assert_eq!(blended.len(), 2);
-        assert_eq!(s.instances[blended[0].instance].node, "n1", "the farther box is drawn first");
-        assert_ne!(d[0].key.alpha, AlphaKey::Blend);
-    }
-
-    #[test]
-    fn opaque_draws_go_front_to_back_and_the_order_is_deterministic() {
-        let room = crate::scene::builtin::room();
-        let view = room.camera.view;
-        let depth = |d: &Draw| sort_depth(&view, room.camera.position(), &room.meshes[d.mesh].bounds.transformed(d.model));
-        let a = draw_list(&room, 0.0, &|_, _| false);
-        let opaque: Vec<f32> = a.iter().filter(|d| d.key.alpha != AlphaKey::Blend).map(depth).collect();
-        assert!(opaque.len() > 3, "{}", opaque.len());
-        assert!(opaque.windows(2).all(|w| w[0] <= w[1]), "{opaque:?}");
-        // Shuffled instances give the same order of (node) draws.
-        let mut shuffled = room.clone();
-        shuffled.instances.reverse();
-        let b = draw_list(&shuffled, 0.0, &|_, _| false);
-        let nodes = |s: &Scene, l: &[Draw]| l.iter().map(|d| s.instances[d.instance].node.clone()).collect::<Vec<_>>();
-        let (na, nb) = (nodes(&room, &a), nodes(&shuffled, &b));
-        // Ties are broken by instance index, which the shuffle reversed: compare depths then.
-        assert_eq!(a.iter().map(depth).collect::<Vec<_>>(), b.iter().map(depth).collect::<Vec<_>>());
-        assert_eq!(na.len(), nb.len());
-        assert_eq!(a, draw_list(&room, 0.0, &|_, _| false));
-    }
-
-    #[test]
-    fn the_room_shell_is_drawn_after_the_props_it_encloses() {
-        let room = crate::scene::builtin::room();
-        let d = draw_list(&room, 0.0, &|_, _| false);
-        let node = |d: &Draw| room.instances[d.instance].node.trim_start_matches("builtin:");
-        let at = |pred: &dyn Fn(&str) -> bool| d.iter().enumerate().filter(|(_, d)| pred(node(d))).map(|(i, _)| i).collect::<Vec<_>>();
-        // The shell in view (the back wall is behind the camera).
-        let shell = at(&|n| ["floor", "ceiling", "wall_far", "wall_left", "wall_right"].contains(&n));
-        let props = at(&|n| ["pillar_", "crate", "cabinet", "bench", "pedestal", "chrome_sphere"].iter().any(|p| n.starts_with(p)));
-        assert_eq!(shell.len(), 5, "{:?}", d.iter().map(node).collect::<Vec<_>>());
-        assert!(props.len() >= 8, "{props:?}");
-        let order = d.iter().map(node).collect::<Vec<_>>();
-        assert!(shell.iter().min() > props.iter().max(), "shell at {shell:?}, props at {props:?}: {order:?}");
-        // By bounds centre alone (the old key) the floor came before the far pillars.
-        let view = room.camera.view;
-        let centre = |n: &str| {
-            let i = room.instances.iter().find(|i| i.node.trim_start_matches("builtin:") == n).expect(n);
-            -view.transform_point3(room.meshes[i.mesh].bounds.transformed(i.world_at(0.0)).center()).z
-        };
-        assert!(centre("floor") < centre("pillar_0"), "the control: the floor's centre is nearer than a far pillar's");
-    }
-
-    #[test]
-    fn enclosing_bounds_sort_by_their_farthest_corner_others_by_their_centre() {
-        // Camera at the origin looking down -Z.
-        let view = Mat4::IDENTITY;
-        let floor = Aabb { min: glam::Vec3::new(-5.0, -1.6, -10.0), max: glam::Vec3::new(5.0, -1.6, 2.0) };
-        assert_eq!(sort_depth(&view, glam::Vec3::ZERO, &floor), 10.0);
-        let prop = Aabb { min: glam::Vec3::new(-0.5, -1.6, -9.0), max: glam::Vec3::new(0.5, -0.6, -8.0) };
-        assert_eq!(sort_depth(&view, glam::Vec3::ZERO, &prop), 8.5);
-        // Inside on one axis only (a pillar beside the camera): still its centre.
-        let pillar = Aabb { min: glam::Vec3::new(2.0, -1.6, -3.0), max: glam::Vec3::new(2.5, 2.4, -2.5) };
-        assert_eq!(sort_depth(&view, glam::Vec3::ZERO, &pillar), 2.75);
     }
 
     #[test]

@@ -3,6 +3,7 @@
 
 pub mod bake;
 pub mod desc;
+pub mod draw_list;
 pub mod dynamic;
 pub mod forward;
 pub mod graph;

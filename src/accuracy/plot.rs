@@ -221,39 +221,7 @@ fn panel<DB: DrawingBackend>(
         .build_cartesian_2d(xa.range(), ya.range())
         .map_err(err)?;
     let (px, py) = chart.plotting_area().get_pixel_range();
-    let (x0, x1, y0, y1) = (xa.range().start, xa.range().end, ya.range().start, ya.range().end);
-    for (y, text) in ya.ticks(((py.end - py.start) / (2 * m.line_h)).max(2) as usize) {
-        chart.draw_series([PathElement::new(vec![(x0, ya.u(y)), (x1, ya.u(y))], GRID)]).map_err(err)?;
-        let (_, yy) = chart.backend_coord(&(x0, ya.u(y)));
-        labels.push(Label::new(px.start - 4 - m.char_w * text.len() as i32, yy - m.line_h / 2, text));
-    }
-    // As many x ticks as fit with two characters of space between labels.
-    let mut target = ((px.end - px.start) / (6 * m.char_w)).max(2) as usize;
-    let xt = loop {
-        let t = xa.ticks(target);
-        let used: i32 = t.iter().map(|(_, s)| (s.len() as i32 + 2) * m.char_w).sum();
-        if target <= 2 || used <= px.end - px.start {
-            break t;
-        }
-        target -= 1;
-    };
-    for (x, text) in xt {
-        chart.draw_series([PathElement::new(vec![(xa.u(x), y0), (xa.u(x), y1)], GRID)]).map_err(err)?;
-        let (xx, yy) = chart.backend_coord(&(xa.u(x), y0));
-        labels.push(Label::new(xx - m.char_w * text.len() as i32 / 2, yy + 4, text));
-    }
-    chart.draw_series([PathElement::new(vec![(x0, y1), (x0, y0), (x1, y0)], BLACK)]).map_err(err)?;
-    if let Some((a, b)) = ya.gap {
-        // The break: a pale band over the cut range, and the axis crossed by two strokes.
-        let (lo, hi) = (ya.u(10f64.powf(a)), ya.u(10f64.powf(b)));
-        chart.draw_series([Rectangle::new([(x0, lo), (x1, hi)], RGBColor(245, 245, 245).filled())]).map_err(err)?;
-        let (bx, by) = chart.backend_coord(&(x0, (lo + hi) / 2.0));
-        let base = area.get_base_pixel();
-        for d in [-3, 3] {
-            let stroke = vec![(bx - 6 - base.0, by + d + 3 - base.1), (bx + 6 - base.0, by + d - 3 - base.1)];
-            area.draw(&PathElement::new(stroke, BLACK.stroke_width(2))).map_err(err)?;
-        }
-    }
+    grid(area, &mut chart, (xa, ya), m, labels)?;
     // The front, as a staircase through its points in cost order.
     let points: Vec<(f64, f64)> = xs.iter().copied().zip(ys.iter().copied()).collect();
     let on = pareto_front(&points);
@@ -345,6 +313,53 @@ fn point_labels<DB: DrawingBackend>(
         taken.push(rect);
         let front = g.iter().any(|&i| on[i]);
         labels.push(Label { rgb: if front { [0, 0, 0] } else { [90, 90, 90] }, ..Label::new(rect.x, rect.y, text) });
+    }
+    Ok(())
+}
+
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
+
+/// Grid, ticks and their labels, the axes, and the error axis's break.
+fn grid<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    chart: &mut Chart<'_, DB>,
+    (xa, ya): (Axis, Axis),
+    m: Metrics,
+    labels: &mut Vec<Label>,
+) -> Result<(), String> {
+    let (px, py) = chart.plotting_area().get_pixel_range();
+    let (x0, x1, y0, y1) = (xa.range().start, xa.range().end, ya.range().start, ya.range().end);
+    for (y, text) in ya.ticks(((py.end - py.start) / (2 * m.line_h)).max(2) as usize) {
+        chart.draw_series([PathElement::new(vec![(x0, ya.u(y)), (x1, ya.u(y))], GRID)]).map_err(err)?;
+        let (_, yy) = chart.backend_coord(&(x0, ya.u(y)));
+        labels.push(Label::new(px.start - 4 - m.char_w * text.len() as i32, yy - m.line_h / 2, text));
+    }
+    // As many x ticks as fit with two characters of space between labels.
+    let mut target = ((px.end - px.start) / (6 * m.char_w)).max(2) as usize;
+    let xt = loop {
+        let t = xa.ticks(target);
+        let used: i32 = t.iter().map(|(_, s)| (s.len() as i32 + 2) * m.char_w).sum();
+        if target <= 2 || used <= px.end - px.start {
+            break t;
+        }
+        target -= 1;
+    };
+    for (x, text) in xt {
+        chart.draw_series([PathElement::new(vec![(xa.u(x), y0), (xa.u(x), y1)], GRID)]).map_err(err)?;
+        let (xx, yy) = chart.backend_coord(&(xa.u(x), y0));
+        labels.push(Label::new(xx - m.char_w * text.len() as i32 / 2, yy + 4, text));
+    }
+    chart.draw_series([PathElement::new(vec![(x0, y1), (x0, y0), (x1, y0)], BLACK)]).map_err(err)?;
+    if let Some((a, b)) = ya.gap {
+        // The break: a pale band over the cut range, and the axis crossed by two strokes.
+        let (lo, hi) = (ya.u(10f64.powf(a)), ya.u(10f64.powf(b)));
+        chart.draw_series([Rectangle::new([(x0, lo), (x1, hi)], RGBColor(245, 245, 245).filled())]).map_err(err)?;
+        let (bx, by) = chart.backend_coord(&(x0, (lo + hi) / 2.0));
+        let base = area.get_base_pixel();
+        for d in [-3, 3] {
+            let stroke = vec![(bx - 6 - base.0, by + d + 3 - base.1), (bx + 6 - base.0, by + d - 3 - base.1)];
+            area.draw(&PathElement::new(stroke, BLACK.stroke_width(2))).map_err(err)?;
+        }
     }
     Ok(())
 }

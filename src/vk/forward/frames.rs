@@ -82,28 +82,7 @@ impl ForwardRenderer<'_> {
         alloc: &mut Allocator,
     ) -> Result<(Buffer, Option<Buffer>, Vec<FrameStats>), GpuError> {
         let ctx = self.ctx;
-        let (w, h) = (self.settings.width, self.settings.height);
-        let ldr_buf = resources::create_buffer(
-            ctx,
-            alloc,
-            "ldr readback",
-            u64::from(w * h * 4),
-            vk::BufferUsageFlags::TRANSFER_DST,
-            MemoryLocation::GpuToCpu,
-        )?;
-        let hdr_buf = if self.config.hdr_readback {
-            let bpp = u64::from(self.config.hdr_format.bytes_per_pixel());
-            Some(resources::create_buffer(
-                ctx,
-                alloc,
-                "hdr readback",
-                u64::from(w * h) * bpp,
-                vk::BufferUsageFlags::TRANSFER_DST,
-                MemoryLocation::GpuToCpu,
-            )?)
-        } else {
-            None
-        };
+        let (ldr_buf, hdr_buf) = self.readback_buffers(alloc)?;
         let mut stats: Vec<FrameStats> = Vec::with_capacity(frames as usize);
         let base = self.frame;
         let mut last_end = Instant::now();
@@ -117,18 +96,8 @@ impl ForwardRenderer<'_> {
                 for g in self.garbage.collect(done) {
                     self.free(g, alloc);
                 }
-                if let Some(&q) = self.queries.get(s) {
-                    let gpu_ms = self.read_pass_timestamps(q)?;
-                    // Frames submitted by an earlier render() call have no entry here.
-                    if let Some(st) = done.checked_sub(base).and_then(|i| stats.get_mut(i as usize)) {
-                        set_gpu(st, gpu_ms);
-                    }
-                }
-                let counts = self.read_fragments(s)?;
-                if let Some(st) = done.checked_sub(base).and_then(|i| stats.get_mut(i as usize)) {
-                    (st.fragments, st.shaded) = counts;
-                }
             }
+            self.collect_slot(s, base, &mut stats)?;
             let t = scene.clock.at_frame(f);
             let t_rec = Instant::now();
             self.write_frame_uniforms(s, scene)?;
@@ -168,24 +137,47 @@ impl ForwardRenderer<'_> {
             let s = &self.slots[i];
             // SAFETY: waiting on this device's fences.
             unsafe { ctx.device.wait_for_fences(&[s.fence], true, u64::MAX) }.check("vkWaitForFences", || "forward pass".into())?;
-            if let (Some(done), Some(&q)) = (s.submitted, self.queries.get(i)) {
-                let gpu_ms = self.read_pass_timestamps(q)?;
-                if let Some(st) = done.checked_sub(base).and_then(|d| stats.get_mut(d as usize)) {
-                    set_gpu(st, gpu_ms);
-                }
-            }
-            if let Some(done) = s.submitted {
-                let counts = self.read_fragments(i)?;
-                if let Some(st) = done.checked_sub(base).and_then(|d| stats.get_mut(d as usize)) {
-                    (st.fragments, st.shaded) = counts;
-                }
-            }
+            self.collect_slot(i, base, &mut stats)?;
         }
         Ok((ldr_buf, hdr_buf, stats))
     }
 
     /// Fragment-shader invocations and samples past the depth test of slot
     /// `s`'s last frame (each None where the device cannot count it).
+    /// The readback buffers of the last frame: the LDR output, and the HDR
+    /// colour where the caller asked for it.
+    fn readback_buffers(&self, alloc: &mut Allocator) -> Result<(Buffer, Option<Buffer>), GpuError> {
+        let (w, h) = (self.settings.width, self.settings.height);
+        let buffer = |alloc: &mut Allocator, name: &str, bytes: u64| {
+            resources::create_buffer(self.ctx, alloc, name, bytes, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu)
+        };
+        let ldr = buffer(alloc, "ldr readback", u64::from(w * h * 4))?;
+        let hdr = match self.config.hdr_readback {
+            true => Some(buffer(alloc, "hdr readback", u64::from(w * h) * u64::from(self.config.hdr_format.bytes_per_pixel()))?),
+            false => None,
+        };
+        Ok((ldr, hdr))
+    }
+
+    /// Slot `s`'s finished frame, if any: its pass timestamps and fragment
+    /// counts into its entry of `stats` (frames submitted by an earlier
+    /// render() call, before `base`, have no entry here).
+    fn collect_slot(&mut self, s: usize, base: u64, stats: &mut [FrameStats]) -> Result<(), GpuError> {
+        let Some(done) = self.slots[s].submitted else { return Ok(()) };
+        let gpu_ms = match self.queries.get(s) {
+            Some(&q) => Some(self.read_pass_timestamps(q)?),
+            None => None,
+        };
+        let counts = self.read_fragments(s)?;
+        if let Some(st) = done.checked_sub(base).and_then(|i| stats.get_mut(i as usize)) {
+            if let Some(passes) = gpu_ms {
+                set_gpu(st, passes);
+            }
+            (st.fragments, st.shaded) = counts;
+        }
+        Ok(())
+    }
+
     fn read_fragments(&self, s: usize) -> Result<(Option<u64>, Option<u64>), GpuError> {
         let read = |pool: &[vk::QueryPool], what: &str| -> Result<Option<u64>, GpuError> {
             let Some(&q) = pool.get(s) else { return Ok(None) };

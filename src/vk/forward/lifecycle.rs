@@ -50,8 +50,7 @@ impl ForwardRenderer<'_> {
                 // SAFETY: the pool keeps a spare set for exactly this.
                 let set =
                     unsafe { ctx.device.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "tonemap (resize)".into())?[0];
-                write_input_set(ctx, set, new.images[hdr].view);
-                Some(set)
+                Some(write_input_set(ctx, set, new.images[hdr].view))
             }
             None => None,
         };

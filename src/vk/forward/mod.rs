@@ -15,19 +15,16 @@ use gpu_allocator::MemoryLocation;
 use gpu_allocator::vulkan::Allocator;
 
 use crate::passes::desc::RenderPassDesc;
-use crate::passes::forward::{ForwardAttachments, ForwardConfig, MeshVariant, PipelineKey, ReflectionMode, draw_list, forward_pass};
+use crate::passes::forward::{ForwardAttachments, ForwardConfig, MeshVariant, PipelineKey, ReflectionMode, draw_list};
 use crate::passes::graph::FrameGraph;
 use crate::render::RenderSettings;
 use crate::scene::Scene;
-use crate::shaders;
 use crate::vk::context::Context;
 use crate::vk::draw::FRAME_UBO_SIZE;
 use crate::vk::error::GpuError;
 use crate::vk::frame::{self, DeletionQueue, FRAMES_IN_FLIGHT, FrameSlot};
-use crate::vk::mesh_pipelines::{self, MeshTarget};
-use crate::vk::pipeline;
+use crate::vk::mesh_pipelines::MeshTarget;
 use crate::vk::probes::ProbeResources;
-use crate::vk::renderpass::{create_render_pass, create_render_pass_in};
 use crate::vk::resources::{self, Buffer};
 use crate::vk::scene_gpu::GpuScene;
 use crate::vk::swapchain::Swapchain;
@@ -169,49 +166,25 @@ impl<'c> ForwardRenderer<'c> {
     fn build(ctx: &'c Context, scene: &Scene, settings: &RenderSettings, present: Option<&Swapchain>) -> Result<Self, GpuError> {
         let mut alloc = resources::new_allocator(ctx)?;
         let (config, hdr_format, depth_format) = setup::choose_config(ctx, scene, settings, present)?;
-        let (desc, idx) = forward_pass(&ForwardConfig { hdr_readback: false, ..config });
-        let readback_desc = config.hdr_readback.then(|| forward_pass(&config).0);
         let gpu_scene = GpuScene::upload(ctx, &mut alloc, scene)?;
         let extent = vk::Extent2D { width: settings.width, height: settings.height };
         let nothing_static = draw_list(scene, 0.0, &|_, _| false).iter().all(|d| scene.instances[d.instance].is_dynamic());
         let has_probe = !nothing_static && settings.reflections != ReflectionMode::Off;
-        let graph = crate::passes::forward::static_frame(desc.clone(), has_probe)?;
-        log::info!("frame: {graph}");
-        let render_pass = create_render_pass_in(ctx, &desc, graph.final_layouts.first().map(Vec::as_slice))?;
-        let readback_pass = readback_desc.as_ref().map(|d| create_render_pass(ctx, d)).transpose()?;
-        // Images are made for the readback variant when there is one: its HDR
-        // attachment needs TRANSFER_SRC, which excludes TRANSIENT usage.
-        let target_desc = readback_desc.as_ref().unwrap_or(&desc);
-        let views = present.map_or(&[][..], |sc| sc.views());
-        let targets =
-            targets::create_targets_presenting(ctx, &mut alloc, target_desc, readback_pass.unwrap_or(render_pass), extent, views)?;
+        let setup::FrameShape { desc, idx, readback_desc, graph, render_pass, readback_pass, targets } =
+            setup::frame_shape(ctx, &mut alloc, &config, has_probe, extent, present)?;
 
         let (frame_layout, tonemap_layout) = setup::frame_set_layouts(ctx)?;
         // Reflections: bake the probe now, at load, and describe it to the shader.
         let probe = setup::probe(ctx, &mut alloc, &gpu_scene, scene, settings, nothing_static)?;
         let reflector = planar::choose(scene, settings, probe.is_some());
         let cube_targets = dyncube::choose(scene, settings, probe.is_some(), probe.as_ref().is_some_and(|p| p.two_probes));
-        let sample_layout = (reflector.is_some() || cube_targets.is_some())
-            .then(|| planar::dynamic_set_layout(ctx, reflector.is_some(), cube_targets.is_some()))
-            .transpose()?;
-        let mut mesh_sets = vec![frame_layout, gpu_scene.material_layout];
-        mesh_sets.extend(probe.as_ref().map(|p| p.layout));
-        mesh_sets.extend(sample_layout);
-        let mesh_set_layouts = mesh_sets.len();
-        let mesh_pl = pipeline::pipeline_layout(ctx, "mesh pipeline layout", &mesh_sets, 128, vk::ShaderStageFlags::VERTEX)?;
-        let tonemap_pl = pipeline::pipeline_layout(ctx, "tonemap pipeline layout", &[tonemap_layout], 4, vk::ShaderStageFlags::FRAGMENT)?;
-
+        let sample_layout = planar::dynamic_set_layout(ctx, reflector.is_some(), cube_targets.is_some())?;
+        let mesh_sets = [Some(frame_layout), Some(gpu_scene.material_layout), probe.as_ref().map(|p| p.layout), sample_layout];
+        let (mesh_pl, tonemap_pl, mesh_set_layouts) = setup::pipeline_layouts(ctx, &mesh_sets, tonemap_layout)?;
         let (keys, dynamic_keys) = setup::pipeline_keys(scene, probe.as_ref(), reflector.as_ref(), cube_targets.as_ref());
-        let mut modules = Vec::new();
-        let mut pipelines = HashMap::new();
         let variant = setup::mesh_variant(scene, settings, probe.as_ref(), &config);
         let target = MeshTarget { name: "mesh", layout: mesh_pl, render_pass, samples: settings.msaa, variant };
-        mesh_pipelines::create(ctx, keys, &target, &mut modules, &mut pipelines)?;
-        let tonemap_pipeline = if config.one_subpass {
-            None
-        } else {
-            Some(tonemap::subpass_pipeline(ctx, tonemap_pl, render_pass, present.is_some_and(|sc| sc.shader_encodes()), &mut modules)?)
-        };
+        let (mut modules, pipelines, tonemap_pipeline) = setup::pipelines(ctx, keys, &target, &config, tonemap_pl, present)?;
         let planar_setup = planar::PlanarInputs {
             depth_format,
             main: &desc,
@@ -225,34 +198,19 @@ impl<'c> ForwardRenderer<'c> {
         let chosen = dyncube::DynamicChoice { reflector, cube_targets, set_layout: sample_layout };
         let (planar, cube, dynamic_graphs) =
             dyncube::build_dynamic(ctx, &mut alloc, scene, settings, chosen, &planar_setup, probe.as_ref(), &mut modules)?;
-        log::info!(
-            "mesh modules: {} for {} pipeline(s) (of {} built); {}",
-            modules.len() - usize::from(tonemap_pipeline.is_some()),
-            pipelines.len(),
-            shaders::MESH_KEYS.len(),
-            if config.one_subpass { "tone map in the mesh shader, one subpass" } else { "tone map subpass" }
-        );
+        setup::log_modules(&modules, &pipelines, tonemap_pipeline.is_some(), &config);
 
         let (pool, frame_sets, tonemap_set) = setup::frame_descriptors(ctx, frame_layout, tonemap_layout)?;
-        let tonemap_set = idx.hdr_resolved.map(|hdr| {
-            write_input_set(ctx, tonemap_set, targets.images[hdr].view);
-            tonemap_set
-        });
+        let tonemap_set = idx.hdr_resolved.map(|hdr| write_input_set(ctx, tonemap_set, targets.images[hdr].view));
         let frame_ubos = frame_uniform_buffers(ctx, &mut alloc, &frame_sets, "frame")?;
 
         let slots = frame::create_slots(ctx)?;
         // A pair per step of the fullest frame, at its render-pass boundaries.
         let steps = dynamic_graphs.iter().flatten().map(|g| g.steps.len()).max().unwrap_or(0).max(graph.steps.len());
-        let queries = setup::timestamp_queries(ctx, steps)?;
-        let stats_queries = tonemap::fragment_queries(ctx)?;
-        let shaded_queries = tonemap::shaded_queries(ctx)?;
+        let [queries, stats_queries, shaded_queries] = setup::frame_queries(ctx, steps)?;
         log::info!(
-            "forward pass: {}×{} msaa {} hdr {:?} depth {:?}, {} pipeline variant(s)",
-            extent.width,
-            extent.height,
+            "forward pass: {extent:?} msaa {} hdr {hdr_format:?} depth {depth_format:?}, {} pipelines",
             settings.msaa,
-            hdr_format,
-            depth_format,
             pipelines.len()
         );
         Ok(Self {

@@ -67,8 +67,11 @@ pub(super) struct PlanarSetup<'a> {
 /// The set-3 layout the reflectors' draws bind: the planar image and its
 /// sampler (bindings 0, 1) where there is a planar pass, the dynamic cube and
 /// its sampler (2, 3) where there is a cube; one set serves both, so a
-/// module with either feature binds the same set.
-pub(super) fn dynamic_set_layout(ctx: &Context, planar: bool, cube: bool) -> Result<vk::DescriptorSetLayout, GpuError> {
+/// module with either feature binds the same set. None where neither pass exists.
+pub(super) fn dynamic_set_layout(ctx: &Context, planar: bool, cube: bool) -> Result<Option<vk::DescriptorSetLayout>, GpuError> {
+    if !planar && !cube {
+        return Ok(None);
+    }
     let f = vk::ShaderStageFlags::FRAGMENT;
     let mut b = Vec::new();
     for (on, first) in [(planar, 0), (cube, 2)] {
@@ -77,7 +80,7 @@ pub(super) fn dynamic_set_layout(ctx: &Context, planar: bool, cube: bool) -> Res
             b.push(pipeline::binding(first + 1, vk::DescriptorType::SAMPLER, f));
         }
     }
-    pipeline::set_layout(ctx, "dynamic reflection set layout", &b)
+    pipeline::set_layout(ctx, "dynamic reflection set layout", &b).map(Some)
 }
 
 /// Point bindings `first` and `first + 1` of `set` at `view` (in

@@ -7,22 +7,27 @@
 //! both contained and not, since it may leave its probe's box; a reflector's
 //! PLANAR or DYN_CUBE twin only where that pass exists), never in the frame.
 
+use std::collections::HashMap;
+
 use ash::vk;
 use gpu_allocator::vulkan::Allocator;
 
-use crate::passes::desc::{Consumer, Format};
-use crate::passes::forward::{ForwardConfig, MeshVariant, PipelineKey, ReflectionMode, draw_list};
+use crate::passes::desc::{Consumer, Format, RenderPassDesc};
+use crate::passes::forward::{ForwardAttachments, ForwardConfig, MeshVariant, PipelineKey, ReflectionMode, draw_list, forward_pass};
+use crate::passes::graph::FrameGraph;
 use crate::reflect::planar::Reflector;
 use crate::render::RenderSettings;
 use crate::scene::Scene;
 use crate::vk::context::Context;
 use crate::vk::error::{Check, GpuError};
 use crate::vk::frame::FRAMES_IN_FLIGHT;
+use crate::vk::mesh_pipelines::{self, MeshTarget};
 use crate::vk::pipeline;
 use crate::vk::probes::ProbeResources;
+use crate::vk::renderpass::{create_render_pass, create_render_pass_in};
 use crate::vk::scene_gpu::GpuScene;
 use crate::vk::swapchain::Swapchain;
-use crate::vk::targets::pick_format;
+use crate::vk::targets::{self, Targets, pick_format};
 
 /// The frame's shape (one subpass or two, HDR readback), with the HDR and
 /// depth formats the device renders.
@@ -196,4 +201,102 @@ pub(super) fn mesh_variant(
         tonemapped: config.one_subpass,
         lights: crate::vk::draw::light_count(scene),
     }
+}
+
+/// The frame's render passes and attachment images for `config`.
+pub(super) struct FrameShape {
+    pub desc: RenderPassDesc,
+    pub idx: ForwardAttachments,
+    /// The variant that stores the HDR attachment, for `--hdr-out`'s last frame.
+    pub readback_desc: Option<RenderPassDesc>,
+    pub graph: FrameGraph,
+    pub render_pass: vk::RenderPass,
+    pub readback_pass: Option<vk::RenderPass>,
+    pub targets: Targets,
+}
+
+pub(super) fn frame_shape(
+    ctx: &Context,
+    alloc: &mut Allocator,
+    config: &ForwardConfig,
+    has_probe: bool,
+    extent: vk::Extent2D,
+    present: Option<&Swapchain>,
+) -> Result<FrameShape, GpuError> {
+    let (desc, idx) = forward_pass(&ForwardConfig { hdr_readback: false, ..*config });
+    let readback_desc = config.hdr_readback.then(|| forward_pass(config).0);
+    let graph = crate::passes::forward::static_frame(desc.clone(), has_probe)?;
+    log::info!("frame: {graph}");
+    let render_pass = create_render_pass_in(ctx, &desc, graph.final_layouts.first().map(Vec::as_slice))?;
+    let readback_pass = readback_desc.as_ref().map(|d| create_render_pass(ctx, d)).transpose()?;
+    // Images are made for the readback variant when there is one: its HDR
+    // attachment needs TRANSFER_SRC, which excludes TRANSIENT usage.
+    let target_desc = readback_desc.as_ref().unwrap_or(&desc);
+    let views = present.map_or(&[][..], |sc| sc.views());
+    let targets = targets::create_targets_presenting(ctx, alloc, target_desc, readback_pass.unwrap_or(render_pass), extent, views)?;
+    Ok(FrameShape { desc, idx, readback_desc, graph, render_pass, readback_pass, targets })
+}
+
+/// A pipeline per key.
+pub(super) type PipelineMap = HashMap<PipelineKey, vk::Pipeline>;
+
+/// The mesh pipelines of `keys`, and the tone-map subpass's pipeline where
+/// the frame has that subpass; with the shader modules they hold.
+pub(super) fn pipelines(
+    ctx: &Context,
+    keys: Vec<PipelineKey>,
+    target: &MeshTarget<'_>,
+    config: &ForwardConfig,
+    tonemap_pl: vk::PipelineLayout,
+    present: Option<&Swapchain>,
+) -> Result<(Vec<vk::ShaderModule>, PipelineMap, Option<vk::Pipeline>), GpuError> {
+    let mut modules = Vec::new();
+    let mut pipelines = HashMap::new();
+    mesh_pipelines::create(ctx, keys, target, &mut modules, &mut pipelines)?;
+    let tonemap = match config.one_subpass {
+        true => None,
+        false => Some(super::tonemap::subpass_pipeline(
+            ctx,
+            tonemap_pl,
+            target.render_pass,
+            present.is_some_and(|sc| sc.shader_encodes()),
+            &mut modules,
+        )?),
+    };
+    Ok((modules, pipelines, tonemap))
+}
+
+pub(super) fn log_modules(
+    modules: &[vk::ShaderModule],
+    pipelines: &HashMap<PipelineKey, vk::Pipeline>,
+    tonemap: bool,
+    config: &ForwardConfig,
+) {
+    log::info!(
+        "mesh modules: {} for {} pipeline(s) (of {} built); {}",
+        modules.len() - usize::from(tonemap),
+        pipelines.len(),
+        crate::shaders::MESH_KEYS.len(),
+        if config.one_subpass { "tone map in the mesh shader, one subpass" } else { "tone map subpass" }
+    );
+}
+
+/// The mesh pipeline layout over the sets that exist (frame, material, then
+/// the probe's and the dynamic passes' where the scene has them), the
+/// tone-map subpass's layout, and how many sets the mesh layout has.
+pub(super) fn pipeline_layouts(
+    ctx: &Context,
+    mesh_sets: &[Option<vk::DescriptorSetLayout>],
+    tonemap_set: vk::DescriptorSetLayout,
+) -> Result<(vk::PipelineLayout, vk::PipelineLayout, usize), GpuError> {
+    let sets: Vec<vk::DescriptorSetLayout> = mesh_sets.iter().flatten().copied().collect();
+    let mesh = pipeline::pipeline_layout(ctx, "mesh pipeline layout", &sets, 128, vk::ShaderStageFlags::VERTEX)?;
+    let tonemap = pipeline::pipeline_layout(ctx, "tonemap pipeline layout", &[tonemap_set], 4, vk::ShaderStageFlags::FRAGMENT)?;
+    Ok((mesh, tonemap, sets.len()))
+}
+
+/// Per frame slot: timestamps (a pair per step of the fullest frame), the
+/// pipeline-statistics pool and the precise occlusion pool.
+pub(super) fn frame_queries(ctx: &Context, steps: usize) -> Result<[Vec<vk::QueryPool>; 3], GpuError> {
+    Ok([timestamp_queries(ctx, steps)?, super::tonemap::fragment_queries(ctx)?, super::tonemap::shaded_queries(ctx)?])
 }

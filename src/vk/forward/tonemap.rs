@@ -39,8 +39,8 @@ pub(super) fn pipeline(
     )
 }
 
-/// Point the tone-map set at the HDR view it reads as an input attachment.
-pub(super) fn write_input_set(ctx: &Context, set: vk::DescriptorSet, view: vk::ImageView) {
+/// Point the tone-map set at the HDR view it reads as an input attachment; returns the set.
+pub(super) fn write_input_set(ctx: &Context, set: vk::DescriptorSet, view: vk::ImageView) -> vk::DescriptorSet {
     let input = [vk::DescriptorImageInfo {
         sampler: vk::Sampler::null(),
         image_view: view,
@@ -54,6 +54,7 @@ pub(super) fn write_input_set(ctx: &Context, set: vk::DescriptorSet, view: vk::I
     // SAFETY: callers pass a set no pending command buffer uses (a new one).
     unsafe { ctx.device.update_descriptor_sets(&[w], &[]) };
     ctx.set_name(set, "tonemap input set");
+    set
 }
 
 /// One pipeline-statistics query per frame slot counting fragment-shader

@@ -26,13 +26,13 @@ use super::resources::{self, Image, ImageDesc};
 use super::scene_gpu::GpuScene;
 use super::scratch::Scratch;
 use super::upload::UploadBatch;
-use crate::passes::bake::{Prefilter, bake_pass, mip_count};
+use crate::passes::bake::{FACE_NAMES, Prefilter, bake_pass, mip_count};
 use crate::passes::forward::ReflectionMode;
 use crate::reflect::Probe;
 use crate::scene::Scene;
 
 pub use super::bake_faces::face_camera;
-use super::bake_faces::{BakeDraws, BoundDraws, FaceSets, bake_pipelines, face_sets, record_faces, record_multiview};
+use super::bake_faces::{BakeDraws, BoundDraws, FaceSets, bake_pipelines, face_sets, record_faces, record_pass};
 
 pub const CUBE_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 
@@ -204,7 +204,9 @@ fn record_and_run(
         ctx.begin_label(cmd, "probe bake");
     }
     if multiview {
-        record_multiview(ctx, cmd, gpu, scene, (bake_rp, depth_view), &bound, size, sc)?;
+        // One multiview pass: view i renders layer i (face FACE_NAMES[i]).
+        let name = format!("faces {}", FACE_NAMES.join(" "));
+        record_pass(ctx, cmd, gpu, scene, (bake_rp, depth_view), &bound, size, (0, 6), &name, sc)?;
     }
     ctx.end_label(cmd);
     // Box-filtered chain of the raw bake (read by the filters' LOD choice).

@@ -213,27 +213,9 @@ pub(super) fn record_faces(
     sc: &mut Scratch,
 ) -> Result<f64, GpuError> {
     let t0 = Instant::now();
-    let face_extent = vk::Extent2D { width: size, height: size };
     for (face, name) in FACE_NAMES.iter().enumerate() {
-        let v = resources::create_view(
-            ctx,
-            sc.images[1].raw,
-            CUBE_FORMAT,
-            vk::ImageViewType::TYPE_2D,
-            (0, 1),
-            (face as u32, 1),
-            &format!("raw face {name}"),
-        )?;
-        sc.views.push(v);
-        let fb = framebuffer(ctx, bake_rp, &[v, depth_view], face_extent, &format!("probe face {name}"))?;
-        sc.framebuffers.push(fb);
         let fbatch = UploadBatch::begin(ctx)?;
-        ctx.begin_label(fbatch.cmd, &format!("bake face {name}"));
-        begin_pass(ctx, fbatch.cmd, bake_rp, fb, face_extent, &BAKE_CLEARS);
-        draw::record_draws(ctx, fbatch.cmd, gpu, bound.draws, &bound.target(face, scene));
-        // SAFETY: inside the pass begun above on this recording command buffer.
-        unsafe { ctx.device.cmd_end_render_pass(fbatch.cmd) };
-        ctx.end_label(fbatch.cmd);
+        record_pass(ctx, fbatch.cmd, gpu, scene, (bake_rp, depth_view), bound, size, (face, 1), &format!("face {name}"), sc)?;
         fbatch.finish(ctx, alloc)?;
     }
     Ok(t0.elapsed().as_secs_f64() * 1e3)
@@ -245,9 +227,11 @@ const BAKE_CLEARS: [vk::ClearValue; 2] = [
     vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 0.0, stencil: 0 } },
 ];
 
-/// The six faces in one multiview pass: view i renders layer i (face FACE_NAMES[i]).
+/// One bake pass into `count` layers of the raw cube from `first` (one
+/// face, or all six through multiview, whose view i renders layer i), drawing
+/// `bound` with face `first`'s view set.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn record_multiview(
+pub(super) fn record_pass(
     ctx: &Context,
     cmd: vk::CommandBuffer,
     gpu: &GpuScene,
@@ -255,24 +239,19 @@ pub(super) fn record_multiview(
     (bake_rp, depth_view): (vk::RenderPass, vk::ImageView),
     bound: &BoundDraws<'_>,
     size: u32,
+    (first, count): (usize, u32),
+    name: &str,
     sc: &mut Scratch,
 ) -> Result<(), GpuError> {
-    let face_extent = vk::Extent2D { width: size, height: size };
-    let v = resources::create_view(
-        ctx,
-        sc.images[1].raw,
-        CUBE_FORMAT,
-        vk::ImageViewType::TYPE_2D_ARRAY,
-        (0, 1),
-        (0, 6),
-        "raw faces (multiview)",
-    )?;
+    let extent = vk::Extent2D { width: size, height: size };
+    let kind = if count == 1 { vk::ImageViewType::TYPE_2D } else { vk::ImageViewType::TYPE_2D_ARRAY };
+    let v = resources::create_view(ctx, sc.images[1].raw, CUBE_FORMAT, kind, (0, 1), (first as u32, count), &format!("raw {name}"))?;
     sc.views.push(v);
-    let fb = framebuffer(ctx, bake_rp, &[v, depth_view], face_extent, "probe faces")?;
+    let fb = framebuffer(ctx, bake_rp, &[v, depth_view], extent, &format!("probe {name}"))?;
     sc.framebuffers.push(fb);
-    ctx.begin_label(cmd, &format!("bake faces {}", FACE_NAMES.join(" ")));
-    begin_pass(ctx, cmd, bake_rp, fb, face_extent, &BAKE_CLEARS);
-    draw::record_draws(ctx, cmd, gpu, bound.draws, &bound.target(0, scene));
+    ctx.begin_label(cmd, &format!("bake {name}"));
+    begin_pass(ctx, cmd, bake_rp, fb, extent, &BAKE_CLEARS);
+    draw::record_draws(ctx, cmd, gpu, bound.draws, &bound.target(first, scene));
     // SAFETY: cmd is recording inside the pass begun above.
     unsafe { ctx.device.cmd_end_render_pass(cmd) };
     ctx.end_label(cmd);

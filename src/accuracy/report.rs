@@ -65,11 +65,48 @@ pub struct Row {
     /// over the interleaved rounds ([`super::cost`]).
     #[serde(default)]
     pub frame_spread: Option<FrameSpread>,
+    /// RMSE and FLIP mean over every reflective surface at the report's
+    /// [`EverySurface`] size, the rough ones included.
+    #[serde(default)]
+    pub every_surface_rmse: Option<f64>,
+    #[serde(default)]
+    pub every_surface_flip_mean: Option<f64>,
 }
 
 impl Row {
     pub fn new(config: Config, m: &Metrics, cost: Cost) -> Self {
-        Row { label: config.label(), config, error: m.into(), cost, pareto: false, on_box_rmse: None, frame_spread: None }
+        Row {
+            label: config.label(),
+            config,
+            error: m.into(),
+            cost,
+            pareto: false,
+            on_box_rmse: None,
+            frame_spread: None,
+            every_surface_rmse: None,
+            every_surface_flip_mean: None,
+        }
+    }
+}
+
+/// Every reflective surface judged at a smaller size than the rows' main
+/// error (`SweepOptions::every_surface`): where, and how good its truth is.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EverySurface {
+    pub size: [u32; 2],
+    pub max_roughness: f64,
+    pub pixels: usize,
+    pub truth: TruthSummary,
+    pub smallest_rmse: f64,
+    /// The truth's noise over the smallest error: within the budget at 0.1 or less.
+    pub noise_ratio: f64,
+}
+
+impl EverySurface {
+    pub fn new((w, h): (u32, u32), max_roughness: f64, truth: &crate::truth::Truth, smallest_rmse: f64) -> Self {
+        let pixels = truth.mask.iter().filter(|m| **m).count();
+        let noise_ratio = truth.noise_rmse / smallest_rmse.max(1e-30);
+        EverySurface { size: [w, h], max_roughness, pixels, truth: TruthSummary::from(truth), smallest_rmse, noise_ratio }
     }
 }
 
@@ -144,6 +181,8 @@ pub struct Report {
     pub on_box_pixels: usize,
     pub far: Vec<FarRow>,
     pub notes: Vec<String>,
+    #[serde(default)]
+    pub every_surface: Option<EverySurface>,
 }
 
 impl Report {
@@ -172,6 +211,7 @@ impl Report {
             max_roughness: o.truth.max_roughness,
             far,
             notes,
+            every_surface: None,
         }
     }
 
@@ -220,11 +260,39 @@ impl Report {
                 f.reference
             );
         }
-        s.push_str(
-            "| configuration | RMSE | RMSE on box | PSNR dB | FLIP mean | FLIP p95 | FLIP > 0.1 | bake ms | frame ms | frame q1–q3 | \
-             × ref q1–q3 |\n",
+        if let Some(e) = &self.every_surface {
+            let t = &e.truth;
+            let _ = writeln!(
+                s,
+                "Every surface: RMSE and FLIP mean over all {} reflective pixels of roughness up to {} at {}x{}, the rough \
+                 walls included (their truth at the main size does not settle in the time the sweep allows; its noise is \
+                 per pixel, so a quarter of the pixels gets four times the samples). Its truth: {:.0} samples per sampled \
+                 pixel on average, at most {}, {:.1} s; noise (two seeds) {:.2e} RMSE, {:.3} of the smallest every-surface \
+                 error {:.4} ({}).\n",
+                e.pixels,
+                e.max_roughness,
+                e.size[0],
+                e.size[1],
+                t.mean_samples,
+                t.samples,
+                t.seconds,
+                t.noise_rmse,
+                e.noise_ratio,
+                e.smallest_rmse,
+                if e.noise_ratio <= 0.1 { "within the 1/10 budget" } else { "OVER the 1/10 budget" }
+            );
+        }
+        let every = self.every_surface.as_ref().map(|e| format!("{}x{}", e.size[0], e.size[1]));
+        let (every_head, every_rule) = match &every {
+            Some(size) => (format!(" every surface RMSE ({size}) | every surface FLIP |"), "---:|---:|"),
+            None => (String::new(), ""),
+        };
+        let _ = writeln!(
+            s,
+            "| configuration | RMSE | RMSE on box | PSNR dB | FLIP mean | FLIP p95 | FLIP > 0.1 |{every_head} bake ms | frame ms | \
+             frame q1–q3 | × ref q1–q3 |"
         );
-        s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+        let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|{every_rule}---:|---:|---:|---:|");
         for r in self.by_cost() {
             let e = &r.error;
             let psnr = e.psnr_db.map_or("inf".into(), |p| format!("{p:.1}"));
@@ -236,12 +304,21 @@ impl Report {
                 format!("{:.4}", e.flip_mean),
                 format!("{:.3}", e.flip_p95),
                 format!("{:.1}%", e.flip_over * 100.0),
+            ];
+            let every_cells = [
+                r.every_surface_rmse.map_or("n/a".into(), |v| format!("{v:.4}")),
+                r.every_surface_flip_mean.map_or("n/a".into(), |v| format!("{v:.4}")),
+            ];
+            let cost_cells = [
                 format!("{:.1}", r.cost.bake_ms),
                 format!("{:.2}", r.cost.frame_ms),
                 r.frame_spread.as_ref().map_or("n/a".into(), |f| format!("{:.1}–{:.1}", f.q1_ms, f.q3_ms)),
                 r.frame_spread.as_ref().map_or("n/a".into(), |f| format!("{:.2}–{:.2}", f.ratio_q1, f.ratio_q3)),
             ];
-            let cells: Vec<String> = if r.pareto { cells.iter().map(|c| format!("**{c}**")).collect() } else { cells.to_vec() };
+            let every_cells = if every.is_some() { &every_cells[..] } else { &[] };
+            let cells: Vec<&String> = cells.iter().chain(every_cells).chain(&cost_cells).collect();
+            let cells: Vec<String> =
+                if r.pareto { cells.iter().map(|c| format!("**{c}**")).collect() } else { cells.iter().map(|c| c.to_string()).collect() };
             let _ = writeln!(s, "| {} |", cells.join(" | "));
         }
         let t = &self.truth;

@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 
 use glam::DVec3;
 
-use super::report::{FarRow, Report, Row, TruthSummary, pareto_front};
+use super::report::{EverySurface, FarRow, Report, Row, TruthSummary, pareto_front};
 use super::{Config, Cost, FilterKind, GpuTerm, Technique, cost, error_of, translated};
 use crate::Error;
 use crate::passes::bake::{CubeData, DEFAULT_GGX_SAMPLES, Prefilter};
@@ -53,6 +53,12 @@ pub struct SweepOptions {
     /// measured with [`SweepOptions::far_config`] too.
     pub offsets: Vec<f64>,
     pub far_config: Config,
+    /// Judge every reflective surface (up to `truth.max_roughness`) at this
+    /// smaller size too, where the rough lobes' truth settles in time: its
+    /// noise is per pixel, so a quarter of the pixels gets four times the
+    /// samples per pixel in the same time. The rows' main error then judges
+    /// the smooth surfaces ([`super::MASK_ROUGHNESS`]) at `error_size`.
+    pub every_surface: Option<(u32, u32)>,
 }
 
 /// Whether some drawn, reflective material the truth judges (roughness up
@@ -83,6 +89,7 @@ impl SweepOptions {
             truth_seconds: 240.0,
             offsets: vec![1e5, 1e6],
             far_config: Config::new(Technique::Local, 256, Prefilter::GGX),
+            every_surface: Some((128, 72)),
         }
     }
 
@@ -102,6 +109,7 @@ impl SweepOptions {
             truth_seconds: 60.0,
             offsets: Vec::new(),
             far_config: Config::new(Technique::Local, 128, Prefilter::GGX),
+            every_surface: None,
         }
     }
 
@@ -120,7 +128,22 @@ impl SweepOptions {
     /// Steps the progress callback counts: the truth, each configuration, the frame timing, the truth's
     /// refinement, each offset.
     pub fn steps(&self) -> usize {
-        3 + self.configs().len() + self.offsets.len()
+        3 + self.configs().len() + self.offsets.len() + usize::from(self.every_surface_size().is_some())
+    }
+
+    /// [`SweepOptions::every_surface`] where it applies: only where rougher
+    /// surfaces than the smooth mask's are asked for.
+    pub fn every_surface_size(&self) -> Option<(u32, u32)> {
+        self.every_surface.filter(|_| self.truth.max_roughness > super::MASK_ROUGHNESS)
+    }
+
+    /// The options the rows' main error is measured with: the smooth
+    /// surfaces where every surface is judged apart.
+    pub(crate) fn main_error(&self) -> SweepOptions {
+        match self.every_surface_size() {
+            Some(_) => SweepOptions { truth: TruthSettings { max_roughness: super::MASK_ROUGHNESS, ..self.truth.clone() }, ..self.clone() },
+            None => self.clone(),
+        }
     }
 }
 
@@ -222,13 +245,15 @@ fn bake_for<'c>(
 }
 
 /// Measure every configuration of `opts` on `scene`.
-pub fn run(ctx: &Context, scene: &Scene, opts: &SweepOptions, progress: Progress<'_>) -> Result<Report, Error> {
-    let configs = opts.configs();
+pub fn run(ctx: &Context, scene: &Scene, all: &SweepOptions, progress: Progress<'_>) -> Result<Report, Error> {
+    let configs = all.configs();
+    let main = all.main_error();
+    let opts = &main;
     progress(0, "tracing the truth");
     let mut tracing = start_truth(scene, opts)?;
     let bounces = opts.truth.bounces;
     let gpu = GpuTerm::with_bounces(ctx, scene, opts.error_size.0, opts.error_size.1, bounces)?;
-    let (mut terms, mut bake_ms) = (Vec::new(), Vec::new());
+    let (mut terms, mut bake_ms, mut cubes) = (Vec::new(), Vec::new(), Vec::new());
     let mut bakes = HashMap::new();
     // One renderer per frame-cost class, kept for the interleaved timing (`cost`).
     let (classes, class_of) = cost::group(&configs);
@@ -238,7 +263,8 @@ pub fn run(ctx: &Context, scene: &Scene, opts: &SweepOptions, progress: Progress
         let keep = renderers.len() == class_of[i];
         let (ms, cube, r) = bake_for(ctx, scene, opts, c, keep, &mut bakes)?;
         renderers.extend(r);
-        terms.push(gpu.term(scene, &RenderSettings { cubemap: cube, ..c.apply(gpu.base()) })?);
+        terms.push(gpu.term(scene, &RenderSettings { cubemap: cube.clone(), ..c.apply(gpu.base()) })?);
+        cubes.push(cube);
         bake_ms.push(ms);
     }
     progress(1 + configs.len(), "timing the frames, interleaved");
@@ -304,11 +330,49 @@ pub fn run(ctx: &Context, scene: &Scene, opts: &SweepOptions, progress: Progress
     if let Some(o) = far.first_mut() {
         o.origin_rmse = Some(o.rmse);
     }
-    progress(opts.steps(), "done");
+    let every = match all.every_surface_size() {
+        Some(size) => {
+            progress(3 + configs.len() + opts.offsets.len(), &format!("every surface at {}x{}", size.0, size.1));
+            let (truth, metrics) = every_surface(ctx, scene, all, size, &configs, &cubes)?;
+            for (r, m) in rows.iter_mut().zip(&metrics) {
+                (r.every_surface_rmse, r.every_surface_flip_mean) = (Some(m.rmse), Some(m.flip_mean));
+            }
+            let smallest = metrics.iter().map(|m| m.rmse).fold(f64::INFINITY, f64::min);
+            Some(EverySurface::new(size, all.truth.max_roughness, &truth, smallest))
+        }
+        None => None,
+    };
+    progress(all.steps(), "done");
     let mut report = Report::new(scene, ctx, opts, TruthSummary::from(&truth), rows, far);
+    report.every_surface = every;
     report.notes.extend(notes);
     let on_box_pixels = on_box.iter().filter(|b| **b).count();
     Ok(Report { no_reflection_rmse: no_reflection, max_roughness: judged, on_box_pixels, ..report })
+}
+
+/// Every reflective surface up to `all.truth.max_roughness` judged at
+/// `size`: its own truth, settled against these terms within the sweep's
+/// truth budget, and each configuration's term at that size, from the cube
+/// its row baked (or its own bake where the scene does not share one).
+fn every_surface(
+    ctx: &Context,
+    scene: &Scene,
+    all: &SweepOptions,
+    (w, h): (u32, u32),
+    configs: &[Config],
+    cubes: &[Option<Arc<CubeData>>],
+) -> Result<(Truth, Vec<Metrics>), Error> {
+    let settings = TruthSettings { width: w, height: h, ..all.truth.clone() };
+    let mut tracing = Tracing::start(scene, &settings)?;
+    tracing.refine(settings.error_budget / 10.0);
+    let gpu = GpuTerm::with_bounces(ctx, scene, w, h, all.truth.bounces)?;
+    let terms = configs
+        .iter()
+        .zip(cubes)
+        .map(|(c, cube)| gpu.term(scene, &RenderSettings { cubemap: cube.clone(), ..c.apply(gpu.base()) }))
+        .collect::<Result<Vec<_>, _>>()?;
+    let deadline = Instant::now() + Duration::from_secs_f64(all.truth_seconds);
+    settle(&mut tracing, &terms, Some(deadline))
 }
 
 /// How close to a face of the probe box a reflected surface must lie for

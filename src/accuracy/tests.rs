@@ -1,4 +1,4 @@
-use super::report::{ErrorNumbers, Report, Row, SCHEMA, TruthSummary, pareto_front};
+use super::report::{ErrorNumbers, EverySurface, Report, Row, SCHEMA, TruthSummary, pareto_front};
 use super::sweep::SweepOptions;
 use super::{Config, Cost, FilterKind, Technique};
 use crate::passes::bake::Prefilter;
@@ -30,8 +30,15 @@ fn the_sweep_covers_every_size_filter_and_technique() {
         }
         assert!(c.contains(&Config::new(Technique::LocalDynamic, size, Prefilter::GGX)));
     }
-    // The truth, each configuration, the frame timing, the truth's refinement, the two offsets.
-    assert_eq!(full.steps(), 3 + c.len() + 2);
+    // The truth, each configuration, the frame timing, the truth's refinement, the two offsets, every surface.
+    assert_eq!(full.steps(), 3 + c.len() + 2 + 1);
+    // Every surface at 128x72, the rows' main error over the smooth ones at 256x144.
+    assert_eq!(full.every_surface_size(), Some((128, 72)));
+    assert_eq!(full.main_error().truth.max_roughness, super::MASK_ROUGHNESS);
+    assert_eq!(full.main_error().error_size, (256, 144));
+    let smooth_only = SweepOptions { truth: crate::truth::TruthSettings { max_roughness: 0.1, ..full.truth.clone() }, ..full.clone() };
+    assert_eq!(smooth_only.every_surface_size(), None);
+    assert_eq!(smooth_only.main_error().truth.max_roughness, 0.1);
     let quick = SweepOptions::quick(&room);
     assert_eq!(quick.configs().len(), 3 * 4);
     assert_eq!(quick.truth.max_roughness, super::MASK_ROUGHNESS);
@@ -69,6 +76,8 @@ pub(crate) fn synthetic_report() -> Report {
             pareto: false,
             on_box_rmse: Some(e / 2.0),
             frame_spread: None,
+            every_surface_rmse: None,
+            every_surface_flip_mean: None,
         }
     };
     let mut rows = vec![row(Technique::Infinite, 64, 0.3, 1.0), row(Technique::Local, 64, 0.1, 1.2), row(Technique::Local, 256, 0.12, 1.5)];
@@ -101,6 +110,7 @@ pub(crate) fn synthetic_report() -> Report {
         max_roughness: 1.0,
         far: Vec::new(),
         notes: Vec::new(),
+        every_surface: None,
     }
 }
 
@@ -114,6 +124,33 @@ fn markdown_is_sorted_by_cost_with_the_front_in_bold() {
     // Dominated: more frame time and more error than local 64.
     assert!(lines[2].contains("| local 256 ggx64 |"), "{md}");
     assert!(md.contains("within the 1/10 budget"));
+    assert!(!md.contains("every surface RMSE"), "no every-surface columns without the measurement: {md}");
+}
+
+#[test]
+fn every_surface_columns_and_their_truth_line() {
+    let mut r = synthetic_report();
+    for (i, row) in r.rows.iter_mut().enumerate() {
+        (row.every_surface_rmse, row.every_surface_flip_mean) = (Some(0.05 + i as f64 / 100.0), Some(0.2));
+    }
+    let t = r.truth.clone();
+    r.every_surface =
+        Some(EverySurface { size: [128, 72], max_roughness: 1.0, pixels: 9216, truth: t, smallest_rmse: 0.05, noise_ratio: 0.02 });
+    let md = r.to_markdown();
+    let head = md.lines().find(|l| l.starts_with("| configuration")).expect("header");
+    let rule = md.lines().find(|l| l.starts_with("|---")).expect("rule");
+    assert!(head.contains("every surface RMSE (128x72) | every surface FLIP"), "{head}");
+    // A header cell per rule cell, and per row cell.
+    let cells = |l: &str| l.matches('|').count();
+    assert_eq!(cells(head), cells(rule), "{md}");
+    let local = md.lines().find(|l| l.contains("local 256 ggx64")).expect("row");
+    assert_eq!(cells(local), cells(head), "{local}");
+    assert!(local.contains("| 0.0700 | 0.2000 |"), "{local}");
+    assert!(md.contains("over all 9216 reflective pixels of roughness up to 1 at 128x72"), "{md}");
+    let dir = std::env::temp_dir().join(format!("refllab-accuracy-every-{}", std::process::id()));
+    r.write(&dir).expect("write");
+    assert_eq!(Report::load(&dir.join("report.json")).expect("read back"), r);
+    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[test]

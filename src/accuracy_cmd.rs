@@ -22,8 +22,9 @@ pub struct AccuracyArgs {
     /// With --quick: measure the scene moved 1e5 and 1e6 from the origin too (the default sweep does).
     #[arg(long)]
     pub far: bool,
-    /// Judge surfaces up to this roughness (the truth's mask; default 1, with --quick 0.1); from 0.25,
-    /// GGX sample counts 16/64/256 are swept (not with --quick).
+    /// Judge surfaces up to this roughness (default 1, with --quick 0.1): above 0.1 the default sweep
+    /// judges them in its every-surface columns at 128x72, and from 0.25 it sweeps GGX sample counts
+    /// 16/64/256 (not with --quick).
     #[arg(long)]
     pub max_roughness: Option<f64>,
     /// Reflections seen in reflections, in the truth and the bake (--bake-bounces) alike.

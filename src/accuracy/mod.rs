@@ -285,8 +285,8 @@ pub fn on_probe_box(scene: &Scene, width: u32, height: u32, tolerance: f64) -> V
 pub const MASK_ROUGHNESS: f64 = 0.1;
 
 /// The roughest surface the accuracy sweep judges by default: every
-/// reflective pixel, since the filter and its GGX sample count are judged
-/// on the rough ones. (An earlier truth, traced to a fixed budget of a
+/// reflective pixel (in its every-surface columns, `sweep::SweepOptions::every_surface`),
+/// since the filter and its GGX sample count are judged on the rough ones. (An earlier truth, traced to a fixed budget of a
 /// tenth of 0.01, could not afford them; [`sweep::settle`] traces only as
 /// far as the smallest measured error needs.)
 pub const SWEEP_ROUGHNESS: f64 = 1.0;

@@ -11,6 +11,13 @@
 //! swept with the default filter at every size: it adds the moving objects'
 //! reflections, which no probe holds. The truth is traced once per scene (it does not depend on
 //! the configuration); the far-from-origin checks trace their own.
+//!
+//! Two images, because the two questions need different budgets: the rows'
+//! main error judges the smooth surfaces (mirror rays, a truth of seconds)
+//! at 256×144, where probe size and parallax show; every reflective surface,
+//! the rough walls whose lobes the filter and its GGX sample count decide,
+//! is judged at 128×72, where its importance-sampled truth settles in the
+//! time the sweep allows (at 256×144 it did not in four minutes).
 
 use std::collections::HashMap;
 use std::sync::Arc;

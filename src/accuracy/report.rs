@@ -224,9 +224,17 @@ impl Report {
 
     pub fn to_markdown(&self) -> String {
         let mut s = String::new();
-        let _ = writeln!(s, "# Reflection accuracy: {}\n", self.scene);
+        self.intro(&mut s);
+        self.table(&mut s);
+        self.footer(&mut s);
+        s
+    }
+
+    /// What was measured, how, and the every-surface truth.
+    fn intro(&self, s: &mut String) {
+        let _ = writeln!(*s, "# Reflection accuracy: {}\n", self.scene);
         let _ = writeln!(
-            s,
+            *s,
             "Error at {}x{} against the ray-traced truth (reflection term, linear HDR, over {} reflective pixels of roughness up to \
              {}); cost at {}x{} \
              on {} (median of {} frames after {} per frame-cost class, the classes interleaved in rounds). Sorted by frame time; \
@@ -242,7 +250,7 @@ impl Report {
             self.warmup
         );
         let _ = writeln!(
-            s,
+            *s,
             "RMSE on box: over the {} of those pixels whose reflection lies on the probe box (within 1 mm), where only \
              texels and filter err; off it the capture point sees geometry from another side than the pixel does.\n",
             self.on_box_pixels
@@ -282,17 +290,21 @@ impl Report {
                 if e.noise_ratio <= 0.1 { "within the 1/10 budget" } else { "OVER the 1/10 budget" }
             );
         }
+    }
+
+    /// The rows, by cost, the front in bold.
+    fn table(&self, s: &mut String) {
         let every = self.every_surface.as_ref().map(|e| format!("{}x{}", e.size[0], e.size[1]));
         let (every_head, every_rule) = match &every {
             Some(size) => (format!(" every surface RMSE ({size}) | every surface FLIP |"), "---:|---:|"),
             None => (String::new(), ""),
         };
         let _ = writeln!(
-            s,
+            *s,
             "| configuration | RMSE | RMSE on box | PSNR dB | FLIP mean | FLIP p95 | FLIP > 0.1 |{every_head} bake ms | frame ms | \
              frame q1–q3 | × ref q1–q3 |"
         );
-        let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|{every_rule}---:|---:|---:|---:|");
+        let _ = writeln!(*s, "|---|---:|---:|---:|---:|---:|---:|{every_rule}---:|---:|---:|---:|");
         for r in self.by_cost() {
             let e = &r.error;
             let psnr = e.psnr_db.map_or("inf".into(), |p| format!("{p:.1}"));
@@ -319,11 +331,15 @@ impl Report {
             let cells: Vec<&String> = cells.iter().chain(every_cells).chain(&cost_cells).collect();
             let cells: Vec<String> =
                 if r.pareto { cells.iter().map(|c| format!("**{c}**")).collect() } else { cells.iter().map(|c| c.to_string()).collect() };
-            let _ = writeln!(s, "| {} |", cells.join(" | "));
+            let _ = writeln!(*s, "| {} |", cells.join(" | "));
         }
+    }
+
+    /// The truth's noise, the all-zero term, the far rows and the notes.
+    fn footer(&self, s: &mut String) {
         let t = &self.truth;
         let _ = writeln!(
-            s,
+            *s,
             "\nTruth: {:.0} samples per sampled pixel on average, at most {} (seeds {} and {}), {:.1} s; its noise (two seeds) {:.2e} RMSE, {:.3} of the \
              smallest error {:.4} ({}).",
             t.mean_samples,
@@ -336,7 +352,7 @@ impl Report {
             self.smallest_rmse,
             if self.noise_ratio <= 0.1 { "within the 1/10 budget" } else { "OVER the 1/10 budget" }
         );
-        let _ = writeln!(s, "No reflection at all (an all-zero term) scores RMSE {:.4}.", self.no_reflection_rmse);
+        let _ = writeln!(*s, "No reflection at all (an all-zero term) scores RMSE {:.4}.", self.no_reflection_rmse);
         if !self.far.is_empty() {
             s.push_str(
                 "\n| scene moved by | configuration | pixels | RMSE | at the origin | truth noise | FLIP mean |\n|---:|---|---:|---:|---:|---:|---:|\n",
@@ -351,9 +367,8 @@ impl Report {
             }
         }
         for n in &self.notes {
-            let _ = writeln!(s, "\nNote: {n}.");
+            let _ = writeln!(*s, "\nNote: {n}.");
         }
-        s
     }
 
     /// Write `report.md`, `report.json` and `pareto.png` to `dir`, each atomically.

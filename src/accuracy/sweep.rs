@@ -324,19 +324,7 @@ pub fn run(ctx: &Context, scene: &Scene, all: &SweepOptions, progress: Progress<
     for (r, f) in rows.iter_mut().zip(front) {
         r.pareto = f;
     }
-    // The far rows' first is the origin, measured the same way (its own truth, the same mask).
-    let mut far: Vec<FarRow> = Vec::new();
-    for (k, &d) in opts.offsets.iter().enumerate() {
-        progress(3 + configs.len() + k, &format!("the scene moved {d:e} from the origin"));
-        if k == 0 {
-            far.push(far_row(ctx, scene, opts, 0.0)?);
-        }
-        let row = far_row(ctx, &translated(scene, DVec3::splat(d)), opts, d)?;
-        far.push(FarRow { origin_rmse: far.first().map(|o| o.rmse), ..row });
-    }
-    if let Some(o) = far.first_mut() {
-        o.origin_rmse = Some(o.rmse);
-    }
+    let far = far_rows(ctx, scene, opts, configs.len(), progress)?;
     let every = match all.every_surface_size() {
         Some(size) => {
             progress(3 + configs.len() + opts.offsets.len(), &format!("every surface at {}x{}", size.0, size.1));
@@ -355,6 +343,24 @@ pub fn run(ctx: &Context, scene: &Scene, all: &SweepOptions, progress: Progress<
     report.notes.extend(notes);
     let on_box_pixels = on_box.iter().filter(|b| **b).count();
     Ok(Report { no_reflection_rmse: no_reflection, max_roughness: judged, on_box_pixels, ..report })
+}
+
+/// The far-from-origin rows: the origin first, measured the same way (its
+/// own truth, the same mask), then the scene moved by each offset.
+fn far_rows(ctx: &Context, scene: &Scene, opts: &SweepOptions, configs: usize, progress: Progress<'_>) -> Result<Vec<FarRow>, Error> {
+    let mut far: Vec<FarRow> = Vec::new();
+    for (k, &d) in opts.offsets.iter().enumerate() {
+        progress(3 + configs + k, &format!("the scene moved {d:e} from the origin"));
+        if k == 0 {
+            far.push(far_row(ctx, scene, opts, 0.0)?);
+        }
+        let row = far_row(ctx, &translated(scene, DVec3::splat(d)), opts, d)?;
+        far.push(FarRow { origin_rmse: far.first().map(|o| o.rmse), ..row });
+    }
+    if let Some(o) = far.first_mut() {
+        o.origin_rmse = Some(o.rmse);
+    }
+    Ok(far)
 }
 
 /// Every reflective surface up to `all.truth.max_roughness` judged at

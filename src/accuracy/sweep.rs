@@ -159,8 +159,13 @@ pub type Progress<'a> = &'a mut dyn FnMut(usize, &str);
 
 /// The truth at the options' error size, traced to the options' budget (see [`settle`]).
 pub fn start_truth<'s>(scene: &'s Scene, opts: &SweepOptions) -> Result<Tracing<'s>, Error> {
-    let settings = tracing_settings(opts);
-    let mut t = Tracing::start(scene, &settings)?;
+    traced(scene, &tracing_settings(opts))
+}
+
+/// A truth traced to its settings' first budget (noise a tenth of `error_budget`),
+/// ready for [`settle`] to refine further.
+fn traced<'s>(scene: &'s Scene, settings: &TruthSettings) -> Result<Tracing<'s>, Error> {
+    let mut t = Tracing::start(scene, settings)?;
     t.refine(settings.error_budget / 10.0);
     Ok(t)
 }
@@ -300,9 +305,7 @@ pub fn run(ctx: &Context, scene: &Scene, all: &SweepOptions, progress: Progress<
         ));
         drop(tracing);
         let settings = TruthSettings { max_roughness: smooth, ..tracing_settings(opts) };
-        let mut t = Tracing::start(scene, &settings)?;
-        t.refine(settings.error_budget / 10.0);
-        (truth, metrics) = settle(&mut t, &terms, None)?;
+        (truth, metrics) = settle(&mut traced(scene, &settings)?, &terms, None)?;
         judged = smooth;
     }
     let on_box: Vec<bool> = super::on_probe_box(scene, truth.width, truth.height, ON_BOX_TOLERANCE)
@@ -376,8 +379,7 @@ fn every_surface(
     cubes: &[Option<Arc<CubeData>>],
 ) -> Result<(Truth, Vec<Metrics>), Error> {
     let settings = TruthSettings { width: w, height: h, ..all.truth.clone() };
-    let mut tracing = Tracing::start(scene, &settings)?;
-    tracing.refine(settings.error_budget / 10.0);
+    let mut tracing = traced(scene, &settings)?;
     let gpu = GpuTerm::with_bounces(ctx, scene, w, h, all.truth.bounces)?;
     let terms = configs
         .iter()
@@ -410,8 +412,7 @@ fn masked_rmse(reference: &[[f32; 3]], test: &[[f32; 3]], mask: &[bool]) -> f64 
 fn far_row(ctx: &Context, scene: &Scene, opts: &SweepOptions, offset: f64) -> Result<FarRow, Error> {
     let max_roughness = opts.truth.max_roughness.min(super::MASK_ROUGHNESS);
     let settings = TruthSettings { width: opts.error_size.0, height: opts.error_size.1, max_roughness, ..opts.truth.clone() };
-    let mut t = Tracing::start(scene, &settings)?;
-    t.refine(settings.error_budget / 10.0);
+    let mut t = traced(scene, &settings)?;
     let g = GpuTerm::with_bounces(ctx, scene, opts.error_size.0, opts.error_size.1, opts.truth.bounces)?;
     let term = g.term(scene, &opts.far_config.apply(g.base()))?;
     let (t, m) = settle(&mut t, std::slice::from_ref(&term), None)?;

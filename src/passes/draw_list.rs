@@ -132,14 +132,7 @@ fn sort_depth(view: &Mat4, camera: glam::Vec3, world: &Aabb) -> f32 {
     if inside.bitmask().count_ones() < 2 {
         return -view.transform_point3(world.center()).z;
     }
-    (0..8)
-        .map(|i| {
-            let pick = |bit: u32, lo: f32, hi: f32| if i & bit == 0 { lo } else { hi };
-            let p =
-                glam::Vec3::new(pick(1, world.min.x, world.max.x), pick(2, world.min.y, world.max.y), pick(4, world.min.z, world.max.z));
-            -view.transform_point3(p).z
-        })
-        .fold(f32::NEG_INFINITY, f32::max)
+    world.corners().map(|p| -view.transform_point3(p).z).fold(f32::NEG_INFINITY, f32::max)
 }
 
 /// Undo `draw_list`'s depth sort for opaque and masked draws: scene

@@ -329,16 +329,20 @@ impl Aabb {
     pub fn extent(&self) -> Vec3 {
         self.max - self.min
     }
+    /// The 8 corners (bit 0 picks x, bit 1 y, bit 2 z: min when clear, max when set).
+    pub fn corners(&self) -> impl Iterator<Item = Vec3> + '_ {
+        let (a, b) = (self.min, self.max);
+        (0..8).map(move |i| {
+            Vec3::new(if i & 1 == 0 { a.x } else { b.x }, if i & 2 == 0 { a.y } else { b.y }, if i & 4 == 0 { a.z } else { b.z })
+        })
+    }
+
     /// The bounds of this box after an affine transform (all 8 corners).
     pub fn transformed(&self, m: Mat4) -> Aabb {
         if self.is_empty() {
             return *self;
         }
-        let (a, b) = (self.min, self.max);
-        Aabb::from_points((0..8).map(|i| {
-            let c = Vec3::new(if i & 1 == 0 { a.x } else { b.x }, if i & 2 == 0 { a.y } else { b.y }, if i & 4 == 0 { a.z } else { b.z });
-            m.transform_point3(c)
-        }))
+        Aabb::from_points(self.corners().map(|c| m.transform_point3(c)))
     }
 }
 

@@ -60,10 +60,17 @@ const MAX_LIGHTS: u32 = 4u;
 // and the pipeline sets it at load, so the loop has a constant trip count
 // and unrolls (lavapipe: the uniform bound cost 14 to 21% of the room's frame).
 const LIGHT_COUNT: u32 = 0x4C430000u;
+// Which of those lights are points (bit i) and which points have a range
+// (bit 4 + i): SpecId 1 (default 0, all directional), set from the scene
+// (vk::draw::light_kinds). Once the loop unrolls, each light's branches fold
+// to the one its kind takes; a SIMD device would otherwise run both sides.
+// Use it only shifted by the loop index: naga folds an expression of
+// constants alone, and would fold the marker's value instead.
+const LIGHT_KINDS: u32 = 0x4C4B0000u;
 
 struct Light {
     // xyz: position (point) or the direction the light travels (directional).
-    position: vec4<f32>, // w: 1 = point, 0 = directional
+    position: vec4<f32>, // w: 1 = point, 0 = directional (the shader branches on LIGHT_KINDS)
     color: vec4<f32>,    // rgb: colour × intensity; w: range, 0 = unbounded
 }
 
@@ -253,8 +260,12 @@ fn v_smith(n_v: f32, n_l: f32, a: f32) -> f32 {
     return 0.5 / max(gv + gl, 1e-5);
 }
 
+// (1 - v·h)^5 as multiplies: `pow` is exp2(5 log2 x), two polynomial
+// approximations on a CPU device (lavapipe: 5% of the room's frame).
 fn fresnel_schlick(f0: vec3<f32>, v_h: f32) -> vec3<f32> {
-    return f0 + (vec3<f32>(1.0) - f0) * pow(1.0 - v_h, 5.0);
+    let x = 1.0 - v_h;
+    let x2 = x * x;
+    return f0 + (vec3<f32>(1.0) - f0) * (x2 * x2 * x);
 }
 
 // Shading normal: the vertex tangent frame when the mesh has tangents
@@ -341,12 +352,12 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
         let light = frame.lights[i];
         var l: vec3<f32>;
         var radiance = light.color.rgb;
-        if light.position.w > 0.5 {
+        if ((LIGHT_KINDS >> i) & 1u) != 0u {
             let to_light = light.position.xyz - in.world_pos;
             let d2 = max(dot(to_light, to_light), 1e-8);
             l = to_light * inverseSqrt(d2);
             var window = 1.0;
-            if light.color.w > 0.0 {
+            if ((LIGHT_KINDS >> (i + 4u)) & 1u) != 0u {
                 let r = d2 / (light.color.w * light.color.w);
                 window = clamp(1.0 - r * r, 0.0, 1.0);
             }

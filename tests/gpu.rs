@@ -162,6 +162,51 @@ fn the_light_count_specialization_is_the_scenes() {
     assert!(worst < 0.1, "the two measures of light a differ by {worst}");
 }
 
+/// Mean over pixels and channels of |a - b|.
+fn mean_abs_diff(a: &[[f32; 3]], b: &[[f32; 3]]) -> f32 {
+    a.iter().zip(b).flat_map(|(x, y)| (0..3).map(move |c| (x[c] - y[c]).abs())).sum::<f32>() / (a.len() * 3) as f32
+}
+
+#[test]
+fn the_light_kinds_specialization_shades_each_light_as_its_kind() {
+    // The loop's branches (point or directional, ranged or not) fold from
+    // the LIGHT_KINDS specialization, bit i for light i. Mixed kinds in both
+    // orders must give one image, and a point light's share must be the same
+    // at index 1 as at index 0; a kind read at the wrong index breaks both.
+    // A point light with a 0.5 m range must light almost nothing that the
+    // same light without a range lights: the window's bit. That each kind
+    // shades as itself is the goldens' part: the room has one point light,
+    // the Khronos models none (the default directional key light).
+    use refllab::scene::{Light, LightKind};
+    let ctx = ctx();
+    let room = refllab::load_scene(None).expect("room");
+    let point = room.lights[0];
+    let LightKind::Point { position, .. } = point.kind else { panic!("the room's light is a point light") };
+    let dir = Light {
+        kind: LightKind::Directional { direction: glam::Vec3::new(0.3, -1.0, -0.2).normalize() },
+        color: glam::Vec3::new(1.0, 0.8, 0.6),
+        intensity: 2.0,
+    };
+    let short = Light { kind: LightKind::Point { position, range: Some(0.5) }, ..point };
+    let (dp, pd) = (hdr_with_lights(&ctx, &[dir, point]), hdr_with_lights(&ctx, &[point, dir]));
+    let (only_d, only_p, pp) = (hdr_with_lights(&ctx, &[dir]), hdr_with_lights(&ctx, &[point]), hdr_with_lights(&ctx, &[point, point]));
+    let mut worst = 0.0f32;
+    for i in 0..dp.len() {
+        for c in 0..3 {
+            // Relative to the pixel, as above (B10G11R11 quantises to about 3%).
+            worst = worst.max((dp[i][c] - pd[i][c]).abs() / (0.01 + dp[i][c]));
+            let (at1, at0) = (dp[i][c] - only_d[i][c], pp[i][c] - only_p[i][c]);
+            worst = worst.max((at1 - at0).abs() / (0.01 + dp[i][c]));
+        }
+    }
+    let point_share = mean_abs_diff(&dp, &only_d);
+    let short_share = mean_abs_diff(&hdr_with_lights(&ctx, &[dir, short]), &only_d);
+    eprintln!("mixed kinds: worst relative difference {worst}; point share {point_share}, with a 0.5 m range {short_share}");
+    assert!(point_share > 0.01 && mean_abs_diff(&only_d, &only_p) > 0.01, "the lights must light the room: {point_share}");
+    assert!(worst < 0.1, "a light's kind is read at the wrong index: {worst}");
+    assert!(short_share < 0.05 * point_share, "the range window is not applied: {short_share} against {point_share}");
+}
+
 #[test]
 fn running_out_of_device_memory_names_the_allocation() {
     // Fault injection: a device with 256 KiB to give.

@@ -45,6 +45,7 @@ fn pass_setups() -> Vec<MeshVariant> {
         multiview: false,
         tonemapped: false,
         lights: 1,
+        light_kinds: 0,
     };
     let mut v = vec![debug(false, false), debug(true, false), debug(true, true)];
     for reflections in [ReflectionMode::Off, ReflectionMode::Infinite, ReflectionMode::Local] {
@@ -58,6 +59,7 @@ fn pass_setups() -> Vec<MeshVariant> {
                     multiview: false,
                     tonemapped,
                     lights: 1,
+                    light_kinds: 0,
                 });
             }
             // The bake reflects only locally (keys::ShaderKey::allowed).
@@ -70,6 +72,7 @@ fn pass_setups() -> Vec<MeshVariant> {
                     multiview: true,
                     tonemapped: false,
                     lights: 1,
+                    light_kinds: 0,
                 });
             }
         }
@@ -249,11 +252,13 @@ fn only_dynamic_cube_modules_bind_the_dynamic_cube() {
 }
 
 #[test]
-fn every_mesh_module_loops_over_the_light_count_specialization() {
+fn every_mesh_module_specializes_the_light_count_and_kinds() {
     // build.rs rewrites LIGHT_COUNT's marker constant into OpSpecConstant
     // SpecId 0 (default 1); the loop's bound compares against it. The
     // control is the marker itself: no module may still hold it.
     const MARKER: u32 = 0x4C43_0000;
+    const KINDS_MARKER: u32 = 0x4C4B_0000;
+    const OP_SHIFT_RIGHT_LOGICAL: u32 = 194;
     const OP_SPEC_CONSTANT: u32 = 50;
     const OP_CONSTANT: u32 = 43;
     const OP_ULESS_THAN: u32 = 176;
@@ -284,6 +289,30 @@ fn every_mesh_module_loops_over_the_light_count_specialization() {
         assert!(
             insts.iter().any(|(op, a)| *op == OP_ULESS_THAN && a.len() == 4 && a[3] == id),
             "{}: no loop bound reads the light count",
+            m.name
+        );
+        // LIGHT_KINDS: SpecId 1, default 0 (all directional), shifted by the
+        // loop index where the loop branches on a light's kind.
+        let kinds: Vec<u32> = insts
+            .iter()
+            .filter(|(op, a)| *op == OP_DECORATE && a.len() == 3 && a[1] == DEC_SPEC_ID && a[2] == 1)
+            .map(|(_, a)| a[0])
+            .collect();
+        assert_eq!(kinds.len(), 1, "{}: SpecId 1 decorations", m.name);
+        let kinds = kinds[0];
+        assert!(
+            insts.iter().any(|(op, a)| *op == OP_SPEC_CONSTANT && a.len() == 3 && a[1] == kinds && a[2] == 0),
+            "{}: no OpSpecConstant {kinds} = 0",
+            m.name
+        );
+        assert!(
+            !insts.iter().any(|(op, a)| *op == OP_CONSTANT && a.len() == 3 && a[2] == KINDS_MARKER),
+            "{}: the kinds marker survived",
+            m.name
+        );
+        assert!(
+            insts.iter().any(|(op, a)| *op == OP_SHIFT_RIGHT_LOGICAL && a.len() == 4 && a[2] == kinds),
+            "{}: no branch reads the light kinds",
             m.name
         );
     }

@@ -44,6 +44,9 @@ pub struct MeshVariant {
     /// The scene's light count (`vk::draw::light_count`): not part of the
     /// key but the module's LIGHT_COUNT specialization, set per pipeline.
     pub lights: u32,
+    /// Which of those lights are points and which have a range
+    /// (`vk::draw::light_kinds`): the module's LIGHT_KINDS specialization.
+    pub light_kinds: u32,
 }
 
 /// The feature key of a draw in a pass. `contained` (see `PipelineKey`)

@@ -161,6 +161,7 @@ pub(super) fn bake_pipelines(
         multiview,
         tonemapped: false,
         lights: draw::light_count(scene),
+        light_kinds: draw::light_kinds(scene),
     };
     let target = MeshTarget { name: "probe bake", layout: mesh_pl, render_pass: bake_rp, samples: 1, variant };
     let made = mesh_pipelines::create(ctx, draws.iter().map(|d| d.key), &target, &mut sc.modules, &mut pipelines);

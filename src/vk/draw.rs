@@ -24,6 +24,20 @@ pub fn light_count(scene: &Scene) -> u32 {
     scene.lights.len().clamp(1, MAX_LIGHTS) as u32
 }
 
+/// The kinds of the lights [`frame_uniforms`] writes, for the mesh
+/// pipelines' LIGHT_KINDS specialization: bit `i` set when light `i` is a
+/// point light, bit `4 + i` when that point light has a range. The loop's
+/// per-light branches (point or directional, windowed or not) then fold
+/// when the pipeline is made, instead of running both sides on a SIMD
+/// device (lavapipe: 1.6% of the room's frame). The default light of a
+/// scene without lights is directional: 0.
+pub fn light_kinds(scene: &Scene) -> u32 {
+    scene.lights.iter().take(MAX_LIGHTS).enumerate().fold(0, |bits, (i, l)| match l.kind {
+        LightKind::Directional { .. } => bits,
+        LightKind::Point { range, .. } => bits | 1 << i | u32::from(range.is_some()) << (4 + i),
+    })
+}
+
 /// The `Frame` uniform block for a view, as bytes. `bake_box` (relative to
 /// the shading origin, already grown by its margin) marks a probe bake's
 /// view: fragments outside it write coverage alpha 2 instead of 1 (an
@@ -172,6 +186,38 @@ mod tests {
             let bytes = frame_uniforms(&scene, Mat4::IDENTITY, Vec3::ZERO, Vec3::ZERO, None);
             let x = u32::from_le_bytes(bytes[96..100].try_into().expect("4 bytes"));
             assert_eq!(x, expected, "{n} lights: the uniform's count");
+        }
+    }
+
+    #[test]
+    fn the_light_kinds_specialization_marks_points_and_ranges_by_index() {
+        use crate::scene::LightKind::{Directional, Point};
+        let mut scene = crate::scene::builtin::room();
+        let one = scene.lights[0];
+        let with = |kind| crate::scene::Light { kind, ..one };
+        let (dir, point, ranged) = (
+            with(Directional { direction: Vec3::NEG_Y }),
+            with(Point { position: Vec3::ONE, range: None }),
+            with(Point { position: Vec3::ONE, range: Some(3.0) }),
+        );
+        for (lights, expected) in [
+            (vec![], 0),
+            (vec![dir], 0),
+            (vec![point], 0b1),
+            (vec![dir, ranged], 0b10_0010),
+            (vec![ranged, dir, point, ranged], 0b1001_1101),
+            // A fifth light is not written, so it has no bit.
+            (vec![dir, dir, dir, dir, ranged], 0),
+        ] {
+            scene.lights = lights;
+            assert_eq!(light_kinds(&scene), expected, "{:?}", scene.lights.iter().map(|l| l.kind).collect::<Vec<_>>());
+            // The uniform agrees: position.w is 1 exactly for the point bits.
+            let bytes = frame_uniforms(&scene, Mat4::IDENTITY, Vec3::ZERO, Vec3::ZERO, None);
+            for i in 0..scene.lights.len().min(MAX_LIGHTS) {
+                let at = 112 + 32 * i + 12;
+                let w = f32::from_le_bytes(bytes[at..at + 4].try_into().expect("4 bytes"));
+                assert_eq!(w == 1.0, expected >> i & 1 == 1, "light {i}");
+            }
         }
     }
 }

@@ -200,6 +200,7 @@ pub(super) fn mesh_variant(
         multiview: false,
         tonemapped: config.one_subpass,
         lights: crate::vk::draw::light_count(scene),
+        light_kinds: crate::vk::draw::light_kinds(scene),
     }
 }
 

@@ -26,7 +26,8 @@
 //!   OpConstant is rewritten to an OpSpecConstant with a SpecId: the mesh
 //!   shader's light count, which the pipeline sets per scene so the light
 //!   loop's trip count is a constant (a key bit per count would multiply the
-//!   modules instead).
+//!   modules instead), and the lights' kinds, so each unrolled light keeps
+//!   only its own branch.
 //! - **Input attachments.** WGSL and naga have no subpass inputs, but the
 //!   tone-map subpass must read the HDR attachment on tile. A global
 //!   `input_attachment_N: texture_2d<f32>` read with

@@ -69,7 +69,7 @@ const LIGHT_COUNT: u32 = 0x4C430000u;
 const LIGHT_KINDS: u32 = 0x4C4B0000u;
 
 struct Light {
-    // xyz: position (point) or the direction the light travels (directional).
+    // xyz: position (point) or the unit direction the light travels (directional).
     position: vec4<f32>, // w: 1 = point, 0 = directional (the shader branches on LIGHT_KINDS)
     color: vec4<f32>,    // rgb: colour × intensity; w: range, 0 = unbounded
 }
@@ -363,7 +363,9 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
             }
             radiance = radiance * window / d2;
         } else {
-            l = -normalize(light.position.xyz);
+            // Unit length already (vk::draw::frame_uniforms): a normalize
+            // per pixel cost 2.8% of the peer room's frame on lavapipe.
+            l = -light.position.xyz;
         }
         let n_l = dot(n, l);
         if n_l <= 0.0 {

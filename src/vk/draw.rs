@@ -56,7 +56,8 @@ pub fn frame_uniforms(scene: &Scene, view_proj: Mat4, eye: Vec3, origin: Vec3, b
             .map(|l| {
                 let c = l.color * l.intensity;
                 match l.kind {
-                    LightKind::Directional { direction } => (direction.extend(0.0), c.extend(0.0)),
+                    // Normalised here, not per pixel; a zero direction lights nothing.
+                    LightKind::Directional { direction } => (direction.normalize_or_zero().extend(0.0), c.extend(0.0)),
                     LightKind::Point { position, range } => ((position - origin).extend(1.0), c.extend(range.unwrap_or(0.0))),
                 }
             })
@@ -186,6 +187,23 @@ mod tests {
             let bytes = frame_uniforms(&scene, Mat4::IDENTITY, Vec3::ZERO, Vec3::ZERO, None);
             let x = u32::from_le_bytes(bytes[96..100].try_into().expect("4 bytes"));
             assert_eq!(x, expected, "{n} lights: the uniform's count");
+        }
+    }
+
+    #[test]
+    fn directional_lights_reach_the_shader_at_unit_length() {
+        // mesh.wgsl uses position.xyz of a directional light as l without
+        // normalising it per pixel; a zero direction stays zero (lights
+        // nothing) instead of becoming NaN.
+        let mut scene = crate::scene::builtin::room();
+        let one = scene.lights[0];
+        for (d, expected) in [(Vec3::new(0.0, -3.0, 4.0), Vec3::new(0.0, -0.6, 0.8)), (Vec3::ZERO, Vec3::ZERO)] {
+            scene.lights = vec![crate::scene::Light { kind: LightKind::Directional { direction: d }, ..one }];
+            let bytes = frame_uniforms(&scene, Mat4::IDENTITY, Vec3::ZERO, Vec3::ONE, None);
+            let f = |k: usize| f32::from_le_bytes(bytes[112 + 4 * k..116 + 4 * k].try_into().expect("4 bytes"));
+            let got = Vec3::new(f(0), f(1), f(2));
+            assert!(got.abs_diff_eq(expected, 1e-6), "{d} -> {got}");
+            assert_eq!(f(3), 0.0, "w marks a directional light");
         }
     }
 

@@ -34,7 +34,8 @@ pub fn light_count(scene: &Scene) -> u32 {
 pub fn light_kinds(scene: &Scene) -> u32 {
     scene.lights.iter().take(MAX_LIGHTS).enumerate().fold(0, |bits, (i, l)| match l.kind {
         LightKind::Directional { .. } => bits,
-        LightKind::Point { range, .. } => bits | 1 << i | u32::from(range.is_some()) << (4 + i),
+        // A range of 0 is written as unbounded (the uniform's w), so it has no bit.
+        LightKind::Point { range, .. } => bits | 1 << i | u32::from(range.is_some_and(|r| r > 0.0)) << (4 + i),
     })
 }
 
@@ -226,6 +227,8 @@ mod tests {
             (vec![ranged, dir, point, ranged], 0b1001_1101),
             // A fifth light is not written, so it has no bit.
             (vec![dir, dir, dir, dir, ranged], 0),
+            // A zero range is unbounded, as the uniform's w = 0 says.
+            (vec![with(Point { position: Vec3::ONE, range: Some(0.0) })], 0b1),
         ] {
             scene.lights = lights;
             assert_eq!(light_kinds(&scene), expected, "{:?}", scene.lights.iter().map(|l| l.kind).collect::<Vec<_>>());
@@ -235,6 +238,9 @@ mod tests {
                 let at = 112 + 32 * i + 12;
                 let w = f32::from_le_bytes(bytes[at..at + 4].try_into().expect("4 bytes"));
                 assert_eq!(w == 1.0, expected >> i & 1 == 1, "light {i}");
+                // And the range bit is set exactly where w of the colour (the range) is positive.
+                let range = f32::from_le_bytes(bytes[at + 16..at + 20].try_into().expect("4 bytes"));
+                assert_eq!(range > 0.0, expected >> (4 + i) & 1 == 1, "light {i}'s range");
             }
         }
     }

@@ -251,18 +251,37 @@ fn only_dynamic_cube_modules_bind_the_dynamic_cube() {
     }
 }
 
+/// The result id of the one OpSpecConstant decorated SpecId `spec_id` in a
+/// module's instructions (opcode, operands), after checking its default and
+/// that build.rs left no OpConstant holding its marker.
+fn spec_constant(insts: &[(u32, &[u32])], module: &str, spec_id: u32, default: u32, marker: u32) -> u32 {
+    const OP_SPEC_CONSTANT: u32 = 50;
+    const OP_CONSTANT: u32 = 43;
+    const DEC_SPEC_ID: u32 = 1;
+    let ids: Vec<u32> = insts
+        .iter()
+        .filter(|(op, a)| *op == OP_DECORATE && a.len() == 3 && a[1] == DEC_SPEC_ID && a[2] == spec_id)
+        .map(|(_, a)| a[0])
+        .collect();
+    assert_eq!(ids.len(), 1, "{module}: SpecId {spec_id} decorations");
+    let id = ids[0];
+    assert!(
+        insts.iter().any(|(op, a)| *op == OP_SPEC_CONSTANT && a.len() == 3 && a[1] == id && a[2] == default),
+        "{module}: no OpSpecConstant {id} = {default}"
+    );
+    assert!(!insts.iter().any(|(op, a)| *op == OP_CONSTANT && a.len() == 3 && a[2] == marker), "{module}: the marker {marker:#x} survived");
+    id
+}
+
 #[test]
 fn every_mesh_module_specializes_the_light_count_and_kinds() {
     // build.rs rewrites LIGHT_COUNT's marker constant into OpSpecConstant
-    // SpecId 0 (default 1); the loop's bound compares against it. The
-    // control is the marker itself: no module may still hold it.
-    const MARKER: u32 = 0x4C43_0000;
-    const KINDS_MARKER: u32 = 0x4C4B_0000;
-    const OP_SHIFT_RIGHT_LOGICAL: u32 = 194;
-    const OP_SPEC_CONSTANT: u32 = 50;
-    const OP_CONSTANT: u32 = 43;
+    // SpecId 0 (default 1); the loop's bound compares against it. LIGHT_KINDS
+    // is SpecId 1 (default 0, all directional), shifted by the loop index
+    // where the loop branches on a light's kind. The control is each marker
+    // itself: no module may still hold it.
     const OP_ULESS_THAN: u32 = 176;
-    const DEC_SPEC_ID: u32 = 1;
+    const OP_SHIFT_RIGHT_LOGICAL: u32 = 194;
     for (_, m) in refllab::shaders::MESH_KEYS {
         let w: Vec<u32> = m.spirv.chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
         let mut insts = Vec::new();
@@ -273,43 +292,13 @@ fn every_mesh_module_specializes_the_light_count_and_kinds() {
             insts.push((op, &w[at + 1..at + n]));
             at += n;
         }
-        let spec: Vec<u32> = insts
-            .iter()
-            .filter(|(op, a)| *op == OP_DECORATE && a.len() == 3 && a[1] == DEC_SPEC_ID && a[2] == 0)
-            .map(|(_, a)| a[0])
-            .collect();
-        assert_eq!(spec.len(), 1, "{}: SpecId 0 decorations", m.name);
-        let id = spec[0];
+        let count = spec_constant(&insts, m.name, 0, 1, 0x4C43_0000);
         assert!(
-            insts.iter().any(|(op, a)| *op == OP_SPEC_CONSTANT && a.len() == 3 && a[1] == id && a[2] == 1),
-            "{}: no OpSpecConstant {id} = 1",
-            m.name
-        );
-        assert!(!insts.iter().any(|(op, a)| *op == OP_CONSTANT && a.len() == 3 && a[2] == MARKER), "{}: the marker survived", m.name);
-        assert!(
-            insts.iter().any(|(op, a)| *op == OP_ULESS_THAN && a.len() == 4 && a[3] == id),
+            insts.iter().any(|(op, a)| *op == OP_ULESS_THAN && a.len() == 4 && a[3] == count),
             "{}: no loop bound reads the light count",
             m.name
         );
-        // LIGHT_KINDS: SpecId 1, default 0 (all directional), shifted by the
-        // loop index where the loop branches on a light's kind.
-        let kinds: Vec<u32> = insts
-            .iter()
-            .filter(|(op, a)| *op == OP_DECORATE && a.len() == 3 && a[1] == DEC_SPEC_ID && a[2] == 1)
-            .map(|(_, a)| a[0])
-            .collect();
-        assert_eq!(kinds.len(), 1, "{}: SpecId 1 decorations", m.name);
-        let kinds = kinds[0];
-        assert!(
-            insts.iter().any(|(op, a)| *op == OP_SPEC_CONSTANT && a.len() == 3 && a[1] == kinds && a[2] == 0),
-            "{}: no OpSpecConstant {kinds} = 0",
-            m.name
-        );
-        assert!(
-            !insts.iter().any(|(op, a)| *op == OP_CONSTANT && a.len() == 3 && a[2] == KINDS_MARKER),
-            "{}: the kinds marker survived",
-            m.name
-        );
+        let kinds = spec_constant(&insts, m.name, 1, 0, 0x4C4B_0000);
         assert!(
             insts.iter().any(|(op, a)| *op == OP_SHIFT_RIGHT_LOGICAL && a.len() == 4 && a[2] == kinds),
             "{}: no branch reads the light kinds",

@@ -142,8 +142,6 @@ impl ForwardRenderer<'_> {
         Ok((ldr_buf, hdr_buf, stats))
     }
 
-    /// Fragment-shader invocations and samples past the depth test of slot
-    /// `s`'s last frame (each None where the device cannot count it).
     /// The readback buffers of the last frame: the LDR output, and the HDR
     /// colour where the caller asked for it.
     fn readback_buffers(&self, alloc: &mut Allocator) -> Result<(Buffer, Option<Buffer>), GpuError> {
@@ -178,6 +176,8 @@ impl ForwardRenderer<'_> {
         Ok(())
     }
 
+    /// Fragment-shader invocations and samples past the depth test of slot
+    /// `s`'s last frame (each None where the device cannot count it).
     fn read_fragments(&self, s: usize) -> Result<(Option<u64>, Option<u64>), GpuError> {
         let read = |pool: &[vk::QueryPool], what: &str| -> Result<Option<u64>, GpuError> {
             let Some(&q) = pool.get(s) else { return Ok(None) };

@@ -209,7 +209,9 @@ impl<'c> ForwardRenderer<'c> {
         let steps = dynamic_graphs.iter().flatten().map(|g| g.steps.len()).max().unwrap_or(0).max(graph.steps.len());
         let [queries, stats_queries, shaded_queries] = setup::frame_queries(ctx, steps)?;
         log::info!(
-            "forward pass: {extent:?} msaa {} hdr {hdr_format:?} depth {depth_format:?}, {} pipelines",
+            "forward pass: {}×{} msaa {} hdr {hdr_format:?} depth {depth_format:?}, {} pipelines",
+            extent.width,
+            extent.height,
             settings.msaa,
             pipelines.len()
         );

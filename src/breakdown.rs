@@ -9,7 +9,13 @@
 //! overdraw included. The deltas need not add up to the frame; the
 //! remainder (`the rest`) is what no single variant owns: the clear, the
 //! store, binning, and fragments that another variant's removal uncovers.
-//! An empty frame (every draw removed) gives the pass's fixed cost.
+//! The empty frame gives the fixed cost: the whole frame's renderer with no
+//! draw recorded, so every pass still runs in the frame's own shape
+//! (`ForwardRenderer::render_frames_without_draws`). A scene emptied of its
+//! instances is not that frame: it has no dynamic passes, and it takes the
+//! two-subpass shape, whose tone-map triangle shades every pixel (an
+//! earlier version measured that, and its "empty pass" read 0.8 floors at
+//! 720p for what is a clear and a store).
 //!
 //! Every configuration lives in one process and they take turns of a few
 //! frames, rotating the order each round, as the suite does: a shared
@@ -160,9 +166,8 @@ fn cost(f: &FrameStats) -> f64 {
 pub fn breakdown(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup: u32, frames: u32) -> Result<Breakdown, Error> {
     let (w, h) = (settings.width, settings.height);
     let groups: Vec<(String, Vec<usize>)> = variant_groups(scene).into_iter().collect();
-    let all: Vec<usize> = (0..scene.instances.len()).collect();
-    // Configuration 0 is the whole frame, 1 the empty one, 2.. one per group.
-    let mut scenes = vec![without(scene, &[]), without(scene, &all)];
+    // Scene 0 is the whole frame, 1.. one per group without that group.
+    let mut scenes = vec![without(scene, &[])];
     scenes.extend(groups.iter().map(|(_, g)| without(scene, g)));
     let warm = RenderSettings { frames: warmup.max(1), ..settings.clone() };
     let mut renderers = Vec::with_capacity(scenes.len());
@@ -172,11 +177,19 @@ pub fn breakdown(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup
         renderers.push(r);
     }
     let floor_ms = crate::bench::floor_ms(ctx, w, h, warmup, frames)?;
-    let mut kept: Vec<Vec<FrameStats>> = vec![Vec::new(); scenes.len()];
+    // Configuration 0 is the whole frame, 1 its renderer without draws (the
+    // empty frame), 2.. scene 1.. (one per group).
+    let configs = scenes.len() + 1;
+    let mut kept: Vec<Vec<FrameStats>> = vec![Vec::new(); configs];
     for round in 0..frames.div_ceil(BURST).max(1) as usize {
-        for j in 0..scenes.len() {
-            let k = (round + j) % scenes.len();
-            kept[k].extend(renderers[k].render_frames(&scenes[k], BURST)?);
+        for j in 0..configs {
+            let k = (round + j) % configs;
+            let stats = match k {
+                0 => renderers[0].render_frames(&scenes[0], BURST)?,
+                1 => renderers[0].render_frames_without_draws(&scenes[0], BURST)?,
+                _ => renderers[k - 1].render_frames(&scenes[k - 1], BURST)?,
+            };
+            kept[k].extend(stats);
         }
     }
     let med = |stats: &[FrameStats]| median(&stats.iter().map(cost).collect::<Vec<_>>()).unwrap_or(f64::NAN);

@@ -174,6 +174,30 @@ fn the_breakdown_names_every_variant_and_its_draws_add_up() {
     assert!(table.contains("base+normal opaque") && table.contains("empty pass"), "{table}");
 }
 
+/// The breakdown's empty frame (`render_frames_without_draws`) is the whole
+/// frame's passes with no draw in them: the same passes (the planar and
+/// dynamic-cube passes included), still one subpass, and not a fragment
+/// shaded; the frames after it draw again. (A scene emptied of its instances
+/// ran no dynamic passes and shaded every pixel in the tone-map subpass.)
+#[test]
+fn a_frame_without_draws_runs_the_same_passes_and_shades_nothing() {
+    let ctx = refllab::vk::Context::new(&refllab::vk::ContextOptions::default()).expect("lavapipe");
+    let scene = refllab::load_scene(None).expect("room");
+    let settings = refllab::render::RenderSettings { width: 64, height: 36, frames: 2, ..Default::default() };
+    let mut r = refllab::vk::ForwardRenderer::new(&ctx, &scene, &settings).expect("renderer");
+    let fragments = |frames: &[refllab::render::FrameStats]| frames.iter().map(|f| f.fragments).collect::<Vec<_>>();
+    let drawn = r.render_frames(&scene, 2).expect("frames");
+    let passes = r.last_frame_passes();
+    assert_eq!(passes, ["planar", "planar mips", "dynamic cube", "dynamic cube mips", "forward"]);
+    assert!(drawn.iter().all(|f| f.fragments.is_some_and(|n| n >= 64 * 36)), "{:?}", fragments(&drawn));
+    let empty = r.render_frames_without_draws(&scene, 2).expect("frames");
+    assert_eq!(r.last_frame_passes(), passes);
+    assert!(r.desc.name.contains("one subpass"), "{}", r.desc.name);
+    assert!(empty.iter().all(|f| f.fragments == Some(0)), "{:?}", fragments(&empty));
+    let again = r.render_frames(&scene, 2).expect("frames");
+    assert_eq!(fragments(&again), fragments(&drawn));
+}
+
 /// The rows of the bandwidth table `refllab profile` prints, with their
 /// tiler MiB per frame.
 fn bandwidth_rows(args: &[&str]) -> Vec<(String, f64)> {

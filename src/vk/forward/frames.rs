@@ -51,6 +51,20 @@ impl ForwardRenderer<'_> {
         Ok(out?.frames)
     }
 
+    /// Render `frames` more frames as [`Self::render_frames`] does, but
+    /// record no draw in any pass: the frame's fixed cost. Every pass this
+    /// renderer runs for `scene` still begins, clears, stores and builds its
+    /// mip chain, in the same shape (one subpass or two) as the frame with its
+    /// draws; a scene emptied of its instances would run a different frame
+    /// (no dynamic passes, and the two-subpass shape, whose tone-map triangle
+    /// shades every pixel). `profile --breakdown`'s empty row.
+    pub fn render_frames_without_draws(&mut self, scene: &Scene, frames: u32) -> Result<Vec<FrameStats>, GpuError> {
+        self.without_draws = true;
+        let out = self.render_frames(scene, frames);
+        self.without_draws = false;
+        out
+    }
+
     /// Render `settings.frames` frames of `scene`; read back the last.
     pub fn render(&mut self, scene: &Scene) -> Result<RenderOutput, GpuError> {
         let frames = self.settings.frames.max(1);
@@ -105,6 +119,9 @@ impl ForwardRenderer<'_> {
             let mut draws = draw_list(scene, t, &|i, m| probe.is_some_and(|p| p.contained(scene, i, m)));
             if self.settings.scene_order {
                 crate::passes::forward::scene_order(&mut draws);
+            }
+            if self.without_draws {
+                draws.clear();
             }
             let last = f + 1 == frames;
             self.record(s, &draws, if last { Some((&ldr_buf, hdr_buf.as_ref())) } else { None }, None)?;

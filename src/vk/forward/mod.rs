@@ -149,6 +149,8 @@ pub struct ForwardRenderer<'c> {
     wireframe: Option<Wireframe>,
     /// The last frame's view-projection (relative to `origin`), for the overlay.
     view_proj: glam::Mat4,
+    /// Record every pass without its draws (`render_frames_without_draws`).
+    without_draws: bool,
 }
 
 impl<'c> ForwardRenderer<'c> {
@@ -261,6 +263,7 @@ impl<'c> ForwardRenderer<'c> {
             quarter_turns: present.map_or(0, |sc| sc.quarter_turns()),
             wireframe: None,
             view_proj: glam::Mat4::IDENTITY,
+            without_draws: false,
         })
     }
 }

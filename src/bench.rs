@@ -183,11 +183,17 @@ pub fn shaded(frames: &[FrameStats], width: u32, height: u32, msaa: u32) -> Opti
     crate::render::median(&per_pixel)
 }
 
-/// Median of the floor's frame time at a size.
-pub fn floor_ms(ctx: &Context, width: u32, height: u32, warmup: u32, frames: u32) -> Result<f64, Error> {
-    let stats = crate::vk::run_floor(ctx, width, height, warmup + frames)?;
-    let kept: Vec<f64> = stats.iter().skip(warmup as usize).map(|f| f.gpu_ms.unwrap_or(f.frame_ms)).collect();
-    Ok(crate::render::median(&kept).unwrap_or(f64::NAN))
+/// A frame's cost against the floor: its GPU time where timed, else its wall time.
+pub(crate) fn floor_cost(f: &FrameStats) -> f64 {
+    f.gpu_ms.unwrap_or(f.frame_ms)
+}
+
+/// The floor at a size, warmed up, to take turns with the configurations
+/// it divides (see [`crate::vk::Floor`]).
+pub fn warm_floor<'c>(ctx: &'c Context, width: u32, height: u32, warmup: u32) -> Result<crate::vk::Floor<'c>, Error> {
+    let mut floor = crate::vk::Floor::new(ctx, width, height)?;
+    floor.render_frames(warmup.max(1))?;
+    Ok(floor)
 }
 
 /// Frames each configuration renders per turn when the suite interleaves
@@ -229,14 +235,17 @@ pub(crate) fn quartiles(v: &[f64]) -> Option<[f64; 3]> {
 /// The standard matrix: the built-in room at three sizes × three reflection
 /// modes, each against the floor at its size.
 ///
-/// The three modes of a size live side by side in one process and take turns
-/// of `SUITE_BURST` frames (the order rotating each round), after each has
-/// rendered its warm-up. A shared host's speed drifts over seconds (here it
+/// The modes of a size and the floor live side by side in one process and
+/// take turns of `SUITE_BURST` frames (the order rotating each round), after
+/// each has rendered its warm-up (`take_turns`); the floor was once measured
+/// alone before the modes, and the ratios to it then moved by a third from
+/// run to run with the host. A shared host's speed drifts over seconds (here it
 /// halves for a second at a time), so turns a fraction of a second apart
 /// see the same machine. That is what the small local-versus-infinite
 /// difference needs: besides the pooled medians, each round gives a paired
 /// correction (local − infinite) / local from the two turns' medians, and the
-/// suite reports the median and quartiles of those.
+/// suite reports the median and quartiles of those; likewise each mode's turn
+/// against the floor's turn (`SuiteRow::ratio_paired`).
 pub fn suite(ctx: &Context, scene: &Scene, warmup: u32, frames: u32, sizes: &[(u32, u32)]) -> Result<SuiteResult, Error> {
     let mut rows = Vec::new();
     let mut corrections = Vec::new();
@@ -246,7 +255,6 @@ pub fn suite(ctx: &Context, scene: &Scene, warmup: u32, frames: u32, sizes: &[(u
     let modes =
         [(ReflectionMode::Off, false), (ReflectionMode::Infinite, false), (ReflectionMode::Local, false), (ReflectionMode::Local, true)];
     for &(w, h) in sizes {
-        let floor = floor_ms(ctx, w, h, warmup, frames)?;
         let mut renderers = Vec::with_capacity(modes.len());
         for &(mode, dynamic) in &modes {
             let settings =
@@ -263,22 +271,7 @@ pub fn suite(ctx: &Context, scene: &Scene, warmup: u32, frames: u32, sizes: &[(u
             }
             renderers.push((settings, r));
         }
-        let rounds = frames.div_ceil(SUITE_BURST).max(1);
-        let mut kept: Vec<Vec<FrameStats>> = vec![Vec::new(); modes.len()];
-        let mut paired = Vec::with_capacity(rounds as usize);
-        for round in 0..rounds as usize {
-            let mut turn = [f64::NAN; 4];
-            for j in 0..modes.len() {
-                let k = (round + j) % modes.len();
-                let stats = renderers[k].1.render_frames(scene, SUITE_BURST)?;
-                turn[k] = crate::render::median(&stats.iter().map(main_pass).collect::<Vec<_>>()).unwrap_or(f64::NAN);
-                kept[k].extend(stats);
-            }
-            let (inf, local) = (turn[1], turn[2]);
-            if local > 0.0 && inf.is_finite() {
-                paired.push(100.0 * (local - inf) / local);
-            }
-        }
+        let Rounds { kept, floor, paired, floor_ratios } = take_turns(scene, &mut renderers, warm_floor(ctx, w, h, warmup)?, frames)?;
         if let Some([q1, median, q3]) = quartiles(&paired) {
             corrections.push(PairedCorrection {
                 width: w,
@@ -289,7 +282,7 @@ pub fn suite(ctx: &Context, scene: &Scene, warmup: u32, frames: u32, sizes: &[(u
                 q3_pct: q3,
             });
         }
-        for ((&(mode, _), (settings, r)), stats) in modes.iter().zip(&renderers).zip(kept) {
+        for (((&(mode, _), (settings, r)), stats), ratios) in modes.iter().zip(&renderers).zip(kept).zip(&floor_ratios) {
             let timed = stats.iter().any(|f| f.gpu_ms.is_some());
             let n = stats.len() as u32;
             let run = ProfileRun::new(meta(ctx, scene, settings, r, warmup, n, timed), samples(&stats, 0));
@@ -310,6 +303,7 @@ pub fn suite(ctx: &Context, scene: &Scene, warmup: u32, frames: u32, sizes: &[(u
                 p99_ms: cost.p99,
                 floor_ms: floor,
                 ratio_to_floor: cost.median / floor,
+                ratio_paired: quartiles(ratios),
                 main_pass_ms: run.summary.pass("forward").map(|s| s.median),
                 dynamic_pass_ms: dynamic.then(|| dynamic_ms(&stats)).flatten(),
             });
@@ -318,6 +312,67 @@ pub fn suite(ctx: &Context, scene: &Scene, warmup: u32, frames: u32, sizes: &[(u
     let bake_frame = Some(bake_yardstick(ctx, scene, warmup, frames)?);
     let meta = suite_meta(ctx, scene, warmup, frames);
     Ok(SuiteResult { meta, rows, bake_ms, bake_frame, corrections })
+}
+
+/// What the suite's rounds at one size measured.
+struct Rounds {
+    /// Per configuration, its frames.
+    kept: Vec<Vec<FrameStats>>,
+    /// The floor's median over its turns.
+    floor: f64,
+    /// Per round, the local correction (local − infinite) / local in percent.
+    paired: Vec<f64>,
+    /// Per configuration, per round: its turn's median frame / the floor's turn's.
+    floor_ratios: Vec<Vec<f64>>,
+}
+
+/// The suite's rounds at one size: each round every configuration and the
+/// floor take a turn of `SUITE_BURST` frames, the order rotating, so each
+/// ratio (to the floor, local to infinite) is of frames a fraction of a
+/// second apart. `renderers` are off, infinite, local, local with the dynamic pass.
+fn take_turns(
+    scene: &Scene,
+    renderers: &mut [(RenderSettings, ForwardRenderer<'_>)],
+    mut floor: crate::vk::Floor<'_>,
+    frames: u32,
+) -> Result<Rounds, Error> {
+    let n = renderers.len();
+    let rounds = frames.div_ceil(SUITE_BURST).max(1) as usize;
+    let mut kept: Vec<Vec<FrameStats>> = vec![Vec::new(); n];
+    let mut floor_frames: Vec<FrameStats> = Vec::new();
+    let mut paired = Vec::with_capacity(rounds);
+    let mut floor_ratios: Vec<Vec<f64>> = vec![Vec::with_capacity(rounds); n];
+    let turn_median = |stats: &[FrameStats], f: fn(&FrameStats) -> f64| crate::render::median(&stats.iter().map(f).collect::<Vec<_>>());
+    for round in 0..rounds {
+        let mut main = vec![f64::NAN; n];
+        let mut whole = vec![f64::NAN; n];
+        let mut floor_turn = f64::NAN;
+        // Turn `n` is the floor's.
+        for j in 0..=n {
+            let k = (round + j) % (n + 1);
+            if k == n {
+                let stats = floor.render_frames(SUITE_BURST)?;
+                floor_turn = turn_median(&stats, floor_cost).unwrap_or(f64::NAN);
+                floor_frames.extend(stats);
+                continue;
+            }
+            let stats = renderers[k].1.render_frames(scene, SUITE_BURST)?;
+            main[k] = turn_median(&stats, main_pass).unwrap_or(f64::NAN);
+            whole[k] = turn_median(&stats, floor_cost).unwrap_or(f64::NAN);
+            kept[k].extend(stats);
+        }
+        let (inf, local) = (main[1], main[2]);
+        if local > 0.0 && inf.is_finite() {
+            paired.push(100.0 * (local - inf) / local);
+        }
+        for (ratios, t) in floor_ratios.iter_mut().zip(whole) {
+            if floor_turn > 0.0 && t.is_finite() {
+                ratios.push(t / floor_turn);
+            }
+        }
+    }
+    let floor = crate::render::median(&floor_frames.iter().map(floor_cost).collect::<Vec<_>>()).unwrap_or(f64::NAN);
+    Ok(Rounds { kept, floor, paired, floor_ratios })
 }
 
 /// The bake's yardstick: a local-reflection frame with the bake's pixel count.

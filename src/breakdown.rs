@@ -158,7 +158,7 @@ fn without(scene: &Scene, drop: &[usize]) -> Scene {
 }
 
 fn cost(f: &FrameStats) -> f64 {
-    f.gpu_ms.unwrap_or(f.frame_ms)
+    crate::bench::floor_cost(f)
 }
 
 /// Measure the breakdown: `warmup` frames each, then `frames` frames each
@@ -176,10 +176,11 @@ pub fn breakdown(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup
         r.render(s)?;
         renderers.push(r);
     }
-    let floor_ms = crate::bench::floor_ms(ctx, w, h, warmup, frames)?;
+    let mut floor = crate::bench::warm_floor(ctx, w, h, warmup)?;
     // Configuration 0 is the whole frame, 1 its renderer without draws (the
-    // empty frame), 2.. scene 1.. (one per group).
-    let configs = scenes.len() + 1;
+    // empty frame), 2.. scene 1.. (one per group), and the last the floor,
+    // which takes its turns with the rest.
+    let configs = scenes.len() + 2;
     let mut kept: Vec<Vec<FrameStats>> = vec![Vec::new(); configs];
     for round in 0..frames.div_ceil(BURST).max(1) as usize {
         for j in 0..configs {
@@ -187,11 +188,14 @@ pub fn breakdown(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup
             let stats = match k {
                 0 => renderers[0].render_frames(&scenes[0], BURST)?,
                 1 => renderers[0].render_frames_without_draws(&scenes[0], BURST)?,
+                _ if k == configs - 1 => floor.render_frames(BURST)?,
                 _ => renderers[k - 1].render_frames(&scenes[k - 1], BURST)?,
             };
             kept[k].extend(stats);
         }
     }
+    drop(floor);
+    let floor_ms = median(&kept[configs - 1].iter().map(cost).collect::<Vec<_>>()).unwrap_or(f64::NAN);
     let med = |stats: &[FrameStats]| median(&stats.iter().map(cost).collect::<Vec<_>>()).unwrap_or(f64::NAN);
     let frags =
         |stats: &[FrameStats]| median(&stats.iter().filter_map(|f| f.fragments).map(|n| n as f64 / f64::from(w * h)).collect::<Vec<_>>());
@@ -212,7 +216,7 @@ pub fn breakdown(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup
         .collect();
     let variants = groups
         .iter()
-        .zip(&kept[2..])
+        .zip(&kept[2..configs - 1])
         .map(|((variant, g), stats)| VariantCost {
             variant: variant.clone(),
             draws: g.len(),

@@ -110,6 +110,9 @@ fn the_suite_measures_each_mode_against_the_floor() {
     for r in &s.rows {
         assert!(r.floor_ms > 0.0 && r.median_ms > 0.0 && r.ratio_to_floor.is_finite(), "{r:?}");
         assert!(r.main_pass_ms.is_some(), "{r:?}");
+        // The floor took a turn beside every round of every mode (3 frames: 2 rounds).
+        let [q1, m, q3] = r.ratio_paired.unwrap_or_else(|| panic!("no paired ratio: {r:?}"));
+        assert!(q1 > 0.0 && q1 <= m && m <= q3 && q3.is_finite(), "{r:?}");
         // Only the last configuration (local, dynamic on) runs the dynamic passes.
         let last = std::ptr::eq(r, &s.rows[3]);
         assert_eq!((r.dynamic, r.dynamic_pass_ms.is_some_and(|d| d > 0.0)), (Some(last), last), "{r:?}");

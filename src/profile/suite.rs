@@ -37,8 +37,14 @@ pub struct SuiteRow {
     pub p99_ms: f64,
     /// Median frame time of the floor (one full-screen textured pass) at this size.
     pub floor_ms: f64,
-    /// `median_ms / floor_ms`.
+    /// `median_ms / floor_ms`. The floor takes turns with the configurations
+    /// (`bench::suite`), so both medians are of the same seconds.
     pub ratio_to_floor: f64,
+    /// Per round, the configuration's turn against the floor's turn beside
+    /// it: quartiles (q1, median, q3) of those ratios. `None` in a suite
+    /// written before the floor took turns.
+    #[serde(default)]
+    pub ratio_paired: Option<[f64; 3]>,
     /// Median GPU time of the main (forward) pass, if timestamps exist.
     pub main_pass_ms: Option<f64>,
     /// Median GPU time of the dynamic-reflection pass(es), if it ran and was timed.
@@ -107,14 +113,14 @@ pub fn print_suite(s: &SuiteResult) -> String {
     let w = s.rows.iter().map(|r| r.config.chars().count()).chain([6]).max().unwrap_or(6);
     let _ = writeln!(
         out,
-        "{:<w$} {:>9} {:>8} {:>3} {:>9} {:>9} {:>7} {:>9} {:>7} {:>8}",
+        "{:<w$} {:>9} {:>8} {:>3} {:>9} {:>9} {:>7} {:>9} {:>7} {:>8}  x floor per round (q1 median q3)",
         "config", "size", "refl", "dyn", "median", "p99", "p99/med", "floor", "x floor", "ms/MPix"
     );
     for r in &s.rows {
         let mpix = f64::from(r.width) * f64::from(r.height) / 1e6;
         let _ = writeln!(
             out,
-            "{:<w$} {:>9} {:>8} {:>3} {:>9.3} {:>9.3} {:>7} {:>9.3} {:>7.2} {:>8.3}",
+            "{:<w$} {:>9} {:>8} {:>3} {:>9.3} {:>9.3} {:>7} {:>9.3} {:>7.2} {:>8.3}  {}",
             r.config,
             format!("{}x{}", r.width, r.height),
             r.reflections,
@@ -125,6 +131,7 @@ pub fn print_suite(s: &SuiteResult) -> String {
             r.floor_ms,
             r.ratio_to_floor,
             if mpix > 0.0 { r.median_ms / mpix } else { 0.0 },
+            r.ratio_paired.map_or("-".into(), |[q1, m, q3]| format!("{q1:.2} {m:.2} {q3:.2}")),
         );
     }
     let find = |r: &SuiteRow, refl: &str| {
@@ -201,6 +208,7 @@ mod tests {
             p99_ms: median * 1.25,
             floor_ms: 2.0,
             ratio_to_floor: median / 2.0,
+            ratio_paired: (refl == "local").then_some([2.1, 2.25, 2.4]),
             main_pass_ms: Some(main),
             dynamic_pass_ms: None,
         };
@@ -223,7 +231,13 @@ mod tests {
         };
         let t = print_suite(&s);
         let local: Vec<&str> = t.lines().find(|l| l.starts_with("room local")).unwrap().split_whitespace().collect();
-        assert_eq!(local, ["room", "local", "1000x1000", "local", "-", "4.500", "5.625", "1.250", "2.000", "2.25", "4.500"], "{t}");
+        assert_eq!(
+            local,
+            ["room", "local", "1000x1000", "local", "-", "4.500", "5.625", "1.250", "2.000", "2.25", "4.500", "2.10", "2.25", "2.40"],
+            "{t}"
+        );
+        let infinite = t.lines().find(|l| l.starts_with("room infinite")).unwrap();
+        assert!(infinite.ends_with("  -"), "a row without paired ratios: {infinite}");
         assert!(t.contains("local correction 1000x1000 dyn -: +0.500 ms frame, +0.200 ms main pass = 6.3% of main pass"), "{t}");
         assert!(t.contains("local correction 1000x1000, paired: median 4.4% of main pass (quartiles 3.0 to 5.5%, 7 rounds)"), "{t}");
         assert!(

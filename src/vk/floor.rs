@@ -42,30 +42,132 @@ pub fn floor_pass() -> RenderPassDesc {
     }
 }
 
-/// Render `frames` floor frames at `width`×`height`; per-frame timings.
-pub fn run_floor(ctx: &Context, width: u32, height: u32, frames: u32) -> Result<Vec<FrameStats>, GpuError> {
-    let mut alloc = super::resources::new_allocator(ctx)?;
-    let mut images: Vec<Image> = Vec::new();
-    let mut targets_made: Option<Targets> = None;
-    let mut slots: Vec<FrameSlot> = Vec::new();
-    let mut handles = Handles::default();
-    let result = run(ctx, &mut alloc, width, height, frames, &mut images, &mut targets_made, &mut slots, &mut handles);
-    // Teardown after every fence (waited in `run`, or nothing pending on failure).
-    // SAFETY: waiting on our own fences before destroying what they guard.
-    unsafe {
-        for s in &slots {
-            let _ = ctx.device.wait_for_fences(&[s.fence], true, u64::MAX);
+/// The floor, built once and kept, so that a benchmark can give it turns
+/// between the configurations it divides (`bench::suite`, `breakdown`): a
+/// shared host's speed swings 2× over seconds, and a floor measured in
+/// another second than the frames makes their ratio swing with it.
+pub struct Floor<'c> {
+    ctx: &'c Context,
+    alloc: Option<Allocator>,
+    images: Vec<Image>,
+    targets: Option<Targets>,
+    slots: Vec<FrameSlot>,
+    handles: Handles,
+    frame: Option<FloorFrame>,
+    /// Frames submitted so far (the slots' frame numbers).
+    submitted: u64,
+}
+
+impl<'c> Floor<'c> {
+    pub fn new(ctx: &'c Context, width: u32, height: u32) -> Result<Self, GpuError> {
+        let mut f = Floor {
+            ctx,
+            alloc: Some(super::resources::new_allocator(ctx)?),
+            images: Vec::new(),
+            targets: None,
+            slots: Vec::new(),
+            handles: Handles::default(),
+            frame: None,
+            submitted: 0,
+        };
+        // On failure `f` drops here and frees whatever was made (see Drop).
+        f.build(width, height)?;
+        Ok(f)
+    }
+
+    fn build(&mut self, width: u32, height: u32) -> Result<(), GpuError> {
+        let (ctx, h) = (self.ctx, &mut self.handles);
+        let alloc = self.alloc.as_mut().ok_or_else(|| GpuError::Unsupported("floor allocator missing".into()))?;
+        upload_texture(ctx, alloc, &mut self.images)?;
+        let desc = floor_pass();
+        let rp = create_render_pass(ctx, &desc)?;
+        h.render_pass = Some(rp);
+        let extent = vk::Extent2D { width, height };
+        let fb = self.targets.insert(targets::create_targets(ctx, alloc, &desc, rp, extent)?).framebuffer;
+        build_pipeline(ctx, rp, h)?;
+        let (set_layout, layout, pipe) = (h.set_layout.unwrap_or_default(), h.layout.unwrap_or_default(), h.pipeline.unwrap_or_default());
+        let set = bind_texture(ctx, set_layout, self.images[0].view, h)?;
+        self.slots = frame::create_slots(ctx)?;
+        create_queries(ctx, h)?;
+        self.frame = Some(FloorFrame { rp, fb, extent, pipe, layout, set });
+        Ok(())
+    }
+
+    /// Render `frames` more floor frames; their timings, each with its GPU
+    /// time where the queue has timestamps. Waits for the last before it returns.
+    pub fn render_frames(&mut self, frames: u32) -> Result<Vec<FrameStats>, GpuError> {
+        let (ctx, d) = (self.ctx, &self.ctx.device);
+        let floor = self.frame.as_ref().ok_or_else(|| GpuError::Unsupported("floor not built".into()))?;
+        let queries = &self.handles.queries;
+        let base = self.submitted;
+        let mut stats: Vec<FrameStats> = Vec::with_capacity(frames as usize);
+        let mut last = Instant::now();
+        for _ in 0..frames {
+            let s = (self.submitted % FRAMES_IN_FLIGHT as u64) as usize;
+            let tw = Instant::now();
+            frame::begin_slot(ctx, &mut self.slots[s])?;
+            let waited = tw.elapsed().as_secs_f64() * 1e3;
+            store_gpu_ms(ctx, &mut stats, base, self.slots[s].submitted, queries.get(s))?;
+            let tr = Instant::now();
+            let cmd = self.slots[s].cmd;
+            floor.record(ctx, cmd, queries.get(s).copied())?;
+            let recorded = tr.elapsed().as_secs_f64() * 1e3;
+            let ts = Instant::now();
+            let cmds = [cmd];
+            // SAFETY: the command buffer is complete; the fence was reset by begin_slot.
+            unsafe { d.queue_submit(ctx.queue, &[vk::SubmitInfo::default().command_buffers(&cmds)], self.slots[s].fence) }
+                .check("vkQueueSubmit", || "floor".into())?;
+            self.slots[s].submitted = Some(self.submitted);
+            self.submitted += 1;
+            let submitted = ts.elapsed().as_secs_f64() * 1e3;
+            let now = Instant::now();
+            stats.push(FrameStats {
+                fragments: None,
+                shaded: None,
+                cpu_record_ms: recorded,
+                cpu_submit_ms: submitted,
+                cpu_wait_ms: waited,
+                frame_ms: (now - last).as_secs_f64() * 1e3,
+                gpu_ms: None,
+                passes: Vec::new(),
+                contained_draws: 0,
+            });
+            last = now;
+        }
+        for (s, slot) in self.slots.iter().enumerate() {
+            // SAFETY: waiting on our own fences.
+            unsafe { d.wait_for_fences(&[slot.fence], true, u64::MAX) }.check("vkWaitForFences", || "floor".into())?;
+            store_gpu_ms(ctx, &mut stats, base, slot.submitted, queries.get(s))?;
+        }
+        Ok(stats)
+    }
+}
+
+impl Drop for Floor<'_> {
+    fn drop(&mut self) {
+        let ctx = self.ctx;
+        // SAFETY: waiting on our own fences before destroying what they guard.
+        unsafe {
+            for s in &self.slots {
+                let _ = ctx.device.wait_for_fences(&[s.fence], true, u64::MAX);
+            }
+        }
+        frame::destroy_slots(ctx, std::mem::take(&mut self.slots));
+        std::mem::take(&mut self.handles).destroy(ctx);
+        if let Some(mut alloc) = self.alloc.take() {
+            if let Some(t) = self.targets.take() {
+                targets::destroy_targets(ctx, &mut alloc, t);
+            }
+            for i in self.images.drain(..) {
+                super::resources::destroy_image(ctx, &mut alloc, i);
+            }
         }
     }
-    frame::destroy_slots(ctx, slots);
-    handles.destroy(ctx);
-    if let Some(t) = targets_made {
-        targets::destroy_targets(ctx, &mut alloc, t);
-    }
-    for i in images {
-        super::resources::destroy_image(ctx, &mut alloc, i);
-    }
-    result
+}
+
+/// Render `frames` floor frames at `width`×`height`; per-frame timings.
+pub fn run_floor(ctx: &Context, width: u32, height: u32, frames: u32) -> Result<Vec<FrameStats>, GpuError> {
+    Floor::new(ctx, width, height)?.render_frames(frames)
 }
 
 #[derive(Default)]
@@ -226,9 +328,10 @@ fn read_pass_ms(ctx: &Context, q: vk::QueryPool) -> Result<f64, GpuError> {
     Ok((t[1].wrapping_sub(t[0]) & ctx.timestamp_mask()) as f64 * period)
 }
 
-/// Frame `done`'s GPU time, once its slot's fence has signalled.
-fn store_gpu_ms(ctx: &Context, stats: &mut [FrameStats], done: Option<u64>, q: Option<&vk::QueryPool>) -> Result<(), GpuError> {
-    if let (Some(done), Some(&q)) = (done, q) {
+/// Frame `done`'s GPU time, once its slot's fence has signalled, into
+/// `stats` (which begin at frame `base`; earlier frames are another call's).
+fn store_gpu_ms(ctx: &Context, stats: &mut [FrameStats], base: u64, done: Option<u64>, q: Option<&vk::QueryPool>) -> Result<(), GpuError> {
+    if let (Some(done), Some(&q)) = (done.and_then(|d| d.checked_sub(base)), q) {
         let g = read_pass_ms(ctx, q)?;
         if let Some(st) = stats.get_mut(done as usize) {
             st.gpu_ms = Some(g);
@@ -272,71 +375,4 @@ impl FloorFrame {
         // SAFETY: recording ends here.
         unsafe { d.end_command_buffer(cmd) }.check("vkEndCommandBuffer", || "floor".into())
     }
-}
-
-#[allow(clippy::too_many_arguments)]
-fn run(
-    ctx: &Context,
-    alloc: &mut Allocator,
-    width: u32,
-    height: u32,
-    frames: u32,
-    images: &mut Vec<Image>,
-    targets_made: &mut Option<Targets>,
-    slots: &mut Vec<FrameSlot>,
-    h: &mut Handles,
-) -> Result<Vec<FrameStats>, GpuError> {
-    let d = &ctx.device;
-    upload_texture(ctx, alloc, images)?;
-    let desc = floor_pass();
-    let rp = create_render_pass(ctx, &desc)?;
-    h.render_pass = Some(rp);
-    let extent = vk::Extent2D { width, height };
-    *targets_made = Some(targets::create_targets(ctx, alloc, &desc, rp, extent)?);
-    let fb = targets_made.as_ref().map(|t| t.framebuffer).unwrap_or_default();
-    build_pipeline(ctx, rp, h)?;
-    let (set_layout, layout, pipe) = (h.set_layout.unwrap_or_default(), h.layout.unwrap_or_default(), h.pipeline.unwrap_or_default());
-    let set = bind_texture(ctx, set_layout, images[0].view, h)?;
-    *slots = frame::create_slots(ctx)?;
-    create_queries(ctx, h)?;
-    let floor = FloorFrame { rp, fb, extent, pipe, layout, set };
-    let mut stats: Vec<FrameStats> = Vec::with_capacity(frames as usize);
-    let mut last = Instant::now();
-    for f in 0..frames as usize {
-        let s = f % FRAMES_IN_FLIGHT;
-        let tw = Instant::now();
-        frame::begin_slot(ctx, &mut slots[s])?;
-        let waited = tw.elapsed().as_secs_f64() * 1e3;
-        store_gpu_ms(ctx, &mut stats, slots[s].submitted, h.queries.get(s))?;
-        let tr = Instant::now();
-        let cmd = slots[s].cmd;
-        floor.record(ctx, cmd, h.queries.get(s).copied())?;
-        let recorded = tr.elapsed().as_secs_f64() * 1e3;
-        let ts = Instant::now();
-        let cmds = [cmd];
-        // SAFETY: the command buffer is complete; the fence was reset by begin_slot.
-        unsafe { d.queue_submit(ctx.queue, &[vk::SubmitInfo::default().command_buffers(&cmds)], slots[s].fence) }
-            .check("vkQueueSubmit", || "floor".into())?;
-        slots[s].submitted = Some(f as u64);
-        let submitted = ts.elapsed().as_secs_f64() * 1e3;
-        let now = Instant::now();
-        stats.push(FrameStats {
-            fragments: None,
-            shaded: None,
-            cpu_record_ms: recorded,
-            cpu_submit_ms: submitted,
-            cpu_wait_ms: waited,
-            frame_ms: (now - last).as_secs_f64() * 1e3,
-            gpu_ms: None,
-            passes: Vec::new(),
-            contained_draws: 0,
-        });
-        last = now;
-    }
-    for (s, slot) in slots.iter().enumerate() {
-        // SAFETY: waiting on our own fences.
-        unsafe { d.wait_for_fences(&[slot.fence], true, u64::MAX) }.check("vkWaitForFences", || "floor".into())?;
-        store_gpu_ms(ctx, &mut stats, slot.submitted, h.queries.get(s))?;
-    }
-    Ok(stats)
 }

@@ -52,7 +52,7 @@ pub use context::{Context, ContextOptions};
 pub use debug::{ALLOWED_WARNINGS, DebugLog, DebugMessage, Severity, is_allowed};
 pub use device_choice::DeviceInfo;
 pub use error::GpuError;
-pub use floor::{floor_pass, run_floor};
+pub use floor::{Floor, floor_pass, run_floor};
 pub use forward::{ForwardRenderer, PresentedFrame, ResourceCounts};
 pub use frame::{DeletionQueue, FRAMES_IN_FLIGHT};
 #[cfg(debug_assertions)]

@@ -10,7 +10,7 @@
 use crate::Error;
 use crate::passes::forward::{ReflectionMode, draw_list};
 use crate::profile::{BakeFrame, FrameSample, PairedCorrection, PassTiming, ProfileMeta, ProfileRun, SuiteMeta, SuiteResult, SuiteRow};
-use crate::render::{FrameStats, RenderSettings};
+use crate::render::{FrameStats, RenderSettings, frame_cost};
 use crate::scene::Scene;
 use crate::vk::{BakeTimings, Context, ForwardRenderer};
 
@@ -183,11 +183,6 @@ pub fn shaded(frames: &[FrameStats], width: u32, height: u32, msaa: u32) -> Opti
     crate::render::median(&per_pixel)
 }
 
-/// A frame's cost against the floor: its GPU time where timed, else its wall time.
-pub(crate) fn floor_cost(f: &FrameStats) -> f64 {
-    f.gpu_ms.unwrap_or(f.frame_ms)
-}
-
 /// The floor at a size, warmed up, to take turns with the configurations
 /// it divides (see [`crate::vk::Floor`]).
 pub fn warm_floor<'c>(ctx: &'c Context, width: u32, height: u32, warmup: u32) -> Result<crate::vk::Floor<'c>, Error> {
@@ -352,13 +347,13 @@ fn take_turns(
             let k = (round + j) % (n + 1);
             if k == n {
                 let stats = floor.render_frames(SUITE_BURST)?;
-                floor_turn = turn_median(&stats, floor_cost).unwrap_or(f64::NAN);
+                floor_turn = turn_median(&stats, frame_cost).unwrap_or(f64::NAN);
                 floor_frames.extend(stats);
                 continue;
             }
             let stats = renderers[k].1.render_frames(scene, SUITE_BURST)?;
             main[k] = turn_median(&stats, main_pass).unwrap_or(f64::NAN);
-            whole[k] = turn_median(&stats, floor_cost).unwrap_or(f64::NAN);
+            whole[k] = turn_median(&stats, frame_cost).unwrap_or(f64::NAN);
             kept[k].extend(stats);
         }
         let (inf, local) = (main[1], main[2]);
@@ -371,7 +366,7 @@ fn take_turns(
             }
         }
     }
-    let floor = crate::render::median(&floor_frames.iter().map(floor_cost).collect::<Vec<_>>()).unwrap_or(f64::NAN);
+    let floor = crate::render::median(&floor_frames.iter().map(frame_cost).collect::<Vec<_>>()).unwrap_or(f64::NAN);
     Ok(Rounds { kept, floor, paired, floor_ratios })
 }
 

@@ -29,7 +29,7 @@ use std::collections::BTreeMap;
 use crate::Error;
 use crate::passes::forward::{AlphaKey, PipelineKey, draw_list};
 use crate::passes::keys::Slot;
-use crate::render::{FrameStats, RenderSettings, median};
+use crate::render::{FrameStats, RenderSettings, frame_cost, median};
 use crate::scene::Scene;
 use crate::vk::{Context, ForwardRenderer};
 
@@ -157,10 +157,6 @@ fn without(scene: &Scene, drop: &[usize]) -> Scene {
     s
 }
 
-fn cost(f: &FrameStats) -> f64 {
-    crate::bench::floor_cost(f)
-}
-
 /// Measure the breakdown: `warmup` frames each, then `frames` frames each
 /// in interleaved turns.
 pub fn breakdown(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup: u32, frames: u32) -> Result<Breakdown, Error> {
@@ -195,8 +191,8 @@ pub fn breakdown(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup
         }
     }
     drop(floor);
-    let floor_ms = median(&kept[configs - 1].iter().map(cost).collect::<Vec<_>>()).unwrap_or(f64::NAN);
-    let med = |stats: &[FrameStats]| median(&stats.iter().map(cost).collect::<Vec<_>>()).unwrap_or(f64::NAN);
+    let med = |stats: &[FrameStats]| median(&stats.iter().map(frame_cost).collect::<Vec<_>>()).unwrap_or(f64::NAN);
+    let floor_ms = med(&kept[configs - 1]);
     let frags =
         |stats: &[FrameStats]| median(&stats.iter().filter_map(|f| f.fragments).map(|n| n as f64 / f64::from(w * h)).collect::<Vec<_>>());
     let frame_ms = med(&kept[0]);

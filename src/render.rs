@@ -106,6 +106,13 @@ pub struct FrameStats {
     pub shaded: Option<u64>,
 }
 
+/// A frame's cost: its GPU time where the device has timestamps, else its
+/// submit-to-submit wall time. What the suite, the breakdown and the accuracy
+/// report compare (against the floor, against each other).
+pub fn frame_cost(f: &FrameStats) -> f64 {
+    f.gpu_ms.unwrap_or(f.frame_ms)
+}
+
 #[derive(Clone, Debug)]
 pub struct RenderOutput {
     pub width: u32,

@@ -30,17 +30,12 @@ use serde::{Deserialize, Serialize};
 
 use super::{Config, Technique};
 use crate::Error;
-use crate::render::{FrameStats, median};
+use crate::render::{FrameStats, frame_cost, median};
 use crate::scene::Scene;
 use crate::vk::ForwardRenderer;
 
 /// Frames each class renders per turn.
 pub const BURST: u32 = 2;
-
-/// A frame's cost (see the module docs): GPU ms where timed, else submit-to-submit ms.
-pub fn frame_cost(f: &FrameStats) -> f64 {
-    f.gpu_ms.unwrap_or(f.frame_ms)
-}
 
 /// What decides a configuration's frame cost: technique and probe size.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -212,7 +212,7 @@ pub struct Cost {
     pub bake_ms: f64,
     /// Median frame time of the configuration's frame-cost class
     /// ([`cost::CostClass`]) over its interleaved turns: GPU time where the
-    /// device has timestamps, else submit-to-submit ([`cost::frame_cost`]).
+    /// device has timestamps, else submit-to-submit ([`crate::render::frame_cost`]).
     pub frame_ms: f64,
     /// Median GPU time of the frame, where the device has timestamps.
     pub gpu_ms: Option<f64>,

@@ -15,7 +15,9 @@
 //! instances is not that frame: it has no dynamic passes, and it takes the
 //! two-subpass shape, whose tone-map triangle shades every pixel (an
 //! earlier version measured that, and its "empty pass" read 0.8 floors at
-//! 720p for what is a clear and a store).
+//! 720p for what is a clear and a store). For the same reason a group that
+//! holds every draw (the peer room has one variant) is measured against the
+//! empty frame, not against a scene without it: that scene is empty.
 //!
 //! Every configuration lives in one process and they take turns of a few
 //! frames, rotating the order each round, as the suite does: a shared
@@ -162,9 +164,12 @@ fn without(scene: &Scene, drop: &[usize]) -> Scene {
 pub fn breakdown(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup: u32, frames: u32) -> Result<Breakdown, Error> {
     let (w, h) = (settings.width, settings.height);
     let groups: Vec<(String, Vec<usize>)> = variant_groups(scene).into_iter().collect();
-    // Scene 0 is the whole frame, 1.. one per group without that group.
+    let draws = groups.iter().map(|(_, g)| g.len()).sum::<usize>();
+    // Scene 0 is the whole frame, 1.. one per group without that group,
+    // except a group of every draw, whose frame without it is the empty one.
     let mut scenes = vec![without(scene, &[])];
-    scenes.extend(groups.iter().map(|(_, g)| without(scene, g)));
+    let partial: Vec<&Vec<usize>> = groups.iter().map(|(_, g)| g).filter(|g| g.len() < draws).collect();
+    scenes.extend(partial.iter().map(|g| without(scene, g)));
     let warm = RenderSettings { frames: warmup.max(1), ..settings.clone() };
     let mut renderers = Vec::with_capacity(scenes.len());
     for s in &scenes {
@@ -210,9 +215,13 @@ pub fn breakdown(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup
             (n, m)
         })
         .collect();
+    // Each group's frame without it: its own scene's, or the empty frame's.
+    let mut partial_kept = kept[2..configs - 1].iter();
+    let without_group: Vec<&Vec<FrameStats>> =
+        groups.iter().map(|(_, g)| if g.len() < draws { partial_kept.next().unwrap_or(&kept[1]) } else { &kept[1] }).collect();
     let variants = groups
         .iter()
-        .zip(&kept[2..configs - 1])
+        .zip(without_group)
         .map(|((variant, g), stats)| VariantCost {
             variant: variant.clone(),
             draws: g.len(),

@@ -177,6 +177,22 @@ fn the_breakdown_names_every_variant_and_its_draws_add_up() {
     assert!(table.contains("base+normal opaque") && table.contains("empty pass"), "{table}");
 }
 
+/// A variant that holds every draw (the peer room has one) is what the frame
+/// loses against the empty frame: a scene without it would be empty, and
+/// take the two-subpass shape, whose tone-map triangle then read as "the
+/// rest" (0.67 floors of the peer room at 720p).
+#[test]
+fn a_variant_of_every_draw_is_measured_against_the_empty_frame() {
+    let ctx = refllab::vk::Context::new(&refllab::vk::ContextOptions::default()).expect("lavapipe");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/peer_room/room.gltf");
+    let scene = refllab::load_scene(Some(&path)).expect("peer room");
+    let settings = refllab::render::RenderSettings { width: 64, height: 36, ..Default::default() };
+    let b = refllab::breakdown::breakdown(&ctx, &scene, &settings, 1, 4).expect("breakdown");
+    assert_eq!(b.variants.len(), 1, "{b:?}");
+    assert_eq!(b.variants[0].ms, b.frame_ms - b.empty_ms, "{b:?}");
+    assert!(b.rest_ms().abs() < 1e-9, "{}", b.table());
+}
+
 /// The breakdown's empty frame (`render_frames_without_draws`) is the whole
 /// frame's passes with no draw in them: the same passes (the planar and
 /// dynamic-cube passes included), still one subpass, and not a fragment

@@ -9,7 +9,7 @@
 # debug test build: no second build of anything) and --android after them.
 # --window runs that test alone on the same debug test build, for a run of
 # this script by hand. The Android part is the only extra compile: the
-# no-NDK APK (the android-ci profile: dependencies built at opt-level 1),
+# no-NDK APK (the android-ci profile: dependencies built at opt-level 0),
 # whose compile of the crate is also clippy's for aarch64-linux-android.
 # Prints each step's time.
 set -euo pipefail

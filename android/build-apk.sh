@@ -3,7 +3,7 @@
 #
 #   android/build-apk.sh [--ci] [--clippy] [--scene FILE.glb]
 #
-# --ci builds with the android-ci profile (opt-level 1: every dependency is
+# --ci builds with the android-ci profile (opt-level 0: every dependency is
 # compiled again for aarch64, and CI only needs the checks to see a real
 # .so); --clippy compiles the crate through clippy-driver with -D warnings,
 # which is what `cargo clippy --target aarch64-linux-android --lib` runs,

@@ -166,10 +166,18 @@ pub fn breakdown(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup
     let groups: Vec<(String, Vec<usize>)> = variant_groups(scene).into_iter().collect();
     let draws = groups.iter().map(|(_, g)| g.len()).sum::<usize>();
     // Scene 0 is the whole frame, 1.. one per group without that group,
-    // except a group of every draw, whose frame without it is the empty one.
+    // except a group of every draw, whose frame without it is the empty one
+    // (configuration 1 below). `without_config[i]`: group i's configuration.
     let mut scenes = vec![without(scene, &[])];
-    let partial: Vec<&Vec<usize>> = groups.iter().map(|(_, g)| g).filter(|g| g.len() < draws).collect();
-    scenes.extend(partial.iter().map(|g| without(scene, g)));
+    let mut without_config = Vec::with_capacity(groups.len());
+    for (_, g) in &groups {
+        if g.len() < draws {
+            scenes.push(without(scene, g));
+            without_config.push(scenes.len());
+        } else {
+            without_config.push(1);
+        }
+    }
     let warm = RenderSettings { frames: warmup.max(1), ..settings.clone() };
     let mut renderers = Vec::with_capacity(scenes.len());
     for s in &scenes {
@@ -179,8 +187,8 @@ pub fn breakdown(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup
     }
     let mut floor = crate::bench::warm_floor(ctx, w, h, warmup)?;
     // Configuration 0 is the whole frame, 1 its renderer without draws (the
-    // empty frame), 2.. scene 1.. (one per group), and the last the floor,
-    // which takes its turns with the rest.
+    // empty frame), 2.. scene 1.. (one per group that leaves a draw), and
+    // the last the floor, which takes its turns with the rest.
     let configs = scenes.len() + 2;
     let mut kept: Vec<Vec<FrameStats>> = vec![Vec::new(); configs];
     for round in 0..frames.div_ceil(BURST).max(1) as usize {
@@ -215,13 +223,9 @@ pub fn breakdown(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup
             (n, m)
         })
         .collect();
-    // Each group's frame without it: its own scene's, or the empty frame's.
-    let mut partial_kept = kept[2..configs - 1].iter();
-    let without_group: Vec<&Vec<FrameStats>> =
-        groups.iter().map(|(_, g)| if g.len() < draws { partial_kept.next().unwrap_or(&kept[1]) } else { &kept[1] }).collect();
     let variants = groups
         .iter()
-        .zip(without_group)
+        .zip(without_config.iter().map(|&k| &kept[k]))
         .map(|((variant, g), stats)| VariantCost {
             variant: variant.clone(),
             draws: g.len(),

@@ -95,8 +95,16 @@ struct Material {
 
 struct Immediates {
     model: mat4x4<f32>,
-    // Inverse-transpose of the model's upper 3×3, in a mat4 for layout.
-    normal_matrix: mat4x4<f32>,
+    // Inverse-transpose of the model's upper 3×3.
+    normal_matrix: mat3x3<f32>,
+    // x, y: the probe LODs of the draw's material in its first and second
+    // probe (vk::probes::instance_lods), from each probe's schedule
+    // (src/reflect/lod_schedule.rs): a whole level where the bake gave the
+    // material's roughness one, so the lookup is bilinear, one level (the
+    // second level of a trilinear fetch costs a Mali texture unit a cycle,
+    // and llvmpipe fetches it only where the LOD has a fraction). Read only
+    // without METAL_ROUGH_TEX, whose roughness varies per pixel.
+    lods: vec4<f32>,
 }
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -231,8 +239,7 @@ fn vs_main(
 #else
     o.clip = frame.view_proj * world;
 #endif
-    let nm = mat3x3<f32>(pc.normal_matrix[0].xyz, pc.normal_matrix[1].xyz, pc.normal_matrix[2].xyz);
-    o.normal = nm * v.normal;
+    o.normal = pc.normal_matrix * v.normal;
 #if NORMAL_TEX
     let m3 = mat3x3<f32>(pc.model[0].xyz, pc.model[1].xyz, pc.model[2].xyz);
     o.tangent = vec4<f32>(m3 * v.tangent.xyz, v.tangent.w);
@@ -390,7 +397,11 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     let dir = r;
 #endif
 #endif
+#if METAL_ROUGH_TEX
     let lod_a = roughness_to_lod(roughness, u32(pa.params.x));
+#else
+    let lod_a = pc.lods.x;
+#endif
     let env_a_raw = textureSampleLevel(probe_cube, probe_smp, dir, lod_a);
     var radiance = probe_radiance(env_a_raw);
 #if REFLECTIONS == 2
@@ -400,7 +411,11 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     let pb = probes.b;
     let tol_a = vec3<f32>(pa.box_min.w, pa.box_max.w, pa.params.y);
     let tol_b = vec3<f32>(pb.box_min.w, pb.box_max.w, pb.params.y);
+#if METAL_ROUGH_TEX
     let lod_b = roughness_to_lod(roughness, u32(pb.params.x));
+#else
+    let lod_b = pc.lods.y;
+#endif
     let dir_b = box_project_tol(in.world_pos, r, pb.box_min.xyz, pb.box_max.xyz, pb.capture.xyz, tol_b);
     let env_b_raw = textureSampleLevel(probe_cube_b, probe_smp, dir_b, lod_b);
     var env_b = probe_radiance(env_b_raw);

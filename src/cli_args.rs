@@ -6,7 +6,7 @@
 use std::path::PathBuf;
 
 use refllab::Error;
-use refllab::passes::bake::Prefilter;
+use refllab::passes::bake::{Prefilter, ProbeLevels};
 use refllab::passes::desc::Format;
 use refllab::passes::forward::ReflectionMode;
 use refllab::render::RenderSettings;
@@ -83,6 +83,10 @@ pub struct ReflArgs {
     /// gaussian (AMD CubeMapGen's 8° base filter from Arm's talk: the talk's softer look).
     #[arg(long, value_enum, default_value_t = PrefilterArg::Ggx)]
     prefilter: PrefilterArg,
+    /// Which roughness the GGX levels hold: claimed (each level nearest a material's roughness holds exactly that
+    /// roughness, so the material reads one level, not a blend of two) or linear (level i holds i / (mips - 1))
+    #[arg(long, value_enum, default_value_t = LevelsArg::Claimed)]
+    probe_levels: LevelsArg,
     /// GGX samples per texel (--prefilter ggx).
     #[arg(long, default_value_t = refllab::passes::bake::DEFAULT_GGX_SAMPLES, value_parser = clap::value_parser!(u32).range(1..=65536))]
     ggx_samples: u32,
@@ -151,6 +155,12 @@ pub enum Reflections {
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
+pub enum LevelsArg {
+    Claimed,
+    Linear,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
 pub enum PrefilterArg {
     Gaussian,
     Ggx,
@@ -181,6 +191,10 @@ impl ReflArgs {
             CubeArg::EveryFrame => refllab::passes::dynamic::CubeUpdate::EveryFrame,
             CubeArg::OneFace => refllab::passes::dynamic::CubeUpdate::OneFace,
             CubeArg::Off => refllab::passes::dynamic::CubeUpdate::Off,
+        };
+        s.probe_levels = match self.probe_levels {
+            LevelsArg::Claimed => ProbeLevels::Claimed,
+            LevelsArg::Linear => ProbeLevels::Linear,
         };
         s.prefilter = match self.prefilter {
             PrefilterArg::Gaussian => Prefilter::Gaussian,

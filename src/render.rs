@@ -25,6 +25,8 @@ pub struct RenderSettings {
     /// Probe face size when the probe does not say (`--probe-size`).
     pub probe_size: u32,
     pub prefilter: crate::passes::bake::Prefilter,
+    /// Which roughness the GGX levels hold (`--probe-levels`).
+    pub probe_levels: crate::passes::bake::ProbeLevels,
     /// Bake passes after the first, each reflecting the previous result
     /// (`--bake-bounces`; see `vk::probes::bake_bounces`).
     pub bake_bounces: u32,
@@ -65,6 +67,7 @@ impl Default for RenderSettings {
             reflections: crate::passes::forward::ReflectionMode::Local,
             probe_size: crate::reflect::probe::DEFAULT_SIZE,
             prefilter: crate::passes::bake::Prefilter::GGX,
+            probe_levels: crate::passes::bake::ProbeLevels::Claimed,
             bake_bounces: DEFAULT_BAKE_BOUNCES,
             debug_directions: false,
             debug_second_probe: false,

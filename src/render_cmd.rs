@@ -98,6 +98,11 @@ pub fn bake(a: BakeArgs) -> Result<u8, Error> {
     let ctx = Context::new(&gpu.context_options())?;
     let mut settings = RenderSettings { width: 16, height: 16, ..RenderSettings::default() };
     refl.apply(&mut settings)?;
+    // An exported chain follows the common convention (level i holds
+    // roughness i / (mips - 1)), which is what `--cubemap` and other
+    // engines read it as; the levels a scene's materials claim are this
+    // renderer's own business.
+    settings.probe_levels = refllab::passes::bake::ProbeLevels::Linear;
     refl.resolve_auto(&ctx, &mut loaded, &RenderSettings { width: 1280, height: 720, ..settings.clone() })?;
     let mut renderer = refllab::vk::ForwardRenderer::new(&ctx, &loaded, &settings)?;
     let cube = renderer.read_probe()?.ok_or_else(|| Error::Usage("no probe was baked".into()))?;

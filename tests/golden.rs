@@ -188,7 +188,9 @@ fn mirrored_boxes_keep_their_outside_faces() {
 }
 
 /// The talk's workflow: export the bake, then render with the exported faces
-/// instead of baking; the picture must not change.
+/// instead of baking; the picture must not change. An exported chain holds
+/// the linear schedule (level i: roughness i / (mips - 1), what an importer
+/// reads it as), so the bake it is compared with renders with that schedule.
 #[test]
 fn an_exported_then_imported_cubemap_renders_like_the_bake() {
     let out = out_dir();
@@ -199,7 +201,7 @@ fn an_exported_then_imported_cubemap_renders_like_the_bake() {
     assert!(dir.join("px_mip0.exr").exists() && dir.join("nz_mip6.png").exists());
     let baked = out.join("cubemap-baked.png");
     let imported = out.join("cubemap-imported.png");
-    let o = run(refllab().args(["render", "--size", "160x90", "--probe-size", "64", "--out"]).arg(&baked));
+    let o = run(refllab().args(["render", "--size", "160x90", "--probe-size", "64", "--probe-levels", "linear", "--out"]).arg(&baked));
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let o = run(refllab().args(["render", "--size", "160x90", "--validate", "--cubemap"]).arg(&dir).arg("--out").arg(&imported));
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));

@@ -381,3 +381,43 @@ fn ldr_difference(a: &refllab::render::RenderOutput, b: &refllab::render::Render
         a.ldr_rgba8.chunks(4).zip(b.ldr_rgba8.chunks(4)).filter(|(x, y)| x.iter().zip(y.iter()).any(|(p, q)| p.abs_diff(*q) > 8)).count();
     (mean, worst, pixels)
 }
+
+/// Luminance variance of one level over its six faces: blur lowers it.
+fn level_variance(cube: &refllab::passes::bake::CubeData, mip: u32) -> f64 {
+    let lum: Vec<f64> =
+        (0..6).flat_map(|f| cube.face(mip, f).iter().map(|t| f64::from(0.2126 * t[0] + 0.7152 * t[1] + 0.0722 * t[2]))).collect();
+    let mean = lum.iter().sum::<f64>() / lum.len() as f64;
+    lum.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / lum.len() as f64
+}
+
+/// The levels the room's materials claim (`reflect::lod_schedule`) are
+/// prefiltered at the claimed roughness: blurrier than the linear chain's
+/// level where the claim is rougher, sharper where it is smoother, and the
+/// same where nothing claimed the level. A bake that ignored the schedule
+/// (the draws pushing claimed LODs into a linear chain) fails the first two.
+#[test]
+fn claimed_levels_are_prefiltered_at_the_roughness_they_claim() {
+    use refllab::passes::bake::ProbeLevels;
+    use refllab::reflect::lod_schedule::LodSchedule;
+    let ctx = ctx();
+    let scene = refllab::load_scene(None).expect("room");
+    let bake = |levels: ProbeLevels| {
+        let s = RenderSettings { probe_levels: levels, ..settings(Prefilter::GGX) };
+        ForwardRenderer::new(&ctx, &scene, &s).expect("renderer").read_probe().expect("read").expect("a probe")
+    };
+    let (claimed, linear) = (bake(ProbeLevels::Claimed), bake(ProbeLevels::Linear));
+    let schedule = LodSchedule::for_probe(&scene, &vec![(0, 0); scene.instances.len()], 0, claimed.size, claimed.mips);
+    let mut moved = 0;
+    for mip in 0..claimed.mips {
+        let (r, nominal) = (schedule.roughness(mip), refllab::reflect::lod_to_roughness(mip as f32, claimed.mips));
+        let (c, l) = (level_variance(&claimed, mip), level_variance(&linear, mip));
+        eprintln!("mip {mip}: roughness {r:.3} (linear {nominal:.3}), variance claimed {c:.3e}, linear {l:.3e}");
+        if r == nominal {
+            assert!((c - l).abs() <= 1e-3 * l.max(1e-9), "mip {mip}: unclaimed, yet {c} against {l}");
+        } else if claimed.size_at(mip) >= 8 && (r - nominal).abs() >= 0.04 {
+            moved += 1;
+            assert_eq!(c < l, r > nominal, "mip {mip}: roughness {r} against {nominal}, variance {c} against {l}");
+        }
+    }
+    assert!(moved >= 2, "the room should move at least two levels of 8² or more: {:?}", schedule.levels());
+}

@@ -91,6 +91,18 @@ pub fn dir_to_face_uv(d: Vec3) -> (usize, f32, f32) {
     (face, (sc + 1.0) * 0.5, (tc + 1.0) * 0.5)
 }
 
+/// Which roughness a GGX chain's levels hold (`reflect::lod_schedule`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum ProbeLevels {
+    /// The probe's materials claim the levels nearest their roughness, so
+    /// their lookups read one level.
+    #[default]
+    Claimed,
+    /// Level `i` holds roughness `i / (mips − 1)` everywhere: the common
+    /// convention, what an exported chain follows (`refllab bake`).
+    Linear,
+}
+
 /// How the mip chain is prefiltered.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Prefilter {

@@ -360,9 +360,14 @@ pub fn probe_continues(
 /// treated as 1). Linear in perceptual roughness, which is Frostbite's
 /// mapping (Lagarde & de Rousiers 2014: `mip = sqrt(α) × mipCount` with GGX
 /// `α = roughness²`): mirror-like surfaces get the base level, roughness 1
-/// the last level, and perceived blur grows evenly in between. The GGX
-/// prefilter bakes each mip with the inverse, [`lod_to_roughness`], so the
-/// two agree by construction; the gaussian (CubeMapGen) chain's angles grow
+/// the last level, and perceived blur grows evenly in between. It is the
+/// linear schedule of [`super::lod_schedule`]: a GGX bake whose draws all
+/// take roughness from the material factor moves some levels to exactly
+/// those roughness values, and those draws push their LOD from that
+/// schedule instead; a draw with a metallic-roughness texture computes this
+/// per pixel, on a probe that keeps the linear schedule, whose levels the
+/// GGX prefilter bakes with the inverse, [`lod_to_roughness`], so the two
+/// agree by construction. The gaussian (CubeMapGen) chain's angles grow
 /// geometrically per mip, which this mapping follows only approximately.
 /// Monotonic non-decreasing in `roughness`. A NaN roughness gives NaN in
 /// Rust (and whatever `clamp` gives on the GPU): roughness must be finite.

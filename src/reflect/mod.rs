@@ -11,6 +11,7 @@
 //! format, validation, the default probe, the blend distance).
 
 pub mod box_projection;
+pub mod lod_schedule;
 pub mod planar;
 pub mod probe;
 pub mod visibility;

@@ -21,7 +21,7 @@ use glam::{DVec2, DVec3};
 use super::geometry::SurfaceHit;
 use crate::scene::{ColorSpace, Filter, LightKind, Scene, TextureRef, Wrap};
 
-/// The distant environment a ray that leaves the scene sees: `vk/probes.rs`
+/// The distant environment a ray that leaves the scene sees: `vk/probe_sets.rs`
 /// `SKY`, what the renderer shows where no probe saw geometry.
 pub const SKY: [f64; 3] = [0.1, 0.1, 0.11];
 /// `vk/draw.rs` `frame_uniforms`: the ambient radiance with scene lights, and without.

@@ -335,7 +335,7 @@ fn the_truth_never_uses_the_box_projection_and_keeps_the_renderers_constants() {
     let forbidden = ["box_", "project"].concat();
     assert!(sources.iter().all(|s| !s.contains(&forbidden)));
     // The GPU's sky and default lighting, which the truth copies (they are private to vk/).
-    assert!(include_str!("../vk/probes.rs").contains("const SKY: [f32; 3] = [0.1, 0.1, 0.11];"));
+    assert!(include_str!("../vk/probe_sets.rs").contains("const SKY: [f32; 3] = [0.1, 0.1, 0.11];"));
     let draw = include_str!("../vk/draw.rs");
     assert!(draw.contains("Vec3::new(-0.4, -1.0, -0.6).normalize().extend(0.0), Vec3::splat(3.0).extend(0.0))], [0.3f32, 0.3, 0.32])"));
     assert!(draw.contains("(l, [0.1, 0.1, 0.11])"));

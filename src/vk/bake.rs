@@ -29,6 +29,7 @@ use super::upload::UploadBatch;
 use crate::passes::bake::{FACE_NAMES, Prefilter, bake_pass, mip_count};
 use crate::passes::forward::ReflectionMode;
 use crate::reflect::Probe;
+use crate::reflect::lod_schedule::LodSchedule;
 use crate::scene::Scene;
 
 pub use super::bake_faces::face_camera;
@@ -36,7 +37,7 @@ use super::bake_faces::{BakeDraws, BoundDraws, FaceSets, bake_pipelines, face_se
 
 pub const CUBE_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct BakeSettings {
     pub size: u32,
     pub prefilter: Prefilter,
@@ -47,6 +48,8 @@ pub struct BakeSettings {
     /// bake's time (bounces then cost about a third of a bake each, not a
     /// whole one).
     pub raw_only: bool,
+    /// The roughness each GGX level holds (`reflect::lod_schedule`).
+    pub schedule: LodSchedule,
 }
 
 /// Where the bake's time went (GPU timestamps; CPU wall time of the submit).
@@ -77,6 +80,8 @@ pub struct BakedProbe {
     pub mips: u32,
     pub probe: Probe,
     pub timings: BakeTimings,
+    /// The roughness each level holds: what a draw's LOD is computed from.
+    pub schedule: LodSchedule,
 }
 
 /// What a later bounce of the bake reflects: the previous bounce's cubes,
@@ -230,6 +235,7 @@ fn record_and_run(
             size,
             mips,
             settings.prefilter,
+            &settings.schedule,
             super::prefilter::gaussian_half_res(size),
         )?;
     }
@@ -246,7 +252,7 @@ fn record_and_run(
     // The prefiltered cube, or for an intermediate bounce the raw one (its
     // whole chain is SHADER_READ_ONLY after record_raw_chain).
     let cube = sc.images.remove(if settings.raw_only { 1 } else { 0 });
-    Ok(BakedProbe { cube, size, mips, probe: probe.clone(), timings })
+    Ok(BakedProbe { cube, size, mips, probe: probe.clone(), timings, schedule: settings.schedule.clone() })
 }
 
 fn log_bake(probe: &Probe, settings: &BakeSettings, mips: u32, timings: &BakeTimings) {

@@ -140,7 +140,7 @@ pub(super) fn bake_pipelines(
 ) -> Result<BakeDraws, GpuError> {
     let mut sets = vec![frame_layout, gpu.material_layout];
     sets.extend(env.map(|e| e.layout));
-    let mesh_pl = pipeline::pipeline_layout(ctx, "probe bake pipeline layout", &sets, 128, vk::ShaderStageFlags::VERTEX)?;
+    let mesh_pl = pipeline::pipeline_layout(ctx, "probe bake pipeline layout", &sets, draw::MESH_PUSH_BYTES, draw::MESH_PUSH_STAGES)?;
     sc.pipeline_layouts.push(mesh_pl);
     let no_contained = |_: usize, _: &glam::Mat4| false;
     let contained: &dyn Fn(usize, &glam::Mat4) -> bool = match env {

@@ -175,5 +175,7 @@ pub fn upload_cube(ctx: &Context, alloc: &mut Allocator, data: &CubeData, probe:
     }
     let timings = BakeTimings { wall_ms: started.elapsed().as_secs_f64() * 1e3, ..Default::default() };
     log::info!("probe cube imported: {}² × 6, {} mips, {:.1} ms", data.size, data.mips, timings.wall_ms);
-    Ok(BakedProbe { cube, size: data.size, mips: data.mips, probe: probe.clone(), timings })
+    // Made elsewhere (CubeMapGen, an IBL sampler): the linear mapping.
+    let schedule = crate::reflect::lod_schedule::LodSchedule::linear(data.mips);
+    Ok(BakedProbe { cube, size: data.size, mips: data.mips, probe: probe.clone(), timings, schedule })
 }

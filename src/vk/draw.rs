@@ -118,6 +118,35 @@ pub struct ProbeBinding<'a> {
     pub sets: &'a [vk::DescriptorSet],
     /// Indexed by `Draw::instance`.
     pub per_instance: &'a [usize],
+    /// Indexed by `Draw::instance`: the probe LODs pushed with its draw.
+    pub lods: &'a [[f32; 2]],
+}
+
+/// The stages that read the mesh pipelines' push constants: the vertex
+/// stage the matrices, the fragment stage the probe LODs.
+pub const MESH_PUSH_STAGES: vk::ShaderStageFlags =
+    vk::ShaderStageFlags::from_raw(vk::ShaderStageFlags::VERTEX.as_raw() | vk::ShaderStageFlags::FRAGMENT.as_raw());
+
+/// Bytes of the mesh pipelines' push constants.
+pub const MESH_PUSH_BYTES: u32 = 128;
+
+/// `Immediates` of mesh.wgsl: the model matrix relative to `origin`, the
+/// normal matrix (inverse-transpose of its upper 3×3) as three padded
+/// columns, and the probe LODs of the draw's material (x: its first probe,
+/// y: its second).
+fn push_constants(model: Mat4, origin: Vec3, lods: [f32; 2]) -> [u8; MESH_PUSH_BYTES as usize] {
+    let n = glam::Mat3::from_mat4(model).inverse().transpose();
+    let model = (glam::DMat4::from_translation(-origin.as_dvec3()) * model.as_dmat4()).as_mat4();
+    let mut floats = model.to_cols_array().to_vec();
+    for c in [n.x_axis, n.y_axis, n.z_axis] {
+        floats.extend_from_slice(&c.extend(0.0).to_array());
+    }
+    floats.extend_from_slice(&[lods[0], lods[1], 0.0, 0.0]);
+    let mut pc = [0u8; MESH_PUSH_BYTES as usize];
+    for (i, f) in floats.iter().enumerate() {
+        pc[i * 4..i * 4 + 4].copy_from_slice(&f.to_le_bytes());
+    }
+    pc
 }
 
 /// Record `draws` into `cmd`, inside a render pass whose viewport is set.
@@ -160,13 +189,9 @@ pub fn record_draws(ctx: &Context, cmd: vk::CommandBuffer, scene: &GpuScene, dra
                 d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, t.layout, 1, &[scene.material_sets[draw.material]], &[]);
                 bound_material = Some(draw.material);
             }
-            let normal = Mat4::from_mat3(glam::Mat3::from_mat4(draw.model).inverse().transpose());
-            let model = (glam::DMat4::from_translation(-t.origin.as_dvec3()) * draw.model.as_dmat4()).as_mat4();
-            let mut pc = [0u8; 128];
-            for (i, f) in model.to_cols_array().iter().chain(normal.to_cols_array().iter()).enumerate() {
-                pc[i * 4..i * 4 + 4].copy_from_slice(&f.to_le_bytes());
-            }
-            d.cmd_push_constants(cmd, t.layout, vk::ShaderStageFlags::VERTEX, 0, &pc);
+            let lods = t.probes.and_then(|pb| pb.lods.get(draw.instance)).copied().unwrap_or_default();
+            let pc = push_constants(draw.model, t.origin, lods);
+            d.cmd_push_constants(cmd, t.layout, MESH_PUSH_STAGES, 0, &pc);
             let m = scene.meshes[draw.mesh];
             d.cmd_draw_indexed(cmd, m.index_count, 1, m.first_index, m.vertex_offset, 0);
         }

@@ -36,6 +36,7 @@ mod pipeline;
 mod pipeline_cache;
 mod prefilter;
 mod prefilter_cube;
+mod probe_sets;
 mod probes;
 mod renderpass;
 mod resources;

@@ -31,6 +31,7 @@ use super::renderpass::create_render_pass;
 use super::resources;
 use super::scratch::Scratch;
 use crate::passes::bake::{FACE_NAMES, Prefilter, filter_pass, gaussian_angles_deg};
+use crate::reflect::lod_schedule::LodSchedule;
 use crate::shaders;
 
 /// Bytes of the filter's push constants (see `Immediates` in cube_filter.wgsl).
@@ -251,7 +252,7 @@ pub(super) fn record_raw_chain(
 
 /// Record the prefilter of every mip of `out` (a `size`² cube of `mips`
 /// levels, any layout before) from `raw_view`, a cube view of the raw chain
-/// in SHADER_READ_ONLY. After: every level of `out` is SHADER_READ_ONLY.
+/// in SHADER_READ_ONLY; a GGX level at the roughness `schedule` gives it. After: every level of `out` is SHADER_READ_ONLY.
 /// Objects it makes are parked in `sc`.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn record(
@@ -265,6 +266,7 @@ pub(super) fn record(
     size: u32,
     mips: u32,
     filter: Prefilter,
+    schedule: &LodSchedule,
     gaussian_half: bool,
 ) -> Result<(), GpuError> {
     let d = &ctx.device;
@@ -296,7 +298,7 @@ pub(super) fn record(
                     (sets[m as usize], angle, 0.0, 0)
                 }
             }
-            Prefilter::Ggx { samples } => (sets[0], crate::reflect::lod_to_roughness(m as f32, mips), mips as f32, ggx_samples(samples, m)),
+            Prefilter::Ggx { samples } => (sets[0], schedule.roughness(m), mips as f32, ggx_samples(samples, m)),
         };
         // SAFETY: as above; the set's pool lives in `sc`.
         unsafe { d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, f.layout, 0, &[set], &[]) };

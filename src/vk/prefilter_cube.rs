@@ -118,7 +118,9 @@ fn run(
     }
     let filters = Filters::new(ctx, sc)?;
     record_raw_chain(ctx, cmd, sc, &filters, raw_img, size, mips)?;
-    record(ctx, alloc, cmd, sc, &filters, raw_view, out_img, size, mips, opts.filter, opts.gaussian_half_res)?;
+    // A cube made elsewhere has no materials to claim levels: the linear schedule.
+    let schedule = crate::reflect::lod_schedule::LodSchedule::linear(mips);
+    record(ctx, alloc, cmd, sc, &filters, raw_view, out_img, size, mips, opts.filter, &schedule, opts.gaussian_half_res)?;
     if ts {
         // SAFETY: recording, outside a render pass.
         unsafe { d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, queries, 1) };

@@ -12,28 +12,23 @@ use std::collections::HashMap;
 
 use ash::vk;
 use glam::Vec3;
-use gpu_allocator::MemoryLocation;
 use gpu_allocator::vulkan::Allocator;
 
 use super::bake::{self, BakeEnv, BakeSettings, BakedProbe};
 use super::context::Context;
 use super::draw::ProbeBinding;
-use super::error::{Check, GpuError};
-use super::pipeline;
-use super::resources::{self, Buffer};
+use super::error::GpuError;
+use super::probe_sets::{ProbeSets, SetShape, set_layout};
+use super::resources;
 use super::scene_gpu::GpuScene;
+use crate::passes::bake::{Prefilter, ProbeLevels, mip_count};
 use crate::passes::forward::ReflectionMode;
 use crate::reflect::box_projection::contained_applies;
+use crate::reflect::lod_schedule::LodSchedule;
 use crate::reflect::probe::probe_pairs;
 use crate::reflect::{Probe, resolve_probes};
 use crate::render::RenderSettings;
 use crate::scene::{Aabb, Scene};
-
-/// std140 `Probes` of mesh.wgsl: two `ProbeBox` (4 × vec4) and the sky.
-const PROBES_UBO_SIZE: u64 = 2 * 64 + 16;
-
-/// The distant environment where no probe saw geometry.
-const SKY: [f32; 3] = [0.1, 0.1, 0.11];
 
 pub struct ProbeResources {
     pub baked: Vec<BakedProbe>,
@@ -42,6 +37,8 @@ pub struct ProbeResources {
     pub layout: vk::DescriptorSetLayout,
     sets: ProbeSets,
     per_instance: Vec<usize>,
+    /// Per instance: the LOD of its material's roughness in its two probes.
+    lods: Vec<[f32; 2]>,
     /// Per instance, in local mode: the box and capture of its probe when
     /// no other probe's influence reaches it (its pair is one probe twice),
     /// i.e. when its draw may take the contained variant (see `contained`).
@@ -107,7 +104,8 @@ impl ProbeResources {
             })
             .collect();
         let layout = set_layout(ctx, two_probes)?;
-        let shape = SetShape { layout, probes: &probes, distinct: &distinct, mode, two_probes, origin: scene.shading_origin() };
+        let shape =
+            SetShape { layout, probes: &probes, distinct: &distinct, pairs: &pairs, mode, two_probes, origin: scene.shading_origin() };
         let baked = match bake_bounces(ctx, alloc, gpu, scene, settings, &shape, &per_instance, &contain_in, used) {
             Ok(b) => b,
             Err(e) => {
@@ -127,11 +125,15 @@ impl ProbeResources {
             }
         };
         log::info!("{} probe(s) baked ({} bake pass(es) each), {} probe pair set(s)", baked.len(), bounces_baked, distinct.len());
-        Ok(Self { baked, two_probes, layout, sets, per_instance, contain_in, bounces_baked })
+        for (i, b) in baked.iter().enumerate() {
+            log::info!("probe {i}: levels hold roughness {:?}; up to {:.3} reads level 0 alone", b.schedule.levels(), b.schedule.sharp());
+        }
+        let lods = instance_lods(scene, &pairs, &baked);
+        Ok(Self { baked, two_probes, layout, sets, per_instance, lods, contain_in, bounces_baked })
     }
 
     pub fn binding(&self) -> ProbeBinding<'_> {
-        ProbeBinding { sets: &self.sets.sets, per_instance: &self.per_instance }
+        ProbeBinding { sets: &self.sets.sets, per_instance: &self.per_instance, lods: &self.lods }
     }
 
     pub fn destroy(self, ctx: &Context, alloc: &mut Allocator) {
@@ -142,32 +144,6 @@ impl ProbeResources {
             resources::destroy_image(ctx, alloc, b.cube);
         }
     }
-}
-
-/// Set 2's layout: probe uniforms, the first cube and the sampler, and the
-/// second cube only in scenes with several probes.
-fn set_layout(ctx: &Context, two_probes: bool) -> Result<vk::DescriptorSetLayout, GpuError> {
-    let frag = vk::ShaderStageFlags::FRAGMENT;
-    let mut bindings = vec![
-        pipeline::binding(0, vk::DescriptorType::UNIFORM_BUFFER, frag),
-        pipeline::binding(1, vk::DescriptorType::SAMPLED_IMAGE, frag),
-        pipeline::binding(2, vk::DescriptorType::SAMPLER, frag),
-    ];
-    if two_probes {
-        bindings.push(pipeline::binding(3, vk::DescriptorType::SAMPLED_IMAGE, frag));
-    }
-    pipeline::set_layout(ctx, "probe set layout", &bindings)
-}
-
-/// Everything that shapes the probe sets except the cubes themselves.
-struct SetShape<'a> {
-    layout: vk::DescriptorSetLayout,
-    probes: &'a [Probe],
-    /// The distinct (primary, secondary) pairs, one set each.
-    distinct: &'a [(usize, usize)],
-    mode: ReflectionMode,
-    two_probes: bool,
-    origin: Vec3,
 }
 
 /// The first bake of every used probe (reflections off), then each bounce:
@@ -200,6 +176,15 @@ fn bake_bounces(
 ) -> Result<Vec<BakedProbe>, GpuError> {
     let contained = |i: usize, m: &glam::Mat4| contained_in(contain_in, scene, i, m);
     let sizes: Vec<u32> = shape.probes.iter().take(used).enumerate().map(|(i, p)| bake_size(scene, settings, i, p)).collect();
+    let schedules: Vec<LodSchedule> = sizes
+        .iter()
+        .enumerate()
+        .map(|(i, &s)| match (settings.prefilter, settings.probe_levels) {
+            (Prefilter::Ggx { .. }, ProbeLevels::Claimed) => LodSchedule::for_probe(scene, shape.pairs, i, s, mip_count(s)),
+            // CubeMapGen's angles are not roughness: nothing to claim.
+            _ => LodSchedule::linear(mip_count(s)),
+        })
+        .collect();
     let mut baked: Vec<BakedProbe> = Vec::with_capacity(used);
     let free = |alloc: &mut Allocator, list: Vec<BakedProbe>| list.into_iter().for_each(|b| resources::destroy_image(ctx, alloc, b.cube));
     for bounce in 0..=settings.bake_bounces {
@@ -214,9 +199,10 @@ fn bake_bounces(
                 }
             }
         };
+        let lods = instance_lods(scene, shape.pairs, &baked);
         let env = sets.as_ref().map(|s| BakeEnv {
             layout: shape.layout,
-            binding: ProbeBinding { sets: &s.sets, per_instance },
+            binding: ProbeBinding { sets: &s.sets, per_instance, lods: &lods },
             mode: shape.mode,
             two_probes: shape.two_probes,
             contained: &contained,
@@ -237,7 +223,12 @@ fn bake_bounces(
                     gpu,
                     scene,
                     probe,
-                    &BakeSettings { size: sizes[i], prefilter: settings.prefilter, raw_only: bounce < settings.bake_bounces },
+                    &BakeSettings {
+                        size: sizes[i],
+                        prefilter: settings.prefilter,
+                        raw_only: bounce < settings.bake_bounces,
+                        schedule: schedules[i].clone(),
+                    },
                     env.as_ref(),
                 ),
             };
@@ -282,6 +273,23 @@ fn bake_bounces(
     Ok(baked)
 }
 
+/// Per instance, the LOD of its material's roughness in each probe of its
+/// pair, from that probe's schedule: a whole level where the bake gave the
+/// roughness one (`reflect::lod_schedule`). Pushed per draw; a draw whose
+/// material has a metallic-roughness texture computes its own per pixel.
+fn instance_lods(scene: &Scene, pairs: &[(usize, usize)], baked: &[BakedProbe]) -> Vec<[f32; 2]> {
+    let lod = |probe: usize, r: f32| baked.get(probe).map_or(0.0, |b| b.schedule.lod(r));
+    scene
+        .instances
+        .iter()
+        .zip(pairs)
+        .map(|(inst, &(a, b))| {
+            let r = scene.meshes.get(inst.mesh).and_then(|m| scene.materials.get(m.material)).map_or(1.0, |m| m.roughness_factor);
+            [lod(a, r), lod(b, r)]
+        })
+        .collect()
+}
+
 /// The face size to bake probe `i` at. A probe that can see no geometry
 /// gets the smallest cube: the bake draws nothing into it, so its coverage
 /// is 0 and its draws shade with the sky.
@@ -297,154 +305,6 @@ fn bake_size(scene: &Scene, settings: &RenderSettings, i: usize, probe: &Probe) 
         probe.size_or(settings.probe_size)
     );
     crate::reflect::probe::MIN_SIZE
-}
-
-/// One descriptor set per distinct probe pair over a list of cubes, with
-/// the probes' boxes in a uniform buffer: what set 2 holds in the frame,
-/// and in a bounce of the bake.
-struct ProbeSets {
-    pool: vk::DescriptorPool,
-    sets: Vec<vk::DescriptorSet>,
-    ubo: Buffer,
-    sampler: vk::Sampler,
-}
-
-impl ProbeSets {
-    fn new(ctx: &Context, alloc: &mut Allocator, shape: &SetShape<'_>, baked: &[BakedProbe]) -> Result<Self, GpuError> {
-        let n = shape.distinct.len() as u32;
-        let sizes = [
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: n },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLED_IMAGE, descriptor_count: 2 * n },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::SAMPLER, descriptor_count: n },
-        ];
-        let pi = vk::DescriptorPoolCreateInfo::default().max_sets(n).pool_sizes(&sizes);
-        // SAFETY: valid device.
-        let pool = unsafe { ctx.device.create_descriptor_pool(&pi, None) }.check("vkCreateDescriptorPool", || "probes".into())?;
-        ctx.set_name(pool, "probe descriptor pool");
-        let layouts = vec![shape.layout; n as usize];
-        let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
-        let align = ctx.limits().min_uniform_buffer_offset_alignment.max(16);
-        let stride = PROBES_UBO_SIZE.div_ceil(align) * align;
-        let made = (|| {
-            // SAFETY: the pool holds exactly these sets.
-            let sets = unsafe { ctx.device.allocate_descriptor_sets(&ai) }.check("vkAllocateDescriptorSets", || "probes".into())?;
-            let ubo = resources::create_buffer(
-                ctx,
-                alloc,
-                "probe uniforms",
-                stride * u64::from(n),
-                vk::BufferUsageFlags::UNIFORM_BUFFER,
-                MemoryLocation::CpuToGpu,
-            )?;
-            Ok((sets, ubo))
-        })();
-        let (sets, mut ubo) = match made {
-            Ok(v) => v,
-            Err(e) => {
-                // SAFETY: nothing from the pool was used.
-                unsafe { ctx.device.destroy_descriptor_pool(pool, None) };
-                return Err(e);
-            }
-        };
-        let sampler = match super::pass_util::cube_sampler(ctx, "probe sampler") {
-            Ok(s) => s,
-            Err(e) => {
-                // SAFETY: as above.
-                unsafe { ctx.device.destroy_descriptor_pool(pool, None) };
-                resources::destroy_buffer(ctx, alloc, ubo);
-                return Err(e);
-            }
-        };
-        let ubo_raw = ubo.raw;
-        if let Some(dst) = ubo.mapped_mut() {
-            for (k, &(a, b)) in shape.distinct.iter().enumerate() {
-                let floats = pair_uniforms(shape, baked, a, b);
-                for (j, f) in floats.iter().enumerate() {
-                    let at = k * stride as usize + j * 4;
-                    dst[at..at + 4].copy_from_slice(&f.to_le_bytes());
-                }
-            }
-        } else {
-            // SAFETY: as above.
-            unsafe {
-                ctx.device.destroy_descriptor_pool(pool, None);
-                ctx.device.destroy_sampler(sampler, None);
-            }
-            resources::destroy_buffer(ctx, alloc, ubo);
-            return Err(GpuError::Unsupported("probe uniforms not host-visible".into()));
-        }
-        for (k, &(a, b)) in shape.distinct.iter().enumerate() {
-            write_pair_set(ctx, shape, baked, sets[k], (a, b), (ubo_raw, k as u64 * stride), sampler);
-        }
-        Ok(Self { pool, sets, ubo, sampler })
-    }
-
-    fn destroy(self, ctx: &Context, alloc: &mut Allocator) {
-        // SAFETY: called after every submission that used the sets completed.
-        unsafe {
-            ctx.device.destroy_descriptor_pool(self.pool, None);
-            ctx.device.destroy_sampler(self.sampler, None);
-        }
-        resources::destroy_buffer(ctx, alloc, self.ubo);
-    }
-}
-
-/// The std140 `Probes` block of one pair: both boxes relative to the shading
-/// origin, their tolerances, captures, blend distances and mip counts, and the sky.
-fn pair_uniforms(shape: &SetShape<'_>, baked: &[BakedProbe], a: usize, b: usize) -> Vec<f32> {
-    let mut floats = Vec::with_capacity(36);
-    for i in [a, b] {
-        let (p, mips) = (&shape.probes[i], baked[i.min(baked.len() - 1)].mips);
-        // Relative to the shading origin, like every position the shader sees.
-        let rel = |v: glam::Vec3| (v.as_dvec3() - shape.origin.as_dvec3()).as_vec3();
-        let (bmin, bmax) = (rel(p.bounds.min), rel(p.bounds.max));
-        // The shader's box_project_tol takes the tolerance from here.
-        let tol = crate::reflect::box_projection::box_tolerance(bmin, bmax);
-        floats.extend_from_slice(&bmin.extend(tol.x).to_array());
-        floats.extend_from_slice(&bmax.extend(tol.y).to_array());
-        floats.extend_from_slice(&rel(p.capture).extend(p.blend_distance).to_array());
-        floats.extend_from_slice(&[mips as f32, tol.z, 0.0, 0.0]);
-    }
-    floats.extend_from_slice(&[SKY[0], SKY[1], SKY[2], 0.0]);
-    floats
-}
-
-fn write_pair_set(
-    ctx: &Context,
-    shape: &SetShape<'_>,
-    baked: &[BakedProbe],
-    set: vk::DescriptorSet,
-    (a, b): (usize, usize),
-    (ubo, offset): (vk::Buffer, u64),
-    sampler: vk::Sampler,
-) {
-    ctx.set_name(set, &format!("probes {a}+{b} ({:?})", shape.mode));
-    let buf = [vk::DescriptorBufferInfo { buffer: ubo, offset, range: PROBES_UBO_SIZE }];
-    let view = |i: usize| {
-        [vk::DescriptorImageInfo {
-            sampler: vk::Sampler::null(),
-            image_view: baked[i.min(baked.len() - 1)].cube.view,
-            image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-        }]
-    };
-    let (img_a, img_b) = (view(a), view(b));
-    let smp = [vk::DescriptorImageInfo { sampler, image_view: vk::ImageView::null(), image_layout: vk::ImageLayout::UNDEFINED }];
-    let mut w = vec![
-        vk::WriteDescriptorSet::default().dst_set(set).dst_binding(0).descriptor_type(vk::DescriptorType::UNIFORM_BUFFER).buffer_info(&buf),
-        vk::WriteDescriptorSet::default().dst_set(set).dst_binding(1).descriptor_type(vk::DescriptorType::SAMPLED_IMAGE).image_info(&img_a),
-        vk::WriteDescriptorSet::default().dst_set(set).dst_binding(2).descriptor_type(vk::DescriptorType::SAMPLER).image_info(&smp),
-    ];
-    if shape.two_probes {
-        w.push(
-            vk::WriteDescriptorSet::default()
-                .dst_set(set)
-                .dst_binding(3)
-                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
-                .image_info(&img_b),
-        );
-    }
-    // SAFETY: the sets are new and not in use.
-    unsafe { ctx.device.update_descriptor_sets(&w, &[]) };
 }
 
 #[cfg(test)]

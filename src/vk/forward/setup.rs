@@ -19,6 +19,7 @@ use crate::reflect::planar::Reflector;
 use crate::render::RenderSettings;
 use crate::scene::Scene;
 use crate::vk::context::Context;
+use crate::vk::draw;
 use crate::vk::error::{Check, GpuError};
 use crate::vk::frame::FRAMES_IN_FLIGHT;
 use crate::vk::mesh_pipelines::{self, MeshTarget};
@@ -291,7 +292,7 @@ pub(super) fn pipeline_layouts(
     tonemap_set: vk::DescriptorSetLayout,
 ) -> Result<(vk::PipelineLayout, vk::PipelineLayout, usize), GpuError> {
     let sets: Vec<vk::DescriptorSetLayout> = mesh_sets.iter().flatten().copied().collect();
-    let mesh = pipeline::pipeline_layout(ctx, "mesh pipeline layout", &sets, 128, vk::ShaderStageFlags::VERTEX)?;
+    let mesh = pipeline::pipeline_layout(ctx, "mesh pipeline layout", &sets, draw::MESH_PUSH_BYTES, draw::MESH_PUSH_STAGES)?;
     let tonemap = pipeline::pipeline_layout(ctx, "tonemap pipeline layout", &[tonemap_set], 4, vk::ShaderStageFlags::FRAGMENT)?;
     Ok((mesh, tonemap, sets.len()))
 }

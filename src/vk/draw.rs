@@ -137,14 +137,12 @@ pub const MESH_PUSH_BYTES: u32 = 128;
 fn push_constants(model: Mat4, origin: Vec3, lods: [f32; 2]) -> [u8; MESH_PUSH_BYTES as usize] {
     let n = glam::Mat3::from_mat4(model).inverse().transpose();
     let model = (glam::DMat4::from_translation(-origin.as_dvec3()) * model.as_dmat4()).as_mat4();
-    let mut floats = model.to_cols_array().to_vec();
-    for c in [n.x_axis, n.y_axis, n.z_axis] {
-        floats.extend_from_slice(&c.extend(0.0).to_array());
-    }
-    floats.extend_from_slice(&[lods[0], lods[1], 0.0, 0.0]);
+    // Per draw, every frame: no allocation. Three padded normal columns and the LODs fill what the model leaves.
+    let rest = [n.x_axis.extend(0.0), n.y_axis.extend(0.0), n.z_axis.extend(0.0), glam::Vec4::new(lods[0], lods[1], 0.0, 0.0)];
     let mut pc = [0u8; MESH_PUSH_BYTES as usize];
-    for (i, f) in floats.iter().enumerate() {
-        pc[i * 4..i * 4 + 4].copy_from_slice(&f.to_le_bytes());
+    let floats = model.to_cols_array().into_iter().chain(rest.iter().flat_map(|c| c.to_array()));
+    for (dst, f) in pc.chunks_exact_mut(4).zip(floats) {
+        dst.copy_from_slice(&f.to_le_bytes());
     }
     pc
 }

@@ -252,8 +252,9 @@ pub(super) fn record_raw_chain(
 
 /// Record the prefilter of every mip of `out` (a `size`² cube of `mips`
 /// levels, any layout before) from `raw_view`, a cube view of the raw chain
-/// in SHADER_READ_ONLY; a GGX level at the roughness `schedule` gives it. After: every level of `out` is SHADER_READ_ONLY.
-/// Objects it makes are parked in `sc`.
+/// in SHADER_READ_ONLY; a GGX level at the roughness `schedule` gives it.
+/// After: every level of `out` is SHADER_READ_ONLY. Objects it makes are
+/// parked in `sc`.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn record(
     ctx: &Context,

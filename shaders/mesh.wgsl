@@ -31,7 +31,10 @@
 // uniform alone; without NORMAL_TEX there is no tangent frame and no
 // derivative code; VERTEX_COLORS multiplies COLOR_0 only where a mesh has
 // colours that are not white; TONEMAP applies exposure and the tone curve
-// here, for the one-subpass frame with no HDR attachment.
+// here, for the one-subpass frame with no HDR attachment. FLAT_CONSTANTS
+// moves every uniform the fragment stage reads into flat varyings the vertex
+// stage writes (see Consts below): for drivers whose fragment-stage uniform
+// loads are per-lane gathers (src/passes/mesh_key.rs says which).
 //
 // PLANAR (a planar reflector's draw, in a frame whose dynamic-object pass
 // ran; src/reflect/planar.rs): the pass's image holds only the dynamic
@@ -67,6 +70,10 @@ const LIGHT_COUNT: u32 = 0x4C430000u;
 // Use it only shifted by the loop index: naga folds an expression of
 // constants alone, and would fold the marker's value instead.
 const LIGHT_KINDS: u32 = 0x4C4B0000u;
+// 1 in a probe bake's pipelines, 0 elsewhere (SpecId 2, default 0): the
+// bake's opening test (fs_main's alpha 2) folds away in every other pass.
+// Like LIGHT_KINDS, use it only shifted by a parameter.
+const BAKE_VIEW: u32 = 0x42560000u;
 
 struct Light {
     // xyz: position (point) or the unit direction the light travels (directional).
@@ -172,8 +179,8 @@ struct Probes {
 // and 2 for geometry beyond it, seen through an opening (a doorway into the
 // next probe's box), so coverage is min(a, 1) and the opening's share is
 // a - 1 (both filtered with the mip chain).
-fn probe_radiance(env: vec4<f32>) -> vec3<f32> {
-    return env.rgb + (1.0 - min(env.a, 1.0)) * probes.sky.rgb;
+fn probe_radiance(env: vec4<f32>, sky: vec3<f32>) -> vec3<f32> {
+    return env.rgb + (1.0 - min(env.a, 1.0)) * sky;
 }
 
 fn probe_opening(env: vec4<f32>) -> f32 {
@@ -222,6 +229,121 @@ struct VsOut {
 #if VERTEX_COLORS
     @location(4) color: vec4<f32>,
 #endif
+#if FLAT_CONSTANTS
+    // What fs_consts, light_at and probe_box return, as written by vs_main.
+    @location(5) @interpolate(flat) k_base_color: vec4<f32>,
+    @location(6) @interpolate(flat) k_emissive: vec4<f32>,
+    @location(7) @interpolate(flat) k_params: vec4<f32>,
+    // x: reflection amount; yz: framebuffer size.
+    @location(8) @interpolate(flat) k_extra: vec4<f32>,
+    @location(9) @interpolate(flat) k_camera: vec4<f32>,
+    @location(10) @interpolate(flat) k_ambient: vec4<f32>,
+    @location(11) @interpolate(flat) k_light0_position: vec4<f32>,
+    @location(12) @interpolate(flat) k_light0_color: vec4<f32>,
+    @location(13) @interpolate(flat) k_light1_position: vec4<f32>,
+    @location(14) @interpolate(flat) k_light1_color: vec4<f32>,
+    @location(15) @interpolate(flat) k_light2_position: vec4<f32>,
+    @location(16) @interpolate(flat) k_light2_color: vec4<f32>,
+    @location(17) @interpolate(flat) k_light3_position: vec4<f32>,
+    @location(18) @interpolate(flat) k_light3_color: vec4<f32>,
+#if REFLECTIONS
+    @location(19) @interpolate(flat) k_a_box_min: vec4<f32>,
+    @location(20) @interpolate(flat) k_a_box_max: vec4<f32>,
+    @location(21) @interpolate(flat) k_a_capture: vec4<f32>,
+    @location(22) @interpolate(flat) k_a_params: vec4<f32>,
+    @location(23) @interpolate(flat) k_sky: vec4<f32>,
+    @location(24) @interpolate(flat) k_lods: vec4<f32>,
+#if PROBES == 2
+    @location(25) @interpolate(flat) k_b_box_min: vec4<f32>,
+    @location(26) @interpolate(flat) k_b_box_max: vec4<f32>,
+    @location(27) @interpolate(flat) k_b_capture: vec4<f32>,
+    @location(28) @interpolate(flat) k_b_params: vec4<f32>,
+#endif
+#endif
+#endif
+}
+
+// The uniforms fs_main reads, from the uniform blocks or, with
+// FLAT_CONSTANTS, from the flat varyings vs_main copied them into. Why the
+// copy: Mesa 22.3's llvmpipe turns every fragment-stage uniform load into a
+// per-lane gather with a bounds check (it cannot assume lane 0 is live), about
+// twenty instructions per scalar per eight pixels, where a flat input is one
+// broadcast per triangle. On a tiler the copy would be the wrong trade (the
+// varyings go through memory per vertex; uniforms sit in registers), so the
+// key is chosen per driver.
+struct Consts {
+    base_color: vec4<f32>,
+    emissive: vec4<f32>,  // rgb: emissive factor; w: normal scale
+    params: vec4<f32>,    // metallic, roughness, alpha cutoff, occlusion strength
+    reflection: f32,      // material.extra.x
+    framebuffer: vec2<f32>,
+    camera: vec3<f32>,
+    ambient: vec4<f32>,   // rgb: ambient radiance; w: exposure
+}
+
+fn fs_consts(in: VsOut) -> Consts {
+#if FLAT_CONSTANTS
+    return Consts(in.k_base_color, in.k_emissive, in.k_params, in.k_extra.x, in.k_extra.yz, in.k_camera.xyz, in.k_ambient);
+#else
+    return Consts(material.base_color, material.emissive, material.params, material.extra.x, vec2<f32>(frame.light_count.yz), frame.camera_pos.xyz, frame.ambient);
+#endif
+}
+
+fn light_at(in: VsOut, i: u32) -> Light {
+#if FLAT_CONSTANTS
+    switch i {
+        case 0u: { return Light(in.k_light0_position, in.k_light0_color); }
+        case 1u: { return Light(in.k_light1_position, in.k_light1_color); }
+        case 2u: { return Light(in.k_light2_position, in.k_light2_color); }
+        default: { return Light(in.k_light3_position, in.k_light3_color); }
+    }
+#else
+    return frame.lights[i];
+#endif
+}
+
+#if REFLECTIONS
+// Probe `i` (0: the draw's first, 1: its second) and the sky.
+fn probe_box(in: VsOut, i: u32) -> ProbeBox {
+#if FLAT_CONSTANTS
+#if PROBES == 2
+    if i == 1u {
+        return ProbeBox(in.k_b_box_min, in.k_b_box_max, in.k_b_capture, in.k_b_params);
+    }
+#endif
+    return ProbeBox(in.k_a_box_min, in.k_a_box_max, in.k_a_capture, in.k_a_params);
+#else
+    if i == 1u {
+        return probes.b;
+    }
+    return probes.a;
+#endif
+}
+
+fn sky(in: VsOut) -> vec3<f32> {
+#if FLAT_CONSTANTS
+    return in.k_sky.rgb;
+#else
+    return probes.sky.rgb;
+#endif
+}
+
+fn probe_lods(in: VsOut) -> vec4<f32> {
+#if FLAT_CONSTANTS
+    return in.k_lods;
+#else
+    return pc.lods;
+#endif
+}
+#endif
+
+// The probe bake's opening test: a point outside the bake's box (alpha 2,
+// see probe_opening). `bit` is 0: it keeps naga from folding BAKE_VIEW.
+fn seen_through_opening(world_pos: vec3<f32>, bit: u32) -> bool {
+    if ((BAKE_VIEW >> bit) & 1u) == 0u {
+        return false;
+    }
+    return any(world_pos < frame.bake_box_min.xyz) || any(world_pos > frame.bake_box_max.xyz);
 }
 
 @vertex
@@ -249,6 +371,36 @@ fn vs_main(
 #endif
 #if VERTEX_COLORS
     o.color = v.color;
+#endif
+#if FLAT_CONSTANTS
+    o.k_base_color = material.base_color;
+    o.k_emissive = material.emissive;
+    o.k_params = material.params;
+    o.k_extra = vec4<f32>(material.extra.x, vec2<f32>(frame.light_count.yz), 0.0);
+    o.k_camera = frame.camera_pos;
+    o.k_ambient = frame.ambient;
+    o.k_light0_position = frame.lights[0].position;
+    o.k_light0_color = frame.lights[0].color;
+    o.k_light1_position = frame.lights[1].position;
+    o.k_light1_color = frame.lights[1].color;
+    o.k_light2_position = frame.lights[2].position;
+    o.k_light2_color = frame.lights[2].color;
+    o.k_light3_position = frame.lights[3].position;
+    o.k_light3_color = frame.lights[3].color;
+#if REFLECTIONS
+    o.k_a_box_min = probes.a.box_min;
+    o.k_a_box_max = probes.a.box_max;
+    o.k_a_capture = probes.a.capture;
+    o.k_a_params = probes.a.params;
+    o.k_sky = probes.sky;
+    o.k_lods = pc.lods;
+#if PROBES == 2
+    o.k_b_box_min = probes.b.box_min;
+    o.k_b_box_max = probes.b.box_max;
+    o.k_b_capture = probes.b.capture;
+    o.k_b_params = probes.b.params;
+#endif
+#endif
 #endif
     return o;
 }
@@ -287,7 +439,7 @@ fn shading_normal(in: VsOut, front: bool) -> vec3<f32> {
     return n;
 #else
     let sample = textureSample(normal_tex, normal_smp, in.uv).xyz * 2.0 - 1.0;
-    let scaled = normalize(vec3<f32>(sample.xy * material.emissive.w, sample.z));
+    let scaled = normalize(vec3<f32>(sample.xy * fs_consts(in).emissive.w, sample.z));
     let dp1 = dpdx(in.world_pos);
     let dp2 = dpdy(in.world_pos);
     let duv1 = dpdx(in.uv);
@@ -319,18 +471,19 @@ fn shading_normal(in: VsOut, front: bool) -> vec3<f32> {
 
 @fragment
 fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    var base = material.base_color;
+    let k = fs_consts(in);
+    var base = k.base_color;
 #if BASE_COLOR_TEX
     base = textureSample(base_color_tex, base_color_smp, in.uv) * base;
 #endif
 #if VERTEX_COLORS
     base = base * in.color;
 #endif
-    if ALPHA_MODE == 1u && base.a < material.params.z {
+    if ALPHA_MODE == 1u && base.a < k.params.z {
         discard;
     }
-    var metallic = material.params.x;
-    var roughness = material.params.y;
+    var metallic = k.params.x;
+    var roughness = k.params.y;
 #if METAL_ROUGH_TEX
     let mr = textureSample(metal_rough_tex, metal_rough_smp, in.uv);
     metallic = metallic * mr.b;
@@ -340,23 +493,23 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     roughness = clamp(roughness, 0.03, 1.0);
     var ao = 1.0;
 #if OCCLUSION_TEX
-    ao = 1.0 + material.params.w * (textureSample(occlusion_tex, occlusion_smp, in.uv).r - 1.0);
+    ao = 1.0 + k.params.w * (textureSample(occlusion_tex, occlusion_smp, in.uv).r - 1.0);
 #endif
-    var emissive = material.emissive.rgb;
+    var emissive = k.emissive.rgb;
 #if EMISSIVE_TEX
     emissive = textureSample(emissive_tex, emissive_smp, in.uv).rgb * emissive;
 #endif
 
     let n = shading_normal(in, front);
-    let v = normalize(frame.camera_pos.xyz - in.world_pos);
+    let v = normalize(k.camera - in.world_pos);
     let n_v = max(abs(dot(n, v)), 1e-4);
     let a = roughness * roughness;
     let f0 = mix(vec3<f32>(0.04), base.rgb, metallic);
     let diffuse_color = base.rgb * (1.0 - metallic);
 
-    var color = frame.ambient.rgb * diffuse_color * ao + emissive;
+    var color = k.ambient.rgb * diffuse_color * ao + emissive;
     for (var i = 0u; i < LIGHT_COUNT; i += 1u) {
-        let light = frame.lights[i];
+        let light = light_at(in, i);
         var l: vec3<f32>;
         var radiance = light.color.rgb;
         if ((LIGHT_KINDS >> i) & 1u) != 0u {
@@ -387,7 +540,9 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     }
 #if REFLECTIONS
     let r = reflect(-v, n);
-    let pa = probes.a;
+    let pa = probe_box(in, 0u);
+    let sky_rgb = sky(in);
+    let lods = probe_lods(in);
 #if CONTAINED
     let dir = box_project_contained(in.world_pos, r, pa.box_min.xyz, pa.box_max.xyz, pa.capture.xyz);
 #else
@@ -400,45 +555,45 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
 #if METAL_ROUGH_TEX
     let lod_a = roughness_to_lod(roughness, u32(pa.params.x));
 #else
-    let lod_a = pc.lods.x;
+    let lod_a = lods.x;
 #endif
     let env_a_raw = textureSampleLevel(probe_cube, probe_smp, dir, lod_a);
-    var radiance = probe_radiance(env_a_raw);
+    var radiance = probe_radiance(env_a_raw, sky_rgb);
 #if REFLECTIONS == 2
 #if !CONTAINED
     let f_a = probe_influence(in.world_pos, pa.box_min.xyz, pa.box_max.xyz, pa.capture.w);
 #if PROBES == 2
-    let pb = probes.b;
+    let pb = probe_box(in, 1u);
     let tol_a = vec3<f32>(pa.box_min.w, pa.box_max.w, pa.params.y);
     let tol_b = vec3<f32>(pb.box_min.w, pb.box_max.w, pb.params.y);
 #if METAL_ROUGH_TEX
     let lod_b = roughness_to_lod(roughness, u32(pb.params.x));
 #else
-    let lod_b = pc.lods.y;
+    let lod_b = lods.y;
 #endif
     let dir_b = box_project_tol(in.world_pos, r, pb.box_min.xyz, pb.box_max.xyz, pb.capture.xyz, tol_b);
     let env_b_raw = textureSampleLevel(probe_cube_b, probe_smp, dir_b, lod_b);
-    var env_b = probe_radiance(env_b_raw);
+    var env_b = probe_radiance(env_b_raw, sky_rgb);
     // Through an opening: where one probe's ray leaves its box into the
     // other's box and the cube saw geometry beyond its box there, the ray
     // goes on in the other probe, box-projected from the exit point.
     let on_a = probe_continues(in.world_pos, dir, pa.box_min.xyz, pa.box_max.xyz, pa.capture.xyz, tol_a, pb.box_min.xyz, pb.box_max.xyz, tol_b);
     let dir_ab = box_project_tol(pa.capture.xyz + dir, r, pb.box_min.xyz, pb.box_max.xyz, pb.capture.xyz, tol_b);
-    let via_b = probe_radiance(textureSampleLevel(probe_cube_b, probe_smp, dir_ab, lod_b));
+    let via_b = probe_radiance(textureSampleLevel(probe_cube_b, probe_smp, dir_ab, lod_b), sky_rgb);
     radiance = mix(radiance, via_b, on_a * probe_opening(env_a_raw));
     let on_b = probe_continues(in.world_pos, dir_b, pb.box_min.xyz, pb.box_max.xyz, pb.capture.xyz, tol_b, pa.box_min.xyz, pa.box_max.xyz, tol_a);
     let dir_ba = box_project_tol(pb.capture.xyz + dir_b, r, pa.box_min.xyz, pa.box_max.xyz, pa.capture.xyz, tol_a);
-    let via_a = probe_radiance(textureSampleLevel(probe_cube, probe_smp, dir_ba, lod_a));
+    let via_a = probe_radiance(textureSampleLevel(probe_cube, probe_smp, dir_ba, lod_a), sky_rgb);
     env_b = mix(env_b, via_a, on_b * probe_opening(env_b_raw));
     let w = probe_blend_weights(f_a, probe_influence(in.world_pos, pb.box_min.xyz, pb.box_max.xyz, pb.capture.w));
-    radiance = w.x * radiance + w.y * env_b + w.z * probes.sky.rgb;
+    radiance = w.x * radiance + w.y * env_b + w.z * sky_rgb;
 #else
-    radiance = f_a * radiance + (1.0 - f_a) * probes.sky.rgb;
+    radiance = f_a * radiance + (1.0 - f_a) * sky_rgb;
 #endif
 #endif
 #endif
 #if PLANAR
-    let screen = in.clip.xy / vec2<f32>(frame.light_count.yz);
+    let screen = in.clip.xy / k.framebuffer;
     let planar_dyn = textureSampleLevel(planar_tex, planar_smp, screen, roughness_to_lod(roughness, textureNumLevels(planar_tex)));
     radiance = mix(radiance, planar_dyn.rgb, clamp(planar_dyn.a, 0.0, 1.0));
 #endif
@@ -446,12 +601,12 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     let cube_dyn = textureSampleLevel(dyn_cube, dyn_cube_smp, dir, roughness_to_lod(roughness, textureNumLevels(dyn_cube)));
     radiance = mix(radiance, cube_dyn.rgb, clamp(cube_dyn.a, 0.0, 1.0));
 #endif
-    color += radiance * env_brdf_approx(f0, roughness, n_v) * material.extra.x * ao;
+    color += radiance * env_brdf_approx(f0, roughness, n_v) * k.reflection * ao;
 #endif
     var alpha = 1.0;
     if ALPHA_MODE == 2u {
         alpha = base.a;
-    } else if frame.bake_box_min.w > 0.5 && (any(in.world_pos < frame.bake_box_min.xyz) || any(in.world_pos > frame.bake_box_max.xyz)) {
+    } else if seen_through_opening(in.world_pos, 0u) {
         // Seen by a probe beyond its box: an opening (probe_opening).
         alpha = 2.0;
     }
@@ -471,7 +626,7 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
 #else
 #if TONEMAP
     // The output is sRGB: the hardware encodes, we stay linear.
-    return vec4<f32>(tone_map(color * frame.ambient.w), alpha);
+    return vec4<f32>(tone_map(color * k.ambient.w), alpha);
 #else
     return vec4<f32>(color, alpha);
 #endif

@@ -60,6 +60,7 @@ fn features(scene: &Scene, settings: &RenderSettings, r: &ForwardRenderer<'_>) -
         format!("set_layouts:{}", c.mesh_set_layouts),
         format!("pipelines:{}", c.mesh_pipelines),
         format!("descriptor_sets:{}", c.descriptor_sets),
+        format!("fragment_constants:{}", if r.flat_constants() { "flat" } else { "uniform" }),
     ];
     if c.probe_cubes > 0 {
         f.push(format!("prefilter:{:?}", settings.prefilter).to_lowercase());

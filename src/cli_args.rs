@@ -106,6 +106,11 @@ pub struct ReflArgs {
     /// map in the mesh shader, no HDR attachment) would apply.
     #[arg(long)]
     tonemap_subpass: bool,
+    /// Where the mesh fragment shaders read their constants: auto (flat
+    /// varyings on llvmpipe, whose fragment-stage uniform loads are per-lane
+    /// gathers; uniform blocks elsewhere), uniform or flat, for comparing the two.
+    #[arg(long, value_enum, default_value_t = ConstantsArg::Auto)]
+    fragment_constants: ConstantsArg,
     /// Runtime reflections of dynamic objects (the planar pass): on or off, for comparison.
     #[arg(long, value_enum, default_value_t = OnOff::On)]
     dynamic: OnOff,
@@ -155,6 +160,13 @@ pub enum Reflections {
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
+pub enum ConstantsArg {
+    Auto,
+    Uniform,
+    Flat,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
 pub enum LevelsArg {
     Claimed,
     Linear,
@@ -185,6 +197,11 @@ impl ReflArgs {
         }
         s.bake_bounces = self.bake_bounces;
         s.tonemap_subpass = self.tonemap_subpass;
+        s.flat_constants = match self.fragment_constants {
+            ConstantsArg::Auto => None,
+            ConstantsArg::Uniform => Some(false),
+            ConstantsArg::Flat => Some(true),
+        };
         s.dynamic = self.dynamic == OnOff::On;
         s.dynamic_scale = self.dynamic_scale;
         s.dynamic_cube = match self.dynamic_cube {

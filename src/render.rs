@@ -52,6 +52,11 @@ pub struct RenderSettings {
     pub dynamic_scale: f32,
     /// How the dynamic cube of non-planar reflectors is updated (`--dynamic-cube`).
     pub dynamic_cube: crate::passes::dynamic::CubeUpdate,
+    /// Where the mesh fragment shaders read their constants
+    /// (`--fragment-constants`): `None` lets the driver decide
+    /// (`Context::fragment_uniforms_are_gathers`), `Some(true)` forces the
+    /// flat varyings, `Some(false)` the uniform blocks.
+    pub flat_constants: Option<bool>,
 }
 
 impl Default for RenderSettings {
@@ -77,6 +82,7 @@ impl Default for RenderSettings {
             dynamic_scale: 0.5,
             dynamic_cube: crate::passes::dynamic::CubeUpdate::OneFace,
             cubemap: None,
+            flat_constants: None,
         }
     }
 }

@@ -141,3 +141,60 @@ fn the_sort_lowers_the_fragments_that_pass_the_depth_test() {
     assert!(unsorted > sorted + 0.1, "scene order {unsorted} against sorted {sorted}");
     assert_eq!(inv_sorted, inv_unsorted, "the invocation count is the depth complexity");
 }
+
+#[test]
+fn flat_and_uniform_constants_give_the_same_pixels() {
+    // The flat-constants modules (what lavapipe runs by default) read the
+    // same numbers as the uniform modules (what every GPU runs), only from
+    // flat varyings: every frame must match to the bit, through every
+    // feature that reads a constant: reflections off, infinite and local
+    // with the dynamic passes; two probes (the doorway); four lights of
+    // mixed kinds and ranges; a masked and an emissive material (the room's).
+    use refllab::scene::{Light, LightKind};
+    let ctx = ctx();
+    let room = refllab::load_scene(None).expect("room");
+    let mut lit = room.clone();
+    let p = glam::Vec3::new(1.0, 2.5, -1.0);
+    lit.lights.extend([
+        Light { kind: LightKind::Point { position: p, range: Some(4.0) }, color: glam::Vec3::new(1.0, 0.3, 0.2), intensity: 6.0 },
+        Light {
+            kind: LightKind::Directional { direction: glam::Vec3::new(0.3, -1.0, -0.2).normalize() },
+            color: glam::Vec3::ONE,
+            intensity: 0.5,
+        },
+        Light { kind: LightKind::Point { position: -p, range: None }, color: glam::Vec3::new(0.2, 0.4, 1.0), intensity: 3.0 },
+    ]);
+    assert_eq!(lit.lights.len(), 4, "four light slots");
+    let doorway =
+        refllab::load_scene(Some(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/doorway.gltf"))).expect("doorway");
+    let (w, h) = (160, 90);
+    let cases = [
+        ("room local", &room, ReflectionMode::Local),
+        ("room off", &room, ReflectionMode::Off),
+        ("room infinite", &room, ReflectionMode::Infinite),
+        ("room, four lights", &lit, ReflectionMode::Local),
+        ("doorway", &doorway, ReflectionMode::Local),
+    ];
+    for (name, scene, reflections) in cases {
+        let base = RenderSettings { width: w, height: h, probe_size: 64, reflections, frames: 3, ..RenderSettings::default() };
+        let mut frames = Vec::new();
+        for flat in [true, false] {
+            let mut r =
+                ForwardRenderer::new(&ctx, scene, &RenderSettings { flat_constants: Some(flat), ..base.clone() }).expect("renderer");
+            assert_eq!(r.flat_constants(), flat, "{name}");
+            assert!(r.mesh_modules().iter().all(|m| (m.ends_with("_fc") || m.contains("_fc_")) == flat), "{name}: {:?}", r.mesh_modules());
+            frames.push(r.render(scene).expect("render").ldr_rgba8);
+        }
+        let differing = frames[0].iter().zip(&frames[1]).filter(|(a, b)| a != b).count();
+        assert_eq!(differing, 0, "{name}: {differing} channels differ between the flat and the uniform constants");
+        // The picture is not trivially equal: it has light and colour.
+        assert!(
+            frames[0].chunks_exact(4).filter(|p| p[0] > 40 || p[1] > 40 || p[2] > 40).count() > (w * h / 4) as usize,
+            "{name}: dark frame"
+        );
+    }
+    // The driver's choice: lavapipe gathers fragment-stage uniforms per lane, so it takes the flat path by default.
+    let auto = ForwardRenderer::new(&ctx, &room, &RenderSettings { width: w, height: h, probe_size: 64, ..RenderSettings::default() })
+        .expect("renderer");
+    assert!(auto.flat_constants(), "lavapipe's default is the flat path");
+}

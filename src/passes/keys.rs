@@ -82,6 +82,11 @@ pub struct ShaderKey {
     /// along the box-projected direction and lerped over the probe's
     /// reflection by its coverage alpha.
     pub dyn_cube: bool,
+    /// Every uniform the fragment stage reads arrives as a flat varying the
+    /// vertex stage copied it into (mesh.wgsl's `Consts`): for drivers whose
+    /// fragment-stage uniform loads are per-lane gathers (llvmpipe), never
+    /// for a tiler, where it would move constants from registers to memory.
+    pub flat_constants: bool,
 }
 
 impl ShaderKey {
@@ -103,9 +108,11 @@ impl ShaderKey {
             k.vertex_colors = false;
             k.alpha = 0;
             k.tonemapped = false;
+            k.flat_constants = false;
         }
         if k.multiview {
             k.tonemapped = false;
+            k.flat_constants = false;
             k.debug_direction = false;
             if k.reflect == Reflect::Contained {
                 k.reflect = Reflect::Local;
@@ -146,6 +153,7 @@ impl ShaderKey {
             | (self.debug_second as u32) << 14
             | (self.planar as u32) << 15
             | (self.dyn_cube as u32) << 16
+            | (self.flat_constants as u32) << 17
     }
 
     /// The preprocessor constants mesh.wgsl is compiled with.
@@ -162,6 +170,7 @@ impl ShaderKey {
             ("PLANAR", self.planar as u8 as f64),
             ("DYN_CUBE", self.dyn_cube as u8 as f64),
             ("UVS", (self.textures != 0) as u8 as f64),
+            ("FLAT_CONSTANTS", self.flat_constants as u8 as f64),
         ];
         c.extend(Slot::ALL.iter().map(|&s| (s.constant(), self.has(s) as u8 as f64)));
         c
@@ -182,6 +191,7 @@ impl ShaderKey {
             (self.planar, "pl"),
             (self.dyn_cube, "dc"),
             (self.vertex_colors, "vc"),
+            (self.flat_constants, "fc"),
         ] {
             if on {
                 n.push('_');
@@ -210,20 +220,23 @@ pub fn all() -> Vec<ShaderKey> {
                         for (debug_direction, debug_second) in [(false, false), (true, false), (true, true)] {
                             for tonemapped in [false, true] {
                                 for (planar, dyn_cube) in [(false, false), (true, false), (false, true)] {
-                                    let k = ShaderKey {
-                                        textures,
-                                        vertex_colors,
-                                        alpha,
-                                        reflect,
-                                        multiview,
-                                        debug_direction,
-                                        debug_second,
-                                        tonemapped,
-                                        planar,
-                                        dyn_cube,
-                                    };
-                                    if k.allowed() && k.canonical() == k {
-                                        keys.push(k);
+                                    for flat_constants in [false, true] {
+                                        let k = ShaderKey {
+                                            textures,
+                                            vertex_colors,
+                                            alpha,
+                                            reflect,
+                                            multiview,
+                                            debug_direction,
+                                            debug_second,
+                                            tonemapped,
+                                            planar,
+                                            dyn_cube,
+                                            flat_constants,
+                                        };
+                                        if k.allowed() && k.canonical() == k {
+                                            keys.push(k);
+                                        }
                                     }
                                 }
                             }

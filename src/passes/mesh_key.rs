@@ -39,6 +39,11 @@ pub struct MeshVariant {
     pub debug_second_probe: bool,
     /// The probe bake's six-view pass.
     pub multiview: bool,
+    /// A probe bake's pass, one view or six: the module's BAKE_VIEW
+    /// specialization (its opening test), not part of the key.
+    pub bake: bool,
+    /// The fragment stage's uniforms as flat varyings (`keys::ShaderKey::flat_constants`).
+    pub flat_constants: bool,
     /// Exposure and tone map in the mesh shader (the one-subpass frame).
     pub tonemapped: bool,
     /// The scene's light count (`vk::draw::light_count`): not part of the
@@ -77,6 +82,7 @@ pub fn shader_key(key: &PipelineKey, v: &MeshVariant) -> keys::ShaderKey {
         tonemapped: v.tonemapped,
         planar: key.planar,
         dyn_cube: key.dyn_cube,
+        flat_constants: v.flat_constants,
     }
     .canonical()
 }

@@ -159,6 +159,8 @@ pub(super) fn bake_pipelines(
         debug_directions: false,
         debug_second_probe: false,
         multiview,
+        bake: true,
+        flat_constants: ctx.fragment_uniforms_are_gathers(),
         tonemapped: false,
         lights: draw::light_count(scene),
         light_kinds: draw::light_kinds(scene),

@@ -20,6 +20,10 @@ use super::debug::{self, DebugLog};
 use super::device_choice::{DeviceInfo, choose_device, describe, kind_rank};
 use super::error::{Check, GpuError};
 
+/// Input locations of mesh.wgsl's `VsOut` with FLAT_CONSTANTS (0 to 28 with
+/// two probes; tests/shader_keys.rs reads them from the modules).
+pub const FLAT_CONSTANT_LOCATIONS: u32 = 29;
+
 const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
 
 /// How to create the context.
@@ -368,6 +372,20 @@ impl Context {
     /// on llvmpipe the bake renders one pass per face instead.
     pub(crate) fn multiview_bake(&self) -> bool {
         self.multiview && !self.info.driver_name.eq_ignore_ascii_case("llvmpipe")
+    }
+
+    /// Whether the mesh fragment shaders should take their constants from
+    /// flat varyings (`passes::keys::ShaderKey::flat_constants`).
+    ///
+    /// Quirk: lavapipe (Mesa 22.3) compiles every fragment-stage uniform or
+    /// push-constant load as a per-lane gather with a bounds check, since lane
+    /// 0 of a fragment batch may be dead; a flat input is one value per
+    /// triangle. Only where the flat path's 29 input locations fit, and
+    /// never on Android, whose build leaves the flat modules out.
+    pub(crate) fn fragment_uniforms_are_gathers(&self) -> bool {
+        cfg!(not(target_os = "android"))
+            && self.info.driver_name.eq_ignore_ascii_case("llvmpipe")
+            && self.props.limits.max_fragment_input_components >= 4 * FLAT_CONSTANT_LOCATIONS
     }
 
     /// Mask of the valid bits of a timestamp (timestampValidBits).

@@ -49,7 +49,7 @@ mod upload;
 mod wireframe;
 
 pub use bake::{BakeSettings, BakeTimings, BakedProbe};
-pub use context::{Context, ContextOptions};
+pub use context::{Context, ContextOptions, FLAT_CONSTANT_LOCATIONS};
 pub use debug::{ALLOWED_WARNINGS, DebugLog, DebugMessage, Severity, is_allowed};
 pub use device_choice::DeviceInfo;
 pub use error::GpuError;

@@ -27,7 +27,8 @@ const SKY: [f32; 3] = [0.1, 0.1, 0.11];
 pub(super) fn set_layout(ctx: &Context, two_probes: bool) -> Result<vk::DescriptorSetLayout, GpuError> {
     let frag = vk::ShaderStageFlags::FRAGMENT;
     let mut bindings = vec![
-        pipeline::binding(0, vk::DescriptorType::UNIFORM_BUFFER, frag),
+        // Vertex too: see scene_gpu's material set.
+        pipeline::binding(0, vk::DescriptorType::UNIFORM_BUFFER, vk::ShaderStageFlags::VERTEX | frag),
         pipeline::binding(1, vk::DescriptorType::SAMPLED_IMAGE, frag),
         pipeline::binding(2, vk::DescriptorType::SAMPLER, frag),
     ];

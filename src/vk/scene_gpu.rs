@@ -245,7 +245,9 @@ fn material_descriptors(
     count: usize,
 ) -> Result<(vk::DescriptorSetLayout, vk::DescriptorPool, Vec<vk::DescriptorSet>), GpuError> {
     let frag = vk::ShaderStageFlags::FRAGMENT;
-    let mut bindings = vec![binding(0, vk::DescriptorType::UNIFORM_BUFFER, frag)];
+    // The vertex stage reads the uniform too where it copies it into flat
+    // varyings (passes::keys::ShaderKey::flat_constants).
+    let mut bindings = vec![binding(0, vk::DescriptorType::UNIFORM_BUFFER, vk::ShaderStageFlags::VERTEX | frag)];
     for slot in 0..TEXTURE_SLOTS as u32 {
         bindings.push(binding(1 + slot * 2, vk::DescriptorType::SAMPLED_IMAGE, frag));
         bindings.push(binding(2 + slot * 2, vk::DescriptorType::SAMPLER, frag));

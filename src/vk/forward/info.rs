@@ -103,6 +103,12 @@ impl ForwardRenderer<'_> {
             .collect()
     }
 
+    /// Whether the mesh fragment shaders read their constants from flat
+    /// varyings (`passes::keys::ShaderKey::flat_constants`).
+    pub fn flat_constants(&self) -> bool {
+        self.mesh_variant.flat_constants
+    }
+
     /// Bake passes each probe went through (1 + bounces; 0 without probes).
     pub fn bake_passes(&self) -> u32 {
         self.probe.as_ref().map_or(0, |p| p.bounces_baked)

@@ -192,6 +192,7 @@ pub(super) fn mesh_variant(
     settings: &RenderSettings,
     probe: Option<&ProbeResources>,
     config: &ForwardConfig,
+    flat_constants: bool,
 ) -> MeshVariant {
     MeshVariant {
         reflections: settings.reflections,
@@ -199,6 +200,8 @@ pub(super) fn mesh_variant(
         debug_directions: settings.debug_directions,
         debug_second_probe: settings.debug_second_probe,
         multiview: false,
+        bake: false,
+        flat_constants,
         tonemapped: config.one_subpass,
         lights: crate::vk::draw::light_count(scene),
         light_kinds: crate::vk::draw::light_kinds(scene),
@@ -273,13 +276,15 @@ pub(super) fn log_modules(
     pipelines: &HashMap<PipelineKey, vk::Pipeline>,
     tonemap: bool,
     config: &ForwardConfig,
+    flat_constants: bool,
 ) {
     log::info!(
-        "mesh modules: {} for {} pipeline(s) (of {} built); {}",
+        "mesh modules: {} for {} pipeline(s) (of {} built); {}; fragment constants {}",
         modules.len() - usize::from(tonemap),
         pipelines.len(),
         crate::shaders::MESH_KEYS.len(),
-        if config.one_subpass { "tone map in the mesh shader, one subpass" } else { "tone map subpass" }
+        if config.one_subpass { "tone map in the mesh shader, one subpass" } else { "tone map subpass" },
+        if flat_constants { "in flat varyings (the driver gathers fragment-stage uniforms per lane)" } else { "in uniform blocks" }
     );
 }
 

@@ -184,8 +184,7 @@ impl<'c> ForwardRenderer<'c> {
         let mesh_sets = [Some(frame_layout), Some(gpu_scene.material_layout), probe.as_ref().map(|p| p.layout), sample_layout];
         let (mesh_pl, tonemap_pl, mesh_set_layouts) = setup::pipeline_layouts(ctx, &mesh_sets, tonemap_layout)?;
         let (keys, dynamic_keys) = setup::pipeline_keys(scene, probe.as_ref(), reflector.as_ref(), cube_targets.as_ref());
-        let flat = settings.flat_constants.unwrap_or_else(|| ctx.fragment_uniforms_are_gathers());
-        let variant = setup::mesh_variant(scene, settings, probe.as_ref(), &config, flat);
+        let variant = setup::mesh_variant(ctx, scene, settings, probe.as_ref(), &config);
         let target = MeshTarget { name: "mesh", layout: mesh_pl, render_pass, samples: settings.msaa, variant };
         let (mut modules, pipelines, tonemap_pipeline) = setup::pipelines(ctx, keys, &target, &config, tonemap_pl, present)?;
         let planar_setup = planar::PlanarInputs {
@@ -201,7 +200,7 @@ impl<'c> ForwardRenderer<'c> {
         let chosen = dyncube::DynamicChoice { reflector, cube_targets, set_layout: sample_layout };
         let (planar, cube, dynamic_graphs) =
             dyncube::build_dynamic(ctx, &mut alloc, scene, settings, chosen, &planar_setup, probe.as_ref(), &mut modules)?;
-        setup::log_modules(&modules, &pipelines, tonemap_pipeline.is_some(), &config, flat);
+        setup::log_modules(&modules, &pipelines, tonemap_pipeline.is_some(), &config, variant.flat_constants);
 
         let (pool, frame_sets, tonemap_set) = setup::frame_descriptors(ctx, frame_layout, tonemap_layout)?;
         let tonemap_set = idx.hdr_resolved.map(|hdr| write_input_set(ctx, tonemap_set, targets.images[hdr].view));

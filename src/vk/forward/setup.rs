@@ -187,12 +187,14 @@ pub(super) fn probe(
 }
 
 /// The main pass's shader variant: what every draw of this frame shares.
+/// The fragment constants' path is the settings' where they force one,
+/// else the driver's (`Context::fragment_uniforms_are_gathers`).
 pub(super) fn mesh_variant(
+    ctx: &Context,
     scene: &Scene,
     settings: &RenderSettings,
     probe: Option<&ProbeResources>,
     config: &ForwardConfig,
-    flat_constants: bool,
 ) -> MeshVariant {
     MeshVariant {
         reflections: settings.reflections,
@@ -201,7 +203,7 @@ pub(super) fn mesh_variant(
         debug_second_probe: settings.debug_second_probe,
         multiview: false,
         bake: false,
-        flat_constants,
+        flat_constants: settings.flat_constants.unwrap_or_else(|| ctx.fragment_uniforms_are_gathers()),
         tonemapped: config.one_subpass,
         lights: crate::vk::draw::light_count(scene),
         light_kinds: crate::vk::draw::light_kinds(scene),

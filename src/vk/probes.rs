@@ -176,15 +176,7 @@ fn bake_bounces(
 ) -> Result<Vec<BakedProbe>, GpuError> {
     let contained = |i: usize, m: &glam::Mat4| contained_in(contain_in, scene, i, m);
     let sizes: Vec<u32> = shape.probes.iter().take(used).enumerate().map(|(i, p)| bake_size(scene, settings, i, p)).collect();
-    let schedules: Vec<LodSchedule> = sizes
-        .iter()
-        .enumerate()
-        .map(|(i, &s)| match (settings.prefilter, settings.probe_levels) {
-            (Prefilter::Ggx { .. }, ProbeLevels::Claimed) => LodSchedule::for_probe(scene, shape.pairs, i, s, mip_count(s)),
-            // CubeMapGen's angles are not roughness: nothing to claim.
-            _ => LodSchedule::linear(mip_count(s)),
-        })
-        .collect();
+    let schedules = probe_schedules(scene, settings, shape, &sizes);
     let mut baked: Vec<BakedProbe> = Vec::with_capacity(used);
     let free = |alloc: &mut Allocator, list: Vec<BakedProbe>| list.into_iter().for_each(|b| resources::destroy_image(ctx, alloc, b.cube));
     for bounce in 0..=settings.bake_bounces {
@@ -252,25 +244,43 @@ fn bake_bounces(
             baked = next.into_iter().flatten().collect();
             continue;
         }
-        // Each re-baked cube replaces its predecessor, whose bake time it
-        // adds to its own, so the profile reports the whole bake.
-        baked = std::mem::take(&mut baked)
-            .into_iter()
-            .zip(next)
-            .map(|(old, new)| match new {
-                None => old,
-                Some(mut n) => {
-                    n.timings.add(&old.timings);
-                    resources::destroy_image(ctx, alloc, old.cube);
-                    n
-                }
-            })
-            .collect();
+        baked = replace_rebaked(ctx, alloc, baked, next);
     }
     if settings.cubemap.is_some() && used > 1 {
         log::warn!("--cubemap replaces only the first of {used} probes; the others are baked");
     }
     Ok(baked)
+}
+
+/// Each probe's LOD schedule: the levels its materials claim (GGX), else
+/// the linear one (CubeMapGen's angles are not roughness: nothing to claim).
+fn probe_schedules(scene: &Scene, settings: &RenderSettings, shape: &SetShape<'_>, sizes: &[u32]) -> Vec<LodSchedule> {
+    sizes
+        .iter()
+        .enumerate()
+        .map(|(i, &s)| match (settings.prefilter, settings.probe_levels) {
+            (Prefilter::Ggx { .. }, ProbeLevels::Claimed) => LodSchedule::for_probe(scene, shape.pairs, i, s, mip_count(s)),
+            _ => LodSchedule::linear(mip_count(s)),
+        })
+        .collect()
+}
+
+/// A bounce's cubes in place of their predecessors (`None`: an imported
+/// cube, kept). Each re-baked cube adds its predecessor's bake time to its
+/// own, so the profile reports the whole bake.
+fn replace_rebaked(ctx: &Context, alloc: &mut Allocator, baked: Vec<BakedProbe>, next: Vec<Option<BakedProbe>>) -> Vec<BakedProbe> {
+    baked
+        .into_iter()
+        .zip(next)
+        .map(|(old, new)| match new {
+            None => old,
+            Some(mut n) => {
+                n.timings.add(&old.timings);
+                resources::destroy_image(ctx, alloc, old.cube);
+                n
+            }
+        })
+        .collect()
 }
 
 /// Per instance, the LOD of its material's roughness in each probe of its

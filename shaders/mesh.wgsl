@@ -34,7 +34,7 @@
 // here, for the one-subpass frame with no HDR attachment. FLAT_CONSTANTS
 // moves every uniform the fragment stage reads into flat varyings the vertex
 // stage writes (see Consts below): for drivers whose fragment-stage uniform
-// loads are per-lane gathers (src/passes/mesh_key.rs says which).
+// loads are per-lane gathers (vk::Context::fragment_uniforms_are_gathers).
 //
 // PLANAR (a planar reflector's draw, in a frame whose dynamic-object pass
 // ran; src/reflect/planar.rs): the pass's image holds only the dynamic
@@ -430,7 +430,7 @@ fn fresnel_schlick(f0: vec3<f32>, v_h: f32) -> vec3<f32> {
 // Shading normal: the vertex tangent frame when the mesh has tangents
 // (tangent.w = ±1), otherwise one derived from screen-space derivatives of
 // position and UV, so normal maps work on meshes exported without tangents.
-fn shading_normal(in: VsOut, front: bool) -> vec3<f32> {
+fn shading_normal(in: VsOut, front: bool, normal_scale: f32) -> vec3<f32> {
     var n = normalize(in.normal);
     if !front {
         n = -n;
@@ -439,7 +439,7 @@ fn shading_normal(in: VsOut, front: bool) -> vec3<f32> {
     return n;
 #else
     let sample = textureSample(normal_tex, normal_smp, in.uv).xyz * 2.0 - 1.0;
-    let scaled = normalize(vec3<f32>(sample.xy * fs_consts(in).emissive.w, sample.z));
+    let scaled = normalize(vec3<f32>(sample.xy * normal_scale, sample.z));
     let dp1 = dpdx(in.world_pos);
     let dp2 = dpdy(in.world_pos);
     let duv1 = dpdx(in.uv);
@@ -500,7 +500,7 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     emissive = textureSample(emissive_tex, emissive_smp, in.uv).rgb * emissive;
 #endif
 
-    let n = shading_normal(in, front);
+    let n = shading_normal(in, front, k.emissive.w);
     let v = normalize(k.camera - in.world_pos);
     let n_v = max(abs(dot(n, v)), 1e-4);
     let a = roughness * roughness;

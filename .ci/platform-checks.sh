@@ -57,16 +57,25 @@ android() {
     [ -f "$apk" ] || fail "no $apk"
 
     step "platform: .so checks"
-    llvm-readelf -h "$so" | grep -q "Machine:.*AArch64" || fail ".so is not AArch64"
-    llvm-readelf --dyn-syms -W "$so" | awk '$5 == "GLOBAL" && $7 != "UND" {print $8}' | grep -qx "ANativeActivity_onCreate" \
+    # Each tool's output is read whole before it is searched: with pipefail,
+    # `llvm-readelf ... | grep -q` fails at random, because llvm-readelf
+    # writes line by line and dies of SIGPIPE when grep -q has already
+    # matched and exited (exit 141, the pipeline's status). That failed CI
+    # once on a loaded host.
+    local header dynsyms dynamic
+    header="$(llvm-readelf -h "$so")" || fail "llvm-readelf -h"
+    dynsyms="$(llvm-readelf --dyn-syms -W "$so")" || fail "llvm-readelf --dyn-syms"
+    dynamic="$(llvm-readelf -d "$so")" || fail "llvm-readelf -d"
+    grep -q "Machine:.*AArch64" <<<"$header" || fail ".so is not AArch64"
+    awk '$5 == "GLOBAL" && $7 != "UND" && $8 == "ANativeActivity_onCreate" {found = 1} END {exit !found}' <<<"$dynsyms" \
         || fail ".so does not export ANativeActivity_onCreate"
     local needed n
-    needed="$(llvm-readelf -d "$so" | sed -n 's/.*(NEEDED).*\[\(.*\)\]/\1/p' | sort)"
+    needed="$(sed -n 's/.*(NEEDED).*\[\(.*\)\]/\1/p' <<<"$dynamic" | sort)"
     echo "NEEDED: $(echo $needed)"
     for n in $needed; do
         case "$n" in libc.so | libm.so | libdl.so | liblog.so | libandroid.so) ;; *) fail ".so NEEDs $n (only libc/libm/libdl/liblog/libandroid; libvulkan is dlopened)" ;; esac
     done
-    if llvm-readelf -d "$so" | grep -q TEXTREL; then fail ".so has TEXTREL"; fi
+    if grep -q TEXTREL <<<"$dynamic"; then fail ".so has TEXTREL"; fi
     local aligns a
     aligns="$(llvm-readelf -l -W "$so" | awk '$1 == "LOAD" {print $NF}')"
     [ -n "$aligns" ] || fail "no LOAD segments"
@@ -83,7 +92,9 @@ android() {
     badging="$(aapt dump badging "$apk")"
     grep -q "native-code: 'arm64-v8a'" <<<"$badging" || fail "aapt: no native-code 'arm64-v8a'"
     grep -q "launchable-activity: name='android.app.NativeActivity'" <<<"$badging" || fail "aapt: no NativeActivity"
-    aapt list "$apk" | grep -qx "lib/arm64-v8a/librefllab.so" || fail "the APK does not hold lib/arm64-v8a/librefllab.so"
+    local listing
+    listing="$(aapt list "$apk")" || fail "aapt list"
+    grep -qx "lib/arm64-v8a/librefllab.so" <<<"$listing" || fail "the APK does not hold lib/arm64-v8a/librefllab.so"
     grep -E "^(package|sdkVersion|native-code|launchable)" <<<"$badging"
 }
 

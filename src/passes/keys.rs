@@ -83,9 +83,10 @@ pub struct ShaderKey {
     /// reflection by its coverage alpha.
     pub dyn_cube: bool,
     /// Every uniform the fragment stage reads arrives as a flat varying the
-    /// vertex stage copied it into (mesh.wgsl's `Consts`): for drivers whose
-    /// fragment-stage uniform loads are per-lane gathers (llvmpipe), never
-    /// for a tiler, where it would move constants from registers to memory.
+    /// vertex stage copied it into (`Consts`, shaders/common/mesh_varyings.wgsl):
+    /// for drivers whose fragment-stage uniform loads are per-lane gathers
+    /// (llvmpipe), never for a tiler, where it would move constants from
+    /// registers to memory.
     pub flat_constants: bool,
 }
 

@@ -21,7 +21,8 @@ use super::device_choice::{DeviceInfo, choose_device, describe, kind_rank};
 use super::error::{Check, GpuError};
 
 /// Input locations of mesh.wgsl's `VsOut` with FLAT_CONSTANTS (0 to 28 with
-/// two probes; tests/shader_keys.rs reads them from the modules).
+/// two probes; shaders/common/mesh_varyings.wgsl declares them, and
+/// tests/shader_keys.rs reads them from the modules).
 pub const FLAT_CONSTANT_LOCATIONS: u32 = 29;
 
 const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";

@@ -122,6 +122,17 @@ pub struct ReflArgs {
     /// engines ship it), or none.
     #[arg(long, value_enum, default_value_t = CubeArg::OneFace)]
     dynamic_cube: CubeArg,
+    /// Which levels of the dynamic images' mip chains (the planar image, the
+    /// dynamic cube) each frame makes: read (those the reflectors' roughness
+    /// can reach) or full (every level), for comparing the two.
+    #[arg(long, value_enum, default_value_t = ChainsArg::Read)]
+    dynamic_chains: ChainsArg,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
+pub enum ChainsArg {
+    Read,
+    Full,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
@@ -204,6 +215,7 @@ impl ReflArgs {
         };
         s.dynamic = self.dynamic == OnOff::On;
         s.dynamic_scale = self.dynamic_scale;
+        s.dynamic_full_chains = self.dynamic_chains == ChainsArg::Full;
         s.dynamic_cube = match self.dynamic_cube {
             CubeArg::EveryFrame => refllab::passes::dynamic::CubeUpdate::EveryFrame,
             CubeArg::OneFace => refllab::passes::dynamic::CubeUpdate::OneFace,

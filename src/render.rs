@@ -57,6 +57,11 @@ pub struct RenderSettings {
     /// (`Context::fragment_uniforms_are_gathers`), `Some(true)` forces the
     /// flat varyings, `Some(false)` the uniform blocks.
     pub flat_constants: Option<bool>,
+    /// Make every level of the dynamic chains (the planar image, the
+    /// dynamic cube), not only those the reflectors' roughness reads
+    /// (`passes::dynamic::levels_read`): for comparing the two, which must
+    /// give the same pixels.
+    pub dynamic_full_chains: bool,
 }
 
 impl Default for RenderSettings {
@@ -83,6 +88,7 @@ impl Default for RenderSettings {
             dynamic_cube: crate::passes::dynamic::CubeUpdate::OneFace,
             cubemap: None,
             flat_constants: None,
+            dynamic_full_chains: false,
         }
     }
 }

@@ -2,8 +2,9 @@
 //! validation included): where the planar pass puts a reflection, that the
 //! oblique near plane keeps what is below the floor out of it, which passes
 //! and resources the renderer chooses, and the rough floor's blur; the
-//! dynamic cube's reflection in the chrome sphere, and that one-face
-//! time-slicing converges to every-frame for a still pose.
+//! dynamic cube's reflection in the chrome sphere, that one-face
+//! time-slicing converges to every-frame for a still pose, and that making
+//! only the mip levels the reflectors read changes no pixel.
 
 use glam::{Mat4, Vec3};
 use refllab::passes::dynamic::CubeUpdate;
@@ -388,6 +389,43 @@ fn one_face_matches_every_frame_for_a_still_pose_and_lags_a_moving_one() {
     assert_eq!((faces, passes), ((0, 0), vec!["planar", "planar mips", "forward"]));
     let differ_off = every.chunks(4).zip(off.chunks(4)).filter(|(a, b)| a.iter().zip(b.iter()).any(|(u, v)| u.abs_diff(*v) > 8)).count();
     assert!(differ_off > 10, "every-frame drew nothing into the sphere ({differ_off} px differ from off)");
+}
+
+/// The blit steps make only the mip levels the reflectors' roughness can
+/// reach (`passes::dynamic::levels_read`), and the frame is the one with
+/// every level made, byte for byte: at 480×270 the room's polished floor
+/// (0.04) reads two of the planar image's eight levels and the cube's
+/// targets (the dado rail, cabinet, bench, pedestal and sphere, at most
+/// 0.45) four of its seven; a floor at 0.3 reads four planar levels.
+/// Mutation check: the planar chain made one level short of `levels_read`
+/// differs in 835 px.
+#[test]
+fn the_dynamic_chains_cut_to_the_levels_read_change_no_pixel() {
+    for (floor_roughness, planar_made) in [(None, 2), (Some(0.3), 4)] {
+        let mut room = refllab::load_scene(None).expect("room");
+        room.clock = refllab::scene::Clock::fixed(4.0).expect("clock");
+        if let Some(r) = floor_roughness {
+            let floor = find_reflectors(&room).into_iter().find(|f| room.instances[f.instance].node == "builtin:floor").expect("floor");
+            let mat = room.meshes[room.instances[floor.instance].mesh].material;
+            room.materials[mat].roughness_factor = r;
+        }
+        let frame = |dynamic_full_chains| {
+            let ctx = ctx();
+            let settings = RenderSettings { width: W, height: H, frames: 8, dynamic_full_chains, ..RenderSettings::default() };
+            let mut r = ForwardRenderer::new(&ctx, &room, &settings).expect("renderer");
+            let out = r.render(&room).expect("render");
+            let chains = r.dynamic_chains();
+            drop(r);
+            assert_eq!(ctx.debug_log().error_count(), 0, "{:#?}", ctx.debug_log().messages());
+            (out.ldr_rgba8, chains)
+        };
+        let (cut, chains) = frame(false);
+        assert_eq!((chains.planar, chains.cube), (Some((planar_made, 8)), Some((4, 7))), "floor {floor_roughness:?}");
+        let (full, chains) = frame(true);
+        assert_eq!((chains.planar, chains.cube), (Some((8, 8)), Some((7, 7))));
+        let differ = cut.chunks(4).zip(full.chunks(4)).filter(|(a, b)| a != b).count();
+        assert_eq!(differ, 0, "floor {floor_roughness:?}: {differ} px differ between the cut chains and the full ones");
+    }
 }
 
 /// The spread (radius of gyration, px) of the magenta that `img` adds to

@@ -232,8 +232,67 @@ pub fn mip_levels(width: u32, height: u32) -> u32 {
     32 - width.max(height).max(1).leading_zeros()
 }
 
+/// The dynamic images' mip chains as (levels made each frame, levels): the
+/// planar image's and the dynamic cube's, None where there is no such pass.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DynamicChains {
+    pub planar: Option<(u32, u32)>,
+    pub cube: Option<(u32, u32)>,
+}
+
+/// The shader's floor on roughness (mesh.wgsl: `clamp(roughness, 0.03, 1.0)`).
+const SHADER_MIN_ROUGHNESS: f32 = 0.03;
+
+/// How many levels of a `levels`-level dynamic chain (the planar image, the
+/// dynamic cube) draws of at most `max_roughness` (their materials' factor:
+/// a metallic-roughness texture only scales it down) can read, so that the
+/// blit step makes those and no more. mesh.wgsl samples the chain at
+/// `roughness_to_lod(roughness, textureNumLevels)`, the whole chain's count,
+/// so the mapping is the full chain's and only the work is cut: a trilinear
+/// fetch at LOD `l` reads levels ⌊l⌋ and ⌊l⌋ + 1. The 1/64 margin covers the
+/// GPU's rounding of that product; the levels past the count are never
+/// written, and the draws never reach them. The room's floor (roughness
+/// 0.04) reads two of the planar image's ten levels at 720p, and the chrome
+/// sphere two of the cube's seven.
+pub fn levels_read(levels: u32, max_roughness: f32) -> u32 {
+    let lod = crate::reflect::box_projection::roughness_to_lod(max_roughness.clamp(SHADER_MIN_ROUGHNESS, 1.0), levels);
+    if !lod.is_finite() {
+        return levels.max(1);
+    }
+    ((lod + 1.0 / 64.0).floor() as u32 + 2).clamp(1, levels.max(1))
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_chain_is_cut_after_the_last_level_a_trilinear_fetch_can_reach() {
+        use crate::reflect::box_projection::roughness_to_lod;
+        // The room: the floor (0.04) and the sphere (0.05) read levels 0 and 1.
+        assert_eq!(super::levels_read(10, 0.04), 2);
+        assert_eq!(super::levels_read(7, 0.05), 2);
+        // Below the shader's floor, 0.03 is what the shader uses.
+        assert_eq!(super::levels_read(10, 0.0), 2);
+        // Rough enough for every level, or a one-level chain: all of it.
+        assert_eq!(super::levels_read(10, 1.0), 10);
+        assert_eq!(super::levels_read(10, 7.0), 10);
+        assert_eq!(super::levels_read(1, 0.5), 1);
+        assert_eq!(super::levels_read(10, f32::NAN), 10);
+        // For every roughness, the LOD the shader computes (and one rounding
+        // either way) lies below the last level kept, or on it with no
+        // fraction, so its second level is kept too.
+        for levels in 1..=12u32 {
+            for i in 0..=1000 {
+                let r = i as f32 / 1000.0;
+                let kept = super::levels_read(levels, r);
+                let lod = roughness_to_lod(r.max(super::SHADER_MIN_ROUGHNESS), levels);
+                for l in [lod, lod.next_up(), lod.next_down()] {
+                    let top = if l.fract() > 0.0 { l.floor() as u32 + 1 } else { l as u32 };
+                    assert!(top.min(levels - 1) < kept, "{levels} levels, roughness {r}: LOD {l} reads level {top}, kept {kept}");
+                }
+            }
+        }
+    }
+
     use super::*;
     use crate::passes::forward::{ForwardConfig, forward_pass};
     use crate::passes::graph::{Layout, Use};

@@ -20,12 +20,13 @@
 //! multiview twin, and one face must be drawable alone for one-face). The
 //! frame graph's barriers cover the faces the frame drew (`GraphImage::layers`).
 
+use std::cell::Cell;
 use std::collections::HashMap;
 
 use ash::vk;
 use gpu_allocator::vulkan::Allocator;
 
-use super::planar::{dynamic_pipelines, planar_draws, record_mips, write_sampled};
+use super::planar::{MipChain, dynamic_pipelines, planar_draws, record_mips, write_sampled};
 use crate::passes::bake::{FACE_NAMES, mip_count};
 use crate::passes::desc::RenderPassDesc;
 use crate::passes::dynamic::{CubeUpdate, DYNAMIC_CUBE_SIZE};
@@ -49,6 +50,12 @@ pub(super) struct DynamicCube {
     render_pass: vk::RenderPass,
     pub cube: Image,
     pub levels: u32,
+    /// The levels its targets can read (`passes::dynamic::levels_read`),
+    /// the ones each update's blits make.
+    pub read: u32,
+    /// Whether a recording has cleared the levels past `read` (see
+    /// `planar::record_mips`).
+    unread_cleared: Cell<bool>,
     face_views: Vec<vk::ImageView>,
     framebuffers: Vec<vk::Framebuffer>,
     depth: Image,
@@ -67,6 +74,8 @@ pub(super) struct DynamicCube {
 pub(super) struct CubeSetup<'a> {
     pub update: CubeUpdate,
     pub targets: Vec<usize>,
+    /// Make every level of the chain (`RenderSettings::dynamic_full_chains`).
+    pub full_chain: bool,
     pub probe: &'a Probe,
     pub final_layouts: &'a [Layout],
     pub frame_layout: vk::DescriptorSetLayout,
@@ -88,6 +97,12 @@ impl DynamicCube {
     ) -> Result<DynamicCube, GpuError> {
         let size = DYNAMIC_CUBE_SIZE;
         let levels = mip_count(size);
+        // Targets are reflective (choose_cube); were one not, all its levels.
+        let roughness = match s.full_chain {
+            true => 1.0,
+            false => s.targets.iter().map(|&i| crate::reflect::planar::reflective(scene, i).unwrap_or(1.0)).fold(0.0, f32::max),
+        };
+        let read = crate::passes::dynamic::levels_read(levels, roughness);
         let desc = crate::passes::dynamic::cube_pass();
         let render_pass = create_render_pass_in(ctx, &desc, Some(s.final_layouts))?;
         let usage = vk::ImageUsageFlags::COLOR_ATTACHMENT
@@ -131,6 +146,8 @@ impl DynamicCube {
             render_pass,
             cube,
             levels,
+            read,
+            unread_cleared: Cell::new(false),
             face_views,
             framebuffers,
             depth,
@@ -273,7 +290,10 @@ impl super::ForwardRenderer<'_> {
     pub(super) fn record_cube_mips(&self, s: usize) -> Result<(), GpuError> {
         let c = self.cube.as_ref().ok_or_else(|| GpuError::Unsupported("cube mips recorded without the cube pass".into()))?;
         let size = (DYNAMIC_CUBE_SIZE, DYNAMIC_CUBE_SIZE);
-        record_mips(self.ctx, self.slots[s].cmd, (c.cube.raw, size), c.levels, self.cube_faces[s], "dynamic cube mips");
+        let chain = MipChain { image: c.cube.raw, extent: size, made: c.read, levels: c.levels };
+        // The first update draws all six faces (`plan_cube`), so its faces are every face.
+        let first = !c.unread_cleared.replace(true);
+        record_mips(self.ctx, self.slots[s].cmd, &chain, self.cube_faces[s], first, "dynamic cube mips");
         Ok(())
     }
 }
@@ -320,6 +340,7 @@ pub(super) fn build_cube(
     let setup = CubeSetup {
         update: settings.dynamic_cube,
         targets,
+        full_chain: settings.dynamic_full_chains,
         probe: &probe.probe,
         final_layouts: &alone.final_layouts[0],
         frame_layout: p.frame_layout,
@@ -329,7 +350,13 @@ pub(super) fn build_cube(
         keys: p.keys,
     };
     let c = DynamicCube::new(ctx, alloc, scene, setup, modules)?;
-    log::info!("dynamic cube frame: {}; {} cube pipeline(s), {} mips", both.as_ref().unwrap_or(&alone), c.pipelines.len(), c.levels);
+    log::info!(
+        "dynamic cube frame: {}; {} cube pipeline(s), {} mips, {} made (what its reflectors' roughness reads)",
+        both.as_ref().unwrap_or(&alone),
+        c.pipelines.len(),
+        c.levels,
+        c.read
+    );
     Ok((Some(c), (Some(alone), both)))
 }
 

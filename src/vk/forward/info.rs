@@ -41,6 +41,14 @@ impl ForwardRenderer<'_> {
         self.planar.as_ref().map(|p| (p.target.extent.width, p.target.extent.height))
     }
 
+    /// The dynamic images' mip chains (see `passes::dynamic::levels_read`).
+    pub fn dynamic_chains(&self) -> crate::passes::dynamic::DynamicChains {
+        crate::passes::dynamic::DynamicChains {
+            planar: self.planar.as_ref().map(|p| (p.target.read, p.target.levels)),
+            cube: self.cube.as_ref().map(|c| (c.read, c.levels)),
+        }
+    }
+
     /// The faces (first, count) the last recorded frame drew into the
     /// dynamic cube; (0, 0) without a cube pass.
     pub fn last_cube_faces(&self) -> (u32, u32) {

@@ -36,6 +36,8 @@ use crate::vk::resources::{self, Buffer};
 
 pub(super) struct PlanarPass {
     pub reflector: Reflector,
+    /// [`PlanarSetup::chain_roughness`], kept for a resize's new target.
+    pub chain_roughness: f32,
     pub desc: RenderPassDesc,
     pub render_pass: vk::RenderPass,
     /// The frame-sized images and framebuffer (remade by a resize).
@@ -56,6 +58,9 @@ pub(super) struct PlanarPass {
 /// What [`PlanarPass::new`] needs from the renderer.
 pub(super) struct PlanarSetup<'a> {
     pub reflector: Reflector,
+    /// The roughness the planar chain is made for: the reflector's, or 1
+    /// (every level) with `--dynamic-chains full`.
+    pub chain_roughness: f32,
     pub desc: RenderPassDesc,
     pub final_layouts: &'a [Layout],
     pub frame_extent: vk::Extent2D,
@@ -112,13 +117,14 @@ impl PlanarPass {
     pub fn new(ctx: &Context, alloc: &mut Allocator, setup: PlanarSetup<'_>) -> Result<PlanarPass, GpuError> {
         let render_pass = create_render_pass_in(ctx, &setup.desc, Some(setup.final_layouts))?;
         let extent = scaled_extent(setup.frame_extent, setup.scale);
-        let target = PlanarTarget::new(ctx, alloc, render_pass, setup.desc.attachments[1].format, extent)?;
+        let target = PlanarTarget::new(ctx, alloc, render_pass, setup.desc.attachments[1].format, extent, setup.chain_roughness)?;
         let sampler = pass_util::cube_sampler(ctx, "planar sampler")?;
         let (pool, frame_sets, sample_set) = Self::sets(ctx, setup.frame_layout, setup.sample_layout)?;
         let ubos = super::frame_uniform_buffers(ctx, alloc, &frame_sets, "planar frame")?;
         write_sampled(ctx, sample_set, 0, target.color.view, sampler);
         Ok(PlanarPass {
             reflector: setup.reflector,
+            chain_roughness: setup.chain_roughness,
             desc: setup.desc,
             render_pass,
             target,
@@ -273,6 +279,7 @@ pub(super) fn setup(
     let desc = crate::passes::dynamic::planar_pass(i.depth_format);
     let graph = crate::passes::dynamic::planar_frame(desc.clone(), i.main.clone(), i.has_probe, settings.dynamic_scale)?;
     let setup = PlanarSetup {
+        chain_roughness: if settings.dynamic_full_chains { 1.0 } else { reflector.roughness },
         reflector,
         desc,
         final_layouts: &graph.final_layouts[0],
@@ -284,11 +291,13 @@ pub(super) fn setup(
     let mut p = PlanarPass::new(ctx, alloc, setup)?;
     p.make_pipelines(ctx, i.keys, i.layout, i.variant, modules)?;
     log::info!(
-        "dynamic frame: {graph}; {} planar pipeline(s), {}×{} with {} mips",
+        "dynamic frame: {graph}; {} planar pipeline(s), {}×{} with {} mips, {} made (what roughness {} reads)",
         p.pipelines.len(),
         p.target.extent.width,
         p.target.extent.height,
-        p.target.levels
+        p.target.levels,
+        p.target.read,
+        p.chain_roughness
     );
     Ok((p, graph))
 }
@@ -353,28 +362,40 @@ impl super::ForwardRenderer<'_> {
         Ok(())
     }
 
-    /// The planar image's mip chain (see [`record_mips`]).
+    /// The planar image's mip chain (see [`record_mips`]): the levels the
+    /// reflector reads.
     pub(super) fn record_planar_mips(&self, cmd: vk::CommandBuffer) -> Result<(), GpuError> {
         let p = self.planar.as_ref().ok_or_else(|| GpuError::Unsupported("planar mips recorded without the planar pass".into()))?;
         let t = &p.target;
-        record_mips(self.ctx, cmd, (t.color.raw, (t.extent.width, t.extent.height)), t.levels, (0, 1), "planar mips");
+        let chain = MipChain { image: t.color.raw, extent: (t.extent.width, t.extent.height), made: t.read, levels: t.levels };
+        record_mips(self.ctx, cmd, &chain, (0, 1), !t.unread_cleared.replace(true), "planar mips");
         Ok(())
     }
 }
 
+/// A dynamic image's chain: `made` of its `levels` levels are made each
+/// frame (`passes::dynamic::levels_read`), the rest never.
+pub(super) struct MipChain {
+    pub image: vk::Image,
+    pub extent: (u32, u32),
+    pub made: u32,
+    pub levels: u32,
+}
+
 /// A dynamic image's mip chain over `layers` (first, count): level 0
 /// arrives in TRANSFER_SRC (its pass's final layout; the graph's barrier made
-/// its writes visible); the other levels are moved to TRANSFER_DST here,
-/// after the previous frame's main pass read them.
-pub(super) fn record_mips(
-    ctx: &Context,
-    cmd: vk::CommandBuffer,
-    (image, extent): (vk::Image, (u32, u32)),
-    levels: u32,
-    layers: (u32, u32),
-    label: &str,
-) {
+/// its writes visible); the other levels it makes are moved to TRANSFER_DST
+/// here, after the previous frame's main pass read them. The levels past
+/// `made` are in the sampled view (the shader's LOD mapping counts the whole
+/// chain) but out of every draw's reach: the first recording (`first`)
+/// clears them to zero (alpha 0: no dynamic object, should a draw ever
+/// reach one) and leaves them in SHADER_READ_ONLY for good.
+pub(super) fn record_mips(ctx: &Context, cmd: vk::CommandBuffer, chain: &MipChain, layers: (u32, u32), first: bool, label: &str) {
+    let MipChain { image, extent, made: levels, levels: total } = *chain;
     ctx.begin_label(cmd, label);
+    if first && levels < total {
+        clear_unread_levels(ctx, cmd, image, (levels, total - levels), layers);
+    }
     if levels > 1 {
         let range = vk::ImageSubresourceRange { base_array_layer: layers.0, ..crate::vk::sync::color_range(1, levels - 1, layers.1) };
         let b = crate::vk::sync::image_barrier(
@@ -400,4 +421,49 @@ pub(super) fn record_mips(
     }
     crate::vk::sync::record_mip_chain_of(&ctx.device, cmd, image, extent, levels, layers);
     ctx.end_label(cmd);
+}
+
+/// Levels `(first, count)` of `layers` to zero, then SHADER_READ_ONLY.
+fn clear_unread_levels(ctx: &Context, cmd: vk::CommandBuffer, image: vk::Image, (first, count): (u32, u32), layers: (u32, u32)) {
+    let range = vk::ImageSubresourceRange { base_array_layer: layers.0, ..crate::vk::sync::color_range(first, count, layers.1) };
+    let to_clear = crate::vk::sync::image_barrier(
+        image,
+        range,
+        vk::ImageLayout::UNDEFINED,
+        vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+        vk::AccessFlags::empty(),
+        vk::AccessFlags::TRANSFER_WRITE,
+    );
+    let to_read = crate::vk::sync::image_barrier(
+        image,
+        range,
+        vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+        vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+        vk::AccessFlags::TRANSFER_WRITE,
+        vk::AccessFlags::SHADER_READ,
+    );
+    let d = &ctx.device;
+    // SAFETY: cmd is recording outside a render pass; the image was made
+    // with TRANSFER_DST usage and these levels are used by nothing before.
+    unsafe {
+        d.cmd_pipeline_barrier(
+            cmd,
+            vk::PipelineStageFlags::TOP_OF_PIPE,
+            vk::PipelineStageFlags::TRANSFER,
+            vk::DependencyFlags::empty(),
+            &[],
+            &[],
+            &[to_clear],
+        );
+        d.cmd_clear_color_image(cmd, image, vk::ImageLayout::TRANSFER_DST_OPTIMAL, &vk::ClearColorValue::default(), &[range]);
+        d.cmd_pipeline_barrier(
+            cmd,
+            vk::PipelineStageFlags::TRANSFER,
+            vk::PipelineStageFlags::FRAGMENT_SHADER,
+            vk::DependencyFlags::empty(),
+            &[],
+            &[],
+            &[to_read],
+        );
+    }
 }

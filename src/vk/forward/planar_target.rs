@@ -10,11 +10,13 @@
 //! so the new colour gets a new set (written with the dynamic cube's
 //! bindings too where the cube shares it).
 
+use std::cell::Cell;
+
 use ash::vk;
 use gpu_allocator::vulkan::Allocator;
 
 use super::planar::{PlanarPass, write_sampled};
-use crate::passes::dynamic::{PLANAR_FORMAT, mip_levels};
+use crate::passes::dynamic::{PLANAR_FORMAT, levels_read, mip_levels};
 use crate::vk::context::Context;
 use crate::vk::conv;
 use crate::vk::error::{Check, GpuError};
@@ -29,6 +31,12 @@ pub(super) struct PlanarTarget {
     pub framebuffer: vk::Framebuffer,
     pub extent: vk::Extent2D,
     pub levels: u32,
+    /// The levels the reflector can read (`passes::dynamic::levels_read`),
+    /// the ones the blit step makes.
+    pub read: u32,
+    /// Whether a recording has cleared the levels past `read` (see
+    /// `planar::record_mips`); a new target's are not.
+    pub unread_cleared: Cell<bool>,
 }
 
 /// `frame` scaled by `--dynamic-scale`, at least one texel a side.
@@ -70,8 +78,10 @@ impl PlanarTarget {
         render_pass: vk::RenderPass,
         depth_format: crate::passes::desc::Format,
         extent: vk::Extent2D,
+        roughness: f32,
     ) -> Result<PlanarTarget, GpuError> {
         let levels = mip_levels(extent.width, extent.height);
+        let read = levels_read(levels, roughness);
         let color = resources::create_image(
             ctx,
             alloc,
@@ -101,7 +111,7 @@ impl PlanarTarget {
             "planar color level 0",
         )?;
         let framebuffer = pass_util::framebuffer(ctx, render_pass, &[level0, depth.view], extent, "planar framebuffer")?;
-        Ok(PlanarTarget { color, level0, depth, framebuffer, extent, levels })
+        Ok(PlanarTarget { color, level0, depth, framebuffer, extent, levels, read, unread_cleared: Cell::new(false) })
     }
 
     pub fn destroy(self, ctx: &Context, alloc: &mut Allocator) {
@@ -128,7 +138,7 @@ impl PlanarPass {
         cube: Option<(vk::ImageView, vk::Sampler)>,
     ) -> Result<(PlanarTarget, vk::DescriptorSet), GpuError> {
         let extent = scaled_extent(frame, self.scale);
-        let target = PlanarTarget::new(ctx, alloc, self.render_pass, self.desc.attachments[1].format, extent)?;
+        let target = PlanarTarget::new(ctx, alloc, self.render_pass, self.desc.attachments[1].format, extent, self.chain_roughness)?;
         let layouts = [self.sample_layout];
         let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&layouts);
         // SAFETY: the pool keeps room for a second set while a resize retires the first.
@@ -143,7 +153,14 @@ impl PlanarPass {
         if let Some((view, sampler)) = cube {
             write_sampled(ctx, set, 2, view, sampler);
         }
-        log::info!("planar pass: {}×{} with {} mips after the resize", extent.width, extent.height, target.levels);
+        log::info!(
+            "planar pass: {}×{} with {} mips after the resize, {} made (what roughness {} reads)",
+            extent.width,
+            extent.height,
+            target.levels,
+            target.read,
+            self.chain_roughness
+        );
         Ok((std::mem::replace(&mut self.target, target), std::mem::replace(&mut self.sample_set, set)))
     }
 

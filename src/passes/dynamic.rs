@@ -6,7 +6,9 @@
 //! is three steps: the planar pass draws the dynamic objects seen by the
 //! camera mirrored about the reflector into an RGBA16F image whose alpha is
 //! coverage; a blit step makes its mip chain (so the main pass can blur it by
-//! roughness as the prefiltered cube is blurred); the main pass samples it.
+//! roughness as the prefiltered cube is blurred), as deep as the reflector's
+//! roughness reads and no deeper ([`levels_read`]: on lavapipe each blit is a
+//! pass of its own); the main pass samples it.
 //! The frame graph derives the layouts and barriers between the three.
 //!
 //! Non-planar reflectors (the room's chrome sphere) take the dynamic objects

@@ -37,6 +37,18 @@ pub fn image_barrier(
         .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
 }
 
+/// Record one image barrier from `stages.0` to `stages.1`.
+pub fn record_barrier(
+    device: &ash::Device,
+    cmd: vk::CommandBuffer,
+    stages: (vk::PipelineStageFlags, vk::PipelineStageFlags),
+    barrier: vk::ImageMemoryBarrier<'_>,
+) {
+    // SAFETY: the caller records into `cmd` outside a render pass, and the
+    // barrier's image outlives the submission.
+    unsafe { device.cmd_pipeline_barrier(cmd, stages.0, stages.1, vk::DependencyFlags::empty(), &[], &[], &[barrier]) };
+}
+
 /// Record a box-filtered mip chain by linear blits, each level from the one
 /// above, across `layers` array layers at once.
 ///

@@ -98,9 +98,10 @@ impl DynamicCube {
         let size = DYNAMIC_CUBE_SIZE;
         let levels = mip_count(size);
         // Targets are reflective (choose_cube); were one not, all its levels.
-        let roughness = match s.full_chain {
-            true => 1.0,
-            false => s.targets.iter().map(|&i| crate::reflect::planar::reflective(scene, i).unwrap_or(1.0)).fold(0.0, f32::max),
+        let roughness = if s.full_chain {
+            1.0
+        } else {
+            s.targets.iter().map(|&i| crate::reflect::planar::reflective(scene, i).unwrap_or(1.0)).fold(0.0, f32::max)
         };
         let read = crate::passes::dynamic::levels_read(levels, roughness);
         let desc = crate::passes::dynamic::cube_pass();

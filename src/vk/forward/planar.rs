@@ -406,18 +406,7 @@ pub(super) fn record_mips(ctx: &Context, cmd: vk::CommandBuffer, chain: &MipChai
             vk::AccessFlags::empty(),
             vk::AccessFlags::TRANSFER_WRITE,
         );
-        // SAFETY: cmd is recording outside a render pass; the image is the caller's.
-        unsafe {
-            ctx.device.cmd_pipeline_barrier(
-                cmd,
-                vk::PipelineStageFlags::FRAGMENT_SHADER,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::DependencyFlags::empty(),
-                &[],
-                &[],
-                &[b],
-            )
-        };
+        crate::vk::sync::record_barrier(&ctx.device, cmd, (vk::PipelineStageFlags::FRAGMENT_SHADER, vk::PipelineStageFlags::TRANSFER), b);
     }
     crate::vk::sync::record_mip_chain_of(&ctx.device, cmd, image, extent, levels, layers);
     ctx.end_label(cmd);
@@ -425,45 +414,16 @@ pub(super) fn record_mips(ctx: &Context, cmd: vk::CommandBuffer, chain: &MipChai
 
 /// Levels `(first, count)` of `layers` to zero, then SHADER_READ_ONLY.
 fn clear_unread_levels(ctx: &Context, cmd: vk::CommandBuffer, image: vk::Image, (first, count): (u32, u32), layers: (u32, u32)) {
-    let range = vk::ImageSubresourceRange { base_array_layer: layers.0, ..crate::vk::sync::color_range(first, count, layers.1) };
-    let to_clear = crate::vk::sync::image_barrier(
-        image,
-        range,
-        vk::ImageLayout::UNDEFINED,
-        vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-        vk::AccessFlags::empty(),
-        vk::AccessFlags::TRANSFER_WRITE,
-    );
-    let to_read = crate::vk::sync::image_barrier(
-        image,
-        range,
-        vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-        vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-        vk::AccessFlags::TRANSFER_WRITE,
-        vk::AccessFlags::SHADER_READ,
-    );
+    use crate::vk::sync::{color_range, image_barrier, record_barrier};
+    use vk::{AccessFlags as A, ImageLayout as L, PipelineStageFlags as S};
+    let range = vk::ImageSubresourceRange { base_array_layer: layers.0, ..color_range(first, count, layers.1) };
     let d = &ctx.device;
+    let to_clear = image_barrier(image, range, L::UNDEFINED, L::TRANSFER_DST_OPTIMAL, A::empty(), A::TRANSFER_WRITE);
+    record_barrier(d, cmd, (S::TOP_OF_PIPE, S::TRANSFER), to_clear);
     // SAFETY: cmd is recording outside a render pass; the image was made
-    // with TRANSFER_DST usage and these levels are used by nothing before.
-    unsafe {
-        d.cmd_pipeline_barrier(
-            cmd,
-            vk::PipelineStageFlags::TOP_OF_PIPE,
-            vk::PipelineStageFlags::TRANSFER,
-            vk::DependencyFlags::empty(),
-            &[],
-            &[],
-            &[to_clear],
-        );
-        d.cmd_clear_color_image(cmd, image, vk::ImageLayout::TRANSFER_DST_OPTIMAL, &vk::ClearColorValue::default(), &[range]);
-        d.cmd_pipeline_barrier(
-            cmd,
-            vk::PipelineStageFlags::TRANSFER,
-            vk::PipelineStageFlags::FRAGMENT_SHADER,
-            vk::DependencyFlags::empty(),
-            &[],
-            &[],
-            &[to_read],
-        );
-    }
+    // with TRANSFER_DST usage, and the barrier above put these levels in
+    // TRANSFER_DST_OPTIMAL.
+    unsafe { d.cmd_clear_color_image(cmd, image, L::TRANSFER_DST_OPTIMAL, &vk::ClearColorValue::default(), &[range]) };
+    let to_read = image_barrier(image, range, L::TRANSFER_DST_OPTIMAL, L::SHADER_READ_ONLY_OPTIMAL, A::TRANSFER_WRITE, A::SHADER_READ);
+    record_barrier(d, cmd, (S::TRANSFER, S::FRAGMENT_SHADER), to_read);
 }

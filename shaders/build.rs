@@ -88,12 +88,19 @@ fn main() {
                 Ok((words, entry_points)) => {
                     let file = out.join(format!("{name}.spv"));
                     let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+                    let len = bytes.len();
                     std::fs::write(&file, bytes).expect("write spv");
                     let konst = name.to_uppercase();
                     let eps = entry_points.iter().map(|e| format!("{e:?}")).collect::<Vec<_>>().join(", ");
+                    // The bytes are a static, referred to by the const: a
+                    // const holding `include_bytes!` is a fresh copy of the
+                    // bytes at every use (the module, ALL and the key table),
+                    // and an unoptimised build keeps every copy: 477 MB per
+                    // test binary for 138 MB of SPIR-V, which filled CI's disk.
                     let _ = writeln!(
                         generated,
-                        "pub const {konst}: ShaderSpv = ShaderSpv {{ name: {name:?}, spirv: include_bytes!(concat!(env!(\"OUT_DIR\"), \"/{name}.spv\")), entry_points: &[{eps}] }};"
+                        "static {konst}_SPV: [u8; {len}] = *include_bytes!(concat!(env!(\"OUT_DIR\"), \"/{name}.spv\"));\n\
+                         pub const {konst}: ShaderSpv = ShaderSpv {{ name: {name:?}, spirv: &{konst}_SPV, entry_points: &[{eps}] }};"
                     );
                     table.push(konst.clone());
                     all.push(konst);
@@ -108,7 +115,7 @@ fn main() {
             let rows: Vec<String> = mesh_keys.iter().zip(&table).map(|(k, c)| format!("({}, {c})", k.code())).collect();
             let _ = writeln!(
                 generated,
-                "\n/// Every `{stem}` key's module, as (ShaderKey::code, module), sorted by code.\npub const {}_KEYS: &[(u32, ShaderSpv)] = &[{}];",
+                "\n/// Every `{stem}` key's module, as (ShaderKey::code, module), sorted by code.\npub static {}_KEYS: &[(u32, ShaderSpv)] = &[{}];",
                 stem.to_uppercase(),
                 rows.join(", ")
             );
@@ -118,7 +125,7 @@ fn main() {
         // cargo shows a build script's stderr on failure: naga's messages are above.
         panic!("shader compilation failed (naga's messages above)");
     }
-    let _ = writeln!(generated, "\n/// Every module, for the spirv-val test.\npub const ALL: &[ShaderSpv] = &[{}];", all.join(", "));
+    let _ = writeln!(generated, "\n/// Every module, for the spirv-val test.\npub static ALL: &[ShaderSpv] = &[{}];", all.join(", "));
     std::fs::write(out.join("shaders.rs"), generated).expect("write shaders.rs");
 }
 

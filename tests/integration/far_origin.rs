@@ -11,7 +11,7 @@
 //! the point light's highlight on the chrome sphere carried 98% of the squared
 //! error, RMSE 0.2117 against 0.0289).
 
-mod common;
+use crate::common;
 
 use glam::{DMat4, DVec3, Mat4};
 use refllab::accuracy::{Config, GpuTerm, Technique, error_of, translated};

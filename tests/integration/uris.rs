@@ -4,7 +4,7 @@
 //! `--allow-outside-uris` is given; URIs inside the folder, `..` that stays
 //! inside and data URIs load as before.
 
-mod common;
+use crate::common;
 use common::*;
 
 use std::path::{Path, PathBuf};

@@ -2,7 +2,7 @@
 //! references in tests/golden/ by mean FLIP. Every render must also pass
 //! validation (exit 0 means no error, no disallowed warning, no NaN/Inf).
 
-mod common;
+use crate::common;
 use common::*;
 
 fn golden(name: &str, scene: Option<&str>, size: &str, extra: &[&str], threshold: f32) {

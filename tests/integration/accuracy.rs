@@ -13,7 +13,7 @@
 //! (`max_roughness` 0.1, the quick sweep's): the surfaces whose reflections
 //! a viewer reads, and where the techniques differ most.
 
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use refllab::accuracy::{Config, GpuTerm, Technique, error_of};

@@ -9,7 +9,7 @@ use refllab::render::RenderSettings;
 use refllab::scene::{Aabb, Instance, Scene};
 use refllab::vk::ForwardRenderer;
 
-mod common;
+use crate::common;
 use common::floor::{ctx, floor_scene, pixel_ray};
 
 fn settings(prefilter: Prefilter) -> RenderSettings {

@@ -1,7 +1,7 @@
 //! `refllab profile` on lavapipe: the files it writes, per-pass timestamps,
 //! pruning visible in the metadata, usage errors, and the suite's shape.
 
-mod common;
+use crate::common;
 use common::*;
 
 use refllab::profile::report;

@@ -258,7 +258,7 @@ fn pruning_follows_the_scene_and_the_view() {
     assert_eq!(passes, ["forward"]);
 }
 
-mod common;
+use crate::common;
 
 /// Render the room with `--validate` (synchronisation validation included) through the CLI.
 fn cli_render(file: &str, extra: &[&str]) -> std::path::PathBuf {

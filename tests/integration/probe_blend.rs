@@ -3,7 +3,7 @@
 //! its own box as it does alone. A mirror floor before a glowing wall makes
 //! a reflection taken from the wrong probe (or from none) visible.
 
-mod common;
+use crate::common;
 use common::floor::{ctx, floor_scene, pixel_ray};
 
 use glam::{Mat4, Vec2, Vec3};

@@ -6,7 +6,7 @@
 //! everywhere, and its reflections of the walls line up with the walls;
 //! the infinite lookup (the talk's "wrong reflections") must not.
 
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use refllab::passes::bake::Prefilter;

@@ -9,7 +9,7 @@
 //! available, unless REFLLAB_REQUIRE_WINDOW=1 (CI sets it), when a skip is
 //! a failure. Needs ImageMagick's `import` for the screenshot.
 
-mod common;
+use crate::common;
 use common::*;
 
 use std::io::{BufRead, BufReader};

@@ -2,7 +2,7 @@
 //! it, the second starts from it, and a corrupt file is ignored with a
 //! warning while the render still succeeds.
 
-mod common;
+use crate::common;
 
 use common::{refllab, run, text};
 

@@ -27,7 +27,7 @@
 //! `--nocapture`). A missing corpus fails the test: a silent pass would hide
 //! that nothing was checked.
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -7,7 +7,7 @@
 //! checks the renderer draws the pose the CPU samples, at the time `--fps`
 //! gives frame N.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 

@@ -1,7 +1,7 @@
 //! The command line's contract: exit codes and messages for misuse, missing
 //! files, bad scenes and a machine without a Vulkan driver.
 
-mod common;
+use crate::common;
 use common::*;
 
 fn code_and_stderr(args: &[&str]) -> (Option<i32>, String) {

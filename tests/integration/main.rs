@@ -1,0 +1,38 @@
+//! The integration tests, as one test binary. Each module was its own
+//! `tests/*.rs` binary until every one of them linked its own copy of the
+//! crate and its 138 MB of SPIR-V: 17 such binaries filled CI's disk (13 GB
+//! of `target/`), and linking them was a good part of CI's compile. One
+//! binary links the crate once. Run one file's tests with a filter on its
+//! module, `cargo test --test integration -- doorway::`.
+//!
+//! Left as binaries of their own: `validation_control` (it sets environment
+//! variables, sound only with no other test thread), `fuzz_loader` (CI runs
+//! it alone, for a set time) and `mutation` (it runs this binary on mutated
+//! copies of the repository).
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod accuracy;
+mod animation;
+mod cli;
+mod corpus;
+mod doorway;
+mod dynamic;
+mod far_origin;
+mod frame_graph;
+mod frame_paths;
+mod golden;
+mod gpu;
+mod ibl_sampler;
+mod pipeline_cache;
+mod probe;
+mod probe_blend;
+mod profile;
+mod reflection_truth;
+mod shader_keys;
+mod soak;
+mod spirv_val;
+mod two_probes;
+mod uris;
+mod window;

@@ -99,10 +99,10 @@ android() {
 }
 
 window() {
-    step "platform: desktop window under Xvfb on lavapipe (tests/window.rs, debug test build)"
+    step "platform: desktop window under Xvfb on lavapipe (tests/integration/window.rs, debug test build)"
     private_runtime_dir
     # The test starts its own Xvfb; REFLLAB_REQUIRE_WINDOW=1 makes a skip a failure.
-    REFLLAB_REQUIRE_WINDOW=1 cargo test --locked --test window -- --nocapture 2>&1 \
+    REFLLAB_REQUIRE_WINDOW=1 cargo test --locked --test integration -- window:: --nocapture 2>&1 \
         | grep -E "window|FLIP|overlay|test result|panicked|FAILED|SKIPPED|validation"
 }
 

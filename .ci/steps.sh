@@ -1,7 +1,8 @@
 # Sourced by .ci/run and .ci/platform-checks.sh: `step NAME` ends the step
 # before it (printing how long it took) and starts NAME; `step done` ends
 # the last one and prints the total. Each line carries the UTC time and the
-# load average, since the CI machine may be shared and its speed varies.
+# load average, since the CI machine may be shared and its speed varies, and
+# the free disk, since a full one once failed a run.
 ci_t0=$SECONDS
 ci_step_start=$SECONDS
 ci_step_name=""
@@ -12,7 +13,7 @@ step() {
     fi
     ci_step_name="$1"
     ci_step_start=$now
-    echo "== $1 ($(date -u +%H:%M:%S) UTC, $((now - ci_t0)) s in, load $(cut -d' ' -f1-3 /proc/loadavg))"
+    echo "== $1 ($(date -u +%H:%M:%S) UTC, $((now - ci_t0)) s in, load $(cut -d' ' -f1-3 /proc/loadavg), $(df -h --output=avail . | tail -n 1 | tr -d ' ') free)"
 }
 
 # `install_packages PKG...`: apt-get install them (after one apt-get update

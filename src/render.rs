@@ -5,7 +5,7 @@ use crate::scene::Scene;
 use crate::vk::{Context, DebugMessage, ForwardRenderer};
 
 /// Default `--bake-bounces`: chosen from the doorway scene's measured error
-/// (README, "Probes"; tests/doorway.rs).
+/// (README, "Probes"; tests/integration/doorway.rs).
 pub const DEFAULT_BAKE_BOUNCES: u32 = 1;
 
 /// What to render. Plain data, so the CLI, tests and Android share it.

@@ -23,8 +23,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-/// One breakage: a name, (file, pattern, replacement) edits, and the test
-/// targets (`--test NAME`) that should catch it.
+/// One breakage: a name, (file, pattern, replacement) edits, and the
+/// modules of the integration binary (`tests/integration/NAME.rs`) whose
+/// tests should catch it.
 struct Mutation {
     name: &'static str,
     edits: &'static [(&'static str, &'static str, &'static str)],
@@ -131,23 +132,24 @@ fn apply(copy: &Path, mutation: &str, (file, pattern, replacement): (&str, &str,
     std::fs::write(&path, text.replacen(pattern, replacement, 1)).expect("write the mutated file");
 }
 
-/// What a run of some test targets on the copy gave.
+/// What a run of some modules' tests on the copy gave.
 struct Outcome {
     built: bool,
-    /// `target::test` for every failed test.
+    /// `module::test` for every failed test.
     failed: Vec<String>,
     passed: usize,
     secs: f64,
 }
 
-/// `cargo test --no-fail-fast --test T...` on the copy, its output parsed.
+/// `cargo test --no-fail-fast --test integration -- M::...` on the copy (the
+/// filters select those modules' tests), its output parsed.
 fn run_tests(copy: &Path, target_dir: &Path, tests: &[&str], log: &Path) -> Outcome {
     let start = Instant::now();
     let file = std::fs::File::create(log).expect("create the log");
     let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
-    cmd.current_dir(copy).arg("test").arg("--no-fail-fast");
+    cmd.current_dir(copy).args(["test", "--no-fail-fast", "--test", "integration", "--"]);
     for t in tests {
-        cmd.args(["--test", t]);
+        cmd.arg(format!("{t}::"));
     }
     let status = cmd
         .env("CARGO_TARGET_DIR", target_dir)
@@ -157,14 +159,11 @@ fn run_tests(copy: &Path, target_dir: &Path, tests: &[&str], log: &Path) -> Outc
         .status()
         .expect("run cargo");
     let text = std::fs::read_to_string(log).unwrap_or_default();
-    let (mut target, mut failed, mut passed) = (String::from("?"), Vec::new(), 0);
+    let (mut failed, mut passed) = (Vec::new(), 0);
     for line in text.lines() {
-        let line = line.trim();
-        if let Some(rest) = line.strip_prefix("Running tests/") {
-            target = rest.split(".rs").next().unwrap_or("?").to_string();
-        } else if let Some(rest) = line.strip_prefix("test ") {
+        if let Some(rest) = line.trim().strip_prefix("test ") {
             match rest.rsplit_once(" ... ") {
-                Some((name, "FAILED")) => failed.push(format!("{target}::{name}")),
+                Some((name, "FAILED")) => failed.push(name.to_string()),
                 Some((_, "ok")) => passed += 1,
                 _ => {}
             }

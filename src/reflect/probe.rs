@@ -105,7 +105,7 @@
 //! continues the ray in that probe, box-projected from the exit point
 //! (`probe_continues`). For the doorway that is exact up to the texels: the
 //! union of the two boxes is the scene. Measured on tests/data/doorway.gltf
-//! against an f64 ray tracer (tests/doorway.rs): the strip in front of the
+//! against an f64 ray tracer (tests/integration/doorway.rs): the strip in front of the
 //! door agrees on 99.7% of pixels (before: 0% with neither change, 41% with
 //! bounces alone, both from an earlier camera of the same scene), the
 //! floors on 99.9% and 100%, with no dark pixel; the chrome sphere, whose

@@ -22,7 +22,7 @@ use super::error::{Check, GpuError};
 
 /// Input locations of mesh.wgsl's `VsOut` with FLAT_CONSTANTS (0 to 28 with
 /// two probes; shaders/common/mesh_varyings.wgsl declares them, and
-/// tests/shader_keys.rs reads them from the modules).
+/// tests/integration/shader_keys.rs reads them from the modules).
 pub const FLAT_CONSTANT_LOCATIONS: u32 = 29;
 
 const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";

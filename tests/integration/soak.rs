@@ -15,7 +15,7 @@
 //!    an error then).
 //!
 //! Ignored by default (about two minutes on lavapipe): run with
-//! `cargo test --test soak -- --ignored --nocapture`.
+//! `cargo test --test integration -- --ignored soak:: --nocapture`.
 //! `REFLLAB_SOAK_FRAMES` (default 10000, a multiple of 1000) sets phase 1's
 //! length.
 

@@ -154,6 +154,11 @@ fn run_tests(copy: &Path, target_dir: &Path, tests: &[&str], log: &Path) -> Outc
     let status = cmd
         .env("CARGO_TARGET_DIR", target_dir)
         .env_remove("REFLLAB_BLESS")
+        // A breakage is deliberately bad code (`&& false`): under CI's
+        // clippy wrapper (.ci/run) its lints would fail the build, and the
+        // breakage would go untested.
+        .env_remove("RUSTC_WORKSPACE_WRAPPER")
+        .env_remove("CLIPPY_ARGS")
         .stdout(file.try_clone().expect("log handle"))
         .stderr(file)
         .status()

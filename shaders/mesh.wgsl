@@ -42,15 +42,15 @@
 // objects, seen by the camera mirrored about the reflector, with coverage in
 // alpha. For a point on the plane the mirrored camera projects where the real
 // one does, so it is sampled in screen space (frame.light_count.yz is the
-// framebuffer size), at the cube's roughness-to-LOD over its own mip chain so
-// a rough floor blurs it as the prefiltered cube blurs the static room, and
+// framebuffer size), at the cube's roughness-to-LOD over its own mip chain
+// (dynamic_lod) so a rough floor blurs it as the cube blurs the static room, and
 // lerped over the static reflection by alpha.
 //
 // DYN_CUBE (a non-planar reflector's draw, in a frame whose dynamic cube
 // pass ran; src/passes/dynamic.rs): a small cube at the probe's capture
 // point holding only the dynamic objects, coverage in alpha. It is looked up
 // along the same box-projected direction as the static cube, at the same
-// roughness-to-LOD over its own mip chain, and lerped over the static
+// roughness-to-LOD over its own mip chain (dynamic_lod), and lerped over the static
 // reflection by alpha.
 //
 // @variants keys
@@ -175,29 +175,7 @@ struct Probes {
 @group(2) @binding(3) var probe_cube_b: texture_cube<f32>;
 #endif
 
-// A probe's radiance: its coverage alpha lerps to the distant environment
-// (Arm's sky mask). The bake writes alpha 1 for geometry in the probe's box
-// and 2 for geometry beyond it, seen through an opening (a doorway into the
-// next probe's box), so coverage is min(a, 1) and the opening's share is
-// a - 1 (both filtered with the mip chain).
-fn probe_radiance(env: vec4<f32>, sky: vec3<f32>) -> vec3<f32> {
-    return env.rgb + (1.0 - min(env.a, 1.0)) * sky;
-}
-
-fn probe_opening(env: vec4<f32>) -> f32 {
-    return clamp(env.a - 1.0, 0.0, 1.0);
-}
-
-// Split-sum environment BRDF, Karis' analytic fit for mobile
-// ("Physically Based Shading on Mobile", 2014).
-fn env_brdf_approx(f0: vec3<f32>, roughness: f32, n_v: f32) -> vec3<f32> {
-    let c0 = vec4<f32>(-1.0, -0.0275, -0.572, 0.022);
-    let c1 = vec4<f32>(1.0, 0.0425, 1.04, -0.04);
-    let r = roughness * c0 + c1;
-    let a004 = min(r.x * r.x, exp2(-9.28 * n_v)) * r.x + r.y;
-    let ab = vec2<f32>(-1.04, 1.04) * a004 + r.zw;
-    return f0 * ab.x + ab.y;
-}
+#include "common/probe_terms.wgsl"
 #endif
 
 #if PLANAR
@@ -456,11 +434,11 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
 #endif
 #if PLANAR
     let screen = in.clip.xy / k.framebuffer;
-    let planar_dyn = textureSampleLevel(planar_tex, planar_smp, screen, roughness_to_lod(roughness, textureNumLevels(planar_tex)));
+    let planar_dyn = textureSampleLevel(planar_tex, planar_smp, screen, dynamic_lod(roughness, textureNumLevels(planar_tex)));
     radiance = mix(radiance, planar_dyn.rgb, clamp(planar_dyn.a, 0.0, 1.0));
 #endif
 #if DYN_CUBE
-    let cube_dyn = textureSampleLevel(dyn_cube, dyn_cube_smp, dir, roughness_to_lod(roughness, textureNumLevels(dyn_cube)));
+    let cube_dyn = textureSampleLevel(dyn_cube, dyn_cube_smp, dir, dynamic_lod(roughness, textureNumLevels(dyn_cube)));
     radiance = mix(radiance, cube_dyn.rgb, clamp(cube_dyn.a, 0.0, 1.0));
 #endif
     color += radiance * env_brdf_approx(f0, roughness, n_v) * k.reflection * ao;

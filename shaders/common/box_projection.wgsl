@@ -106,6 +106,12 @@ fn roughness_to_lod(roughness: f32, mip_count: u32) -> f32 {
     return clamp(roughness, 0.0, 1.0) * f32(max(mip_count, 1u) - 1u);
 }
 
+// A lookup under half a level reads level 0 alone: one bilinear fetch, where
+// a fraction blends in level 1 (a polished reflector's dynamic image).
+fn polished_lod(lod: f32) -> f32 {
+    return select(lod, 0.0, lod < 0.5);
+}
+
 // A probe's influence at p: 1 inside and on its box, falling linearly to 0
 // at `blend` outside it (Chebyshev distance). Any common frame for p and the
 // box works (world or capture-relative). blend > 0.

@@ -245,51 +245,101 @@ pub struct DynamicChains {
 /// The shader's floor on roughness (mesh.wgsl: `clamp(roughness, 0.03, 1.0)`).
 const SHADER_MIN_ROUGHNESS: f32 = 0.03;
 
+/// What a dynamic chain's readers ask of it: the largest roughness factor
+/// among them (a metallic-roughness texture only scales it down), and
+/// whether any has such a texture, so reads the fractional LOD per pixel
+/// instead of snapping a polished one to level 0 (mesh.wgsl's `dynamic_lod`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ChainReach {
+    pub roughness: f32,
+    pub per_pixel: bool,
+}
+
+impl ChainReach {
+    /// Every level (`--dynamic-chains full`).
+    pub const FULL: ChainReach = ChainReach { roughness: 1.0, per_pixel: true };
+
+    /// The reach of draws with these (roughness factor, per-pixel) pairs;
+    /// none reach only level 0.
+    pub fn of(readers: impl IntoIterator<Item = (f32, bool)>) -> ChainReach {
+        readers.into_iter().fold(ChainReach { roughness: 0.0, per_pixel: false }, |a, (r, p)| ChainReach {
+            roughness: a.roughness.max(r),
+            per_pixel: a.per_pixel || p,
+        })
+    }
+}
+
+impl std::fmt::Display for ChainReach {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let how = if self.per_pixel { ", per pixel" } else { "" };
+        write!(f, "roughness {:.2}{how}", self.roughness)
+    }
+}
+
 /// How many levels of a `levels`-level dynamic chain (the planar image, the
-/// dynamic cube) draws of at most `max_roughness` (their materials' factor:
-/// a metallic-roughness texture only scales it down) can read, so that the
-/// blit step makes those and no more. mesh.wgsl samples the chain at
-/// `roughness_to_lod(roughness, textureNumLevels)`, the whole chain's count,
-/// so the mapping is the full chain's and only the work is cut: a trilinear
-/// fetch at LOD `l` reads levels ⌊l⌋ and ⌊l⌋ + 1. The 1/64 margin covers the
-/// GPU's rounding of that product; the levels past the count are never
-/// written, and the draws never reach them. The room's floor (roughness
-/// 0.04) reads two of the planar image's ten levels at 720p, and the chrome
-/// sphere two of the cube's seven.
-pub fn levels_read(levels: u32, max_roughness: f32) -> u32 {
-    let lod = crate::reflect::box_projection::roughness_to_lod(max_roughness.clamp(SHADER_MIN_ROUGHNESS, 1.0), levels);
+/// dynamic cube) its readers can reach, so that the blit step makes those
+/// and no more. mesh.wgsl maps roughness to LOD over the whole chain's count
+/// (`textureNumLevels`), so the mapping is the full chain's and only the
+/// work is cut: a trilinear fetch at LOD `l` reads levels ⌊l⌋ and ⌊l⌋ + 1,
+/// and a draw with a factor roughness under half a level reads level 0
+/// alone (`polished_lod`). The 1/64 margin covers the GPU's rounding of the
+/// product; the levels past the count are never written, and the draws never
+/// reach them. At 720p the room's floor (roughness 0.04, LOD 0.36) reads
+/// level 0 of the planar image's ten, so there is no planar blit, and the
+/// dynamic cube's targets (at most 0.45, LOD 2.7) four of its seven.
+pub fn levels_read(levels: u32, reach: ChainReach) -> u32 {
+    use crate::reflect::box_projection::{polished_lod, roughness_to_lod};
+    let lod = roughness_to_lod(reach.roughness.clamp(SHADER_MIN_ROUGHNESS, 1.0), levels) + 1.0 / 64.0;
     if !lod.is_finite() {
         return levels.max(1);
     }
-    ((lod + 1.0 / 64.0).floor() as u32 + 2).clamp(1, levels.max(1))
+    let top = if !reach.per_pixel && polished_lod(lod) == 0.0 { 0.0 } else { lod.floor() + 1.0 };
+    (top as u32 + 1).clamp(1, levels.max(1))
 }
 
 #[cfg(test)]
 mod tests {
     #[test]
-    fn a_chain_is_cut_after_the_last_level_a_trilinear_fetch_can_reach() {
-        use crate::reflect::box_projection::roughness_to_lod;
-        // The room: the floor (0.04) and the sphere (0.05) read levels 0 and 1.
-        assert_eq!(super::levels_read(10, 0.04), 2);
-        assert_eq!(super::levels_read(7, 0.05), 2);
+    fn a_chain_is_cut_after_the_last_level_its_readers_fetch() {
+        use super::{ChainReach, levels_read};
+        use crate::reflect::box_projection::{polished_lod, roughness_to_lod};
+        let factor = |roughness| ChainReach { roughness, per_pixel: false };
+        let per_pixel = |roughness| ChainReach { roughness, per_pixel: true };
+        // The room: the floor (0.04, LOD 0.36 of 10 levels) reads level 0
+        // alone; with a texture's per-pixel roughness, levels 0 and 1. The
+        // dynamic cube's targets (0.45 of 7 levels: LOD 2.7) read levels 2 and 3.
+        assert_eq!(levels_read(10, factor(0.04)), 1);
+        assert_eq!(levels_read(10, per_pixel(0.04)), 2);
+        assert_eq!(levels_read(7, factor(0.45)), 4);
+        assert_eq!(levels_read(7, per_pixel(0.45)), 4);
+        // Half a level and more is trilinear: 0.06 of 10 levels is LOD 0.54.
+        assert_eq!(levels_read(10, factor(0.06)), 2);
         // Below the shader's floor, 0.03 is what the shader uses.
-        assert_eq!(super::levels_read(10, 0.0), 2);
+        assert_eq!(levels_read(10, factor(0.0)), 1);
+        assert_eq!(levels_read(10, per_pixel(0.0)), 2);
         // Rough enough for every level, or a one-level chain: all of it.
-        assert_eq!(super::levels_read(10, 1.0), 10);
-        assert_eq!(super::levels_read(10, 7.0), 10);
-        assert_eq!(super::levels_read(1, 0.5), 1);
-        assert_eq!(super::levels_read(10, f32::NAN), 10);
-        // For every roughness, the LOD the shader computes (and one rounding
-        // either way) lies below the last level kept, or on it with no
-        // fraction, so its second level is kept too.
+        assert_eq!(levels_read(10, ChainReach::FULL), 10);
+        assert_eq!(levels_read(10, factor(1.0)), 10);
+        assert_eq!(levels_read(10, per_pixel(7.0)), 10);
+        assert_eq!(levels_read(1, factor(0.5)), 1);
+        assert_eq!(levels_read(10, factor(f32::NAN)), 10);
+        // The reach of several readers: the largest roughness, per pixel if any is.
+        assert_eq!(ChainReach::of([(0.2, false), (0.45, false), (0.1, true)]), ChainReach { roughness: 0.45, per_pixel: true });
+        // For every roughness, the levels the shader reads at its LOD (and
+        // one rounding of it either way) lie in the levels kept.
+        let top = |l: f32| if l.fract() > 0.0 { l.floor() as u32 + 1 } else { l as u32 };
         for levels in 1..=12u32 {
             for i in 0..=1000 {
                 let r = i as f32 / 1000.0;
-                let kept = super::levels_read(levels, r);
                 let lod = roughness_to_lod(r.max(super::SHADER_MIN_ROUGHNESS), levels);
                 for l in [lod, lod.next_up(), lod.next_down()] {
-                    let top = if l.fract() > 0.0 { l.floor() as u32 + 1 } else { l as u32 };
-                    assert!(top.min(levels - 1) < kept, "{levels} levels, roughness {r}: LOD {l} reads level {top}, kept {kept}");
+                    let (kept, read) = (levels_read(levels, factor(r)), top(polished_lod(l)));
+                    assert!(read.min(levels - 1) < kept, "{levels} levels, roughness {r}: LOD {l} reads level {read}, kept {kept}");
+                    let (kept, read) = (levels_read(levels, per_pixel(r)), top(l));
+                    assert!(
+                        read.min(levels - 1) < kept,
+                        "{levels} levels, roughness {r} per pixel: LOD {l} reads level {read}, kept {kept}"
+                    );
                 }
             }
         }

@@ -375,6 +375,14 @@ pub fn roughness_to_lod(roughness: f32, mip_count: u32) -> f32 {
     roughness.clamp(0.0, 1.0) * (mip_count.max(1) - 1) as f32
 }
 
+/// Level 0 for a LOD under half a level, else the LOD (box_projection.wgsl's
+/// `polished_lod`): how a draw whose roughness is its material's factor
+/// looks up the dynamic images (mesh.wgsl's `dynamic_lod`; see
+/// `passes::dynamic::levels_read`). NaN stays NaN.
+pub fn polished_lod(lod: f32) -> f32 {
+    if lod < 0.5 { 0.0 } else { lod }
+}
+
 /// The inverse of [`roughness_to_lod`]: the roughness the GGX prefilter
 /// should bake into mip `lod` of a `mip_count`-level chain (0 for a
 /// one-level chain).

@@ -76,6 +76,8 @@ pub struct Reflector {
     /// World bounds, for the in-view test.
     pub bounds: Aabb,
     pub roughness: f32,
+    /// Its material scales the roughness per pixel ([`per_pixel_roughness`]).
+    pub per_pixel_roughness: bool,
 }
 
 /// Whether `instance`'s material reflects enough for a dynamic reflection
@@ -86,6 +88,14 @@ pub fn reflective(scene: &Scene, instance: usize) -> Option<f32> {
     // Declared planar (`Mesh::planar`): the author asked for the pass at any roughness.
     let rough_ok = mesh.planar || m.roughness_factor <= MAX_ROUGHNESS;
     (rough_ok && m.reflection.unwrap_or(1.0) > 0.0).then_some(m.roughness_factor)
+}
+
+/// Whether `instance`'s material varies its roughness per pixel (a
+/// metallic-roughness texture): its dynamic lookups then take the
+/// fractional LOD (mesh.wgsl's `dynamic_lod`).
+pub fn per_pixel_roughness(scene: &Scene, instance: usize) -> bool {
+    let mesh = &scene.meshes[scene.instances[instance].mesh];
+    scene.materials[mesh.material].metallic_roughness_texture.is_some()
 }
 
 /// The plane through every vertex of `instance` at rest, if there is one:
@@ -123,7 +133,7 @@ pub fn find_reflectors(scene: &Scene) -> Vec<Reflector> {
         .filter_map(|i| {
             let roughness = reflective(scene, i)?;
             let (plane, bounds) = plane_of(scene, i)?;
-            Some(Reflector { instance: i, plane, bounds, roughness })
+            Some(Reflector { instance: i, plane, bounds, roughness, per_pixel_roughness: per_pixel_roughness(scene, i) })
         })
         .collect()
 }

@@ -26,7 +26,7 @@ fn main() {{
     let c = vec3<f32>(0.5, 1.0, 0.0);
     out_buf[0] = vec4<f32>(box_project(p, r, bmin, bmax, c), 1.0);
     out_buf[1] = vec4<f32>(box_project_rel(p - c, r, bmin - c, bmax - c, box_tolerance(bmin, bmax)), 1.0);
-    out_buf[2] = vec4<f32>(guard_direction(vec3<f32>(0.0, -0.0, 1e-30)), roughness_to_lod(0.5, 9u));
+    out_buf[2] = vec4<f32>(guard_direction(vec3<f32>(0.0, -0.0, 1e-30)), polished_lod(roughness_to_lod(0.5, 9u)));
     out_buf[3] = vec4<f32>(probe_blend_weights(probe_influence(p, bmin, bmax, 0.4), 0.5), 0.0);
     out_buf[4] = vec4<f32>(box_project_contained(p, r, bmin, bmax, c), 1.0);
     out_buf[5] = vec4<f32>(probe_continues(p, r, bmin, bmax, c, box_tolerance(bmin, bmax), bmax, bmax + 1.0, box_tolerance(bmax, bmax + 1.0)));
@@ -56,6 +56,7 @@ fn wgsl_twin_parses_and_validates() {
         "box_project",
         "box_project_contained",
         "roughness_to_lod",
+        "polished_lod",
         "probe_influence",
         "probe_blend_weights",
         "probe_continues",

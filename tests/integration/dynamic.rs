@@ -394,14 +394,16 @@ fn one_face_matches_every_frame_for_a_still_pose_and_lags_a_moving_one() {
 /// The blit steps make only the mip levels the reflectors' roughness can
 /// reach (`passes::dynamic::levels_read`), and the frame is the one with
 /// every level made, byte for byte: at 480×270 the room's polished floor
-/// (0.04) reads two of the planar image's eight levels and the cube's
+/// (0.04, LOD 0.28) reads level 0 alone of the planar image's eight levels
+/// (so a shader that blended in level 1 would differ), and the cube's
 /// targets (the dado rail, cabinet, bench, pedestal and sphere, at most
 /// 0.45) four of its seven; a floor at 0.3 reads four planar levels.
 /// Mutation check: the planar chain made one level short of `levels_read`
-/// differs in 835 px.
+/// differs in 835 px (two levels made for the polished floor's LOD 0.28,
+/// before it read level 0 alone).
 #[test]
 fn the_dynamic_chains_cut_to_the_levels_read_change_no_pixel() {
-    for (floor_roughness, planar_made) in [(None, 2), (Some(0.3), 4)] {
+    for (floor_roughness, planar_made) in [(None, 1), (Some(0.3), 4)] {
         let mut room = refllab::load_scene(None).expect("room");
         room.clock = refllab::scene::Clock::fixed(4.0).expect("clock");
         if let Some(r) = floor_roughness {

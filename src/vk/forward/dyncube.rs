@@ -29,7 +29,7 @@ use gpu_allocator::vulkan::Allocator;
 use super::planar::{MipChain, dynamic_pipelines, planar_draws, record_mips, write_sampled};
 use crate::passes::bake::{FACE_NAMES, mip_count};
 use crate::passes::desc::RenderPassDesc;
-use crate::passes::dynamic::{CubeUpdate, DYNAMIC_CUBE_SIZE};
+use crate::passes::dynamic::{ChainReach, CubeUpdate, DYNAMIC_CUBE_SIZE};
 use crate::passes::forward::{Draw, MeshVariant, PipelineKey};
 use crate::passes::graph::{FrameGraph, Layout};
 use crate::reflect::Probe;
@@ -98,12 +98,13 @@ impl DynamicCube {
         let size = DYNAMIC_CUBE_SIZE;
         let levels = mip_count(size);
         // Targets are reflective (choose_cube); were one not, all its levels.
-        let roughness = if s.full_chain {
-            1.0
+        let reach = if s.full_chain {
+            ChainReach::FULL
         } else {
-            s.targets.iter().map(|&i| crate::reflect::planar::reflective(scene, i).unwrap_or(1.0)).fold(0.0, f32::max)
+            use crate::reflect::planar::{per_pixel_roughness, reflective};
+            ChainReach::of(s.targets.iter().map(|&i| (reflective(scene, i).unwrap_or(1.0), per_pixel_roughness(scene, i))))
         };
-        let read = crate::passes::dynamic::levels_read(levels, roughness);
+        let read = crate::passes::dynamic::levels_read(levels, reach);
         let desc = crate::passes::dynamic::cube_pass();
         let render_pass = create_render_pass_in(ctx, &desc, Some(s.final_layouts))?;
         let usage = vk::ImageUsageFlags::COLOR_ATTACHMENT

@@ -22,6 +22,7 @@ use gpu_allocator::vulkan::Allocator;
 
 use super::planar_target::{PlanarTarget, scaled_extent};
 use crate::passes::desc::RenderPassDesc;
+use crate::passes::dynamic::ChainReach;
 use crate::passes::forward::{Draw, PipelineKey};
 use crate::passes::graph::Layout;
 use crate::reflect::planar::Reflector;
@@ -36,8 +37,8 @@ use crate::vk::resources::{self, Buffer};
 
 pub(super) struct PlanarPass {
     pub reflector: Reflector,
-    /// [`PlanarSetup::chain_roughness`], kept for a resize's new target.
-    pub chain_roughness: f32,
+    /// [`PlanarSetup::chain`], kept for a resize's new target.
+    pub chain: ChainReach,
     pub desc: RenderPassDesc,
     pub render_pass: vk::RenderPass,
     /// The frame-sized images and framebuffer (remade by a resize).
@@ -58,9 +59,9 @@ pub(super) struct PlanarPass {
 /// What [`PlanarPass::new`] needs from the renderer.
 pub(super) struct PlanarSetup<'a> {
     pub reflector: Reflector,
-    /// The roughness the planar chain is made for: the reflector's, or 1
-    /// (every level) with `--dynamic-chains full`.
-    pub chain_roughness: f32,
+    /// What the planar chain is made for: the reflector's reach, or every
+    /// level with `--dynamic-chains full`.
+    pub chain: ChainReach,
     pub desc: RenderPassDesc,
     pub final_layouts: &'a [Layout],
     pub frame_extent: vk::Extent2D,
@@ -117,14 +118,14 @@ impl PlanarPass {
     pub fn new(ctx: &Context, alloc: &mut Allocator, setup: PlanarSetup<'_>) -> Result<PlanarPass, GpuError> {
         let render_pass = create_render_pass_in(ctx, &setup.desc, Some(setup.final_layouts))?;
         let extent = scaled_extent(setup.frame_extent, setup.scale);
-        let target = PlanarTarget::new(ctx, alloc, render_pass, setup.desc.attachments[1].format, extent, setup.chain_roughness)?;
+        let target = PlanarTarget::new(ctx, alloc, render_pass, setup.desc.attachments[1].format, extent, setup.chain)?;
         let sampler = pass_util::cube_sampler(ctx, "planar sampler")?;
         let (pool, frame_sets, sample_set) = Self::sets(ctx, setup.frame_layout, setup.sample_layout)?;
         let ubos = super::frame_uniform_buffers(ctx, alloc, &frame_sets, "planar frame")?;
         write_sampled(ctx, sample_set, 0, target.color.view, sampler);
         Ok(PlanarPass {
             reflector: setup.reflector,
-            chain_roughness: setup.chain_roughness,
+            chain: setup.chain,
             desc: setup.desc,
             render_pass,
             target,
@@ -279,7 +280,11 @@ pub(super) fn setup(
     let desc = crate::passes::dynamic::planar_pass(i.depth_format);
     let graph = crate::passes::dynamic::planar_frame(desc.clone(), i.main.clone(), i.has_probe, settings.dynamic_scale)?;
     let setup = PlanarSetup {
-        chain_roughness: if settings.dynamic_full_chains { 1.0 } else { reflector.roughness },
+        chain: if settings.dynamic_full_chains {
+            ChainReach::FULL
+        } else {
+            ChainReach::of([(reflector.roughness, reflector.per_pixel_roughness)])
+        },
         reflector,
         desc,
         final_layouts: &graph.final_layouts[0],
@@ -291,13 +296,13 @@ pub(super) fn setup(
     let mut p = PlanarPass::new(ctx, alloc, setup)?;
     p.make_pipelines(ctx, i.keys, i.layout, i.variant, modules)?;
     log::info!(
-        "dynamic frame: {graph}; {} planar pipeline(s), {}×{} with {} mips, {} made (what roughness {} reads)",
+        "dynamic frame: {graph}; {} planar pipeline(s), {}×{} with {} mips, {} made (what {} reads)",
         p.pipelines.len(),
         p.target.extent.width,
         p.target.extent.height,
         p.target.levels,
         p.target.read,
-        p.chain_roughness
+        p.chain
     );
     Ok((p, graph))
 }

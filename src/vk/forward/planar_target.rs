@@ -16,7 +16,7 @@ use ash::vk;
 use gpu_allocator::vulkan::Allocator;
 
 use super::planar::{PlanarPass, write_sampled};
-use crate::passes::dynamic::{PLANAR_FORMAT, levels_read, mip_levels};
+use crate::passes::dynamic::{ChainReach, PLANAR_FORMAT, levels_read, mip_levels};
 use crate::vk::context::Context;
 use crate::vk::conv;
 use crate::vk::error::{Check, GpuError};
@@ -78,10 +78,10 @@ impl PlanarTarget {
         render_pass: vk::RenderPass,
         depth_format: crate::passes::desc::Format,
         extent: vk::Extent2D,
-        roughness: f32,
+        reach: ChainReach,
     ) -> Result<PlanarTarget, GpuError> {
         let levels = mip_levels(extent.width, extent.height);
-        let read = levels_read(levels, roughness);
+        let read = levels_read(levels, reach);
         let color = resources::create_image(
             ctx,
             alloc,
@@ -138,7 +138,7 @@ impl PlanarPass {
         cube: Option<(vk::ImageView, vk::Sampler)>,
     ) -> Result<(PlanarTarget, vk::DescriptorSet), GpuError> {
         let extent = scaled_extent(frame, self.scale);
-        let target = PlanarTarget::new(ctx, alloc, self.render_pass, self.desc.attachments[1].format, extent, self.chain_roughness)?;
+        let target = PlanarTarget::new(ctx, alloc, self.render_pass, self.desc.attachments[1].format, extent, self.chain)?;
         let layouts = [self.sample_layout];
         let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&layouts);
         // SAFETY: the pool keeps room for a second set while a resize retires the first.
@@ -154,12 +154,12 @@ impl PlanarPass {
             write_sampled(ctx, set, 2, view, sampler);
         }
         log::info!(
-            "planar pass: {}×{} with {} mips after the resize, {} made (what roughness {} reads)",
+            "planar pass: {}×{} with {} mips after the resize, {} made (what {} reads)",
             extent.width,
             extent.height,
             target.levels,
             target.read,
-            self.chain_roughness
+            self.chain
         );
         Ok((std::mem::replace(&mut self.target, target), std::mem::replace(&mut self.sample_set, set)))
     }

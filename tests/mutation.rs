@@ -72,7 +72,10 @@ const MUTATIONS: &[Mutation] = &[
             "    return clamp(roughness, 0.0, 1.0) * f32(max(mip_count, 1u) - 1u);",
             "    return 0.0;",
         )],
-        tests: &["golden", "ibl_sampler"],
+        // The room's draws push their probe LODs from the schedule, and its
+        // polished floor reads level 0 of the planar image whatever the
+        // mapping says: the rough floors of the dynamic blur test catch it.
+        tests: &["golden", "ibl_sampler", "dynamic"],
     },
     Mutation {
         name: "mirrored draws keep counter-clockwise front faces",

@@ -73,7 +73,9 @@ fn every_render_pass_the_binary_builds_is_audited_where_it_is_made() {
 /// The negative control of the derived barriers: with one derived handover
 /// left out (the planar image's, from its pass to the mip-chain blits; a
 /// debug-only hook), synchronisation validation reports the hazard; the same
-/// frame with it has no error (the test above).
+/// frame with it has no error (the test above). With every level made: the
+/// room's polished floor reads level 0 alone, so its chain has no blit to
+/// race the pass, and with no blit the layer reported nothing (2026-12-25).
 #[cfg(debug_assertions)]
 #[test]
 fn dropping_a_derived_handover_is_a_sync_hazard() {
@@ -83,6 +85,7 @@ fn dropping_a_derived_handover_is_a_sync_hazard() {
         height: 36,
         frames: 2,
         dynamic_cube: refllab::passes::dynamic::CubeUpdate::Off,
+        dynamic_full_chains: true,
         ..RenderSettings::default()
     };
     let ctx = ctx(true);

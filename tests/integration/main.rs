@@ -1,8 +1,9 @@
 //! The integration tests, as one test binary. Each module was its own
-//! `tests/*.rs` binary until every one of them linked its own copy of the
-//! crate and its 138 MB of SPIR-V: 17 such binaries filled CI's disk (13 GB
-//! of `target/`), and linking them was a good part of CI's compile. One
-//! binary links the crate once. Run one file's tests with a filter on its
+//! `tests/*.rs` binary until 2026-12-25; the 16 that render each linked their
+//! own copy of the crate and its 138 MB of SPIR-V, and with the CLI those
+//! binaries filled CI's disk (13 GB of `target/`; see shaders/build.rs for
+//! the copies within each), while linking them was a good part of CI's
+//! compile. One binary links the crate once. Run one file's tests with a filter on its
 //! module, `cargo test --test integration -- doorway::`.
 //!
 //! Left as binaries of their own: `validation_control` (it sets environment

@@ -44,7 +44,10 @@
 // one does, so it is sampled in screen space (frame.light_count.yz is the
 // framebuffer size), at the cube's roughness-to-LOD over its own mip chain
 // (dynamic_lod) so a rough floor blurs it as the cube blurs the static room, and
-// lerped over the static reflection by alpha.
+// lerped over the static reflection by alpha. The renderer draws the
+// reflector with PLANAR only inside the frame's planar reach, where the
+// image can have coverage (src/reflect/planar_reach.rs), and without it
+// around that: the same pixels, with no fetch where alpha is 0.
 //
 // DYN_CUBE (a non-planar reflector's draw, in a frame whose dynamic cube
 // pass ran; src/passes/dynamic.rs): a small cube at the probe's capture

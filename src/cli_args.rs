@@ -127,6 +127,18 @@ pub struct ReflArgs {
     /// can reach) or full (every level), for comparing the two.
     #[arg(long, value_enum, default_value_t = ChainsArg::Read)]
     dynamic_chains: ChainsArg,
+    /// Where the planar pass renders and the floor samples its image: reach
+    /// (the dynamic objects' mirror images on screen, grown by what the
+    /// reads can reach) or full (the whole image and reflector), for
+    /// comparing the two.
+    #[arg(long, value_enum, default_value_t = AreaArg::Reach)]
+    dynamic_area: AreaArg,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
+pub enum AreaArg {
+    Reach,
+    Full,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
@@ -216,6 +228,7 @@ impl ReflArgs {
         s.dynamic = self.dynamic == OnOff::On;
         s.dynamic_scale = self.dynamic_scale;
         s.dynamic_full_chains = self.dynamic_chains == ChainsArg::Full;
+        s.dynamic_full_area = self.dynamic_area == AreaArg::Full;
         s.dynamic_cube = match self.dynamic_cube {
             CubeArg::EveryFrame => refllab::passes::dynamic::CubeUpdate::EveryFrame,
             CubeArg::OneFace => refllab::passes::dynamic::CubeUpdate::OneFace,

@@ -62,6 +62,11 @@ pub struct RenderSettings {
     /// (`passes::dynamic::levels_read`): for comparing the two, which must
     /// give the same pixels.
     pub dynamic_full_chains: bool,
+    /// Render the planar pass over its whole image and sample it over the
+    /// whole reflector, not only where the dynamic objects' mirror images
+    /// can show (`reflect::planar_reach`): for comparing the two, which must
+    /// give the same pixels.
+    pub dynamic_full_area: bool,
 }
 
 impl Default for RenderSettings {
@@ -89,6 +94,7 @@ impl Default for RenderSettings {
             cubemap: None,
             flat_constants: None,
             dynamic_full_chains: false,
+            dynamic_full_area: false,
         }
     }
 }

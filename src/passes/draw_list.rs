@@ -11,6 +11,7 @@
 use glam::Mat4;
 
 use super::mesh_key::{has_vertex_colors, texture_bits};
+use crate::reflect::planar_reach::PixelRect;
 use crate::scene::{Aabb, AlphaMode, Scene};
 
 /// Fixed-function state that selects a pipeline variant.
@@ -62,6 +63,28 @@ pub struct Draw {
     pub material: usize,
     pub key: PipelineKey,
     pub model: Mat4,
+    /// The pixels this draw may cover (its scissor); None: the pass's whole
+    /// area. Set by [`split_at`] for the planar reflector.
+    pub scissor: Option<PixelRect>,
+}
+
+/// `draw` as drawn in a `full`-sized pass when only `inner` may need its
+/// `inside` key (the planar reflector's lookup, within the planar reach):
+/// that key scissored to `inner`, then its own key in the bands around it
+/// (`PixelRect::minus`), which tile the rest. The pieces cover each pixel
+/// once, so the depth test and the picture are the draw's; an `inner` that
+/// is the whole pass gives the one draw with `inside`.
+pub fn split_at(draw: Draw, inside: PipelineKey, inner: PixelRect, full: PixelRect) -> Vec<Draw> {
+    if inner == full {
+        return vec![Draw { key: inside, ..draw }];
+    }
+    let inner = PixelRect { x0: inner.x0.max(full.x0), y0: inner.y0.max(full.y0), x1: inner.x1.min(full.x1), y1: inner.y1.min(full.y1) };
+    let mut out = Vec::with_capacity(5);
+    if !inner.is_empty() {
+        out.push(Draw { key: inside, scissor: Some(inner), ..draw });
+    }
+    out.extend(full.minus(inner).into_iter().map(|r| Draw { scissor: Some(r), ..draw }));
+    out
 }
 
 /// The draws of one frame at time `t`, in submission order: opaque and
@@ -102,7 +125,7 @@ pub fn draw_list(scene: &Scene, t: f32, contained: &dyn Fn(usize, &Mat4) -> bool
                 planar: false,
                 dyn_cube: false,
             };
-            (Draw { instance: i, mesh: inst.mesh, material: mesh.material, key, model }, depth)
+            (Draw { instance: i, mesh: inst.mesh, material: mesh.material, key, model, scissor: None }, depth)
         })
         .filter(|(d, _)| !scene.meshes[d.mesh].indices.is_empty())
         .collect();
@@ -246,5 +269,31 @@ pub(crate) mod tests {
         // Inside on one axis only (a pillar beside the camera): still its centre.
         let pillar = Aabb { min: glam::Vec3::new(2.0, -1.6, -3.0), max: glam::Vec3::new(2.5, 2.4, -2.5) };
         assert_eq!(sort_depth(&view, glam::Vec3::ZERO, &pillar), 2.75);
+    }
+
+    #[test]
+    fn a_split_draw_takes_its_inside_key_in_the_inner_rectangle_and_its_own_around_it() {
+        let s = crate::scene::builtin::room();
+        let d = draw_list(&s, 0.0, &|_, _| false)[0];
+        let inside = PipelineKey { planar: true, ..d.key };
+        let full = PixelRect::full(64, 48);
+        // The whole pass: one draw with the inside key, unscissored.
+        assert_eq!(split_at(d, inside, full, full), vec![Draw { key: inside, ..d }]);
+        let inner = PixelRect { x0: 10, y0: 20, x1: 30, y1: 25 };
+        let parts = split_at(d, inside, inner, full);
+        assert_eq!(parts[0], Draw { key: inside, scissor: Some(inner), ..d });
+        assert!(parts[1..].iter().all(|p| p.key == d.key && p.instance == d.instance && p.model == d.model));
+        // Every pixel once: the inside key exactly in `inner`.
+        for y in 0..48 {
+            for x in 0..64 {
+                let hits: Vec<&Draw> =
+                    parts.iter().filter(|p| p.scissor.is_some_and(|r| x >= r.x0 && x < r.x1 && y >= r.y0 && y < r.y1)).collect();
+                assert_eq!(hits.len(), 1, "({x}, {y})");
+                let in_inner = (10..30).contains(&x) && (20..25).contains(&y);
+                assert_eq!(hits[0].key.planar, in_inner, "({x}, {y})");
+            }
+        }
+        // An empty inner rectangle: the draw's own key everywhere.
+        assert_eq!(split_at(d, inside, PixelRect::default(), full), vec![Draw { scissor: Some(full), ..d }]);
     }
 }

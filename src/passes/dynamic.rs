@@ -8,7 +8,10 @@
 //! coverage; a blit step makes its mip chain (so the main pass can blur it by
 //! roughness as the prefiltered cube is blurred), as deep as the reflector's
 //! roughness reads and no deeper ([`levels_read`]: on lavapipe each blit is a
-//! pass of its own); the main pass samples it.
+//! pass of its own); the main pass samples it. The planar pass renders, and
+//! the reflector samples, only the frame's planar reach: where the dynamic
+//! objects' mirror images can show, grown by what the reads can reach
+//! (`reflect::planar_reach`); a frame where none can show has no planar pass.
 //! The frame graph derives the layouts and barriers between the three.
 //!
 //! Non-planar reflectors (the room's chrome sphere) take the dynamic objects

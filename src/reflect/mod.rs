@@ -13,6 +13,7 @@
 pub mod box_projection;
 pub mod lod_schedule;
 pub mod planar;
+pub mod planar_reach;
 pub mod probe;
 pub mod visibility;
 

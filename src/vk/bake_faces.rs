@@ -189,7 +189,7 @@ pub(super) struct BoundDraws<'a> {
 }
 
 impl BoundDraws<'_> {
-    fn target(&self, face: usize, scene: &Scene) -> DrawTarget<'_> {
+    fn target(&self, face: usize, scene: &Scene, extent: vk::Extent2D) -> DrawTarget<'_> {
         DrawTarget {
             layout: self.layout,
             pipelines: self.pipelines,
@@ -197,6 +197,7 @@ impl BoundDraws<'_> {
             origin: scene.shading_origin(),
             probes: self.probes,
             planar: None,
+            area: vk::Rect2D { offset: vk::Offset2D::default(), extent },
         }
     }
 }
@@ -254,7 +255,7 @@ pub(super) fn record_pass(
     sc.framebuffers.push(fb);
     ctx.begin_label(cmd, &format!("bake {name}"));
     begin_pass(ctx, cmd, bake_rp, fb, extent, &BAKE_CLEARS);
-    draw::record_draws(ctx, cmd, gpu, bound.draws, &bound.target(first, scene));
+    draw::record_draws(ctx, cmd, gpu, bound.draws, &bound.target(first, scene, extent));
     // SAFETY: cmd is recording inside the pass begun above.
     unsafe { ctx.device.cmd_end_render_pass(cmd) };
     ctx.end_label(cmd);

@@ -3,7 +3,13 @@
 use ash::vk;
 
 use crate::passes::desc::{Consumer, Format, LoadOp, StoreOp};
+use crate::reflect::planar_reach::PixelRect;
 use crate::scene::{Filter, Wrap};
+
+/// A pixel rectangle as a scissor or render area.
+pub fn rect(r: PixelRect) -> vk::Rect2D {
+    vk::Rect2D { offset: vk::Offset2D { x: r.x0 as i32, y: r.y0 as i32 }, extent: vk::Extent2D { width: r.width(), height: r.height() } }
+}
 
 pub fn format(f: Format) -> vk::Format {
     match f {

@@ -8,6 +8,7 @@ use ash::vk;
 use glam::{Mat4, Vec3};
 
 use super::context::Context;
+use super::conv;
 use super::scene_gpu::GpuScene;
 use crate::passes::forward::{Draw, PipelineKey};
 use crate::scene::{LightKind, Scene};
@@ -111,6 +112,9 @@ pub struct DrawTarget<'a> {
     /// Set 3 (the planar reflection image and the dynamic cube), bound for
     /// draws whose key is `planar` or `dyn_cube`.
     pub planar: Option<vk::DescriptorSet>,
+    /// The pass's area: the scissor of draws without one of their own
+    /// (`Draw::scissor`), which the caller has set before the first draw.
+    pub area: vk::Rect2D,
 }
 
 #[derive(Clone, Copy)]
@@ -159,8 +163,13 @@ pub fn record_draws(ctx: &Context, cmd: vk::CommandBuffer, scene: &GpuScene, dra
         let mut bound_material = None;
         let mut bound_probe = None;
         let mut bound_planar = false;
+        let mut scissor = None;
         for draw in draws {
             let Some(&p) = t.pipelines.get(&draw.key) else { continue };
+            if draw.scissor != scissor {
+                d.cmd_set_scissor(cmd, 0, &[draw.scissor.map_or(t.area, conv::rect)]);
+                scissor = draw.scissor;
+            }
             if bound_pipeline != Some(p) {
                 d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p);
                 if bound_pipeline.is_none() {

@@ -47,7 +47,21 @@ pub fn begin_pass(
     extent: vk::Extent2D,
     clears: &[vk::ClearValue],
 ) {
-    let area = vk::Rect2D { offset: vk::Offset2D::default(), extent };
+    begin_pass_in(ctx, cmd, rp, fb, extent, vk::Rect2D { offset: vk::Offset2D::default(), extent }, clears);
+}
+
+/// Begin `rp` over `area` of an `extent`-sized framebuffer, with the
+/// viewport of the whole extent and `area` as the scissor: the clear, the
+/// store and every draw stay inside it.
+pub fn begin_pass_in(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    rp: vk::RenderPass,
+    fb: vk::Framebuffer,
+    extent: vk::Extent2D,
+    area: vk::Rect2D,
+    clears: &[vk::ClearValue],
+) {
     let info = vk::RenderPassBeginInfo::default().render_pass(rp).framebuffer(fb).render_area(area).clear_values(clears);
     let viewport =
         vk::Viewport { x: 0.0, y: 0.0, width: extent.width as f32, height: extent.height as f32, min_depth: 0.0, max_depth: 1.0 };

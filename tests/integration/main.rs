@@ -27,6 +27,7 @@ mod golden;
 mod gpu;
 mod ibl_sampler;
 mod pipeline_cache;
+mod planar_reach;
 mod probe;
 mod probe_blend;
 mod profile;

@@ -279,6 +279,7 @@ impl super::ForwardRenderer<'_> {
                 origin: self.origin,
                 probes: self.probe.as_ref().map(|p| p.binding()),
                 planar: None,
+                area: vk::Rect2D { offset: vk::Offset2D::default(), extent },
             };
             crate::vk::draw::record_draws(ctx, cmd, scene, &draws, &target);
             // SAFETY: cmd is recording inside the pass begun above.

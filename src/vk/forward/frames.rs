@@ -19,7 +19,7 @@ use crate::vk::frame::{self, FRAMES_IN_FLIGHT};
 use crate::vk::resources::{self, Buffer};
 
 impl ForwardRenderer<'_> {
-    pub(super) fn write_frame_uniforms(&mut self, slot: usize, scene: &Scene) -> Result<(), GpuError> {
+    pub(super) fn write_frame_uniforms(&mut self, slot: usize, scene: &Scene, t: f32) -> Result<(), GpuError> {
         let (w, h) = (self.settings.width as f32, self.settings.height as f32);
         // A rotated swapchain (preTransform) is sized in the display's native
         // orientation: the picture's aspect is the other way round, and clip
@@ -35,7 +35,7 @@ impl ForwardRenderer<'_> {
         let mut bytes = draw::frame_uniforms(scene, view_proj, cam.position_relative(origin), origin, None);
         draw::set_exposure(&mut bytes, self.settings.exposure);
         draw::set_screen(&mut bytes, self.settings.width, self.settings.height);
-        self.plan_planar(slot, scene, aspect)?;
+        self.plan_planar(slot, scene, aspect, t)?;
         self.plan_cube(slot);
         let dst = self.frame_ubos[slot].mapped_mut().ok_or_else(|| GpuError::Unsupported("frame uniforms not host-visible".into()))?;
         dst[..bytes.len()].copy_from_slice(&bytes);
@@ -114,7 +114,7 @@ impl ForwardRenderer<'_> {
             self.collect_slot(s, base, &mut stats)?;
             let t = scene.clock.at_frame(f);
             let t_rec = Instant::now();
-            self.write_frame_uniforms(s, scene)?;
+            self.write_frame_uniforms(s, scene, t)?;
             let probe = self.probe.as_ref();
             let mut draws = draw_list(scene, t, &|i, m| probe.is_some_and(|p| p.contained(scene, i, m)));
             if self.settings.scene_order {

@@ -28,12 +28,19 @@ impl ForwardRenderer<'_> {
 
     /// The graph slot `s` recorded.
     pub(super) fn slot_graph(&self, s: usize) -> &FrameGraph {
-        let planar = self.planar_active.get(s).copied().unwrap_or(false);
+        let planar = self.planar_reach.get(s).is_some_and(|r| r.is_some());
         let cube = self.cube_faces.get(s).is_some_and(|f| f.1 > 0);
         match usize::from(planar) | usize::from(cube) << 1 {
             0 => &self.graph,
             i => self.dynamic_graphs[i - 1].as_ref().unwrap_or(&self.graph),
         }
+    }
+
+    /// Where the last recorded frame's planar reflection could show (None:
+    /// it recorded no planar pass).
+    pub fn last_planar_reach(&self) -> Option<crate::reflect::planar_reach::PlanarReach> {
+        let s = ((self.frame + FRAMES_IN_FLIGHT as u64 - 1) % FRAMES_IN_FLIGHT as u64) as usize;
+        self.planar_reach[s]
     }
 
     /// The planar pass's image size (None: no planar pass).

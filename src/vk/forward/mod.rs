@@ -17,6 +17,7 @@ use gpu_allocator::vulkan::Allocator;
 use crate::passes::desc::RenderPassDesc;
 use crate::passes::forward::{ForwardAttachments, ForwardConfig, MeshVariant, PipelineKey, ReflectionMode, draw_list};
 use crate::passes::graph::FrameGraph;
+use crate::reflect::planar_reach::PlanarReach;
 use crate::render::RenderSettings;
 use crate::scene::Scene;
 use crate::vk::context::Context;
@@ -104,8 +105,9 @@ pub struct ForwardRenderer<'c> {
     dynamic_layout: Option<vk::DescriptorSetLayout>,
     /// Per scene instance: drawn by the dynamic passes (planar and cube).
     dynamic_instances: Vec<bool>,
-    /// Per slot: whether its last frame recorded the planar pass.
-    planar_active: Vec<bool>,
+    /// Per slot: where its last frame's planar reflection could show (None:
+    /// it recorded no planar pass; `reflect::planar_reach`).
+    planar_reach: Vec<Option<PlanarReach>>,
     /// The window's toggle (`set_dynamic`): record the planar pass when it applies.
     dynamic_on: bool,
     idx: ForwardAttachments,
@@ -230,7 +232,7 @@ impl<'c> ForwardRenderer<'c> {
             cube_faces: vec![(0, 0); FRAMES_IN_FLIGHT],
             dynamic_layout: sample_layout,
             dynamic_instances: scene.instances.iter().map(|i| i.is_dynamic()).collect(),
-            planar_active: vec![false; FRAMES_IN_FLIGHT],
+            planar_reach: vec![None; FRAMES_IN_FLIGHT],
             dynamic_on: true,
             idx,
             config,

@@ -26,6 +26,7 @@ use crate::passes::dynamic::ChainReach;
 use crate::passes::forward::{Draw, PipelineKey};
 use crate::passes::graph::Layout;
 use crate::reflect::planar::Reflector;
+use crate::reflect::planar_reach::PlanarReach;
 use crate::vk::context::Context;
 use crate::vk::error::{Check, GpuError};
 use crate::vk::frame::FRAMES_IN_FLIGHT;
@@ -234,6 +235,21 @@ pub(super) fn planar_draws(draws: &[Draw], dynamic: &[bool]) -> Vec<Draw> {
     draws.iter().filter(|d| dynamic.get(d.instance).copied().unwrap_or(false)).map(|d| Draw { key: mirrored(d.key), ..*d }).collect()
 }
 
+/// The world bounds of the dynamic instances at time `t`, relative to `origin`.
+fn dynamic_bounds(scene: &crate::scene::Scene, dynamic: &[bool], t: f32, origin: glam::Vec3) -> Vec<crate::scene::Aabb> {
+    scene
+        .instances
+        .iter()
+        .zip(dynamic)
+        .filter(|(_, d)| **d)
+        .map(|(inst, _)| {
+            let b = scene.meshes[inst.mesh].bounds.transformed(inst.world_at(t));
+            crate::scene::Aabb { min: b.min - origin, max: b.max - origin }
+        })
+        .filter(|b| !b.is_empty())
+        .collect()
+}
+
 /// `passes::dynamic::choose_reflector`, logged with its reason either way
 /// (what `refllab render -v` shows).
 pub(super) fn choose(scene: &crate::scene::Scene, settings: &crate::render::RenderSettings, has_probe: bool) -> Option<Reflector> {
@@ -316,18 +332,23 @@ impl super::ForwardRenderer<'_> {
         self.planar.is_some() || self.cube.is_some()
     }
 
-    /// Decide whether slot `s`'s frame records the planar pass (the
-    /// reflector faces the camera and may be in view) and, if so, write the
-    /// mirrored camera's uniforms.
-    pub(super) fn plan_planar(&mut self, s: usize, scene: &crate::scene::Scene, aspect: f32) -> Result<(), GpuError> {
+    /// Decide whether slot `s`'s frame (at time `t`) records the planar
+    /// pass (the reflector faces the camera and may be in view, and some
+    /// dynamic object's mirror image may be on screen) and, if so, where its
+    /// reflection can show (`reflect::planar_reach`), and write the mirrored
+    /// camera's uniforms.
+    pub(super) fn plan_planar(&mut self, s: usize, scene: &crate::scene::Scene, aspect: f32, t: f32) -> Result<(), GpuError> {
         let origin = self.origin;
         let turns = self.quarter_turns;
+        let frame = (self.settings.width, self.settings.height);
+        let full_area = self.settings.dynamic_full_area;
         let Some(p) = self.planar.as_mut() else { return Ok(()) };
         let cam = &scene.camera;
         let plane = p.reflector.plane;
         let active = self.dynamic_on
             && crate::reflect::planar::faces(&plane, cam.position(), 1e-3)
             && crate::reflect::planar::in_view(cam.view_proj(aspect), &p.reflector.bounds);
+        let mut reach = None;
         if active {
             let view_rel = (cam.view.as_dmat4() * glam::DMat4::from_translation(origin.as_dvec3())).as_mat4();
             let m = crate::reflect::planar::mirror(view_rel, cam.proj_matrix(aspect), &plane, origin);
@@ -335,10 +356,19 @@ impl super::ForwardRenderer<'_> {
             if turns != 0 {
                 vp = glam::Mat4::from_rotation_z(-(turns as f32) * std::f32::consts::FRAC_PI_2) * vp;
             }
-            let bytes = crate::vk::draw::frame_uniforms(scene, vp, m.eye, origin, None);
-            p.write_uniforms(s, &bytes)?;
+            let image = (p.target.extent.width, p.target.extent.height);
+            reach = if full_area {
+                Some(PlanarReach::full(frame, image))
+            } else {
+                let boxes = dynamic_bounds(scene, &self.dynamic_instances, t, origin);
+                crate::reflect::planar_reach::reach(vp, &boxes, frame, image, p.target.read)
+            };
+            if reach.is_some() {
+                let bytes = crate::vk::draw::frame_uniforms(scene, vp, m.eye, origin, None);
+                p.write_uniforms(s, &bytes)?;
+            }
         }
-        self.planar_active[s] = active;
+        self.planar_reach[s] = reach;
         Ok(())
     }
 
@@ -350,8 +380,12 @@ impl super::ForwardRenderer<'_> {
         let p = self.planar.as_ref().ok_or_else(|| GpuError::Unsupported("planar pass recorded without its resources".into()))?;
         let scene = self.scene.as_ref().ok_or_else(|| GpuError::Unsupported("no scene".into()))?;
         let clears = super::record::clear_values(&p.desc, [0.0; 4]);
+        let reach = self.planar_reach[s].ok_or_else(|| GpuError::Unsupported("planar pass recorded without its reach".into()))?;
+        // Only the reach is cleared, drawn and stored: the rest of the image
+        // is never read this frame (see reflect::planar_reach).
+        let area = crate::vk::conv::rect(reach.image);
         ctx.begin_label(cmd, "planar");
-        pass_util::begin_pass(ctx, cmd, p.render_pass, p.target.framebuffer, p.target.extent, &clears);
+        pass_util::begin_pass_in(ctx, cmd, p.render_pass, p.target.framebuffer, p.target.extent, area, &clears);
         let target = crate::vk::draw::DrawTarget {
             layout: self.mesh_pl,
             pipelines: &p.pipelines,
@@ -359,6 +393,7 @@ impl super::ForwardRenderer<'_> {
             origin: self.origin,
             probes: self.probe.as_ref().map(|p| p.binding()),
             planar: None,
+            area,
         };
         crate::vk::draw::record_draws(ctx, cmd, scene, &planar_draws(draws, &self.dynamic_instances), &target);
         // SAFETY: cmd is recording inside the pass begun above.

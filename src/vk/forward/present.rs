@@ -73,7 +73,7 @@ impl ForwardRenderer<'_> {
             }
         }
         let t_rec = Instant::now();
-        self.write_frame_uniforms(s, scene)?;
+        self.write_frame_uniforms(s, scene, t)?;
         let probe = self.probe.as_ref();
         let draws = draw_list(scene, t, &|i, m| probe.is_some_and(|p| p.contained(scene, i, m)));
         self.record(s, &draws, None, Some(image))?;

@@ -8,7 +8,8 @@ use ash::vk;
 
 use super::ForwardRenderer;
 use crate::passes::dynamic::{CUBE_IMAGE, CUBE_MIPS, CUBE_PASS, PLANAR_IMAGE, PLANAR_MIPS, PLANAR_PASS};
-use crate::passes::forward::{Draw, MAIN_PASS, PipelineKey};
+use crate::passes::forward::{Draw, MAIN_PASS, PipelineKey, split_at};
+use crate::reflect::planar_reach::PixelRect;
 use crate::vk::draw::{self, DrawTarget};
 use crate::vk::error::{Check, GpuError};
 use crate::vk::graph::{GraphImage, record_barriers};
@@ -52,15 +53,20 @@ impl ForwardRenderer<'_> {
         let graph = self.slot_graph(s);
         let steps = graph.steps.len() as u32;
         let planar_on = graph.step(PLANAR_PASS).is_some();
-        // The reflector samples the planar image only in frames that made it.
-        let reflector = self.planar.as_ref().filter(|_| planar_on).map(|p| p.reflector.instance);
+        // The reflector samples the planar image only in frames that made
+        // it, and only where the reflection can show (its reach).
+        let reflector = self.planar.as_ref().filter(|_| planar_on).map(|p| p.reflector.instance).zip(self.planar_reach[s]);
+        let full = PixelRect::full(targets.extent.width, targets.extent.height);
         // The cube's reflectors sample it only in frames that drew into it.
         let cube_targets = self.cube.as_ref().filter(|_| graph.step(CUBE_PASS).is_some()).map_or(&[][..], |c| &c.targets[..]);
         let main_draws: Vec<Draw> = draws
             .iter()
-            .map(|d| {
-                let (planar, dyn_cube) = (Some(d.instance) == reflector, cube_targets.contains(&d.instance));
-                Draw { key: PipelineKey { planar, dyn_cube, ..d.key }, ..*d }
+            .flat_map(|d| {
+                let own = Draw { key: PipelineKey { planar: false, dyn_cube: cube_targets.contains(&d.instance), ..d.key }, ..*d };
+                match reflector.filter(|(i, _)| *i == d.instance) {
+                    Some((_, reach)) => split_at(own, PipelineKey { planar: true, ..own.key }, reach.frame, full),
+                    None => vec![own],
+                }
             })
             .collect();
         let query = self.queries.get(s).copied();
@@ -171,6 +177,7 @@ impl ForwardRenderer<'_> {
                 origin: self.origin,
                 probes: self.probe.as_ref().map(|p| p.binding()),
                 planar: self.planar.as_ref().map(|p| p.sample_set).or(self.cube.as_ref().and_then(|c| c.own_set)),
+                area,
             };
             // Only the scene's draws: the query begins and ends in this subpass.
             if let Some(q) = shaded {

@@ -87,6 +87,11 @@ const MUTATIONS: &[Mutation] = &[
         tests: &["golden"],
     },
     Mutation {
+        name: "planar reach without its read margin",
+        edits: &[("src/reflect/planar_reach.rs", "    (2u32 << made.clamp(1, 24)) + 2", "    made * 0")],
+        tests: &["planar_reach"],
+    },
+    Mutation {
         name: "URIs no longer confined to the scene's folder",
         edits: &[("src/scene/gltf/uri.rs", "    if !allow_outside {", "    if !allow_outside && false {")],
         tests: &["uris"],

@@ -93,6 +93,9 @@ pub struct Profiled {
     /// The fullest frame's passes (the dynamic ones included), for the
     /// bandwidth model.
     pub graph: crate::passes::graph::FrameGraph,
+    /// The share of the planar image the frames rendered (`planar_reach`;
+    /// None without a planar pass): the bandwidth model's planar row.
+    pub planar_share: Option<f64>,
 }
 
 /// The metadata of a run of `frames` frames after `warmup`.
@@ -162,7 +165,8 @@ pub fn profile(ctx: &Context, scene: &Scene, settings: &RenderSettings, warmup: 
     // The bandwidth model reads the fullest frame the renderer records (with
     // its dynamic passes, when the scene has them), not only the static one.
     let graph = r.dynamic_graph().unwrap_or(r.graph()).clone();
-    Ok(Profiled { run: ProfileRun::new(meta, samples(&out.frames, warmup)), bake, graph })
+    let planar_share = r.planar_share();
+    Ok(Profiled { run: ProfileRun::new(meta, samples(&out.frames, warmup)), bake, graph, planar_share })
 }
 
 /// Fragments shaded per pixel, the median over `frames` (None without

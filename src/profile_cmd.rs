@@ -106,13 +106,17 @@ pub fn run(a: ProfileArgs) -> Result<u8, Error> {
         print!("{}", b.table());
         return Ok(0);
     }
-    let refllab::bench::Profiled { run, bake, graph } = refllab::bench::profile(&ctx, &scene, &settings, a.warmup, a.frames)?;
+    let refllab::bench::Profiled { run, bake, graph, planar_share } = refllab::bench::profile(&ctx, &scene, &settings, a.warmup, a.frames)?;
     print!("{}", report::print_table(&run));
     if let Some(b) = bake {
         let ms = |v: Option<f64>| v.map(|v| format!("{v:.2} ms")).unwrap_or_else(|| "n/a".into());
         println!("probe bake (once, at load): faces {}, prefilter {}, {:.1} ms wall", ms(b.faces_ms), ms(b.prefilter_ms), b.wall_ms);
     }
-    let (rows, total) = refllab::profile::bandwidth::frame_breakdown(&graph, w, h);
+    let (mut rows, _) = refllab::profile::bandwidth::frame_breakdown(&graph, w, h);
+    if let Some(share) = planar_share {
+        println!("planar pass: {:.1}% of its image rendered per frame on average", 100.0 * share);
+    }
+    let total = refllab::profile::bandwidth::scale_pass(&mut rows, refllab::passes::dynamic::PLANAR_PASS, planar_share.unwrap_or(1.0));
     print!("{}", refllab::profile::bandwidth::print_bandwidth(&rows, &total));
     refllab::bench::ProfileOutputs { json: a.json, csv: a.csv, plot: a.plot, plot_size: a.plot_size }.write(&run)?;
     Ok(0)

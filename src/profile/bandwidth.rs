@@ -162,6 +162,16 @@ pub fn frame_breakdown(graph: &FrameGraph, width: u32, height: u32) -> (Vec<(Str
     (rows, total)
 }
 
+/// Scale the row named `pass` by `share` (the part of its area a frame
+/// renders on average: the planar reach) and return the new total.
+pub fn scale_pass(rows: &mut [(String, BandwidthEstimate)], pass: &str, share: f64) -> BandwidthEstimate {
+    let s = |b: u64| (b as f64 * share.clamp(0.0, 1.0)).round() as u64;
+    for (_, e) in rows.iter_mut().filter(|(n, _)| n == pass) {
+        *e = BandwidthEstimate { tiler_bytes: s(e.tiler_bytes), immediate_bytes: s(e.immediate_bytes) };
+    }
+    rows.iter().map(|r| r.1).sum()
+}
+
 /// A table of [`breakdown`]'s result in MiB/frame and MiB/s at 60 fps, with
 /// the estimate label on top.
 pub fn print_bandwidth(rows: &[(String, BandwidthEstimate)], total: &BandwidthEstimate) -> String {
@@ -185,6 +195,18 @@ pub fn print_bandwidth(rows: &[(String, BandwidthEstimate)], total: &BandwidthEs
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn scaling_a_pass_scales_its_row_and_the_total() {
+        let e = |b: u64| BandwidthEstimate { tiler_bytes: b, immediate_bytes: 4 * b };
+        let mut rows = vec![("planar".to_string(), e(1000)), ("forward".to_string(), e(3000))];
+        let total = scale_pass(&mut rows, "planar", 0.25);
+        assert_eq!(rows[0].1, e(250));
+        assert_eq!(rows[1].1, e(3000));
+        assert_eq!(total, e(3250));
+        // No such pass: nothing moves.
+        assert_eq!(scale_pass(&mut rows, "dynamic cube", 0.5), e(3250));
+    }
     use crate::passes::desc::{AttachmentDesc, Consumer, Format, SubpassDesc};
     use crate::passes::forward::{ForwardConfig, forward_pass};
 

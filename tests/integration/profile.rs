@@ -233,7 +233,8 @@ fn bandwidth_rows(args: &[&str]) -> Vec<(String, f64)> {
 }
 
 /// The bandwidth model reads the frame the renderer records: the dynamic
-/// passes are rows of it when they run, and absent when they are pruned.
+/// passes are rows of it when they run, and absent when they are pruned;
+/// the planar row counts the part of the image the planar reach rendered.
 #[test]
 fn the_bandwidth_model_lists_the_dynamic_passes_it_records() {
     let on = bandwidth_rows(&[]);
@@ -244,6 +245,10 @@ fn the_bandwidth_model_lists_the_dynamic_passes_it_records() {
     let every = bandwidth_rows(&["--dynamic-cube", "every-frame"]);
     let (one, six) = (on[1].1, every[1].1);
     assert!((six / one - 6.0).abs() < 0.5, "one face {one} MiB, six faces {six} MiB");
+    // The planar row is the share of its image the planar reach rendered:
+    // 48.6% at 96×54 (the reach's margins are wide next to a 48×27 image).
+    let full = bandwidth_rows(&["--dynamic-area", "full"]);
+    assert!(on[0].1 < full[0].1, "planar reach {} MiB, whole image {} MiB", on[0].1, full[0].1);
     let off = bandwidth_rows(&["--dynamic", "off"]);
     assert_eq!(off.iter().map(|r| r.0.as_str()).collect::<Vec<_>>(), ["forward"], "{off:?}");
 }

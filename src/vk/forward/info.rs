@@ -43,6 +43,16 @@ impl ForwardRenderer<'_> {
         self.planar_reach[s]
     }
 
+    /// The share of the planar image the frames rendered so far cleared,
+    /// drew and stored, on average (frames without the pass count 0); None
+    /// without a planar pass. What the bandwidth model scales the pass by.
+    pub fn planar_share(&self) -> Option<f64> {
+        let p = self.planar.as_ref()?;
+        let (texels, frames) = self.planar_texels;
+        let full = u64::from(p.target.extent.width) * u64::from(p.target.extent.height);
+        Some(if frames == 0 || full == 0 { 1.0 } else { texels as f64 / (frames * full) as f64 })
+    }
+
     /// The planar pass's image size (None: no planar pass).
     pub fn planar_extent(&self) -> Option<(u32, u32)> {
         self.planar.as_ref().map(|p| (p.target.extent.width, p.target.extent.height))

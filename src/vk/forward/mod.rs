@@ -108,6 +108,9 @@ pub struct ForwardRenderer<'c> {
     /// Per slot: where its last frame's planar reflection could show (None:
     /// it recorded no planar pass; `reflect::planar_reach`).
     planar_reach: Vec<Option<PlanarReach>>,
+    /// Planar-image texels rendered and frames planned so far (the bandwidth
+    /// model's share of the image, `planar_share`).
+    planar_texels: (u64, u64),
     /// The window's toggle (`set_dynamic`): record the planar pass when it applies.
     dynamic_on: bool,
     idx: ForwardAttachments,
@@ -233,6 +236,7 @@ impl<'c> ForwardRenderer<'c> {
             dynamic_layout: sample_layout,
             dynamic_instances: scene.instances.iter().map(|i| i.is_dynamic()).collect(),
             planar_reach: vec![None; FRAMES_IN_FLIGHT],
+            planar_texels: (0, 0),
             dynamic_on: true,
             idx,
             config,

@@ -369,6 +369,8 @@ impl super::ForwardRenderer<'_> {
             }
         }
         self.planar_reach[s] = reach;
+        self.planar_texels.0 += reach.map_or(0, |r| r.image.area());
+        self.planar_texels.1 += 1;
         Ok(())
     }
 

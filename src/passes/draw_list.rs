@@ -78,7 +78,7 @@ pub fn split_at(draw: Draw, inside: PipelineKey, inner: PixelRect, full: PixelRe
     if inner == full {
         return vec![Draw { key: inside, ..draw }];
     }
-    let inner = PixelRect { x0: inner.x0.max(full.x0), y0: inner.y0.max(full.y0), x1: inner.x1.min(full.x1), y1: inner.y1.min(full.y1) };
+    let inner = inner.intersect(full);
     let mut out = Vec::with_capacity(5);
     if !inner.is_empty() {
         out.push(Draw { key: inside, scissor: Some(inner), ..draw });
@@ -286,8 +286,7 @@ pub(crate) mod tests {
         // Every pixel once: the inside key exactly in `inner`.
         for y in 0..48 {
             for x in 0..64 {
-                let hits: Vec<&Draw> =
-                    parts.iter().filter(|p| p.scissor.is_some_and(|r| x >= r.x0 && x < r.x1 && y >= r.y0 && y < r.y1)).collect();
+                let hits: Vec<&Draw> = parts.iter().filter(|p| p.scissor.is_some_and(|r| r.contains(x, y))).collect();
                 assert_eq!(hits.len(), 1, "({x}, {y})");
                 let in_inner = (10..30).contains(&x) && (20..25).contains(&y);
                 assert_eq!(hits[0].key.planar, in_inner, "({x}, {y})");

@@ -59,6 +59,13 @@ impl PixelRect {
     pub fn area(&self) -> u64 {
         u64::from(self.width()) * u64::from(self.height())
     }
+    pub fn contains(&self, x: u32, y: u32) -> bool {
+        x >= self.x0 && x < self.x1 && y >= self.y0 && y < self.y1
+    }
+    /// The pixels in both (empty when they do not overlap).
+    pub fn intersect(self, o: PixelRect) -> PixelRect {
+        PixelRect { x0: self.x0.max(o.x0), y0: self.y0.max(o.y0), x1: self.x1.min(o.x1), y1: self.y1.min(o.y1) }
+    }
     /// Grown by `m` on every side, clamped to `[0, width) × [0, height)`.
     pub fn grow(self, m: u32, width: u32, height: u32) -> PixelRect {
         PixelRect {
@@ -84,7 +91,7 @@ impl PixelRect {
     /// bands above and below `inner`, then left and right of it); `self`
     /// alone when they do not overlap.
     pub fn minus(self, inner: PixelRect) -> Vec<PixelRect> {
-        let i = PixelRect { x0: inner.x0.max(self.x0), y0: inner.y0.max(self.y0), x1: inner.x1.min(self.x1), y1: inner.y1.min(self.y1) };
+        let i = self.intersect(inner);
         if i.is_empty() {
             return if self.is_empty() { Vec::new() } else { vec![self] };
         }

@@ -8,10 +8,6 @@ fn rect() -> impl Strategy<Value = PixelRect> {
     (0u32..40, 0u32..40, 0u32..40, 0u32..40).prop_map(|(a, b, c, d)| PixelRect { x0: a.min(c), y0: b.min(d), x1: a.max(c), y1: b.max(d) })
 }
 
-fn contains(r: &PixelRect, x: u32, y: u32) -> bool {
-    x >= r.x0 && x < r.x1 && y >= r.y0 && y < r.y1
-}
-
 proptest! {
     /// The bands and the inner rectangle tile the outer one: every pixel of
     /// `outer` lies in exactly one band or in `inner`, and no band leaves it.
@@ -21,8 +17,8 @@ proptest! {
         prop_assert!(bands.len() <= 4);
         for y in 0..42 {
             for x in 0..42 {
-                let n = bands.iter().filter(|b| contains(b, x, y)).count();
-                let want = usize::from(contains(&outer, x, y) && !contains(&inner, x, y));
+                let n = bands.iter().filter(|b| b.contains(x, y)).count();
+                let want = usize::from(outer.contains(x, y) && !inner.contains(x, y));
                 prop_assert_eq!(n, want, "pixel ({}, {}): bands {:?}", x, y, bands);
             }
         }
@@ -40,7 +36,7 @@ proptest! {
                 // The pixel spans [x, x + 1) of 40: texels floor(x tw / 40) to ceil((x + 1) tw / 40) - 1.
                 let tx0 = x * tw / 40;
                 let ty0 = y * th / 40;
-                prop_assert!(contains(&s, tx0, ty0), "pixel ({}, {}) -> texel ({}, {}) outside {:?}", x, y, tx0, ty0, s);
+                prop_assert!(s.contains(tx0, ty0), "pixel ({}, {}) -> texel ({}, {}) outside {:?}", x, y, tx0, ty0, s);
             }
         }
     }

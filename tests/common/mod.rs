@@ -1,5 +1,5 @@
-//! Shared helpers for the integration tests: running the CLI, and comparing
-//! images against references with FLIP.
+//! Shared helpers for the integration tests: running the CLI, comparing
+//! images against references with FLIP, and the built-in room's floor.
 #![allow(dead_code)]
 
 pub mod box_room;
@@ -163,4 +163,21 @@ pub fn compare_golden_in(name: &str, actual: &Path, region: Region, threshold: f
         panic!("{name}: mean FLIP {mean:.4} over {selected} pixels ({region:?}) > {threshold}; see {}", out.display());
     }
     mean
+}
+
+/// The built-in room's floor: its planar reflector.
+pub fn room_floor(room: &refllab::scene::Scene) -> refllab::reflect::planar::Reflector {
+    refllab::reflect::planar::find_reflectors(room).into_iter().find(|f| room.instances[f.instance].node == "builtin:floor").expect("floor")
+}
+
+/// The built-in room at `fps` frames a second, its floor at `roughness` where
+/// one is given (else its own polished 0.04).
+pub fn room_with_floor(fps: f64, roughness: Option<f32>) -> refllab::scene::Scene {
+    let mut room = refllab::load_scene(None).expect("room");
+    room.clock = refllab::scene::Clock::fixed(fps).expect("clock");
+    if let Some(r) = roughness {
+        let mat = room.meshes[room.instances[room_floor(&room).instance].mesh].material;
+        room.materials[mat].roughness_factor = r;
+    }
+    room
 }

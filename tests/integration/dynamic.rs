@@ -8,7 +8,6 @@
 
 use glam::{Mat4, Vec3};
 use refllab::passes::dynamic::CubeUpdate;
-use refllab::reflect::planar::find_reflectors;
 use refllab::render::RenderSettings;
 use refllab::scene::{Instance, Material, Motion, Scene, shapes};
 use refllab::vk::{Context, ContextOptions, ForwardRenderer};
@@ -24,7 +23,7 @@ fn ctx() -> Context {
 /// `roughness`, and no props; the floor's height.
 fn mirror_room(roughness: f32) -> (Scene, f32) {
     let mut s = refllab::scene::builtin::room();
-    let floor = find_reflectors(&s).into_iter().find(|r| s.instances[r.instance].node == "builtin:floor").expect("floor");
+    let floor = common::room_floor(&s);
     let mat = s.meshes[s.instances[floor.instance].mesh].material;
     s.materials[mat] = Material { metallic_factor: 1.0, roughness_factor: roughness, reflection: Some(1.0), ..Material::default() };
     let shell = ["floor", "ceiling", "wall_", "dado_rail", "door", "window_"];
@@ -251,7 +250,7 @@ fn pruning_follows_the_scene_and_the_view() {
     assert_eq!(passes, ["dynamic cube", "dynamic cube mips", "forward"]);
     // So does a camera below the floor (the reflector seen from behind).
     let mut below = room.clone();
-    let floor = find_reflectors(&room).into_iter().find(|r| room.instances[r.instance].node == "builtin:floor").expect("floor");
+    let floor = common::room_floor(&room);
     let e = Vec3::new(eye.x, -floor.plane.d - 0.5, eye.z);
     below.camera.view = Mat4::look_at_rh(e, e + Vec3::new(0.0, 0.0, -1.0), Vec3::Y);
     let (_, passes) = render(&below, &settings());
@@ -404,13 +403,7 @@ fn one_face_matches_every_frame_for_a_still_pose_and_lags_a_moving_one() {
 #[test]
 fn the_dynamic_chains_cut_to_the_levels_read_change_no_pixel() {
     for (floor_roughness, planar_made) in [(None, 1), (Some(0.3), 4)] {
-        let mut room = refllab::load_scene(None).expect("room");
-        room.clock = refllab::scene::Clock::fixed(4.0).expect("clock");
-        if let Some(r) = floor_roughness {
-            let floor = find_reflectors(&room).into_iter().find(|f| room.instances[f.instance].node == "builtin:floor").expect("floor");
-            let mat = room.meshes[room.instances[floor.instance].mesh].material;
-            room.materials[mat].roughness_factor = r;
-        }
+        let room = common::room_with_floor(4.0, floor_roughness);
         let frame = |dynamic_full_chains| {
             let ctx = ctx();
             let settings = RenderSettings { width: W, height: H, frames: 8, dynamic_full_chains, ..RenderSettings::default() };

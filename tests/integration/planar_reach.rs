@@ -7,7 +7,7 @@
 //! reach four levels and a wider margin); and the reach is a small part of
 //! the frame.
 
-use refllab::reflect::planar::find_reflectors;
+use crate::common;
 use refllab::reflect::planar_reach::PlanarReach;
 use refllab::render::RenderSettings;
 use refllab::vk::{Context, ContextOptions, ForwardRenderer};
@@ -30,14 +30,8 @@ fn frame(room: &refllab::scene::Scene, dynamic_full_area: bool) -> (Vec<u8>, Opt
 fn the_planar_reach_changes_no_pixel_and_is_a_small_part_of_the_frame() {
     // Polished (level 0 alone, margin 6 texels), then rough (four levels, 34).
     for (floor_roughness, most) in [(None, 0.06), (Some(0.3), 0.4)] {
-        let mut room = refllab::load_scene(None).expect("room");
         // Two frames a second: the torus moves about its own size between frames.
-        room.clock = refllab::scene::Clock::fixed(2.0).expect("clock");
-        if let Some(r) = floor_roughness {
-            let floor = find_reflectors(&room).into_iter().find(|f| room.instances[f.instance].node == "builtin:floor").expect("floor");
-            let mat = room.meshes[room.instances[floor.instance].mesh].material;
-            room.materials[mat].roughness_factor = r;
-        }
+        let room = common::room_with_floor(2.0, floor_roughness);
         let (cut, reach) = frame(&room, false);
         let (full, full_reach) = frame(&room, true);
         let reach = reach.expect("the torus is reflected in the floor");

@@ -284,7 +284,7 @@ fn compile(text: &str, path: &Path, constants: &BTreeMap<String, f64>) -> Compil
 /// marker value is compiled as an ordinary constant and its OpConstant is
 /// rewritten here. The marker must be used only where the specialized value
 /// belongs (it is found by value), which a test checks by its SpecId.
-const SPEC_CONSTANTS: [(&str, u32, u32); 3] = [("LIGHT_COUNT", 0, 1), ("LIGHT_KINDS", 1, 0), ("BAKE_VIEW", 2, 0)];
+const SPEC_CONSTANTS: [(&str, u32, u32); 4] = [("LIGHT_COUNT", 0, 1), ("LIGHT_KINDS", 1, 0), ("BAKE_VIEW", 2, 0), ("SRGB_ENCODE", 3, 0)];
 
 /// Turn the one u32 OpConstant whose value is `marker` into OpSpecConstant
 /// `id` with `default`.

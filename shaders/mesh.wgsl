@@ -200,6 +200,23 @@ struct VsIn {
 
 #include "common/mesh_varyings.wgsl"
 
+#if TONEMAP
+// 1 where the one-subpass output is UNORM and this shader applies the sRGB
+// curve (SpecId 3, default 0; src/srgb.rs says why): set per pipeline, so the
+// encode folds away wherever the output attachment is sRGB. Only tone-mapped
+// modules declare it. Used only shifted by a parameter, like BAKE_VIEW.
+const SRGB_ENCODE: u32 = 0x53450000u;
+
+// The sRGB curve where the output attachment is UNORM (SRGB_ENCODE). `bit`
+// is 0: it keeps naga from folding SRGB_ENCODE.
+fn output_encoding(c: vec3<f32>, bit: u32) -> vec3<f32> {
+    if ((SRGB_ENCODE >> bit) & 1u) == 0u {
+        return c;
+    }
+    return srgb_encode_fast(c);
+}
+#endif
+
 // The probe bake's opening test: a point outside the bake's box (alpha 2,
 // see probe_opening). `bit` is 0: it keeps naga from folding BAKE_VIEW.
 fn seen_through_opening(world_pos: vec3<f32>, bit: u32) -> bool {
@@ -468,8 +485,9 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
 #endif
 #else
 #if TONEMAP
-    // The output is sRGB: the hardware encodes, we stay linear.
-    return vec4<f32>(tone_map(color * k.ambient.w), alpha);
+    // An sRGB output encodes in the hardware, and we stay linear; a UNORM
+    // one (SRGB_ENCODE) takes the curve here.
+    return vec4<f32>(output_encoding(tone_map(color * k.ambient.w), 0u), alpha);
 #else
     return vec4<f32>(color, alpha);
 #endif

@@ -61,6 +61,10 @@ fn features(scene: &Scene, settings: &RenderSettings, r: &ForwardRenderer<'_>) -
         format!("pipelines:{}", c.mesh_pipelines),
         format!("descriptor_sets:{}", c.descriptor_sets),
         format!("fragment_constants:{}", if r.flat_constants() { "flat" } else { "uniform" }),
+        match r.srgb_in_shader() {
+            (0, false) => "srgb:formats".to_string(),
+            (n, encodes) => format!("srgb:shader(linear10_textures:{n},output:{})", if encodes { "encoded" } else { "srgb" }),
+        },
     ];
     if c.probe_cubes > 0 {
         f.push(format!("prefilter:{:?}", settings.prefilter).to_lowercase());

@@ -111,6 +111,11 @@ pub struct ReflArgs {
     /// gathers; uniform blocks elsewhere), uniform or flat, for comparing the two.
     #[arg(long, value_enum, default_value_t = ConstantsArg::Auto)]
     fragment_constants: ConstantsArg,
+    /// Who converts sRGB: auto (the shader on llvmpipe, whose sRGB sampling
+    /// and render-target writes are emulated per texel and per fragment; the
+    /// sRGB formats elsewhere), formats or shader, for comparing the two.
+    #[arg(long, value_enum, default_value_t = SrgbArg::Auto)]
+    srgb: SrgbArg,
     /// Runtime reflections of dynamic objects (the planar pass): on or off, for comparison.
     #[arg(long, value_enum, default_value_t = OnOff::On)]
     dynamic: OnOff,
@@ -190,6 +195,13 @@ pub enum ConstantsArg {
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
+pub enum SrgbArg {
+    Auto,
+    Formats,
+    Shader,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
 pub enum LevelsArg {
     Claimed,
     Linear,
@@ -224,6 +236,11 @@ impl ReflArgs {
             ConstantsArg::Auto => None,
             ConstantsArg::Uniform => Some(false),
             ConstantsArg::Flat => Some(true),
+        };
+        s.srgb_in_shader = match self.srgb {
+            SrgbArg::Auto => None,
+            SrgbArg::Formats => Some(false),
+            SrgbArg::Shader => Some(true),
         };
         s.dynamic = self.dynamic == OnOff::On;
         s.dynamic_scale = self.dynamic_scale;

@@ -22,6 +22,7 @@ pub mod reflect;
 pub mod render;
 pub mod scene;
 pub mod shaders;
+pub mod srgb;
 pub mod truth;
 pub mod vk;
 

@@ -67,6 +67,13 @@ pub struct RenderSettings {
     /// can show (`reflect::planar_reach`): for comparing the two, which must
     /// give the same pixels.
     pub dynamic_full_area: bool,
+    /// Who converts to and from sRGB (`--srgb`): `None` lets the driver
+    /// decide (`Context::srgb_formats_are_emulated`), `Some(true)` forces the
+    /// shader path (albedo and emissive textures held linear in 10 bits, a
+    /// UNORM output the one-subpass mesh shader encodes), `Some(false)` the
+    /// sRGB formats, whose conversions the texture unit and the render
+    /// target's write-out do.
+    pub srgb_in_shader: Option<bool>,
 }
 
 impl Default for RenderSettings {
@@ -95,6 +102,7 @@ impl Default for RenderSettings {
             flat_constants: None,
             dynamic_full_chains: false,
             dynamic_full_area: false,
+            srgb_in_shader: None,
         }
     }
 }

@@ -92,6 +92,16 @@ const MUTATIONS: &[Mutation] = &[
         tests: &["planar_reach"],
     },
     Mutation {
+        name: "the shader's UNORM output left unencoded",
+        edits: &[("shaders/mesh.wgsl", "    return srgb_encode_fast(c);", "    return c;")],
+        tests: &["srgb_paths", "golden"],
+    },
+    Mutation {
+        name: "linear 10-bit albedo left sRGB-encoded",
+        edits: &[("src/srgb.rs", "(srgb8_to_linear(c) * 1023.0).round()", "(f32::from(c) / 255.0 * 1023.0).round()")],
+        tests: &["srgb_paths"],
+    },
+    Mutation {
         name: "URIs no longer confined to the scene's folder",
         edits: &[("src/scene/gltf/uri.rs", "    if !allow_outside {", "    if !allow_outside && false {")],
         tests: &["uris"],

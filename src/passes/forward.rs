@@ -63,6 +63,13 @@ impl ForwardConfig {
     pub fn one_subpass_applies(scene: &Scene, hdr_readback: bool, debug_directions: bool) -> bool {
         !hdr_readback && !debug_directions && !scene.materials.iter().any(|m| m.alpha_mode == AlphaMode::Blend)
     }
+
+    /// Whether the mesh shader encodes its output to sRGB itself: the
+    /// one-subpass frame into a UNORM output, which the renderer picks only
+    /// where sRGB formats are emulated (`crate::srgb`).
+    pub fn shader_encodes_output(&self) -> bool {
+        self.one_subpass && self.output_format == Format::Rgba8Unorm
+    }
 }
 
 /// Attachment indices of the forward pass, which depend on MSAA.

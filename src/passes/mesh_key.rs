@@ -46,6 +46,10 @@ pub struct MeshVariant {
     pub flat_constants: bool,
     /// Exposure and tone map in the mesh shader (the one-subpass frame).
     pub tonemapped: bool,
+    /// With `tonemapped`: the output is UNORM and the shader applies the
+    /// sRGB curve (`crate::srgb`). Not part of the key but the module's
+    /// SRGB_ENCODE specialization, set per pipeline.
+    pub encodes_srgb: bool,
     /// The scene's light count (`vk::draw::light_count`): not part of the
     /// key but the module's LIGHT_COUNT specialization, set per pipeline.
     pub lights: u32,

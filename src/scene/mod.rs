@@ -426,4 +426,41 @@ impl Scene {
     pub fn has_dynamic(&self) -> bool {
         self.instances.iter().any(Instance::is_dynamic)
     }
+
+    /// Per texture, whether some shader reads its alpha: the base colour of
+    /// a MASK or BLEND material. No other slot reads alpha (emissive is RGB,
+    /// and the linear slots read their own channels), so every other
+    /// texture may be stored without one (`srgb::linear10_texels`).
+    pub fn texture_alpha_read(&self) -> Vec<bool> {
+        let mut read = vec![false; self.textures.len()];
+        for m in self.materials.iter().filter(|m| m.alpha_mode != AlphaMode::Opaque) {
+            if let Some(t) = m.base_color_texture.and_then(|r| read.get_mut(r.texture)) {
+                *t = true;
+            }
+        }
+        read
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_a_masked_or_blended_base_colour_reads_its_alpha() {
+        let texture = Texture { image: 0, color_space: ColorSpace::Srgb, sampler: SamplerDesc::default() };
+        let at = |texture| Some(TextureRef { texture, tex_coord: 0 });
+        let mut s = builtin::room();
+        s.textures = vec![texture; 4];
+        s.materials = vec![
+            // 0: opaque base colour; 1: masked; 2: blended; 3: emissive of a blended material.
+            Material { base_color_texture: at(0), ..Material::default() },
+            Material { base_color_texture: at(1), alpha_mode: AlphaMode::Mask, ..Material::default() },
+            Material { base_color_texture: at(2), emissive_texture: at(3), alpha_mode: AlphaMode::Blend, ..Material::default() },
+        ];
+        assert_eq!(s.texture_alpha_read(), vec![false, true, true, false]);
+        // A texture shared by an opaque and a masked material keeps its alpha.
+        s.materials.push(Material { base_color_texture: at(0), alpha_mode: AlphaMode::Mask, ..Material::default() });
+        assert_eq!(s.texture_alpha_read(), vec![true, true, true, false]);
+    }
 }

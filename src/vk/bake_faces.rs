@@ -162,6 +162,7 @@ pub(super) fn bake_pipelines(
         bake: true,
         flat_constants: ctx.fragment_uniforms_are_gathers(),
         tonemapped: false,
+        encodes_srgb: false,
         lights: draw::light_count(scene),
         light_kinds: draw::light_kinds(scene),
     };

@@ -389,6 +389,23 @@ impl Context {
             && self.props.limits.max_fragment_input_components >= 4 * FLAT_CONSTANT_LOCATIONS
     }
 
+    /// Whether sRGB conversions should be done by the renderer rather than by
+    /// sRGB formats (`RenderSettings::srgb_in_shader`): base-colour and
+    /// emissive textures held linear in A2B10G10R10 (decoded at load), and
+    /// a UNORM output the one-subpass mesh shader encodes.
+    ///
+    /// Quirk: lavapipe (Mesa 22.3) has no sRGB hardware to lean on. Its
+    /// sampler decodes every sRGB texel with a polynomial before filtering
+    /// (24 per trilinear fetch), and its write-out to an sRGB attachment
+    /// decodes each fragment's destination and encodes the result again. A
+    /// GPU does both in fixed function, where the 8-bit sRGB texel is also
+    /// the finer one in the darkest tones, so only llvmpipe takes this path,
+    /// and only where the 10-bit format can be blitted into a mip chain.
+    pub(crate) fn srgb_formats_are_emulated(&self) -> bool {
+        self.info.driver_name.eq_ignore_ascii_case("llvmpipe")
+            && self.format_supports(vk::Format::A2B10G10R10_UNORM_PACK32, LINEAR10_FEATURES)
+    }
+
     /// Mask of the valid bits of a timestamp (timestampValidBits).
     pub(crate) fn timestamp_mask(&self) -> u64 {
         if self.timestamp_bits >= 64 { u64::MAX } else { (1u64 << self.timestamp_bits) - 1 }
@@ -400,6 +417,14 @@ impl Context {
         p.optimal_tiling_features.contains(features)
     }
 }
+
+/// What the linear 10-bit textures need: sampling with filtering, and blits for their mip chains.
+pub(crate) const LINEAR10_FEATURES: vk::FormatFeatureFlags = vk::FormatFeatureFlags::from_raw(
+    vk::FormatFeatureFlags::SAMPLED_IMAGE.as_raw()
+        | vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR.as_raw()
+        | vk::FormatFeatureFlags::BLIT_SRC.as_raw()
+        | vk::FormatFeatureFlags::BLIT_DST.as_raw(),
+);
 
 impl Drop for Context {
     fn drop(&mut self) {

@@ -85,7 +85,7 @@ pub fn create(
                 mesh: Some(key),
             },
             vk::PrimitiveTopology::TRIANGLE_LIST,
-            &[t.variant.lights, t.variant.light_kinds, t.variant.bake as u32],
+            &[t.variant.lights, t.variant.light_kinds, t.variant.bake as u32, t.variant.encodes_srgb as u32],
         )?;
         pipelines.insert(key, p);
     }

@@ -82,7 +82,8 @@ pub fn graphics_pipeline_drawing(ctx: &Context, d: &PipelineDesc<'_>, topology: 
 
 /// [`graphics_pipeline_drawing`] with the fragment stage's u32
 /// specialization constants: `spec[i]` is SpecId i (build.rs
-/// `SPEC_CONSTANTS`; the mesh shader's LIGHT_COUNT is 0, LIGHT_KINDS 1).
+/// `SPEC_CONSTANTS`; the mesh shader's LIGHT_COUNT is 0, LIGHT_KINDS 1,
+/// BAKE_VIEW 2, SRGB_ENCODE 3).
 pub fn graphics_pipeline_specialized(
     ctx: &Context,
     d: &PipelineDesc<'_>,

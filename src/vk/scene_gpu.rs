@@ -49,16 +49,20 @@ pub struct GpuScene {
     pub material_layout: vk::DescriptorSetLayout,
     pool: vk::DescriptorPool,
     pub material_sets: Vec<vk::DescriptorSet>,
+    /// Scene textures held as linear A2B10G10R10 (`crate::srgb`).
+    pub linear10_textures: usize,
 }
 
 const WHITE: usize = 0;
 const FLAT_NORMAL: usize = 1;
 
 impl GpuScene {
-    pub fn upload(ctx: &Context, alloc: &mut Allocator, scene: &Scene) -> Result<GpuScene, GpuError> {
+    /// `srgb_in_shader`: hold sRGB textures whose alpha no shader reads as
+    /// linear A2B10G10R10 (`crate::srgb`, `Context::srgb_formats_are_emulated`).
+    pub fn upload(ctx: &Context, alloc: &mut Allocator, scene: &Scene, srgb_in_shader: bool) -> Result<GpuScene, GpuError> {
         let mut batch = UploadBatch::begin(ctx)?;
         let (vertices, indices, meshes) = upload_geometry(ctx, alloc, &mut batch, scene)?;
-        let images = upload_textures(ctx, alloc, &mut batch, scene)?;
+        let (images, linear10_textures) = upload_textures(ctx, alloc, &mut batch, scene, srgb_in_shader)?;
         let (ubo_bytes, stride) = material_uniforms(ctx, scene);
         let material_ubo = batch.buffer(ctx, alloc, "material uniforms", &ubo_bytes, vk::BufferUsageFlags::UNIFORM_BUFFER)?;
         batch.finish(ctx, alloc)?;
@@ -98,7 +102,7 @@ impl GpuScene {
             write_material_set(ctx, material_sets[i], ubo, &bound);
         }
         let samplers = samplers.samplers;
-        Ok(GpuScene { vertices, indices, meshes, images, samplers, material_ubo, material_layout, pool, material_sets })
+        Ok(GpuScene { vertices, indices, meshes, images, samplers, material_ubo, material_layout, pool, material_sets, linear10_textures })
     }
 
     /// Free everything; the caller guarantees the GPU no longer uses it.
@@ -179,19 +183,44 @@ fn upload_geometry(
     Ok((vertices, indices, meshes))
 }
 
-/// The two defaults (WHITE, FLAT_NORMAL), then one image per scene texture.
-fn upload_textures(ctx: &Context, alloc: &mut Allocator, batch: &mut UploadBatch, scene: &Scene) -> Result<Vec<Image>, GpuError> {
+/// How a texture is held: sRGB colour in an sRGB format, or, where the
+/// renderer does sRGB itself and no shader reads the alpha, decoded at load
+/// into linear 10-bit channels (`crate::srgb`); linear data as it comes.
+fn texture_format(color_space: ColorSpace, linear10: bool) -> vk::Format {
+    match color_space {
+        ColorSpace::Srgb if linear10 => vk::Format::A2B10G10R10_UNORM_PACK32,
+        ColorSpace::Srgb => vk::Format::R8G8B8A8_SRGB,
+        ColorSpace::Linear => vk::Format::R8G8B8A8_UNORM,
+    }
+}
+
+/// The two defaults (WHITE, FLAT_NORMAL), then one image per scene texture;
+/// and how many of those are linear A2B10G10R10.
+fn upload_textures(
+    ctx: &Context,
+    alloc: &mut Allocator,
+    batch: &mut UploadBatch,
+    scene: &Scene,
+    srgb_in_shader: bool,
+) -> Result<(Vec<Image>, usize), GpuError> {
+    let alpha_read = scene.texture_alpha_read();
+    let mut linear10_count = 0;
     let mut images = vec![
         batch.texture(ctx, alloc, &one_texel("default white", &[255; 4]))?,
         batch.texture(ctx, alloc, &one_texel("default flat normal", &[128, 128, 255, 255]))?,
     ];
     for (i, t) in scene.textures.iter().enumerate() {
         let img = scene.images.get(t.image).ok_or_else(|| GpuError::Unsupported(format!("texture {i} names a missing image")))?;
-        let format = match t.color_space {
-            ColorSpace::Srgb => vk::Format::R8G8B8A8_SRGB,
-            ColorSpace::Linear => vk::Format::R8G8B8A8_UNORM,
+        let format = texture_format(t.color_space, srgb_in_shader && !alpha_read.get(i).copied().unwrap_or(true));
+        let linear10;
+        let texels = if format == vk::Format::A2B10G10R10_UNORM_PACK32 {
+            linear10_count += 1;
+            linear10 = crate::srgb::linear10_texels(&img.rgba8);
+            &linear10
+        } else {
+            &img.rgba8
         };
-        let name = format!("texture {i}: {} ({:?})", img.name, t.color_space);
+        let name = format!("texture {i}: {} ({:?}, {format:?})", img.name, t.color_space);
         images.push(batch.texture(
             ctx,
             alloc,
@@ -200,12 +229,12 @@ fn upload_textures(ctx: &Context, alloc: &mut Allocator, batch: &mut UploadBatch
                 format,
                 width: img.width,
                 height: img.height,
-                rgba8: &img.rgba8,
+                rgba8: texels,
                 mipmapped: t.sampler.mipmap.is_some(),
             },
         )?);
     }
-    Ok(images)
+    Ok((images, linear10_count))
 }
 
 /// Every material's uniform, each at a multiple of the device's uniform
@@ -344,5 +373,19 @@ impl SamplerCache {
         self.index.insert(desc, self.samplers.len());
         self.samplers.push(s);
         Ok(s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_colour_is_held_linear_in_ten_bits_only_where_asked_and_linear_data_never() {
+        assert_eq!(texture_format(ColorSpace::Srgb, false), vk::Format::R8G8B8A8_SRGB);
+        assert_eq!(texture_format(ColorSpace::Srgb, true), vk::Format::A2B10G10R10_UNORM_PACK32);
+        for linear10 in [false, true] {
+            assert_eq!(texture_format(ColorSpace::Linear, linear10), vk::Format::R8G8B8A8_UNORM);
+        }
     }
 }

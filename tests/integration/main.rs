@@ -35,6 +35,7 @@ mod reflection_truth;
 mod shader_keys;
 mod soak;
 mod spirv_val;
+mod srgb_paths;
 mod two_probes;
 mod uris;
 mod window;

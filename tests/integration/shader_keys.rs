@@ -64,6 +64,7 @@ fn pass_setups() -> Vec<MeshVariant> {
         bake: false,
         flat_constants: false,
         tonemapped: false,
+        encodes_srgb: false,
         lights: 1,
         light_kinds: 0,
     };
@@ -81,6 +82,7 @@ fn pass_setups() -> Vec<MeshVariant> {
                         bake,
                         flat_constants,
                         tonemapped,
+                        encodes_srgb: false,
                         lights: 1,
                         light_kinds: 0,
                     });
@@ -97,6 +99,7 @@ fn pass_setups() -> Vec<MeshVariant> {
                     bake: true,
                     flat_constants: false,
                     tonemapped: false,
+                    encodes_srgb: false,
                     lights: 1,
                     light_kinds: 0,
                 });
@@ -308,7 +311,7 @@ fn spec_constant(insts: &[(u32, &[u32])], module: &str, spec_id: u32, default: u
 }
 
 #[test]
-fn every_mesh_module_specializes_the_light_count_kinds_and_bake_view() {
+fn every_mesh_module_specializes_the_light_count_kinds_bake_view_and_output_encoding() {
     // build.rs rewrites LIGHT_COUNT's marker constant into OpSpecConstant
     // SpecId 0 (default 1); the loop's bound compares against it. LIGHT_KINDS
     // is SpecId 1 (default 0, all directional), shifted by the loop index
@@ -338,6 +341,20 @@ fn every_mesh_module_specializes_the_light_count_kinds_and_bake_view() {
             "{}: no branch reads BAKE_VIEW",
             m.name
         );
+        // SRGB_ENCODE (SpecId 3, default 0) gates the output's sRGB curve,
+        // which only a tone-mapped module has; the rest hold neither the
+        // decoration nor the marker.
+        let tonemapped = m.name.split('_').any(|t| t == "tm");
+        if tonemapped {
+            let encode = spec_constant(&insts, m.name, 3, 0, 0x5345_0000);
+            assert!(
+                insts.iter().any(|(op, a)| *op == OP_SHIFT_RIGHT_LOGICAL && a.len() == 4 && a[2] == encode),
+                "{}: no branch reads SRGB_ENCODE",
+                m.name
+            );
+        } else {
+            assert!(!insts.iter().any(|(op, a)| *op == OP_DECORATE && a.len() == 3 && a[1] == 1 && a[2] == 3), "{}: SpecId 3", m.name);
+        }
     }
 }
 

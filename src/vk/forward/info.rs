@@ -134,6 +134,12 @@ impl ForwardRenderer<'_> {
         self.mesh_variant.flat_constants
     }
 
+    /// Who does the sRGB conversions (`crate::srgb`): the scene textures held
+    /// as linear A2B10G10R10, and whether the mesh shader encodes the output.
+    pub fn srgb_in_shader(&self) -> (usize, bool) {
+        (self.scene.as_ref().map_or(0, |s| s.linear10_textures), self.config().shader_encodes_output())
+    }
+
     /// Bake passes each probe went through (1 + bounces; 0 without probes).
     pub fn bake_passes(&self) -> u32 {
         self.probe.as_ref().map_or(0, |p| p.bounces_baked)

@@ -172,8 +172,9 @@ impl<'c> ForwardRenderer<'c> {
 
     fn build(ctx: &'c Context, scene: &Scene, settings: &RenderSettings, present: Option<&Swapchain>) -> Result<Self, GpuError> {
         let mut alloc = resources::new_allocator(ctx)?;
-        let (config, hdr_format, depth_format) = setup::choose_config(ctx, scene, settings, present)?;
-        let gpu_scene = GpuScene::upload(ctx, &mut alloc, scene)?;
+        let srgb_in_shader = setup::srgb_in_shader(ctx, settings)?;
+        let (config, hdr_format, depth_format) = setup::choose_config(ctx, scene, settings, present, srgb_in_shader)?;
+        let gpu_scene = GpuScene::upload(ctx, &mut alloc, scene, srgb_in_shader)?;
         let extent = vk::Extent2D { width: settings.width, height: settings.height };
         let nothing_static = draw_list(scene, 0.0, &|_, _| false).iter().all(|d| scene.instances[d.instance].is_dynamic());
         let has_probe = !nothing_static && settings.reflections != ReflectionMode::Off;
@@ -206,6 +207,16 @@ impl<'c> ForwardRenderer<'c> {
         let (planar, cube, dynamic_graphs) =
             dyncube::build_dynamic(ctx, &mut alloc, scene, settings, chosen, &planar_setup, probe.as_ref(), &mut modules)?;
         setup::log_modules(&modules, &pipelines, tonemap_pipeline.is_some(), &config, variant.flat_constants);
+        log::info!(
+            "sRGB: {}",
+            match (gpu_scene.linear10_textures, config.shader_encodes_output()) {
+                (0, false) => "sRGB formats decode and encode".to_string(),
+                (n, encodes) => format!(
+                    "the renderer's (the driver emulates sRGB formats): {n} texture(s) linear A2B10G10R10, output {}",
+                    if encodes { "UNORM, encoded in the mesh shader" } else { "sRGB" }
+                ),
+            }
+        );
 
         let (pool, frame_sets, tonemap_set) = setup::frame_descriptors(ctx, frame_layout, tonemap_layout)?;
         let tonemap_set = idx.hdr_resolved.map(|hdr| write_input_set(ctx, tonemap_set, targets.images[hdr].view));

@@ -226,7 +226,7 @@ pub(super) fn dynamic_pipelines(
     modules: &mut Vec<vk::ShaderModule>,
     out: &mut HashMap<PipelineKey, vk::Pipeline>,
 ) -> Result<(), GpuError> {
-    let target = MeshTarget { variant: crate::passes::forward::MeshVariant { tonemapped: false, ..t.variant }, ..*t };
+    let target = MeshTarget { variant: crate::passes::forward::MeshVariant { tonemapped: false, encodes_srgb: false, ..t.variant }, ..*t };
     mesh_pipelines::create(ctx, keys.iter().map(|k| mirrored(*k)), &target, modules, out)
 }
 

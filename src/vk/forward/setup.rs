@@ -37,6 +37,7 @@ pub(super) fn choose_config(
     scene: &Scene,
     settings: &RenderSettings,
     present: Option<&Swapchain>,
+    srgb_in_shader: bool,
 ) -> Result<(ForwardConfig, Format, Format), GpuError> {
     let hdr_features = vk::FormatFeatureFlags::COLOR_ATTACHMENT | vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND;
     let candidates = match settings.hdr_format {
@@ -55,19 +56,28 @@ pub(super) fn choose_config(
     // subpass: its output would be touched by no pipeline at all (Arm's
     // redundant-attachment check), where the tone-map triangle writes every pixel.
     let nothing_drawn = draw_list(scene, 0.0, &|_, _| false).is_empty();
+    // A swapchain keeps the tone-map subpass: a UNORM surface needs its
+    // encoding pass, and the probe-box overlay draws in that subpass.
+    let one_subpass = !settings.tonemap_subpass
+        && present.is_none()
+        && !nothing_drawn
+        && ForwardConfig::one_subpass_applies(scene, settings.hdr_readback, settings.debug_directions);
+    // The mesh shader encodes a UNORM output where the renderer does sRGB
+    // itself (crate::srgb); not under MSAA, whose resolve would average
+    // encoded values.
+    let output_format = match present {
+        Some(sc) => sc.format(),
+        None if srgb_in_shader && one_subpass && settings.msaa == 1 => Format::Rgba8Unorm,
+        None => Format::Rgba8Srgb,
+    };
     let config = ForwardConfig {
         msaa: settings.msaa,
         hdr_format,
         depth_format,
-        output_format: present.map_or(Format::Rgba8Srgb, |sc| sc.format()),
+        output_format,
         output_consumer: if present.is_some() { Consumer::Present } else { Consumer::Readback },
         hdr_readback: settings.hdr_readback && !nothing_drawn,
-        // A swapchain keeps the tone-map subpass: a UNORM surface needs its
-        // encoding pass, and the probe-box overlay draws in that subpass.
-        one_subpass: !settings.tonemap_subpass
-            && present.is_none()
-            && !nothing_drawn
-            && ForwardConfig::one_subpass_applies(scene, settings.hdr_readback, settings.debug_directions),
+        one_subpass,
     };
     Ok((config, hdr_format, depth_format))
 }
@@ -186,6 +196,18 @@ pub(super) fn probe(
     }
 }
 
+/// Whether the renderer does its own sRGB conversions (`crate::srgb`): as
+/// the settings force, else where the driver emulates sRGB formats.
+pub(super) fn srgb_in_shader(ctx: &Context, settings: &RenderSettings) -> Result<bool, GpuError> {
+    match settings.srgb_in_shader {
+        None => Ok(ctx.srgb_formats_are_emulated()),
+        Some(true) if !ctx.format_supports(vk::Format::A2B10G10R10_UNORM_PACK32, crate::vk::context::LINEAR10_FEATURES) => {
+            Err(GpuError::Unsupported("--srgb shader: A2B10G10R10 cannot be sampled and blitted with linear filtering here".into()))
+        }
+        Some(forced) => Ok(forced),
+    }
+}
+
 /// The main pass's shader variant: what every draw of this frame shares.
 /// The fragment constants' path is the settings' where they force one,
 /// else the driver's (`Context::fragment_uniforms_are_gathers`).
@@ -205,6 +227,7 @@ pub(super) fn mesh_variant(
         bake: false,
         flat_constants: settings.flat_constants.unwrap_or_else(|| ctx.fragment_uniforms_are_gathers()),
         tonemapped: config.one_subpass,
+        encodes_srgb: config.shader_encodes_output(),
         lights: crate::vk::draw::light_count(scene),
         light_kinds: crate::vk::draw::light_kinds(scene),
     }

@@ -38,7 +38,14 @@ pub fn load(bytes: &[u8]) -> Result<CubeData, String> {
             [f(0), f(4), f(8), f(12)]
         }),
         37 => (4, |c| [f32::from(c[0]) / 255.0, f32::from(c[1]) / 255.0, f32::from(c[2]) / 255.0, f32::from(c[3]) / 255.0]),
-        43 => (4, |c| [super::srgb_to_linear(c[0]), super::srgb_to_linear(c[1]), super::srgb_to_linear(c[2]), f32::from(c[3]) / 255.0]),
+        43 => (4, |c| {
+            [
+                crate::srgb::srgb8_to_linear(c[0]),
+                crate::srgb::srgb8_to_linear(c[1]),
+                crate::srgb::srgb8_to_linear(c[2]),
+                f32::from(c[3]) / 255.0,
+            ]
+        }),
         other => return Err(format!("vkFormat {other} is not supported (RGBA16F, RGBA32F or RGBA8)")),
     };
     let size = h.pixel_width;

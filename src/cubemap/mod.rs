@@ -28,6 +28,7 @@ use std::path::{Path, PathBuf};
 
 use crate::Error;
 use crate::passes::bake::{CubeData, FACE_NAMES};
+use crate::srgb::srgb8_to_linear;
 
 /// How face files are named and oriented.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -58,11 +59,6 @@ pub fn load(path: &Path, layout: FaceLayout) -> Result<CubeData, Error> {
     }
 }
 
-fn srgb_to_linear(v: u8) -> f32 {
-    let c = f32::from(v) / 255.0;
-    if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
-}
-
 /// A Radiance `.hdr` panorama, which must be twice as wide as it is tall.
 pub fn read_panorama(path: &Path) -> Result<panorama::Panorama, Error> {
     let img = image::open(path).map_err(|e| bad(path, e))?.to_rgba32f();
@@ -90,7 +86,8 @@ fn read_face(path: &Path) -> Result<(u32, Vec<[f32; 4]>), Error> {
     } else {
         let img = image::open(path).map_err(|e| bad(path, e))?.to_rgba8();
         let (w, h) = img.dimensions();
-        let v = img.pixels().map(|p| [srgb_to_linear(p[0]), srgb_to_linear(p[1]), srgb_to_linear(p[2]), f32::from(p[3]) / 255.0]).collect();
+        let v =
+            img.pixels().map(|p| [srgb8_to_linear(p[0]), srgb8_to_linear(p[1]), srgb8_to_linear(p[2]), f32::from(p[3]) / 255.0]).collect();
         (w, h, v)
     };
     if w != h || w == 0 {

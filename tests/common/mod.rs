@@ -8,6 +8,26 @@ pub mod floor;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+/// The lavapipe context the in-process render tests share.
+pub fn lavapipe() -> refllab::vk::Context {
+    refllab::vk::Context::new(&refllab::vk::ContextOptions::default()).expect("lavapipe: apt-get install mesa-vulkan-drivers")
+}
+
+/// A render's LDR output without its alpha, as FLIP takes it.
+pub fn ldr_rgb8(out: &refllab::render::RenderOutput) -> Vec<u8> {
+    out.ldr_rgba8.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect()
+}
+
+/// Mean FLIP between two RGB8 images of `w` × `h`.
+pub fn mean_flip_rgb8(w: u32, h: u32, a: &[u8], b: &[u8]) -> f32 {
+    let err = nv_flip::flip(
+        nv_flip::FlipImageRgb8::with_data(w, h, a),
+        nv_flip::FlipImageRgb8::with_data(w, h, b),
+        nv_flip::DEFAULT_PIXELS_PER_DEGREE,
+    );
+    nv_flip::FlipPool::from_image(&err).mean()
+}
+
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }

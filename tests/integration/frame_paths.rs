@@ -6,24 +6,9 @@
 use refllab::passes::desc::Format;
 use refllab::passes::forward::ReflectionMode;
 use refllab::render::RenderSettings;
-use refllab::vk::{Context, ContextOptions, ForwardRenderer};
+use refllab::vk::ForwardRenderer;
 
-fn ctx() -> Context {
-    Context::new(&ContextOptions::default()).expect("lavapipe: apt-get install mesa-vulkan-drivers")
-}
-
-fn rgb8(out: &refllab::render::RenderOutput) -> Vec<u8> {
-    out.ldr_rgba8.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect()
-}
-
-fn flip(w: u32, h: u32, a: &[u8], b: &[u8]) -> f32 {
-    let err = nv_flip::flip(
-        nv_flip::FlipImageRgb8::with_data(w, h, a),
-        nv_flip::FlipImageRgb8::with_data(w, h, b),
-        nv_flip::DEFAULT_PIXELS_PER_DEGREE,
-    );
-    nv_flip::FlipPool::from_image(&err).mean()
-}
+use crate::common::{lavapipe as ctx, ldr_rgb8 as rgb8, mean_flip_rgb8 as flip};
 
 #[test]
 fn one_and_two_subpasses_give_the_same_picture_and_pass_the_audit() {

@@ -251,9 +251,13 @@ fn room_shell(b: &mut Builder, m: &RoomMaterials) {
         ("wall_right", Vec3::new(hi.x, c.y, c.z), hz, hy, panel_tile, m.right),
     ];
     for (node, center, hu, hv, tile, m) in shell {
-        // Subdivided: six views of the room in a probe bake would otherwise be
-        // dozens of two-triangle draws.
-        b.fixed(shapes::subdivide(shapes::quad(node, center, hu, hv, tile, m), 2), node);
+        // Subdivided once: eight triangles (24 indices) keep each wall above
+        // Arm's small-draw threshold (10 indices), and no more, because every
+        // internal edge is shaded twice where it crosses a block (4×4 on
+        // llvmpipe, 2×2 quads on a GPU): two levels cost 2.9% more
+        // instructions per frame and about 3% of the `off` frame on lavapipe
+        // (README, 2026-12-25), for the same picture.
+        b.fixed(shapes::subdivide(shapes::quad(node, center, hu, hv, tile, m), 1), node);
     }
 
     // Wall features, a few millimetres inside the walls (reverse-Z keeps them apart).

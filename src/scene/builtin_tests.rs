@@ -138,6 +138,18 @@ fn shell_faces_into_the_room() {
 }
 
 #[test]
+fn shell_faces_are_above_arms_small_draw_size_and_no_finer() {
+    // Arm's best-practices check counts draws of at most 10 indices; each
+    // subdivision level past that adds internal edges that are shaded twice
+    // (see room_shell). One level: 8 triangles, 24 indices.
+    let s = scene();
+    for node in ["floor", "ceiling", "wall_far", "wall_back", "wall_left", "wall_right"] {
+        let indices = s.meshes[instance(s, node).mesh].indices.len();
+        assert_eq!(indices, 24, "{node}: {indices} indices");
+    }
+}
+
+#[test]
 fn floor_is_glossy_and_reflective() {
     let s = scene();
     let m = material_of(s, instance(s, "floor"));

@@ -213,9 +213,11 @@ pub fn transform(mesh: &mut Mesh, m: Mat4) {
 
 /// Splits every triangle into four at its edge midpoints, `levels` times.
 /// Planar pieces keep their exact shape; attributes are interpolated
-/// linearly. Used to give large flat surfaces enough triangles that a view
-/// of them is not a handful of tiny draws (Arm flags many draws of < 10
-/// indices), and per-vertex work has somewhere to live.
+/// linearly. Used to give large flat surfaces enough indices that a view of
+/// them is not a handful of tiny draws (Arm flags ten or more draws of at
+/// most 10 indices in a command buffer), and no more than that: each level
+/// adds internal edges, and a block or quad that an edge crosses is shaded
+/// once for each triangle.
 pub fn subdivide(mut m: Mesh, levels: u32) -> Mesh {
     let lerp = |a: &Vertex, b: &Vertex| -> Vertex {
         let mix = |x: &[f32], y: &[f32], out: &mut [f32]| {

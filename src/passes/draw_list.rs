@@ -11,6 +11,7 @@
 use glam::Mat4;
 
 use super::mesh_key::{has_vertex_colors, texture_bits};
+use crate::reflect::planar::in_view;
 use crate::reflect::planar_reach::PixelRect;
 use crate::scene::{Aabb, AlphaMode, Scene};
 
@@ -158,6 +159,29 @@ fn sort_depth(view: &Mat4, camera: glam::Vec3, world: &Aabb) -> f32 {
     world.corners().map(|p| -view.transform_point3(p).z).fold(f32::NEG_INFINITY, f32::max)
 }
 
+/// Drops the draws whose bounds lie wholly outside the frame's view: all
+/// eight corners of the world bounds outside one plane of `view_proj`
+/// ([`in_view`], the planar pass's test too), with the bounds taken relative
+/// to `origin` as the frame's matrix is (`Camera::view_proj_relative`). The
+/// clipper would discard their triangles anyway; this saves their vertices,
+/// clipping and binning, which a tiler pays for in bandwidth. Per frame,
+/// after [`draw_list`]: pipelines are made at load for every draw, culled or
+/// not, because the camera moves. Conservative (a box that straddles a plane
+/// is kept), so the picture cannot change. A frame with nothing in view
+/// keeps its draws, which the clipper then discards: an empty pass would
+/// leave its output touched by no pipeline, which Arm's redundant-attachment
+/// check flags (the reason setup keeps two subpasses for a scene with no
+/// draws at all).
+pub fn cull_to_view(scene: &Scene, draws: &mut Vec<Draw>, view_proj: Mat4, origin: glam::Vec3) {
+    let seen = |d: &Draw| {
+        let b = scene.meshes[d.mesh].bounds.transformed(d.model);
+        in_view(view_proj, &Aabb { min: b.min - origin, max: b.max - origin })
+    };
+    if draws.iter().any(seen) {
+        draws.retain(seen);
+    }
+}
+
 /// Undo `draw_list`'s depth sort for opaque and masked draws: scene
 /// (instance) order, blended draws still last and back to front. Only for
 /// measuring and testing what the sort buys; the picture must not change.
@@ -256,6 +280,41 @@ pub(crate) mod tests {
             -view.transform_point3(room.meshes[i.mesh].bounds.transformed(i.world_at(0.0)).center()).z
         };
         assert!(centre("floor") < centre("pillar_0"), "the control: the floor's centre is nearer than a far pillar's");
+    }
+
+    #[test]
+    fn culling_drops_only_what_lies_wholly_outside_the_view() {
+        let room = crate::scene::builtin::room();
+        let mut d = draw_list(&room, 0.0, &|_, _| false);
+        let before: Vec<String> = d.iter().map(|d| room.instances[d.instance].node.clone()).collect();
+        let view_proj = room.camera.view_proj(16.0 / 9.0);
+        cull_to_view(&room, &mut d, view_proj, glam::Vec3::ZERO);
+        let after: Vec<String> = d.iter().map(|d| room.instances[d.instance].node.clone()).collect();
+        // Behind the camera (the eye at z = 4.8 looking down -Z): the back wall
+        // (z = 6) and its window. Beside and above the 60° view: the left
+        // window at z = 2.8 (70° to the left, the half width is 46° at 16:9)
+        // and the ceiling light at z = 2 (34° up, the top edge is 21° up).
+        let mut dropped: Vec<&str> = before.iter().filter(|n| !after.contains(n)).map(|n| n.as_str()).collect();
+        dropped.sort_unstable();
+        assert_eq!(
+            dropped,
+            ["builtin:ceiling_light_1", "builtin:wall_back", "builtin:window_back", "builtin:window_left_1"],
+            "dropped {dropped:?}"
+        );
+        // What is kept keeps its order; the floor, which passes under the camera, is kept.
+        assert!(before.iter().filter(|n| after.contains(n)).eq(after.iter()));
+        assert!(after.contains(&"builtin:floor".to_string()));
+        // The same result with the bounds and the matrix both relative to an origin.
+        let origin = glam::Vec3::new(3.0, -2.0, 7.0);
+        let mut rel = draw_list(&room, 0.0, &|_, _| false);
+        cull_to_view(&room, &mut rel, room.camera.view_proj_relative(16.0 / 9.0, origin), origin);
+        assert_eq!(rel, d);
+        // Facing away from everything: nothing in view keeps every draw.
+        let away = room.camera.proj_matrix(16.0 / 9.0)
+            * Mat4::look_at_rh(glam::Vec3::new(0.0, 1.6, 50.0), glam::Vec3::new(0.0, 1.6, 60.0), glam::Vec3::Y);
+        let mut all = draw_list(&room, 0.0, &|_, _| false);
+        cull_to_view(&room, &mut all, away, glam::Vec3::ZERO);
+        assert_eq!(all.len(), before.len());
     }
 
     #[test]

@@ -25,7 +25,7 @@
 //! because its consumer is declared.
 
 use super::desc::{AttachmentDesc, Consumer, Format, LoadOp, RenderPassDesc, StoreOp, SubpassDesc};
-pub use super::draw_list::{AlphaKey, Draw, PipelineKey, draw_list, scene_order, split_at};
+pub use super::draw_list::{AlphaKey, Draw, PipelineKey, cull_to_view, draw_list, scene_order, split_at};
 use super::graph::{FrameGraph, GraphError, Step};
 pub use super::mesh_key::{MeshVariant, has_vertex_colors, shader_key, texture_bits};
 use crate::scene::{AlphaMode, Scene};

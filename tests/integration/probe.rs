@@ -189,13 +189,16 @@ fn with_two_probes_a_draw_deep_in_one_box_is_contained() {
 
 #[test]
 fn a_dynamic_draw_is_contained_only_while_it_is_in_the_box() {
-    // A copy of the floor quad at y = 3.4, bobbing 0.2 up and down at 0.5 Hz
-    // under a ceiling at 3.5: inside at t = 0 and t = 1.5 (y = 3.2), out at
-    // t = 0.5 (y = 3.6).
-    let room = Aabb { min: Vec3::new(-5.0, 0.0, -6.0), max: Vec3::new(5.0, 3.5, 6.0) };
+    // A copy of the floor quad at y = 2.0, bobbing 0.2 up and down at 0.5 Hz
+    // under a ceiling at 2.1: inside at t = 0 (y = 2.0) and t = 1.5 (y =
+    // 1.8), out at t = 0.5 (y = 2.2). Low enough to stay in the camera's view
+    // at every height (its top edge is 8° up), since a draw out of view is
+    // culled and binds no variant; it faces up, away from the camera, so
+    // it covers no pixel of the floor.
+    let room = Aabb { min: Vec3::new(-5.0, 0.0, -6.0), max: Vec3::new(5.0, 2.1, 6.0) };
     let mut s = floor_scene(Vec3::ZERO, room, Vec3::new(0.0, 1.75, 0.0));
     let motion = Some(refllab::scene::Motion::SpinBob { speed: 0.0, amplitude: 0.2, bob_hz: 0.5 });
-    let world = Mat4::from_translation(Vec3::new(0.0, 3.4, 0.0));
+    let world = Mat4::from_translation(Vec3::new(0.0, 2.0, 0.0));
     s.instances.push(Instance { mesh: 0, world, mirrored: false, motion, node: "bobbing".into() });
     let ctx = ctx();
     let mut r = ForwardRenderer::new(&ctx, &s, &direction_settings(48, 32, 100)).expect("renderer");

@@ -10,7 +10,7 @@ use gpu_allocator::MemoryLocation;
 use gpu_allocator::vulkan::Allocator;
 
 use super::ForwardRenderer;
-use crate::passes::forward::draw_list;
+use crate::passes::forward::{cull_to_view, draw_list};
 use crate::render::{FrameStats, RenderOutput};
 use crate::scene::Scene;
 use crate::vk::draw;
@@ -117,6 +117,7 @@ impl ForwardRenderer<'_> {
             self.write_frame_uniforms(s, scene, t)?;
             let probe = self.probe.as_ref();
             let mut draws = draw_list(scene, t, &|i, m| probe.is_some_and(|p| p.contained(scene, i, m)));
+            cull_to_view(scene, &mut draws, self.view_proj, self.origin);
             if self.settings.scene_order {
                 crate::passes::forward::scene_order(&mut draws);
             }

@@ -13,7 +13,7 @@ use std::time::Instant;
 use ash::vk;
 
 use super::ForwardRenderer;
-use crate::passes::forward::draw_list;
+use crate::passes::forward::{cull_to_view, draw_list};
 use crate::render::FrameStats;
 use crate::scene::Scene;
 use crate::vk::error::{Check, GpuError};
@@ -75,7 +75,8 @@ impl ForwardRenderer<'_> {
         let t_rec = Instant::now();
         self.write_frame_uniforms(s, scene, t)?;
         let probe = self.probe.as_ref();
-        let draws = draw_list(scene, t, &|i, m| probe.is_some_and(|p| p.contained(scene, i, m)));
+        let mut draws = draw_list(scene, t, &|i, m| probe.is_some_and(|p| p.contained(scene, i, m)));
+        cull_to_view(scene, &mut draws, self.view_proj, self.origin);
         self.record(s, &draws, None, Some(image))?;
         let recorded = t_rec.elapsed();
         let slot = &mut self.slots[s];

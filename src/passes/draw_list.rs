@@ -173,12 +173,16 @@ fn sort_depth(view: &Mat4, camera: glam::Vec3, world: &Aabb) -> f32 {
 /// check flags (the reason setup keeps two subpasses for a scene with no
 /// draws at all).
 pub fn cull_to_view(scene: &Scene, draws: &mut Vec<Draw>, view_proj: Mat4, origin: glam::Vec3) {
-    let seen = |d: &Draw| {
-        let b = scene.meshes[d.mesh].bounds.transformed(d.model);
-        in_view(view_proj, &Aabb { min: b.min - origin, max: b.max - origin })
-    };
-    if draws.iter().any(seen) {
-        draws.retain(seen);
+    let kept: Vec<Draw> = draws
+        .iter()
+        .copied()
+        .filter(|d| {
+            let b = scene.meshes[d.mesh].bounds.transformed(d.model);
+            in_view(view_proj, &Aabb { min: b.min - origin, max: b.max - origin })
+        })
+        .collect();
+    if !kept.is_empty() {
+        *draws = kept;
     }
 }
 

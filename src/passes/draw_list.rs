@@ -11,7 +11,6 @@
 use glam::Mat4;
 
 use super::mesh_key::{has_vertex_colors, texture_bits};
-use crate::reflect::planar::in_view;
 use crate::reflect::planar_reach::PixelRect;
 use crate::scene::{Aabb, AlphaMode, Scene};
 
@@ -161,7 +160,7 @@ fn sort_depth(view: &Mat4, camera: glam::Vec3, world: &Aabb) -> f32 {
 
 /// Drops the draws whose bounds lie wholly outside the frame's view: all
 /// eight corners of the world bounds outside one plane of `view_proj`
-/// ([`in_view`], the planar pass's test too), with the bounds taken relative
+/// ([`Aabb::may_be_in_view`], the planar pass's test too), with the bounds taken relative
 /// to `origin` as the frame's matrix is (`Camera::view_proj_relative`). The
 /// clipper would discard their triangles anyway; this saves their vertices,
 /// clipping and binning, which a tiler pays for in bandwidth. Per frame,
@@ -178,7 +177,7 @@ pub fn cull_to_view(scene: &Scene, draws: &mut Vec<Draw>, view_proj: Mat4, origi
         .copied()
         .filter(|d| {
             let b = scene.meshes[d.mesh].bounds.transformed(d.model);
-            in_view(view_proj, &Aabb { min: b.min - origin, max: b.max - origin })
+            Aabb { min: b.min - origin, max: b.max - origin }.may_be_in_view(view_proj)
         })
         .collect();
     if !kept.is_empty() {

@@ -156,28 +156,6 @@ pub fn faces(plane: &Plane, eye: Vec3, min_distance: f32) -> bool {
     plane.distance(eye) > min_distance
 }
 
-/// Whether any part of `bounds` may be inside `view_proj`'s frustum (reverse
-/// Z, 0..w depth): false only when all eight corners are outside one plane.
-pub fn in_view(view_proj: Mat4, bounds: &Aabb) -> bool {
-    let corners: Vec<Vec4> = (0..8)
-        .map(|i| {
-            let p = Vec3::new(
-                if i & 1 == 0 { bounds.min.x } else { bounds.max.x },
-                if i & 2 == 0 { bounds.min.y } else { bounds.max.y },
-                if i & 4 == 0 { bounds.min.z } else { bounds.max.z },
-            );
-            view_proj * p.extend(1.0)
-        })
-        .collect();
-    let outside = |f: &dyn Fn(&Vec4) -> bool| corners.iter().all(f);
-    !(outside(&|c| c.x < -c.w)
-        || outside(&|c| c.x > c.w)
-        || outside(&|c| c.y < -c.w)
-        || outside(&|c| c.y > c.w)
-        || outside(&|c| c.z > c.w)
-        || outside(&|c| c.w <= 0.0))
-}
-
 /// A reverse-Z perspective `proj` whose near plane is `clip` (a plane in
 /// view space as (n, d), the kept side positive). See the module docs.
 pub fn oblique_reverse_z(proj: Mat4, clip: Vec4) -> Mat4 {

@@ -81,9 +81,9 @@ fn facing_and_view_tests() {
     assert!(!faces(&floor(), Vec3::new(0.0, -1.0, 6.0), 1e-3), "edge-on");
     assert!(!faces(&floor(), Vec3::new(0.0, -2.0, 6.0), 1e-3), "from behind");
     let floor_box = Aabb { min: Vec3::new(-5.0, -1.0, -5.0), max: Vec3::new(5.0, -1.0, 5.0) };
-    assert!(in_view(proj * view, &floor_box));
+    assert!(floor_box.may_be_in_view(proj * view));
     let behind = Aabb { min: Vec3::new(-5.0, -1.0, 20.0), max: Vec3::new(5.0, -1.0, 30.0) };
-    assert!(!in_view(proj * view, &behind));
+    assert!(!behind.may_be_in_view(proj * view));
 }
 
 #[test]

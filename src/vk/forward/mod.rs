@@ -207,16 +207,7 @@ impl<'c> ForwardRenderer<'c> {
         let (planar, cube, dynamic_graphs) =
             dyncube::build_dynamic(ctx, &mut alloc, scene, settings, chosen, &planar_setup, probe.as_ref(), &mut modules)?;
         setup::log_modules(&modules, &pipelines, tonemap_pipeline.is_some(), &config, variant.flat_constants);
-        log::info!(
-            "sRGB: {}",
-            match (gpu_scene.linear10_textures, config.shader_encodes_output()) {
-                (0, false) => "sRGB formats decode and encode".to_string(),
-                (n, encodes) => format!(
-                    "the renderer's (the driver emulates sRGB formats): {n} texture(s) linear A2B10G10R10, output {}",
-                    if encodes { "UNORM, encoded in the mesh shader" } else { "sRGB" }
-                ),
-            }
-        );
+        setup::log_srgb(gpu_scene.linear10_textures, config.shader_encodes_output());
 
         let (pool, frame_sets, tonemap_set) = setup::frame_descriptors(ctx, frame_layout, tonemap_layout)?;
         let tonemap_set = idx.hdr_resolved.map(|hdr| write_input_set(ctx, tonemap_set, targets.images[hdr].view));
@@ -277,7 +268,7 @@ impl<'c> ForwardRenderer<'c> {
             mesh_set_layouts,
             origin: scene.shading_origin(),
             present_generation: present.map_or(0, |sc| sc.generation()),
-            quarter_turns: present.map_or(0, |sc| sc.quarter_turns()),
+            quarter_turns: present.map_or(settings.quarter_turns % 4, |sc| sc.quarter_turns()),
             wireframe: None,
             view_proj: glam::Mat4::IDENTITY,
             without_draws: false,

@@ -347,7 +347,7 @@ impl super::ForwardRenderer<'_> {
         let plane = p.reflector.plane;
         let active = self.dynamic_on
             && crate::reflect::planar::faces(&plane, cam.position(), 1e-3)
-            && crate::reflect::planar::in_view(cam.view_proj(aspect), &p.reflector.bounds);
+            && p.reflector.bounds.may_be_in_view(cam.view_proj(aspect));
         let mut reach = None;
         if active {
             let view_rel = (cam.view.as_dmat4() * glam::DMat4::from_translation(origin.as_dvec3())).as_mat4();

@@ -313,6 +313,22 @@ pub(super) fn log_modules(
     );
 }
 
+/// Who does the sRGB conversions: the formats, or the renderer where the
+/// driver emulates them (`srgb_in_shader`: `linear10` textures decoded at
+/// load, and the output encoded in the mesh shader where `encodes`).
+pub(super) fn log_srgb(linear10: usize, encodes: bool) {
+    log::info!(
+        "sRGB: {}",
+        match (linear10, encodes) {
+            (0, false) => "sRGB formats decode and encode".to_string(),
+            (n, encodes) => format!(
+                "the renderer's (the driver emulates sRGB formats): {n} texture(s) linear A2B10G10R10, output {}",
+                if encodes { "UNORM, encoded in the mesh shader" } else { "sRGB" }
+            ),
+        }
+    );
+}
+
 /// The mesh pipeline layout over the sets that exist (frame, material, then
 /// the probe's and the dynamic passes' where the scene has them), the
 /// tone-map subpass's layout, and how many sets the mesh layout has.

@@ -74,6 +74,12 @@ pub struct RenderSettings {
     /// sRGB formats, whose conversions the texture unit and the render
     /// target's write-out do.
     pub srgb_in_shader: Option<bool>,
+    /// Render as for a swapchain whose preTransform turns the picture this
+    /// many quarter turns clockwise (`Swapchain::quarter_turns`, which
+    /// overrides it when presenting): `width` × `height` is then the
+    /// display's native size and the picture lies sideways in it. Headless,
+    /// so that tests can check what a rotated tablet display runs.
+    pub quarter_turns: u32,
 }
 
 impl Default for RenderSettings {
@@ -103,6 +109,7 @@ impl Default for RenderSettings {
             dynamic_full_chains: false,
             dynamic_full_area: false,
             srgb_in_shader: None,
+            quarter_turns: 0,
         }
     }
 }

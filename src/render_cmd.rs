@@ -45,12 +45,28 @@ pub struct RenderArgs {
     /// HDR attachment format: b10g11r11 (32 bits, the default) or rgba16f.
     #[arg(long, value_parser = parse_hdr_format)]
     pub hdr_format: Option<Format>,
+    /// Render as a swapchain with this preTransform would (0, 90, 180 or
+    /// 270 degrees clockwise): --size is then the display's native size and
+    /// the picture lies turned in it, as on a rotated tablet.
+    #[arg(long, default_value_t = 0, value_parser = parse_pre_rotate)]
+    pub pre_rotate: u32,
     #[command(flatten)]
     pub refl: ReflArgs,
     #[command(flatten)]
     pub load: SceneArgs,
     #[command(flatten)]
     pub gpu: GpuArgs,
+}
+
+/// Degrees clockwise, a multiple of 90, as quarter turns.
+fn parse_pre_rotate(s: &str) -> Result<u32, String> {
+    match s {
+        "0" => Ok(0),
+        "90" => Ok(1),
+        "180" => Ok(2),
+        "270" => Ok(3),
+        _ => Err(format!("{s:?}: the pre-rotation is 0, 90, 180 or 270 (degrees clockwise)")),
+    }
 }
 
 #[derive(clap::Args)]
@@ -134,7 +150,10 @@ pub fn render(a: RenderArgs) -> Result<u8, Error> {
 
 /// `--output reflection`: the reflection term alone, as EXR.
 fn reflection_term(a: RenderArgs) -> Result<u8, Error> {
-    let RenderArgs { scene, size, out, refl, load, gpu, .. } = a;
+    let RenderArgs { scene, size, out, pre_rotate, refl, load, gpu, .. } = a;
+    if pre_rotate != 0 {
+        return Err(Error::Usage("--pre-rotate applies to the frame, not to --output reflection".into()));
+    }
     let mut loaded = load.load(scene.as_deref())?;
     let ctx = Context::new(&gpu.context_options())?;
     let mut settings = RenderSettings { width: size.0, height: size.1, ..RenderSettings::default() };
@@ -149,7 +168,7 @@ fn reflection_term(a: RenderArgs) -> Result<u8, Error> {
 
 /// The frame: PNG, the HDR frame as EXR with --hdr-out, and the validation verdict.
 fn frame(a: RenderArgs) -> Result<u8, Error> {
-    let RenderArgs { scene, size, frames, fps, out, hdr_out, msaa, exposure, hdr_format, refl, load, gpu, .. } = a;
+    let RenderArgs { scene, size, frames, fps, out, hdr_out, msaa, exposure, hdr_format, pre_rotate, refl, load, gpu, .. } = a;
     let mut loaded = load.load(scene.as_deref())?;
     loaded.clock = fps;
     let ctx = Context::new(&gpu.context_options())?;
@@ -161,6 +180,7 @@ fn frame(a: RenderArgs) -> Result<u8, Error> {
         hdr_readback: hdr_out.is_some(),
         exposure,
         hdr_format,
+        quarter_turns: pre_rotate,
         ..RenderSettings::default()
     };
     refl.apply(&mut settings)?;

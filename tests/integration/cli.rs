@@ -16,6 +16,7 @@ fn usage_errors_exit_2_without_a_panic() {
         &["render", "--size", "640"],
         &["render", "--frames", "0"],
         &["render", "--msaa", "3"],
+        &["render", "--pre-rotate", "45"],
         &["render", "--no-such-flag"],
         &["no-such-command"],
     ] {
@@ -159,4 +160,24 @@ fn truth_writes_the_reflection_term_and_its_mask_and_refuses_a_bad_budget() {
     let (code, err) = code_and_stderr(&["truth", "--size", "16x9", "--error-budget", "0"]);
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("error budget"), "{err}");
+}
+
+#[test]
+fn pre_rotate_turns_the_frame_in_the_native_size_and_refuses_the_reflection_output() {
+    let dir = out_dir();
+    let (upright, turned) = (dir.join("cli-upright.png"), dir.join("cli-turned.png"));
+    let o = run(refllab().args(["render", "--size", "64x36", "--out"]).arg(&upright));
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let o = run(refllab().args(["render", "--size", "36x64", "--pre-rotate", "90", "--out"]).arg(&turned));
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let (up, tu) = (image::open(&upright).expect("png").to_rgba8(), image::open(&turned).expect("png").to_rgba8());
+    assert_eq!(tu.dimensions(), (36, 64));
+    // Turned back a quarter anticlockwise, it is the upright frame, within
+    // the mip choice of coarse derivatives (the planar_reach test measures it).
+    let back = image::imageops::rotate270(&tu);
+    let mean = back.as_raw().iter().zip(up.as_raw()).map(|(a, b)| f64::from(a.abs_diff(*b))).sum::<f64>() / up.as_raw().len() as f64;
+    assert!(mean < 0.5, "turned back, the frame is {mean:.3} codes off on average");
+    let (code, err) = code_and_stderr(&["render", "--size", "36x64", "--pre-rotate", "90", "--output", "reflection"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--pre-rotate"), "{err}");
 }

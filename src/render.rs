@@ -77,7 +77,7 @@ pub struct RenderSettings {
     /// Render as for a swapchain whose preTransform turns the picture this
     /// many quarter turns clockwise (`Swapchain::quarter_turns`, which
     /// overrides it when presenting): `width` × `height` is then the
-    /// display's native size and the picture lies sideways in it. Headless,
+    /// display's native size and the picture lies turned in it. Headless,
     /// so that tests can check what a rotated tablet display runs.
     pub quarter_turns: u32,
 }

@@ -8,7 +8,9 @@
 //! coverage; a blit step makes its mip chain (so the main pass can blur it by
 //! roughness as the prefiltered cube is blurred), as deep as the reflector's
 //! roughness reads and no deeper ([`levels_read`]: on lavapipe each blit is a
-//! pass of its own); the main pass samples it. The planar pass renders, and
+//! pass of its own); the main pass samples it. A polished reflector reads
+//! level 0 alone, so its image has one level and its frame no blit step at
+//! all ([`needs_chain`]): the room's floor at any size the build sees. The planar pass renders, and
 //! the reflector samples, only the frame's planar reach: where the dynamic
 //! objects' mirror images can show, grown by what the reads can reach
 //! (`reflect::planar_reach`); a frame where none can show has no planar pass.
@@ -81,10 +83,20 @@ pub fn planar_pass(depth_format: Format) -> RenderPassDesc {
     }
 }
 
-/// The frame with the planar pass: planar, its mip chain, then the main
-/// pass (`main`) sampling it. `scale` is `--dynamic-scale`.
-pub fn planar_frame(planar: RenderPassDesc, main: RenderPassDesc, probe: bool, scale: f32) -> Result<FrameGraph, GraphError> {
-    dynamic_frame(Some((planar, scale)), None, main, probe)
+/// The frame with the planar pass: planar, its mip chain where it has one,
+/// then the main pass (`main`) sampling it.
+pub fn planar_frame(planar: DynamicPass, main: RenderPassDesc, probe: bool) -> Result<FrameGraph, GraphError> {
+    dynamic_frame(Some(planar), None, main, probe)
+}
+
+/// A dynamic pass as a frame takes it: its description, its bandwidth
+/// scale (`--dynamic-scale` for the planar pass, [`cube_scale`] for the
+/// cube), and whether its image has a mip chain to make ([`needs_chain`]).
+#[derive(Clone, Debug)]
+pub struct DynamicPass {
+    pub desc: RenderPassDesc,
+    pub scale: f32,
+    pub mips: bool,
 }
 
 /// The dynamic cube pass's step name (and its row in `profile`).
@@ -149,23 +161,26 @@ pub fn cube_scale(faces: u32, width: u32, height: u32) -> f32 {
     (texels / (width.max(1) * height.max(1)) as f32).sqrt()
 }
 
-/// A frame with the dynamic passes that apply: the planar pass and its mip
-/// chain (with its `--dynamic-scale`), the cube pass and its mip chain (with
-/// its bandwidth scale), then the main pass (`main`) sampling what they made.
+/// A frame with the dynamic passes that apply: the planar pass and the cube
+/// pass, each followed by its mip chain where its image has one, then the
+/// main pass (`main`) sampling what they made. Without a chain the graph
+/// hands the pass's image straight to the main pass.
 pub fn dynamic_frame(
-    planar: Option<(RenderPassDesc, f32)>,
-    cube: Option<(RenderPassDesc, f32)>,
+    planar: Option<DynamicPass>,
+    cube: Option<DynamicPass>,
     main: RenderPassDesc,
     probe: bool,
 ) -> Result<FrameGraph, GraphError> {
     let mut main = main_step(main, probe);
     let mut steps = Vec::new();
     for (pass, mips, image, made) in [(PLANAR_PASS, PLANAR_MIPS, PLANAR_IMAGE, planar), (CUBE_PASS, CUBE_MIPS, CUBE_IMAGE, cube)] {
-        let Some((desc, scale)) = made else { continue };
+        let Some(DynamicPass { desc, scale, mips: chain }) = made else { continue };
         debug_assert_eq!(desc.name, pass);
         main.reads.push(image);
         steps.push(Step::from_desc(desc, &[], scale));
-        steps.push(Step { name: mips, kind: StepKind::MipChain { image }, reads: vec![], writes: vec![], scale });
+        if chain {
+            steps.push(Step { name: mips, kind: StepKind::MipChain { image }, reads: vec![], writes: vec![], scale });
+        }
     }
     steps.push(main);
     FrameGraph::build(steps, &[PROBE_IMAGE])
@@ -230,6 +245,18 @@ pub fn choose_reflector(scene: &Scene, settings: &RenderSettings, has_probe: boo
         e.x * e.y + e.y * e.z + e.z * e.x
     };
     find_reflectors(scene).into_iter().max_by(|a, b| area(a).total_cmp(&area(b))).ok_or("the scene has no planar reflector")
+}
+
+/// Whether a dynamic image (the planar image, the dynamic cube) needs levels
+/// past 0: not where its readers fetch level 0 alone ([`levels_read`] of 1).
+/// Such an image is made with one level and its frame has no mip step, so
+/// the shader's roughness-to-LOD mapping (over `textureNumLevels`) reads
+/// level 0 at any later size too; the decision is the build's, at its size,
+/// and a resize keeps it (a reflector under half a level stays sharp).
+/// Asked of two levels at least, so that a one-texel image at build (a
+/// collapsed window) does not take the chain from a rough reflector.
+pub fn needs_chain(levels: u32, reach: ChainReach) -> bool {
+    levels_read(levels.max(2), reach) > 1
 }
 
 /// Mip levels of a `width`×`height` image down to 1×1.
@@ -380,7 +407,7 @@ mod tests {
 
     #[test]
     fn the_planar_frame_hands_the_image_to_the_blits_then_to_the_main_pass() {
-        let g = planar_frame(planar_pass(Format::Depth32Float), main(), true, 0.5).unwrap();
+        let g = planar_frame(pass(planar_pass(Format::Depth32Float), 0.5, true), main(), true).unwrap();
         assert_eq!(g.names(), vec![PLANAR_PASS, PLANAR_MIPS, "forward"]);
         assert_eq!(g.final_layouts[0], vec![Layout::TransferSrc, Layout::DepthAttachment]);
         assert_eq!((g.before[1][0].from, g.before[1][0].to), (Use::ColorWrite, Use::MipChain));
@@ -417,13 +444,45 @@ mod tests {
         let mut loaded = c.clone();
         loaded.attachments[1].load = LoadOp::Load;
         assert!(!loaded.audit().is_empty());
-        let g = dynamic_frame(Some((planar_pass(Format::Depth32Float), 0.5)), Some((c.clone(), 0.1)), main(), true).unwrap();
+        let g = dynamic_frame(Some(pass(planar_pass(Format::Depth32Float), 0.5, true)), Some(pass(c.clone(), 0.1, true)), main(), true)
+            .unwrap();
         assert_eq!(g.names(), vec![PLANAR_PASS, PLANAR_MIPS, CUBE_PASS, CUBE_MIPS, "forward"]);
         assert_eq!(g.final_layouts[2], vec![Layout::TransferSrc, Layout::DepthAttachment]);
         let into_main: Vec<&str> = g.before[4].iter().map(|b| b.image).collect();
         assert_eq!(into_main, vec![PROBE_IMAGE, PLANAR_IMAGE, CUBE_IMAGE].into_iter().filter(|i| *i != PROBE_IMAGE).collect::<Vec<_>>());
-        let cube_only = dynamic_frame(None, Some((c, 0.1)), main(), true).unwrap();
+        let cube_only = dynamic_frame(None, Some(pass(c.clone(), 0.1, true)), main(), true).unwrap();
         assert_eq!(cube_only.names(), vec![CUBE_PASS, CUBE_MIPS, "forward"]);
+        // Without its chain, the cube too goes straight to the main pass.
+        let one_level = dynamic_frame(None, Some(pass(c, 0.1, false)), main(), true).unwrap();
+        assert_eq!(one_level.names(), vec![CUBE_PASS, "forward"]);
+        assert_eq!(one_level.final_layouts[0], vec![Layout::ShaderRead, Layout::DepthAttachment]);
+    }
+
+    fn pass(desc: RenderPassDesc, scale: f32, mips: bool) -> DynamicPass {
+        DynamicPass { desc, scale, mips }
+    }
+
+    #[test]
+    fn a_polished_reflector_s_image_has_one_level_and_its_frame_no_blit_step() {
+        let factor = |roughness| ChainReach { roughness, per_pixel: false };
+        // The room's floor (0.04) at 640×360 and up to 4K: level 0 alone.
+        for levels in [10, 11, 12] {
+            assert!(!needs_chain(levels, factor(0.04)), "{levels}");
+        }
+        // Half a level or more, a per-pixel roughness, or every level: a chain.
+        assert!(needs_chain(10, factor(0.06)));
+        assert!(needs_chain(10, ChainReach { roughness: 0.04, per_pixel: true }));
+        assert!(needs_chain(10, ChainReach::FULL));
+        // A one-texel image at build keeps a rough reflector's chain.
+        assert!(needs_chain(1, factor(0.5)));
+        assert!(!needs_chain(1, factor(0.04)));
+        // The frame: no blit step, and the planar pass leaves its image
+        // ready for the main pass's fetch, with the barrier between them.
+        let g = planar_frame(pass(planar_pass(Format::Depth32Float), 0.5, false), main(), true).unwrap();
+        assert_eq!(g.names(), vec![PLANAR_PASS, "forward"]);
+        assert_eq!(g.final_layouts[0], vec![Layout::ShaderRead, Layout::DepthAttachment]);
+        let into_main = g.before[1].iter().find(|b| b.image == PLANAR_IMAGE).expect("the planar handover");
+        assert_eq!((into_main.from, into_main.to, into_main.new_layout), (Use::ColorWrite, Use::Sampled, Layout::ShaderRead));
     }
 
     #[test]

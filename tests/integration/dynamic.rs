@@ -111,7 +111,7 @@ fn the_reflected_sphere_lies_where_its_mirror_image_projects() {
             let c = Vec3::new(0.0, floor + h, -1.0);
             sphere(&mut s, c, 0.15, [4.0, 0.0, 4.0]);
             let (img, passes) = render(&s, &settings());
-            assert_eq!(passes, ["planar", "planar mips", "forward"]);
+            assert_eq!(passes, ["planar", "forward"]);
             let (direct, mirrored) = (pixel(&s, c), pixel(&s, Vec3::new(c.x, 2.0 * floor - c.y, c.z)));
             let found = centroids(&img, &[direct, mirrored], &is_magenta);
             // The direct sphere is the control: it checks the projection the test uses.
@@ -153,7 +153,7 @@ fn after_a_resize_the_planar_image_has_the_new_size_and_the_reflection_lines_up(
     assert_eq!(r.planar_extent(), Some((W / 2, H / 2)), "the planar image follows the frame");
     assert!(r.pending_deletions() >= 2, "the old targets wait in the deletion queue: {}", r.pending_deletions());
     let out = r.render(&s).expect("render after the resize");
-    assert_eq!(r.last_frame_passes(), ["planar", "planar mips", "forward"]);
+    assert_eq!(r.last_frame_passes(), ["planar", "forward"]);
     assert_eq!(r.pending_deletions(), 0, "the old planar target was freed once its frames were done");
     drop(r);
     assert_eq!(ctx.debug_log().error_count(), 0, "{:#?}", ctx.debug_log().messages());
@@ -174,7 +174,7 @@ fn after_a_resize_the_planar_image_has_the_new_size_and_the_reflection_lines_up(
     r.render(&room).expect("room before");
     r.resize(128, 72).expect("resize");
     r.render(&room).expect("room after");
-    assert_eq!(r.last_frame_passes(), ["planar", "planar mips", "dynamic cube", "dynamic cube mips", "forward"]);
+    assert_eq!(r.last_frame_passes(), ["planar", "dynamic cube", "dynamic cube mips", "forward"]);
     drop(r);
     assert_eq!(ctx.debug_log().error_count(), 0, "{:#?}", ctx.debug_log().messages());
 }
@@ -237,7 +237,7 @@ fn pruning_follows_the_scene_and_the_view() {
     // The room has them (the control) ...
     let room = refllab::load_scene(None).expect("room");
     let (_, passes) = render(&room, &settings());
-    assert_eq!(passes, ["planar", "planar mips", "forward"]);
+    assert_eq!(passes, ["planar", "forward"]);
     // ... and a camera turned away from the floor (looking up at the ceiling)
     // drops the planar pass from that frame; the cube, which does not depend
     // on the view, stays.
@@ -373,7 +373,7 @@ fn room_cube(still: bool, update: CubeUpdate) -> (Vec<u8>, (u32, u32), Vec<&'sta
 fn one_face_matches_every_frame_for_a_still_pose_and_lags_a_moving_one() {
     let (every, faces, passes) = room_cube(true, CubeUpdate::EveryFrame);
     assert_eq!(faces, (0, 6));
-    assert_eq!(passes, ["planar", "planar mips", "dynamic cube", "dynamic cube mips", "forward"]);
+    assert_eq!(passes, ["planar", "dynamic cube", "dynamic cube mips", "forward"]);
     let (one, faces, _) = room_cube(true, CubeUpdate::OneFace);
     assert_eq!(faces, (7 % 6, 1), "frame 7 redraws face 1");
     let max = every.iter().zip(&one).map(|(a, b)| a.abs_diff(*b)).max();
@@ -385,7 +385,7 @@ fn one_face_matches_every_frame_for_a_still_pose_and_lags_a_moving_one() {
     assert!(differ > 10, "one-face kept no stale face ({differ} px differ)");
     // And without the cube nothing of this changes: the sphere's reflection is the static one.
     let (off, faces, passes) = room_cube(false, CubeUpdate::Off);
-    assert_eq!((faces, passes), ((0, 0), vec!["planar", "planar mips", "forward"]));
+    assert_eq!((faces, passes), ((0, 0), vec!["planar", "forward"]));
     let differ_off = every.chunks(4).zip(off.chunks(4)).filter(|(a, b)| a.iter().zip(b.iter()).any(|(u, v)| u.abs_diff(*v) > 8)).count();
     assert!(differ_off > 10, "every-frame drew nothing into the sphere ({differ_off} px differ from off)");
 }
@@ -393,8 +393,9 @@ fn one_face_matches_every_frame_for_a_still_pose_and_lags_a_moving_one() {
 /// The blit steps make only the mip levels the reflectors' roughness can
 /// reach (`passes::dynamic::levels_read`), and the frame is the one with
 /// every level made, byte for byte: at 480×270 the room's polished floor
-/// (0.04, LOD 0.28) reads level 0 alone of the planar image's eight levels
-/// (so a shader that blended in level 1 would differ), and the cube's
+/// (0.04, LOD 0.28 of the full chain's eight levels) reads level 0 alone,
+/// so its planar image has one level and no blit step (a shader that
+/// blended in level 1 of the full chain would differ), and the cube's
 /// targets (the dado rail, cabinet, bench, pedestal and sphere, at most
 /// 0.45) four of its seven; a floor at 0.3 reads four planar levels.
 /// Mutation check: the planar chain made one level short of `levels_read`
@@ -402,7 +403,7 @@ fn one_face_matches_every_frame_for_a_still_pose_and_lags_a_moving_one() {
 /// before it read level 0 alone).
 #[test]
 fn the_dynamic_chains_cut_to_the_levels_read_change_no_pixel() {
-    for (floor_roughness, planar_made) in [(None, 1), (Some(0.3), 4)] {
+    for (floor_roughness, planar_made) in [(None, (1, 1)), (Some(0.3), (4, 8))] {
         let room = common::room_with_floor(4.0, floor_roughness);
         let frame = |dynamic_full_chains| {
             let ctx = ctx();
@@ -415,7 +416,7 @@ fn the_dynamic_chains_cut_to_the_levels_read_change_no_pixel() {
             (out.ldr_rgba8, chains)
         };
         let (cut, chains) = frame(false);
-        assert_eq!((chains.planar, chains.cube), (Some((planar_made, 8)), Some((4, 7))), "floor {floor_roughness:?}");
+        assert_eq!((chains.planar, chains.cube), (Some(planar_made), Some((4, 7))), "floor {floor_roughness:?}");
         let (full, chains) = frame(true);
         assert_eq!((chains.planar, chains.cube), (Some((8, 8)), Some((7, 7))));
         let differ = cut.chunks(4).zip(full.chunks(4)).filter(|(a, b)| a != b).count();
@@ -463,7 +464,9 @@ fn a_rough_floor_blurs_the_dynamic_reflection() {
         let c = Vec3::new(0.0, floor + 0.45, -1.0);
         sphere(&mut s, c, 0.15, [4.0, 0.0, 4.0]);
         let (img, passes) = render(&s, &settings());
-        assert_eq!(passes.len(), 3, "{passes:?}");
+        // The polished floor's image has one level and no blit step; the rough ones a chain.
+        let chain = if roughness < 0.05 { vec!["planar", "forward"] } else { vec!["planar", "planar mips", "forward"] };
+        assert_eq!(passes, chain, "roughness {roughness}");
         let (direct, mirrored) = (pixel(&s, c), pixel(&s, Vec3::new(c.x, 2.0 * floor - c.y, c.z)));
         let mid = (direct.1 + mirrored.1) / 2.0;
         let (reflected, weight) = spread(&img, &base, mirrored, mid);

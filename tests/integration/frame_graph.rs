@@ -34,14 +34,14 @@ fn the_room_records_its_dynamic_passes_and_dynamic_off_is_the_old_frame() {
     let settings = RenderSettings { width: 64, height: 36, frames: 3, ..RenderSettings::default() };
     let (on, counts) = passes_of(&scene, &settings);
     for f in &on {
-        assert_eq!(f, &["planar", "planar mips", "dynamic cube", "dynamic cube mips", "forward"], "{on:?}");
+        assert_eq!(f, &["planar", "dynamic cube", "dynamic cube mips", "forward"], "{on:?}");
     }
     // Planar colour and depth, the dynamic cube and its depth.
     assert_eq!((counts.dynamic_images, counts.cube_images, counts.dynamic_pipelines > 0), (4, 2, true), "{counts:?}");
     let planar_only = RenderSettings { dynamic_cube: refllab::passes::dynamic::CubeUpdate::Off, ..settings.clone() };
     let (on, counts) = passes_of(&scene, &planar_only);
     for f in &on {
-        assert_eq!(f, &["planar", "planar mips", "forward"], "{on:?}");
+        assert_eq!(f, &["planar", "forward"], "{on:?}");
     }
     assert_eq!((counts.dynamic_images, counts.cube_images), (2, 0), "{counts:?}");
     let (off, counts) = passes_of(&scene, &RenderSettings { dynamic: false, ..settings });
@@ -71,31 +71,38 @@ fn every_render_pass_the_binary_builds_is_audited_where_it_is_made() {
 }
 
 /// The negative control of the derived barriers: with one derived handover
-/// left out (the planar image's, from its pass to the mip-chain blits; a
-/// debug-only hook), synchronisation validation reports the hazard; the same
-/// frame with it has no error (the test above). With every level made: the
-/// room's polished floor reads level 0 alone, so its chain has no blit to
-/// race the pass, and with no blit the layer reported nothing (2026-12-25).
+/// left out (the planar image's; a debug-only hook), synchronisation
+/// validation reports the hazard; the same frame with it has no error (the
+/// test above). Both shapes of the planar chain: every level made (the
+/// handover to the blits) and the cut chain, where the polished floor's
+/// one-level image goes straight to the main pass.
 #[cfg(debug_assertions)]
 #[test]
 fn dropping_a_derived_handover_is_a_sync_hazard() {
     let scene = refllab::load_scene(None).expect("room");
-    let settings = RenderSettings {
-        width: 64,
-        height: 36,
-        frames: 2,
-        dynamic_cube: refllab::passes::dynamic::CubeUpdate::Off,
-        dynamic_full_chains: true,
-        ..RenderSettings::default()
-    };
-    let ctx = ctx(true);
-    refllab::vk::drop_handover_for_test(Some(refllab::passes::dynamic::PLANAR_IMAGE));
-    let made = ForwardRenderer::new(&ctx, &scene, &settings).and_then(|mut r| r.render(&scene).map(|_| ()));
-    refllab::vk::drop_handover_for_test(None);
-    made.expect("render");
-    let hazards: Vec<String> =
-        ctx.debug_log().messages().into_iter().map(|m| format!("{} {}", m.id, m.text)).filter(|m| m.contains("SYNC-HAZARD")).collect();
-    eprintln!("{} hazard(s); first: {:?}", hazards.len(), hazards.first());
-    assert!(!hazards.is_empty(), "no SYNC-HAZARD without the planar handover: {:#?}", ctx.debug_log().messages());
-    assert!(hazards.iter().any(|m| m.contains("planar")), "the hazard names the planar image: {hazards:#?}");
+    // With every level made, the dropped handover is the planar pass's to
+    // its blits; with the chain cut, the polished floor's image has one
+    // level and no blit, so it is the pass's straight to the main pass.
+    for dynamic_full_chains in [true, false] {
+        let settings = RenderSettings {
+            width: 64,
+            height: 36,
+            frames: 2,
+            dynamic_cube: refllab::passes::dynamic::CubeUpdate::Off,
+            dynamic_full_chains,
+            ..RenderSettings::default()
+        };
+        let ctx = ctx(true);
+        refllab::vk::drop_handover_for_test(Some(refllab::passes::dynamic::PLANAR_IMAGE));
+        let made = ForwardRenderer::new(&ctx, &scene, &settings).and_then(|mut r| r.render(&scene).map(|_| r.last_frame_passes()));
+        refllab::vk::drop_handover_for_test(None);
+        let passes = made.expect("render");
+        let want = if dynamic_full_chains { vec!["planar", "planar mips", "forward"] } else { vec!["planar", "forward"] };
+        assert_eq!(passes, want);
+        let hazards: Vec<String> =
+            ctx.debug_log().messages().into_iter().map(|m| format!("{} {}", m.id, m.text)).filter(|m| m.contains("SYNC-HAZARD")).collect();
+        eprintln!("full chains {dynamic_full_chains}: {} hazard(s); first: {:?}", hazards.len(), hazards.first());
+        assert!(!hazards.is_empty(), "no SYNC-HAZARD without the planar handover: {:#?}", ctx.debug_log().messages());
+        assert!(hazards.iter().any(|m| m.contains("planar")), "the hazard names the planar image: {hazards:#?}");
+    }
 }

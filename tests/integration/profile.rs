@@ -75,10 +75,10 @@ fn pruned_features_do_not_appear() {
     let dynamic = profile(&[], "dynamic");
     let f = &dynamic.meta.features;
     assert_eq!((count(f, "set_layouts"), count(f, "dynamic_images")), (4, 4), "{f:?}");
-    let all = "dynamic:planar+planar mips+dynamic cube+dynamic cube mips+forward";
+    let all = "dynamic:planar+dynamic cube+dynamic cube mips+forward";
     assert!(count(f, "dynamic_pipelines") >= 1 && f.iter().any(|x| x == all), "{f:?}");
     assert!(f.iter().any(|x| x == "dynamic_cube:one-face"), "{f:?}");
-    let rows = ["planar", "planar mips", "dynamic cube", "dynamic cube mips", "forward"];
+    let rows = ["planar", "dynamic cube", "dynamic cube mips", "forward"];
     assert!(dynamic.frames.iter().all(|fr| fr.passes.iter().map(|p| p.name.as_str()).eq(rows)));
     // Without the cube: the planar pass alone, and the features say why.
     let no_cube = profile(&["--dynamic-cube", "off"], "nocube");
@@ -207,7 +207,7 @@ fn a_frame_without_draws_runs_the_same_passes_and_shades_nothing() {
     let fragments = |frames: &[refllab::render::FrameStats]| frames.iter().map(|f| f.fragments).collect::<Vec<_>>();
     let drawn = r.render_frames(&scene, 2).expect("frames");
     let passes = r.last_frame_passes();
-    assert_eq!(passes, ["planar", "planar mips", "dynamic cube", "dynamic cube mips", "forward"]);
+    assert_eq!(passes, ["planar", "dynamic cube", "dynamic cube mips", "forward"]);
     assert!(drawn.iter().all(|f| f.fragments.is_some_and(|n| n >= 64 * 36)), "{:?}", fragments(&drawn));
     let empty = r.render_frames_without_draws(&scene, 2).expect("frames");
     assert_eq!(r.last_frame_passes(), passes);

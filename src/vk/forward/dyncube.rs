@@ -2,8 +2,9 @@
 //! in non-planar reflectors (see `passes::dynamic` for the frame's shape).
 //!
 //! Why these resources and no more: one [`DYNAMIC_CUBE_SIZE`]² RGBA16F cube
-//! with a mip chain (sampled by the reflectors along the box-projected
-//! direction, blurred by roughness like the static cube), one transient
+//! (sampled by the reflectors along the box-projected direction), with a
+//! mip chain where they are rough enough to blur it as the static cube is
+//! blurred (`passes::dynamic::needs_chain`), one transient
 //! depth face, one framebuffer per face, the dynamic draws' pipelines against
 //! the bake's face pass (winding flipped, as the bake's: cube face views are
 //! left-handed), and six face uniform buffers written once at load (the
@@ -29,7 +30,7 @@ use gpu_allocator::vulkan::Allocator;
 use super::planar::{MipChain, dynamic_pipelines, planar_draws, record_mips, write_sampled};
 use crate::passes::bake::{FACE_NAMES, mip_count};
 use crate::passes::desc::RenderPassDesc;
-use crate::passes::dynamic::{ChainReach, CubeUpdate, DYNAMIC_CUBE_SIZE};
+use crate::passes::dynamic::{ChainReach, CubeUpdate, DYNAMIC_CUBE_SIZE, needs_chain};
 use crate::passes::forward::{Draw, MeshVariant, PipelineKey};
 use crate::passes::graph::{FrameGraph, Layout};
 use crate::reflect::Probe;
@@ -74,8 +75,8 @@ pub(super) struct DynamicCube {
 pub(super) struct CubeSetup<'a> {
     pub update: CubeUpdate,
     pub targets: Vec<usize>,
-    /// Make every level of the chain (`RenderSettings::dynamic_full_chains`).
-    pub full_chain: bool,
+    /// What its targets read of the chain ([`cube_reach`]).
+    pub reach: ChainReach,
     pub probe: &'a Probe,
     pub final_layouts: &'a [Layout],
     pub frame_layout: vk::DescriptorSetLayout,
@@ -96,15 +97,8 @@ impl DynamicCube {
         modules: &mut Vec<vk::ShaderModule>,
     ) -> Result<DynamicCube, GpuError> {
         let size = DYNAMIC_CUBE_SIZE;
-        let levels = mip_count(size);
-        // Targets are reflective (choose_cube); were one not, all its levels.
-        let reach = if s.full_chain {
-            ChainReach::FULL
-        } else {
-            use crate::reflect::planar::{per_pixel_roughness, reflective};
-            ChainReach::of(s.targets.iter().map(|&i| (reflective(scene, i).unwrap_or(1.0), per_pixel_roughness(scene, i))))
-        };
-        let read = crate::passes::dynamic::levels_read(levels, reach);
+        let levels = if needs_chain(mip_count(size), s.reach) { mip_count(size) } else { 1 };
+        let read = crate::passes::dynamic::levels_read(levels, s.reach);
         let desc = crate::passes::dynamic::cube_pass();
         let render_pass = create_render_pass_in(ctx, &desc, Some(s.final_layouts))?;
         let usage = vk::ImageUsageFlags::COLOR_ATTACHMENT
@@ -230,7 +224,7 @@ pub(super) fn choose(scene: &Scene, settings: &crate::render::RenderSettings, ha
         Ok(t) => {
             let names: Vec<&str> = t.iter().map(|&i| scene.instances[i].node.as_str()).collect();
             log::info!(
-                "dynamic reflections: a dynamic cube ({}, {DYNAMIC_CUBE_SIZE}² RGBA16F with mips, depth transient) at the probe's capture point for {names:?}",
+                "dynamic reflections: a dynamic cube ({}, {DYNAMIC_CUBE_SIZE}² RGBA16F, depth transient) at the probe's capture point for {names:?}",
                 settings.dynamic_cube.name()
             );
             Some(t)
@@ -301,6 +295,18 @@ impl super::ForwardRenderer<'_> {
     }
 }
 
+/// What the cube's targets read of its chain: the largest roughness among
+/// them, per pixel where any has a metallic-roughness texture; every level
+/// with `--dynamic-chains full`. Targets are reflective (`choose_cube`);
+/// were one not, it would read all of it.
+fn cube_reach(scene: &Scene, targets: &[usize], full_chain: bool) -> ChainReach {
+    use crate::reflect::planar::{per_pixel_roughness, reflective};
+    if full_chain {
+        return ChainReach::FULL;
+    }
+    ChainReach::of(targets.iter().map(|&i| (reflective(scene, i).unwrap_or(1.0), per_pixel_roughness(scene, i))))
+}
+
 /// What [`build_cube`] takes from the renderer's build besides the planar pass's inputs.
 pub(super) struct CubeInputs<'a> {
     pub planar: Option<&'a super::planar::PlanarPass>,
@@ -324,26 +330,27 @@ pub(super) fn build_cube(
     let (Some(targets), Some(probe), Some(layout)) = (targets, i.probe.and_then(|p| p.baked.first()), i.set_layout) else {
         return Ok((None, (None, None)));
     };
-    use crate::passes::dynamic::{cube_pass, cube_scale, dynamic_frame, planar_pass};
+    use crate::passes::dynamic::{DynamicPass, cube_pass, cube_scale, dynamic_frame, planar_pass};
     let p = i.planar_setup;
     let faces = if settings.dynamic_cube == crate::passes::dynamic::CubeUpdate::EveryFrame { 6 } else { 1 };
-    let scale = cube_scale(faces, settings.width, settings.height);
-    let alone = dynamic_frame(None, Some((cube_pass(), scale)), p.main.clone(), p.has_probe)?;
+    let reach = cube_reach(scene, &targets, settings.dynamic_full_chains);
+    let cube = DynamicPass {
+        desc: cube_pass(),
+        scale: cube_scale(faces, settings.width, settings.height),
+        mips: needs_chain(mip_count(DYNAMIC_CUBE_SIZE), reach),
+    };
+    let alone = dynamic_frame(None, Some(cube.clone()), p.main.clone(), p.has_probe)?;
     let both = i
         .planar
-        .map(|_| {
-            dynamic_frame(
-                Some((planar_pass(p.depth_format), settings.dynamic_scale)),
-                Some((cube_pass(), scale)),
-                p.main.clone(),
-                p.has_probe,
-            )
+        .map(|pl| {
+            let planar = DynamicPass { desc: planar_pass(p.depth_format), scale: settings.dynamic_scale, mips: pl.mips };
+            dynamic_frame(Some(planar), Some(cube.clone()), p.main.clone(), p.has_probe)
         })
         .transpose()?;
     let setup = CubeSetup {
         update: settings.dynamic_cube,
         targets,
-        full_chain: settings.dynamic_full_chains,
+        reach,
         probe: &probe.probe,
         final_layouts: &alone.final_layouts[0],
         frame_layout: p.frame_layout,
@@ -354,7 +361,7 @@ pub(super) fn build_cube(
     };
     let c = DynamicCube::new(ctx, alloc, scene, setup, modules)?;
     log::info!(
-        "dynamic cube frame: {}; {} cube pipeline(s), {} mips, {} made (what its reflectors' roughness reads)",
+        "dynamic cube frame: {}; {} cube pipeline(s), {} level(s), {} made (what its reflectors' roughness reads)",
         both.as_ref().unwrap_or(&alone),
         c.pipelines.len(),
         c.levels,

@@ -2,9 +2,9 @@
 //! and how a frame records it (see `passes::dynamic` for the frame's shape
 //! and `reflect::planar` for the mirrored camera).
 //!
-//! Why these resources and no more: one RGBA16F colour image with a mip
-//! chain (sampled by the reflector in screen space, blurred by roughness like
-//! the cube), one transient depth, the pipelines of the dynamic draws only
+//! Why these resources and no more: one RGBA16F colour image (sampled by
+//! the reflector in screen space), with a mip chain only where the reflector
+//! is rough enough to blur it as the cube is blurred, one transient depth, the pipelines of the dynamic draws only
 //! (against this pass, winding flipped), a uniform buffer per frame in flight
 //! for the mirrored camera, and one descriptor set (set 3) that the
 //! reflector's draws bind. None of it exists when the scene has no dynamic
@@ -38,8 +38,10 @@ use crate::vk::resources::{self, Buffer};
 
 pub(super) struct PlanarPass {
     pub reflector: Reflector,
-    /// [`PlanarSetup::chain`], kept for a resize's new target.
+    /// [`PlanarSetup::chain`] and [`PlanarSetup::mips`], kept for a
+    /// resize's new target.
     pub chain: ChainReach,
+    pub mips: bool,
     pub desc: RenderPassDesc,
     pub render_pass: vk::RenderPass,
     /// The frame-sized images and framebuffer (remade by a resize).
@@ -63,6 +65,8 @@ pub(super) struct PlanarSetup<'a> {
     /// What the planar chain is made for: the reflector's reach, or every
     /// level with `--dynamic-chains full`.
     pub chain: ChainReach,
+    /// Whether the image has a mip chain (`passes::dynamic::needs_chain`).
+    pub mips: bool,
     pub desc: RenderPassDesc,
     pub final_layouts: &'a [Layout],
     pub frame_extent: vk::Extent2D,
@@ -119,7 +123,7 @@ impl PlanarPass {
     pub fn new(ctx: &Context, alloc: &mut Allocator, setup: PlanarSetup<'_>) -> Result<PlanarPass, GpuError> {
         let render_pass = create_render_pass_in(ctx, &setup.desc, Some(setup.final_layouts))?;
         let extent = scaled_extent(setup.frame_extent, setup.scale);
-        let target = PlanarTarget::new(ctx, alloc, render_pass, setup.desc.attachments[1].format, extent, setup.chain)?;
+        let target = PlanarTarget::new(ctx, alloc, render_pass, setup.desc.attachments[1].format, extent, (setup.chain, setup.mips))?;
         let sampler = pass_util::cube_sampler(ctx, "planar sampler")?;
         let (pool, frame_sets, sample_set) = Self::sets(ctx, setup.frame_layout, setup.sample_layout)?;
         let ubos = super::frame_uniform_buffers(ctx, alloc, &frame_sets, "planar frame")?;
@@ -127,6 +131,7 @@ impl PlanarPass {
         Ok(PlanarPass {
             reflector: setup.reflector,
             chain: setup.chain,
+            mips: setup.mips,
             desc: setup.desc,
             render_pass,
             target,
@@ -256,7 +261,7 @@ pub(super) fn choose(scene: &crate::scene::Scene, settings: &crate::render::Rend
     match crate::passes::dynamic::choose_reflector(scene, settings, has_probe) {
         Ok(r) => {
             log::info!(
-                "dynamic reflections: a planar pass for {:?} (flat, roughness {:.2}) at {}× the frame: planar colour (RGBA16F, mip chain) and depth (transient)",
+                "dynamic reflections: a planar pass for {:?} (flat, roughness {:.2}) at {}× the frame: planar colour (RGBA16F) and depth (transient)",
                 scene.instances[r.instance].node,
                 r.roughness,
                 settings.dynamic_scale
@@ -293,14 +298,19 @@ pub(super) fn setup(
     i: &PlanarInputs<'_>,
     modules: &mut Vec<vk::ShaderModule>,
 ) -> Result<(PlanarPass, crate::passes::graph::FrameGraph), GpuError> {
-    let desc = crate::passes::dynamic::planar_pass(i.depth_format);
-    let graph = crate::passes::dynamic::planar_frame(desc.clone(), i.main.clone(), i.has_probe, settings.dynamic_scale)?;
+    use crate::passes::dynamic::{DynamicPass, mip_levels, needs_chain, planar_frame, planar_pass};
+    let desc = planar_pass(i.depth_format);
+    let chain = if settings.dynamic_full_chains {
+        ChainReach::FULL
+    } else {
+        ChainReach::of([(reflector.roughness, reflector.per_pixel_roughness)])
+    };
+    let extent = scaled_extent(i.frame_extent, settings.dynamic_scale);
+    let mips = needs_chain(mip_levels(extent.width, extent.height), chain);
+    let graph = planar_frame(DynamicPass { desc: desc.clone(), scale: settings.dynamic_scale, mips }, i.main.clone(), i.has_probe)?;
     let setup = PlanarSetup {
-        chain: if settings.dynamic_full_chains {
-            ChainReach::FULL
-        } else {
-            ChainReach::of([(reflector.roughness, reflector.per_pixel_roughness)])
-        },
+        chain,
+        mips,
         reflector,
         desc,
         final_layouts: &graph.final_layouts[0],
@@ -312,7 +322,7 @@ pub(super) fn setup(
     let mut p = PlanarPass::new(ctx, alloc, setup)?;
     p.make_pipelines(ctx, i.keys, i.layout, i.variant, modules)?;
     log::info!(
-        "dynamic frame: {graph}; {} planar pipeline(s), {}×{} with {} mips, {} made (what {} reads)",
+        "dynamic frame: {graph}; {} planar pipeline(s), {}×{} with {} level(s), {} made (what {} reads)",
         p.pipelines.len(),
         p.target.extent.width,
         p.target.extent.height,

@@ -1,4 +1,5 @@
-//! The planar pass's frame-sized half: its colour (with the mip chain),
+//! The planar pass's frame-sized half: its colour (with its mip chain, where
+//! it has one),
 //! level-0 view, transient depth and framebuffer, and the set-3 descriptor
 //! set that points the reflector's draws at that colour.
 //!
@@ -30,6 +31,7 @@ pub(super) struct PlanarTarget {
     depth: Image,
     pub framebuffer: vk::Framebuffer,
     pub extent: vk::Extent2D,
+    /// 1 where the reflector reads level 0 alone (`PlanarPass::mips`).
     pub levels: u32,
     /// The levels the reflector can read (`passes::dynamic::levels_read`),
     /// the ones the blit step makes.
@@ -78,9 +80,9 @@ impl PlanarTarget {
         render_pass: vk::RenderPass,
         depth_format: crate::passes::desc::Format,
         extent: vk::Extent2D,
-        reach: ChainReach,
+        (reach, mips): (ChainReach, bool),
     ) -> Result<PlanarTarget, GpuError> {
-        let levels = mip_levels(extent.width, extent.height);
+        let levels = if mips { mip_levels(extent.width, extent.height) } else { 1 };
         let read = levels_read(levels, reach);
         let color = resources::create_image(
             ctx,
@@ -138,7 +140,7 @@ impl PlanarPass {
         cube: Option<(vk::ImageView, vk::Sampler)>,
     ) -> Result<(PlanarTarget, vk::DescriptorSet), GpuError> {
         let extent = scaled_extent(frame, self.scale);
-        let target = PlanarTarget::new(ctx, alloc, self.render_pass, self.desc.attachments[1].format, extent, self.chain)?;
+        let target = PlanarTarget::new(ctx, alloc, self.render_pass, self.desc.attachments[1].format, extent, (self.chain, self.mips))?;
         let layouts = [self.sample_layout];
         let ai = vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&layouts);
         // SAFETY: the pool keeps room for a second set while a resize retires the first.
@@ -154,7 +156,7 @@ impl PlanarPass {
             write_sampled(ctx, set, 2, view, sampler);
         }
         log::info!(
-            "planar pass: {}×{} with {} mips after the resize, {} made (what {} reads)",
+            "planar pass: {}×{} with {} level(s) after the resize, {} made (what {} reads)",
             extent.width,
             extent.height,
             target.levels,

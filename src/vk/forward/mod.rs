@@ -217,13 +217,7 @@ impl<'c> ForwardRenderer<'c> {
         // A pair per step of the fullest frame, at its render-pass boundaries.
         let steps = dynamic_graphs.iter().flatten().map(|g| g.steps.len()).max().unwrap_or(0).max(graph.steps.len());
         let [queries, stats_queries, shaded_queries] = setup::frame_queries(ctx, steps)?;
-        log::info!(
-            "forward pass: {}×{} msaa {} hdr {hdr_format:?} depth {depth_format:?}, {} pipelines",
-            extent.width,
-            extent.height,
-            settings.msaa,
-            pipelines.len()
-        );
+        setup::log_forward(extent, settings.msaa, (hdr_format, depth_format), pipelines.len());
         Ok(Self {
             ctx,
             alloc: Some(alloc),

@@ -313,6 +313,11 @@ pub(super) fn log_modules(
     );
 }
 
+/// The main pass as built: its size, samples, formats and pipeline count.
+pub(super) fn log_forward(extent: vk::Extent2D, msaa: u32, (hdr, depth): (Format, Format), pipelines: usize) {
+    log::info!("forward pass: {}×{} msaa {msaa} hdr {hdr:?} depth {depth:?}, {pipelines} pipelines", extent.width, extent.height);
+}
+
 /// Who does the sRGB conversions: the formats, or the renderer where the
 /// driver emulates them (`srgb_in_shader`: `linear10` textures decoded at
 /// load, and the output encoded in the mesh shader where `encodes`).

@@ -397,30 +397,48 @@ fn one_face_matches_every_frame_for_a_still_pose_and_lags_a_moving_one() {
 /// so its planar image has one level and no blit step (a shader that
 /// blended in level 1 of the full chain would differ), and the cube's
 /// targets (the dado rail, cabinet, bench, pedestal and sphere, at most
-/// 0.45) four of its seven; a floor at 0.3 reads four planar levels.
+/// 0.45) four of its seven; a floor at 0.3 reads four planar levels; with
+/// the cube's targets polished too, the cube has one level and no blit.
 /// Mutation check: the planar chain made one level short of `levels_read`
 /// differs in 835 px (two levels made for the polished floor's LOD 0.28,
 /// before it read level 0 alone).
 #[test]
 fn the_dynamic_chains_cut_to_the_levels_read_change_no_pixel() {
-    for (floor_roughness, planar_made) in [(None, (1, 1)), (Some(0.3), (4, 8))] {
-        let room = common::room_with_floor(4.0, floor_roughness);
+    // The last case polishes the cube's targets too (0.05: LOD 0.3 of 7), so
+    // the cube has one level and no blit step either.
+    for (floor_roughness, polished, planar_made, cube_made) in
+        [(None, false, (1, 1), (4, 7)), (Some(0.3), false, (4, 8), (4, 7)), (None, true, (1, 1), (1, 1))]
+    {
+        let mut room = common::room_with_floor(4.0, floor_roughness);
+        if polished {
+            room.materials
+                .iter_mut()
+                .filter(|m| m.roughness_factor > 0.05 && m.roughness_factor <= 0.5)
+                .for_each(|m| m.roughness_factor = 0.05);
+        }
         let frame = |dynamic_full_chains| {
             let ctx = ctx();
             let settings = RenderSettings { width: W, height: H, frames: 8, dynamic_full_chains, ..RenderSettings::default() };
             let mut r = ForwardRenderer::new(&ctx, &room, &settings).expect("renderer");
             let out = r.render(&room).expect("render");
-            let chains = r.dynamic_chains();
+            let (chains, passes) = (r.dynamic_chains(), r.last_frame_passes());
             drop(r);
             assert_eq!(ctx.debug_log().error_count(), 0, "{:#?}", ctx.debug_log().messages());
-            (out.ldr_rgba8, chains)
+            (out.ldr_rgba8, chains, passes)
         };
-        let (cut, chains) = frame(false);
-        assert_eq!((chains.planar, chains.cube), (Some(planar_made), Some((4, 7))), "floor {floor_roughness:?}");
-        let (full, chains) = frame(true);
+        let (cut, chains, passes) = frame(false);
+        assert_eq!((chains.planar, chains.cube), (Some(planar_made), Some(cube_made)), "floor {floor_roughness:?}, polished {polished}");
+        let steps = |made: (u32, u32), pass: &'static str, mips: &'static str| if made.1 > 1 { vec![pass, mips] } else { vec![pass] };
+        let want =
+            [steps(planar_made, "planar", "planar mips"), steps(cube_made, "dynamic cube", "dynamic cube mips"), vec!["forward"]].concat();
+        assert_eq!(passes, want);
+        let (full, chains, _) = frame(true);
         assert_eq!((chains.planar, chains.cube), (Some((8, 8)), Some((7, 7))));
         let differ = cut.chunks(4).zip(full.chunks(4)).filter(|(a, b)| a != b).count();
-        assert_eq!(differ, 0, "floor {floor_roughness:?}: {differ} px differ between the cut chains and the full ones");
+        assert_eq!(
+            differ, 0,
+            "floor {floor_roughness:?}, polished {polished}: {differ} px differ between the cut chains and the full ones"
+        );
     }
 }
 

@@ -129,7 +129,8 @@ pub struct ReflArgs {
     dynamic_cube: CubeArg,
     /// Which levels of the dynamic images' mip chains (the planar image, the
     /// dynamic cube) each frame makes: read (those the reflectors' roughness
-    /// can reach) or full (every level), for comparing the two.
+    /// can reach; one level and no blit for a polished reflector) or full
+    /// (every level), for comparing the two.
     #[arg(long, value_enum, default_value_t = ChainsArg::Read)]
     dynamic_chains: ChainsArg,
     /// Where the planar pass renders and the floor samples its image: reach

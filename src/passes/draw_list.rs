@@ -171,17 +171,19 @@ fn sort_depth(view: &Mat4, camera: glam::Vec3, world: &Aabb) -> f32 {
 /// leave its output touched by no pipeline, which Arm's redundant-attachment
 /// check flags (the reason setup keeps two subpasses for a scene with no
 /// draws at all).
+/// In place and allocation-free, testing each draw once: the draws in view
+/// are moved to the front in order, so when none is, nothing has moved.
 pub fn cull_to_view(scene: &Scene, draws: &mut Vec<Draw>, view_proj: Mat4, origin: glam::Vec3) {
-    let kept: Vec<Draw> = draws
-        .iter()
-        .copied()
-        .filter(|d| {
-            let b = scene.meshes[d.mesh].bounds.transformed(d.model);
-            Aabb { min: b.min - origin, max: b.max - origin }.may_be_in_view(view_proj)
-        })
-        .collect();
-    if !kept.is_empty() {
-        *draws = kept;
+    let mut kept = 0;
+    for i in 0..draws.len() {
+        let b = scene.meshes[draws[i].mesh].bounds.transformed(draws[i].model);
+        if (Aabb { min: b.min - origin, max: b.max - origin }).may_be_in_view(view_proj) {
+            draws.swap(kept, i);
+            kept += 1;
+        }
+    }
+    if kept > 0 {
+        draws.truncate(kept);
     }
 }
 

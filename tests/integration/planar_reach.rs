@@ -52,23 +52,10 @@ fn the_planar_reach_changes_no_pixel_and_is_a_small_part_of_the_frame() {
     }
 }
 
-/// `img` (`w` × `h`) turned a quarter anticlockwise: the image is `h` × `w`.
-fn anticlockwise(img: &[u8], (w, h): (u32, u32)) -> (Vec<u8>, (u32, u32)) {
-    let mut out = vec![0u8; img.len()];
-    // The output's pixel (x, y) is the input's (w - 1 - y, x).
-    for y in 0..w {
-        for x in 0..h {
-            let src = 4 * (x * w + (w - 1 - y)) as usize;
-            let dst = 4 * (y * h + x) as usize;
-            out[dst..dst + 4].copy_from_slice(&img[src..src + 4]);
-        }
-    }
-    (out, (h, w))
-}
-
-/// `img` turned back by `turns` quarter turns anticlockwise.
-fn turned_back(img: &[u8], size: (u32, u32), turns: u32) -> Vec<u8> {
-    (0..turns).fold((img.to_vec(), size), |(img, size), _| anticlockwise(&img, size)).0
+/// `img` (`w` × `h`, RGBA8) turned back by `turns` quarter turns anticlockwise.
+fn turned_back(img: &[u8], (w, h): (u32, u32), turns: u32) -> Vec<u8> {
+    let start = image::RgbaImage::from_raw(w, h, img.to_vec()).expect("an RGBA8 frame of its size");
+    (0..turns).fold(start, |img, _| image::imageops::rotate270(&img)).into_raw()
 }
 
 /// Mean absolute difference per channel, in codes, and the share of channels

@@ -75,8 +75,11 @@ pub(super) struct DynamicCube {
 pub(super) struct CubeSetup<'a> {
     pub update: CubeUpdate,
     pub targets: Vec<usize>,
-    /// What its targets read of the chain ([`cube_reach`]).
+    /// What its targets read of the chain ([`cube_reach`]), and whether the
+    /// cube has a chain at all (`passes::dynamic::needs_chain`: the frame
+    /// graphs were built with the same answer).
     pub reach: ChainReach,
+    pub mips: bool,
     pub probe: &'a Probe,
     pub final_layouts: &'a [Layout],
     pub frame_layout: vk::DescriptorSetLayout,
@@ -97,7 +100,7 @@ impl DynamicCube {
         modules: &mut Vec<vk::ShaderModule>,
     ) -> Result<DynamicCube, GpuError> {
         let size = DYNAMIC_CUBE_SIZE;
-        let levels = if needs_chain(mip_count(size), s.reach) { mip_count(size) } else { 1 };
+        let levels = if s.mips { mip_count(size) } else { 1 };
         let read = crate::passes::dynamic::levels_read(levels, s.reach);
         let desc = crate::passes::dynamic::cube_pass();
         let render_pass = create_render_pass_in(ctx, &desc, Some(s.final_layouts))?;
@@ -351,6 +354,7 @@ pub(super) fn build_cube(
         update: settings.dynamic_cube,
         targets,
         reach,
+        mips: cube.mips,
         probe: &probe.probe,
         final_layouts: &alone.final_layouts[0],
         frame_layout: p.frame_layout,
